@@ -1,0 +1,232 @@
+"""The contact network: nodal contacts grouped into pairs, rattlers, Z, P_c.
+
+Between two deformable particles there are many nodal contacts along their
+common interface; the paper's "contact" is the *pair*, whose force is the
+vector sum of its nodal forces. Every network statistic (Z, P_c, Gamma,
+force PDF, local strain) is computed on pairs, never on nodal contacts.
+
+Pair orientation: ``body_i`` is always a particle. For a particle pair
+``body_i < body_j``; for a particle-wall pair ``body_j = -1 - w < 0``.
+``force`` is the force on ``body_i`` and ``normal`` points from j into i,
+so ``f_n > 0`` is compressive.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from deckrun.analysis.snapshot import Snapshot
+
+#: Default relative threshold: a pair bears force when
+#: f_n > REL_FORCE_TOL * mean(f_n over pairs with f_n > 0). It only guards
+#: against round-off (nodal forces of an open pair summing to 1e-20); the
+#: solver's projection gives exact zeros for open contacts.
+REL_FORCE_TOL = 1e-10
+
+
+@dataclass(frozen=True, eq=False)
+class ContactPairs:
+    """Nodal contacts aggregated per body pair (np pairs).
+
+    Attributes
+    ----------
+    body_i : ndarray(shape=[np], int)    particle index (always >= 0)
+    body_j : ndarray(shape=[np], int)    particle index > body_i, or wall -1 - w
+    force : ndarray(shape=[np, 2])       vector sum of nodal forces on i (N/m)
+    normal : ndarray(shape=[np, 2])      unit pair normal, from j into i
+    f_n : ndarray(shape=[np])            normal force F . n (N/m), > 0 compressive
+    f_t : ndarray(shape=[np])            tangential force F . t, t = (-n_y, n_x) (N/m)
+    n_nodes : ndarray(shape=[np], int)   number of nodal contacts in the pair
+    """
+
+    body_i: np.ndarray
+    body_j: np.ndarray
+    force: np.ndarray
+    normal: np.ndarray
+    f_n: np.ndarray
+    f_t: np.ndarray
+    n_nodes: np.ndarray
+
+    @property
+    def is_wall(self) -> np.ndarray:
+        """ndarray(shape=[np], bool): True for particle-wall pairs."""
+        return self.body_j < 0
+
+    def __len__(self) -> int:
+        return self.body_i.shape[0]
+
+
+def oriented_contacts(snapshot: Snapshot):
+    """Nodal contacts re-oriented so that body i is a particle, i < j for pairs.
+
+    Returns
+    -------
+    i, j : ndarray(shape=[nc], int)
+    force : ndarray(shape=[nc, 2])   force on i (N/m)
+    normal : ndarray(shape=[nc, 2])  unit normal from j into i
+    """
+    a, b = snapshot.contact_body_a, snapshot.contact_body_b
+    # swap when A is a wall, or when both are particles and A > B
+    swap = (a < 0) | ((b >= 0) & (a > b))
+    sign = np.where(swap, -1.0, 1.0)[:, None]
+    i = np.where(swap, b, a)
+    j = np.where(swap, a, b)
+    return i, j, snapshot.contact_force * sign, snapshot.contact_normal * sign
+
+
+def contact_pairs(snapshot: Snapshot) -> ContactPairs:
+    """Group the nodal contacts of a snapshot by body pair.
+
+    The pair force is the vector sum of nodal forces, F = sum_c f^c. The pair
+    normal is the mean of the nodal normals weighted by their normal
+    reactions r_n^c = f^c . n^c (unweighted when every r_n^c is zero); then
+    f_n = F . n and f_t = F . t. On a straight interface f_n = sum_c r_n^c.
+    Open nodal contacts are included (they add zero force).
+    """
+    i, j, f, n = oriented_contacts(snapshot)
+    if i.size == 0:
+        e = np.zeros(0, dtype=np.int64)
+        z = np.zeros(0)
+        return ContactPairs(e, e.copy(), np.zeros((0, 2)), np.zeros((0, 2)), z, z.copy(), e.copy())
+    n_bodies = snapshot.n_particles + 4
+    key = i * n_bodies + (j + 4)
+    keys, inverse = np.unique(key, return_inverse=True)
+    npairs = keys.size
+    body_i = keys // n_bodies
+    body_j = keys % n_bodies - 4
+
+    force = np.zeros((npairs, 2))
+    np.add.at(force, inverse, f)
+    r_n = np.maximum(np.einsum("ij,ij->i", f, n), 0.0)
+    weighted = np.zeros((npairs, 2))
+    np.add.at(weighted, inverse, n * r_n[:, None])
+    plain = np.zeros((npairs, 2))
+    np.add.at(plain, inverse, n)
+    norm_w = np.linalg.norm(weighted, axis=1)
+    normal = np.where((norm_w > 0)[:, None], weighted, plain)
+    norm = np.linalg.norm(normal, axis=1)
+    normal = normal / np.where(norm > 0, norm, 1.0)[:, None]
+    tangent = np.column_stack([-normal[:, 1], normal[:, 0]])
+    f_n = np.einsum("ij,ij->i", force, normal)
+    f_t = np.einsum("ij,ij->i", force, tangent)
+    n_nodes = np.bincount(inverse, minlength=npairs).astype(np.int64)
+    return ContactPairs(body_i.astype(np.int64), body_j.astype(np.int64),
+                        force, normal, f_n, f_t, n_nodes)
+
+
+def force_bearing(pairs: ContactPairs, rel_tol: float = REL_FORCE_TOL) -> np.ndarray:
+    """ndarray(shape=[np], bool): pairs with a non-zero compressive normal force.
+
+    f_n > rel_tol * mean(f_n over pairs with f_n > 0); see ``REL_FORCE_TOL``.
+    """
+    positive = pairs.f_n[pairs.f_n > 0]
+    if positive.size == 0:
+        return np.zeros(len(pairs), dtype=bool)
+    return pairs.f_n > rel_tol * positive.mean()
+
+
+@dataclass(frozen=True, eq=False)
+class ForceNetwork:
+    """Force-bearing pairs after iterative removal of rattlers.
+
+    Attributes
+    ----------
+    pairs : ContactPairs               all pairs of the snapshot
+    bearing : ndarray(shape=[np], bool)   pair has non-zero normal force
+    active : ndarray(shape=[np], bool)    bearing and both ends non-rattlers
+    rattler : ndarray(shape=[N], bool)    particle removed as a rattler
+    n_contacts : ndarray(shape=[N], int)  force-bearing contacts of each particle
+                                          to non-rattlers and walls (0 for rattlers)
+    """
+
+    pairs: ContactPairs
+    bearing: np.ndarray
+    active: np.ndarray
+    rattler: np.ndarray
+    n_contacts: np.ndarray
+
+    @property
+    def n_nonrattlers(self) -> int:
+        """N_p, the number of non-rattler particles."""
+        return int((~self.rattler).sum())
+
+    @property
+    def n_particle_pairs(self) -> int:
+        """N_pp, force-bearing particle pairs between non-rattlers."""
+        return int((self.active & ~self.pairs.is_wall).sum())
+
+    @property
+    def n_wall_pairs(self) -> int:
+        """N_pw, force-bearing particle-wall pairs of non-rattlers."""
+        return int((self.active & self.pairs.is_wall).sum())
+
+
+def force_network(snapshot: Snapshot, min_contacts: int = 2,
+                  rel_tol: float = REL_FORCE_TOL,
+                  pairs: ContactPairs | None = None) -> ForceNetwork:
+    """Force-bearing contact network with rattlers removed iteratively.
+
+    A particle is a rattler when it has fewer than ``min_contacts``
+    force-bearing contacts (particle or wall pairs, each counted once). It
+    is removed, its neighbours lose that contact, and the test is repeated
+    until no particle falls below the threshold (walls are never removed).
+    """
+    if pairs is None:
+        pairs = contact_pairs(snapshot)
+    n = snapshot.n_particles
+    bearing = force_bearing(pairs, rel_tol)
+    i, j = pairs.body_i, pairs.body_j
+    is_pp = j >= 0
+    rattler = np.zeros(n, dtype=bool)
+    while True:
+        alive = bearing & ~rattler[i] & np.where(is_pp, ~rattler[np.maximum(j, 0)], True)
+        count = np.bincount(i[alive], minlength=n)
+        count += np.bincount(j[alive & is_pp], minlength=n)
+        new = ~rattler & (count < min_contacts)
+        if not new.any():
+            break
+        rattler |= new
+    return ForceNetwork(pairs, bearing, alive, rattler, np.where(rattler, 0, count))
+
+
+def coordination(network: ForceNetwork) -> dict:
+    """Coordination numbers over non-rattlers (REFERENCE.md §A).
+
+    Z = (2 N_pp + N_pw) / N_p and Z_pp = 2 N_pp / N_p, with N_pp the
+    force-bearing particle pairs, N_pw the force-bearing particle-wall
+    pairs (each counted once, not per node) and N_p the non-rattlers.
+    NaN when every particle is a rattler.
+
+    Returns
+    -------
+    dict with Z, Z_pp (dimensionless), N_p, N_pp, N_pw, n_rattlers (int)
+    """
+    n_p, n_pp, n_pw = network.n_nonrattlers, network.n_particle_pairs, network.n_wall_pairs
+    z = (2 * n_pp + n_pw) / n_p if n_p else float("nan")
+    z_pp = 2 * n_pp / n_p if n_p else float("nan")
+    return {"Z": z, "Z_pp": z_pp, "N_p": n_p, "N_pp": n_pp, "N_pw": n_pw,
+            "n_rattlers": int(network.rattler.sum())}
+
+
+def connectivity(network: ForceNetwork, c_max: int | None = None):
+    """Connectivity P_c: fraction of non-rattlers with exactly c contacts.
+
+    Contacts count particle and wall pairs, as in Z, so sum_c c P_c = Z and
+    sum_c P_c = 1.
+
+    Returns
+    -------
+    c : ndarray(shape=[k], int)      0..c_max (c_max default: the largest c found)
+    count : ndarray(shape=[k], int)  non-rattlers with c contacts
+    P_c : ndarray(shape=[k])         count / N_p (NaN when N_p = 0)
+    """
+    counts = network.n_contacts[~network.rattler]
+    top = int(counts.max()) if counts.size else 0
+    if c_max is not None:
+        top = max(top, int(c_max))
+    hist = np.bincount(counts, minlength=top + 1)
+    n_p = counts.size
+    p_c = hist / n_p if n_p else np.full(hist.shape, np.nan)
+    return np.arange(top + 1), hist.astype(np.int64), p_c

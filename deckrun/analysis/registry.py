@@ -1,0 +1,448 @@
+"""Compute styles and thermo keywords, registered by name.
+
+Each compute style is a function of an :class:`AnalysisContext` (a snapshot
+plus lazily computed, shared intermediates: contact pairs, the force
+network, particle moments) returning ``(header, rows)``. A style is
+``"scalar"`` (one row per output step, appended to one CSV) or ``"table"``
+(a distribution, one CSV file per output step); for some styles the kind
+depends on the ``output`` option. Thermo keywords are functions of the same
+context and a dict of solver statistics.
+
+Registering a new style touches only the module that defines it::
+
+    @compute_style("my_stat", kind="scalar")
+    def _my_stat(ctx, scale=1.0):
+        '''Doc line shown in the command docs.'''
+        return ("my_value",), [(scale * ctx.snapshot.time,)]
+"""
+
+from __future__ import annotations
+
+import difflib
+import inspect
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Callable, Mapping
+
+import numpy as np
+
+from deckrun.analysis import compaction, distributions, geometry, network, stress
+from deckrun.analysis.snapshot import WALL_NAMES, Snapshot
+from deckrun.errors import DeckError
+
+
+class AnalysisContext:
+    """A snapshot with its shared intermediates, each computed at most once.
+
+    Parameters
+    ----------
+    snapshot : Snapshot
+    min_contacts : int    rattler threshold (force-bearing contacts), default 2
+    rel_force_tol : float relative threshold of a force-bearing pair
+    """
+
+    def __init__(self, snapshot: Snapshot, min_contacts: int = 2,
+                 rel_force_tol: float = network.REL_FORCE_TOL):
+        self.snapshot = snapshot
+        self.min_contacts = int(min_contacts)
+        self.rel_force_tol = float(rel_force_tol)
+
+    @cached_property
+    def pairs(self) -> network.ContactPairs:
+        return network.contact_pairs(self.snapshot)
+
+    @cached_property
+    def network(self) -> network.ForceNetwork:
+        return network.force_network(self.snapshot, self.min_contacts,
+                                     self.rel_force_tol, pairs=self.pairs)
+
+    @cached_property
+    def moments(self) -> np.ndarray:
+        return stress.particle_moments(self.snapshot)
+
+    @cached_property
+    def phi(self) -> float:
+        return stress.packing_fraction(self.snapshot)
+
+    @cached_property
+    def sigma(self) -> np.ndarray:
+        return stress.granular_stress(self.snapshot, self.moments)
+
+    @cached_property
+    def coordination(self) -> dict:
+        return network.coordination(self.network)
+
+
+@dataclass(frozen=True)
+class ComputeStyle:
+    """A registered compute style.
+
+    Attributes: name; function (ctx, **options) -> (header, rows); kind
+    ("scalar" | "table", or a callable of the options returning one);
+    options (name -> default, from the function's signature); doc.
+    """
+
+    name: str
+    function: Callable
+    kind: str | Callable
+    options: Mapping
+    doc: str
+
+    def kind_for(self, **options) -> str:
+        """ "scalar" or "table" for these options."""
+        return self.kind(**{**self.options, **options}) if callable(self.kind) else self.kind
+
+
+@dataclass(frozen=True)
+class ThermoKeyword:
+    """A registered thermo keyword: function (ctx, solver_stats) -> number; doc."""
+
+    name: str
+    function: Callable
+    doc: str
+
+
+COMPUTE_STYLES: dict[str, ComputeStyle] = {}
+THERMO_KEYWORDS: dict[str, ThermoKeyword] = {}
+
+
+def compute_style(name: str, kind="scalar"):
+    """Decorator registering a compute style under ``name``."""
+    def register(function):
+        params = list(inspect.signature(function).parameters.values())[1:]
+        options = {p.name: p.default for p in params}
+        doc = inspect.getdoc(function) or ""
+        COMPUTE_STYLES[name] = ComputeStyle(name, function, kind, options, doc)
+        return function
+    return register
+
+
+def thermo_keyword(name: str):
+    """Decorator registering a thermo keyword under ``name``."""
+    def register(function):
+        THERMO_KEYWORDS[name] = ThermoKeyword(name, function, inspect.getdoc(function) or "")
+        return function
+    return register
+
+
+def _unknown(what: str, name: str, known) -> DeckError:
+    close = difflib.get_close_matches(name, list(known), n=1)
+    return DeckError(f"unknown {what} {name!r}; expected one of: {', '.join(known)}",
+                     hint=f"did you mean {close[0]!r}?" if close else None)
+
+
+def get_compute_style(name: str) -> ComputeStyle:
+    """The registered style ``name``; DeckError with a suggestion otherwise."""
+    try:
+        return COMPUTE_STYLES[name]
+    except KeyError:
+        raise _unknown("compute style", name, COMPUTE_STYLES) from None
+
+
+def check_compute_options(style: str, options: Mapping) -> None:
+    """Raise DeckError when ``options`` holds a name the style does not take."""
+    entry = get_compute_style(style)
+    for key in options:
+        if key not in entry.options:
+            raise _unknown(f"option of compute {style}:", key, entry.options)
+
+
+def check_thermo_keywords(keywords) -> None:
+    """Raise DeckError on the first keyword that is not registered."""
+    for key in keywords:
+        if key not in THERMO_KEYWORDS:
+            raise _unknown("thermo keyword", key, THERMO_KEYWORDS)
+
+
+def compute_kind(style: str, **options) -> str:
+    """ "scalar" (one row per output step) or "table" (one file per step)."""
+    check_compute_options(style, options)
+    return get_compute_style(style).kind_for(**options)
+
+
+def compute_table(style: str, snapshot: Snapshot | AnalysisContext, **options):
+    """Evaluate compute ``style`` on a snapshot.
+
+    Returns
+    -------
+    header : tuple of str
+    rows : list of tuples (one row for scalar styles)
+    """
+    entry = get_compute_style(style)
+    check_compute_options(style, options)
+    ctx = snapshot if isinstance(snapshot, AnalysisContext) else AnalysisContext(snapshot)
+    try:
+        header, rows = entry.function(ctx, **options)
+    except ValueError as err:        # a bad option value (bins, scale, range ...)
+        raise DeckError(f"compute {style}: {err}") from err
+    return tuple(header), [tuple(_plain(v) for v in r) for r in rows]
+
+
+def _plain(value):
+    """numpy scalars -> Python int / float, so rows print and serialise plainly."""
+    return value.item() if isinstance(value, np.generic) else value
+
+
+def thermo_values(snapshot: Snapshot | AnalysisContext, keywords,
+                  solver_stats: Mapping | None = None) -> dict:
+    """Values of the thermo ``keywords`` for one output step.
+
+    ``solver_stats`` supplies ``dt``, ``nlgs_sweeps``, ``nlgs_error`` (NaN
+    when missing). Intermediates are shared between keywords.
+
+    Returns
+    -------
+    dict keyword -> int (step, nlgs_sweeps) or float, in the order given
+    """
+    check_thermo_keywords(keywords)
+    ctx = snapshot if isinstance(snapshot, AnalysisContext) else AnalysisContext(snapshot)
+    stats = dict(solver_stats or {})
+    return {key: _plain(THERMO_KEYWORDS[key].function(ctx, stats)) for key in keywords}
+
+
+# ---------------------------------------------------------------- thermo keywords
+
+def _solver_stat(name, doc, integer=False):
+    def value(ctx, stats):
+        v = stats.get(name, float("nan"))
+        return int(v) if integer and v == v else float(v)
+    value.__doc__ = doc
+    thermo_keyword(name)(value)
+
+
+_solver_stat("dt", "Time step of the last step (s), from the solver statistics.")
+_solver_stat("nlgs_sweeps", "NLGS sweeps of the last step, from the solver statistics.",
+             integer=True)
+_solver_stat("nlgs_error", "Final NLGS convergence error of the last step.")
+
+
+@thermo_keyword("step")
+def _t_step(ctx, stats):
+    """Time-step counter."""
+    return ctx.snapshot.step
+
+
+@thermo_keyword("time")
+def _t_time(ctx, stats):
+    """Physical time (s)."""
+    return ctx.snapshot.time
+
+
+@thermo_keyword("phi")
+def _t_phi(ctx, stats):
+    """Packing fraction on current areas."""
+    return ctx.phi
+
+
+@thermo_keyword("phi_initial")
+def _t_phi_initial(ctx, stats):
+    """Packing fraction on undeformed areas."""
+    return stress.packing_fraction(ctx.snapshot, initial_area=True)
+
+
+@thermo_keyword("eps")
+def _t_eps(ctx, stats):
+    """Volumetric strain ln(phi / phi_0)."""
+    return stress.volumetric_strain(ctx.phi, ctx.snapshot.phi_jam)
+
+
+@thermo_keyword("P")
+def _t_p(ctx, stats):
+    """Wall pressure (Pa)."""
+    return stress.wall_pressure(ctx.snapshot)
+
+
+@thermo_keyword("PE")
+def _t_pe(ctx, stats):
+    """Wall pressure over the Young modulus."""
+    return stress.wall_pressure(ctx.snapshot) / ctx.snapshot.E
+
+
+@thermo_keyword("P_stress")
+def _t_p_stress(ctx, stats):
+    """Pressure tr(sigma)/2 of the granular stress tensor (Pa)."""
+    return stress.stress_pressure(ctx.sigma)
+
+
+@thermo_keyword("Z")
+def _t_z(ctx, stats):
+    """Coordination (2 N_pp + N_pw) / N_p over non-rattlers."""
+    return ctx.coordination["Z"]
+
+
+@thermo_keyword("Z_pp")
+def _t_z_pp(ctx, stats):
+    """Particle-particle coordination 2 N_pp / N_p over non-rattlers."""
+    return ctx.coordination["Z_pp"]
+
+
+@thermo_keyword("gamma")
+def _t_gamma(ctx, stats):
+    """Participation number over force-bearing particle pairs."""
+    return distributions.participation_number(
+        distributions.pair_normal_forces(ctx.network))
+
+
+@thermo_keyword("R")
+def _t_r(ctx, stats):
+    """Mean circularity."""
+    return geometry.circularity(ctx.snapshot)
+
+
+@thermo_keyword("theta")
+def _t_theta(ctx, stats):
+    """Mean rearrangement parameter (box centre)."""
+    return geometry.rearrangement(ctx.snapshot)[1]
+
+
+@thermo_keyword("eps_l")
+def _t_eps_l(ctx, stats):
+    """Local strain <ln(l / l_0)> over force-bearing particle pairs."""
+    return geometry.local_strain(ctx.snapshot, ctx.network)[0]
+
+
+# ---------------------------------------------------------------- compute styles
+
+def _range(lo, hi):
+    return None if lo is None and hi is None else (lo, hi)
+
+
+@compute_style("phi")
+def _c_phi(ctx):
+    """Packing fraction (current and initial areas) and volumetric strain."""
+    phi = ctx.phi
+    return (("phi", "phi_initial", "eps"),
+            [(phi, stress.packing_fraction(ctx.snapshot, True),
+              stress.volumetric_strain(phi, ctx.snapshot.phi_jam))])
+
+
+@compute_style("pressure")
+def _c_pressure(ctx):
+    """Wall pressure: mean of F/L over the walls, each wall's F/L, and P/E."""
+    per_wall = stress.wall_pressures(ctx.snapshot)
+    p = float(per_wall.mean())
+    return (("P",) + tuple(f"P_{w}" for w in WALL_NAMES) + ("PE",),
+            [(p, *map(float, per_wall), p / ctx.snapshot.E)])
+
+
+@compute_style("stress")
+def _c_stress(ctx):
+    """Granular stress tensor (compression positive), its principal values and tr/2."""
+    s = ctx.sigma
+    principal = np.linalg.eigvalsh(0.5 * (s + s.T))
+    p = stress.stress_pressure(s)
+    return (("sigma_xx", "sigma_xy", "sigma_yx", "sigma_yy", "sigma_1", "sigma_2",
+             "P_stress", "PE_stress"),
+            [(s[0, 0], s[0, 1], s[1, 0], s[1, 1], principal[1], principal[0], p,
+              p / ctx.snapshot.E)])
+
+
+@compute_style("coordination")
+def _c_coordination(ctx):
+    """Coordination Z, Z_pp and the counts N_p, N_pp, N_pw, rattlers."""
+    c = ctx.coordination
+    keys = ("Z", "Z_pp", "N_p", "N_pp", "N_pw", "n_rattlers")
+    return keys, [tuple(c[k] for k in keys)]
+
+
+@compute_style("connectivity", kind="table")
+def _c_connectivity(ctx, c_max=None):
+    """P_c: fraction of non-rattlers with c contacts (particle and wall pairs)."""
+    c, count, p_c = network.connectivity(ctx.network, c_max)
+    return ("c", "count", "P_c"), list(zip(c.tolist(), count.tolist(), p_c.tolist()))
+
+
+@compute_style("force_pdf", kind="table")
+def _c_force_pdf(ctx, bins=20, scale="linear", lo=None, hi=None, include_walls=False):
+    """PDF of f_n/<f_n> over force-bearing pairs; bins linear or log-spaced."""
+    table = distributions.normal_force_pdf(ctx.network, bins, scale, _range(lo, hi),
+                                           include_walls)
+    return distributions.PDF_HEADER, table.rows()
+
+
+@compute_style("gamma")
+def _c_gamma(ctx, include_walls=False):
+    """Participation number <f>^2/<f^2> and the number N_c of pairs it runs over."""
+    f = distributions.pair_normal_forces(ctx.network, include_walls)
+    return ("gamma", "N_c"), [(distributions.participation_number(f), int(f.size))]
+
+
+def _particle_stress_kind(output="pdf", **_):
+    return "scalar" if output == "summary" else "table"
+
+
+@compute_style("particle_stress", kind=_particle_stress_kind)
+def _c_particle_stress(ctx, output="pdf", bins=20, scale="linear", lo=None, hi=None,
+                       include_rattlers=False):
+    """Particle stresses P_i = tr(M^i/V_i)/2: PDF of P_i/<P_i> (output pdf),
+    mean and SD/<P_i> (output summary) or every particle (output particles).
+    Rattlers are left out unless include_rattlers."""
+    snap = ctx.snapshot
+    sig = stress.particle_stresses(snap, ctx.moments)
+    p_i = 0.5 * (sig[:, 0, 0] + sig[:, 1, 1])
+    select = np.ones(snap.n_particles, dtype=bool) if include_rattlers else ~ctx.network.rattler
+    if output == "particles":
+        ids = np.flatnonzero(select)
+        rows = [(int(k), p_i[k], sig[k, 0, 0], sig[k, 0, 1], sig[k, 1, 0], sig[k, 1, 1])
+                for k in ids]
+        return ("id", "P_i", "sigma_xx", "sigma_xy", "sigma_yx", "sigma_yy"), rows
+    sample = p_i[select]
+    if output == "summary":
+        mean = float(sample.mean()) if sample.size else float("nan")
+        return (("mean_P_i", "SD_rel", "n"),
+                [(mean, stress.relative_deviation(sample), int(sample.size))])
+    if output != "pdf":
+        raise DeckError(f"compute particle_stress: output must be pdf, summary or "
+                        f"particles, got {output!r}")
+    normalised = sample / sample.mean() if sample.size else sample
+    table = distributions.pdf_table(normalised, bins, scale, _range(lo, hi))
+    return distributions.PDF_HEADER, table.rows()
+
+
+@compute_style("circularity")
+def _c_circularity(ctx):
+    """Mean circularity R = <4 pi V_i / a_i^2> and its extremes."""
+    r = geometry.circularities(ctx.snapshot)
+    if r.size == 0:
+        return ("R", "R_min", "R_max"), [(float("nan"),) * 3]
+    return ("R", "R_min", "R_max"), [(float(r.mean()), float(r.min()), float(r.max()))]
+
+
+def _rearrangement_kind(output="particles", **_):
+    return "scalar" if output == "summary" else "table"
+
+
+@compute_style("rearrangement", kind=_rearrangement_kind)
+def _c_rearrangement(ctx, output="particles", centre="box"):
+    """Rearrangement theta_i = |angle(v_i, x_c - x_i)|/pi per particle (output
+    particles; NaN for particles at rest) or its mean (output summary)."""
+    theta, mean = geometry.rearrangement(ctx.snapshot, centre)
+    if output == "summary":
+        return ("theta", "n"), [(mean, int(np.isfinite(theta).sum()))]
+    if output != "particles":
+        raise DeckError(f"compute rearrangement: output must be particles or summary, "
+                        f"got {output!r}")
+    x = ctx.snapshot.centre
+    return (("id", "x", "y", "theta"),
+            [(k, x[k, 0], x[k, 1], theta[k]) for k in range(theta.size)])
+
+
+@compute_style("local_strain")
+def _c_local_strain(ctx):
+    """Local strain eps_l = <ln(l/l_0)> over force-bearing particle pairs, and eps."""
+    eps_l, n = geometry.local_strain(ctx.snapshot, ctx.network)
+    eps = stress.volumetric_strain(ctx.phi, ctx.snapshot.phi_jam)
+    return ("eps_l", "eps", "n_pairs"), [(eps_l, eps, n)]
+
+
+@compute_style("bulk_modulus", kind="table")
+def _c_bulk_modulus(ctx, history=None, window=7, order=2):
+    """Bulk modulus K = phi dP/dphi from the recorded history, a mapping with
+    equal-length sequences 'phi' and 'P' (Pa) up to and including this step
+    (the snapshot itself only supplies E). Columns phi, P, K (Pa), KE = K/E."""
+    if history is None:
+        raise DeckError("compute bulk_modulus needs the recorded (phi, P) history")
+    phi, p = history["phi"], history["P"]
+    phi_u, p_u, k = compaction.bulk_modulus(phi, p, window=window, order=order)
+    e = ctx.snapshot.E
+    return ("phi", "P", "K", "KE"), [(a, b, c, c / e) for a, b, c in zip(phi_u, p_u, k)]
