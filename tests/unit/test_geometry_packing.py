@@ -1,0 +1,137 @@
+"""Random packings: no overlap, inside the box, requested phi, seeded, fast;
+and the packing CSV format."""
+
+import time
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from deckrun.errors import DeckError
+from deckrun.geometry import (Packing, format_packing_csv, parse_packing_csv,
+                              random_packing, read_packing_csv, write_packing_csv)
+
+
+@pytest.mark.parametrize("shape,n_sides,phi", [("polygon", 5, 0.5), ("disk", 0, 0.5),
+                                               ("disk", 0, 0.6)])
+def test_paper_sized_packing_is_valid_and_fast(shape, n_sides, phi):
+    t0 = time.perf_counter()
+    p = random_packing(500, shape, n_sides, mean_diameter=1e-3, spread=(0.8, 1.2),
+                       phi_target=phi, rng=np.random.default_rng(2026))
+    elapsed = time.perf_counter() - t0
+    assert elapsed < 2.0
+    assert p.n == 500
+    assert p.packing_fraction == pytest.approx(phi, rel=1e-12)
+    assert len(p.circumcircle_overlaps()) == 0
+    assert len(p.outside_box()) == 0
+    assert p.diameters.min() >= 0.8e-3 and p.diameters.max() <= 1.2e-3
+    assert np.all((p.angles >= 0) & (p.angles < 2 * np.pi))
+    assert np.all(p.n_sides == n_sides)
+    x0, x1, y0, y1 = p.box
+    assert x1 - x0 == pytest.approx(y1 - y0)
+
+
+def test_same_seed_same_packing_other_seed_other_packing():
+    a = random_packing(200, "polygon", 5, 1.0, phi_target=0.55, rng=7)
+    b = random_packing(200, "polygon", 5, 1.0, phi_target=0.55, rng=np.random.default_rng(7))
+    c = random_packing(200, "polygon", 5, 1.0, phi_target=0.55, rng=8)
+    for name in ("centres", "diameters", "angles"):
+        assert np.array_equal(getattr(a, name), getattr(b, name))
+    assert not np.array_equal(a.centres, c.centres)
+    assert a.box == b.box
+
+
+def test_too_dense_target_is_refused_with_a_limit():
+    with pytest.raises(ValueError, match="phi_target <= 0.5"):
+        random_packing(100, "polygon", 5, 1.0, phi_target=0.7, rng=1)
+
+
+def test_rectangular_box_and_origin():
+    p = random_packing(100, "disk", 0, 1.0, phi_target=0.4, rng=3, aspect=2.0,
+                       origin=(-5.0, 1.0))
+    x0, x1, y0, y1 = p.box
+    assert (x0, y0) == (-5.0, 1.0)
+    assert (y1 - y0) == pytest.approx(2.0 * (x1 - x0))
+    assert len(p.outside_box()) == 0
+
+
+@settings(max_examples=12, deadline=None, database=None)
+@given(n=st.integers(1, 120), phi=st.floats(0.05, 0.55), seed=st.integers(0, 2**32 - 1),
+       sides=st.sampled_from([0, 3, 4, 5, 6]))
+def test_packings_never_overlap(n, phi, seed, sides):
+    shape = "disk" if sides == 0 else "polygon"
+    try:
+        p = random_packing(n, shape, sides, 1.0, phi_target=phi, rng=seed)
+    except ValueError as exc:        # tiny n at high phi: box smaller than a particle
+        assert "phi_target" in str(exc)
+        return
+    assert len(p.circumcircle_overlaps()) == 0
+    assert len(p.outside_box()) == 0
+
+
+def test_csv_round_trip_is_exact(tmp_path):
+    p = random_packing(30, "polygon", 5, 1e-3, phi_target=0.5, rng=11)
+    path = tmp_path / "sample.csv"
+    write_packing_csv(path, p, comment="made by a test")
+    q = read_packing_csv(path)
+    assert np.array_equal(p.centres, q.centres)
+    assert np.array_equal(p.diameters, q.diameters)
+    assert np.array_equal(p.angles, q.angles)
+    assert np.array_equal(p.n_sides, q.n_sides)
+    assert p.box == q.box
+    assert [f.name for f in tmp_path.iterdir()] == ["sample.csv"]     # no temp left
+
+
+def test_csv_foreign_sample_with_radius_aliases_and_no_box():
+    text = """# exported from some other code
+id, X, Y, radius, shape, vx
+1, 0.0, 0.0, 0.5, disk, 9
+2, 2.0, 0.0, 0.25, pentagon, 9
+3, 0.0, 3.0, 0.5, circle, 9
+"""
+    p = parse_packing_csv(text)
+    assert list(p.n_sides) == [0, 5, 0]
+    assert np.allclose(p.diameters, [1.0, 0.5, 1.0])
+    assert np.all(p.angles == 0)
+    assert p.box == (-0.5, 2.25, -0.5, 3.5)
+    assert list(p.shapes) == ["disk", "polygon", "disk"]
+
+
+def test_csv_n_sides_alone_decides_shape():
+    p = parse_packing_csv("box,0,10,0,10\nx,y,diameter,n_sides\n1,1,1,6\n4,4,1,0\n")
+    assert list(p.n_sides) == [6, 0]
+    assert p.box == (0.0, 10.0, 0.0, 10.0)
+
+
+@pytest.mark.parametrize("text,line,words", [
+    ("x,y\n1,2\n", 1, "diameter"),
+    ("x,y,diameter\n1,2,abc\n", 2, "not a number"),
+    ("x,y,diameter,shape\n1,2,1,blob\n", 2, "unknown shape"),
+    ("x,y,diameter,shape\n1,2,1,polygon\n", 2, "n_sides"),
+    ("x,y,diameter\n1,2,-1\n", 2, "positive"),
+    ("box,0,1,0\nx,y,diameter\n", 1, "box"),
+    ("x,y,diameter\n1,2\n", 2, "fields"),
+])
+def test_csv_errors_name_the_line(text, line, words):
+    with pytest.raises(DeckError, match=words) as info:
+        parse_packing_csv(text, file="sample.csv")
+    assert info.value.line == line
+    assert info.value.file == "sample.csv"
+
+
+def test_csv_without_particles_or_file_is_a_deck_error(tmp_path):
+    with pytest.raises(DeckError, match="no particles"):
+        parse_packing_csv("# nothing\n")
+    with pytest.raises(DeckError, match="cannot read"):
+        read_packing_csv(tmp_path / "missing.csv")
+
+
+def test_packing_validates_and_is_read_only():
+    p = Packing(np.zeros((2, 2)), [1.0, 1.0], [0.0, 0.0], 5, (0, 1, 0, 1))
+    assert list(p.n_sides) == [5, 5]
+    with pytest.raises(ValueError):
+        p.centres[0, 0] = 1.0
+    with pytest.raises(ValueError, match="diameters"):
+        Packing(np.zeros((2, 2)), [1.0], [0.0, 0.0], 0, (0, 1, 0, 1))
+    assert "0.0" in format_packing_csv(p)
