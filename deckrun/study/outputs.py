@@ -1,0 +1,237 @@
+"""Everything a run writes while it steps: the thermo table (screen and
+``thermo.csv``), the progress bar, VTK dumps (``.pvd`` series) and compute
+CSVs. Reads the engine through :mod:`deckrun.study.observe`; never changes it.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from deckrun.analysis.registry import AnalysisContext, compute_kind, compute_table, thermo_values
+from deckrun.io.csv_output import ComputeCSV, ThermoCSV
+from deckrun.io.pvd import PvdSeries
+from deckrun.io.vtk_output import write_contacts_vtp, write_particles_vtu, write_walls_vtp
+from deckrun.study import observe
+
+_SIMPLE_CONDITION = re.compile(
+    r"^\s*([A-Za-z_]\w*)\s*(>=|>|<=|<)\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*$")
+
+
+class Progress:
+    """Fraction done and ETA of a run: from the until-condition's quantity
+    when the condition is ``NAME op NUMBER`` (linear in that quantity from
+    its value at the start), else from steps over the step cap."""
+
+    def __init__(self, condition_text, max_steps, stream=None):
+        self.max_steps = max_steps
+        self.stream = stream if stream is not None else sys.stderr
+        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        m = _SIMPLE_CONDITION.match(condition_text or "")
+        self.name = m.group(1) if m else None
+        self.target = float(m.group(3)) if m else None
+        self.start_value = None
+        self.t0 = time.perf_counter()
+        self.fraction = 0.0
+
+    def update(self, steps_done, values):
+        f = steps_done / self.max_steps if self.max_steps else 0.0
+        if self.name is not None and self.name in values:
+            v = values[self.name]
+            if self.start_value is None and math.isfinite(v):
+                self.start_value = v
+            if self.start_value is not None and math.isfinite(v) and self.target != self.start_value:
+                f = max(f, (v - self.start_value) / (self.target - self.start_value))
+        self.fraction = min(max(f, 0.0), 1.0)
+        return self.fraction
+
+    def eta(self):
+        elapsed = time.perf_counter() - self.t0
+        if self.fraction <= 0:
+            return float("nan")
+        return elapsed * (1 - self.fraction) / self.fraction
+
+    def text(self):
+        width = 30
+        filled = int(round(self.fraction * width))
+        eta = self.eta()
+        eta_s = "--" if not math.isfinite(eta) else _clock(eta)
+        return f"[{'#' * filled}{'.' * (width - filled)}] {100 * self.fraction:5.1f}%  ETA {eta_s}"
+
+    def draw(self):
+        if self.tty:
+            self.stream.write("\r" + self.text())
+            self.stream.flush()
+
+    def clear(self):
+        if self.tty:
+            self.stream.write("\r" + " " * 60 + "\r")
+            self.stream.flush()
+
+
+def _clock(seconds):
+    seconds = int(seconds)
+    h, rem = divmod(seconds, 3600)
+    m, s = divmod(rem, 60)
+    return f"{h:d}:{m:02d}:{s:02d}" if h else f"{m:d}:{s:02d}"
+
+
+def _format(v):
+    if isinstance(v, (int, np.integer)):
+        return f"{int(v):>12d}"
+    if v is None or not math.isfinite(float(v)):
+        return f"{'nan':>12}"
+    return f"{float(v):>12.6g}"
+
+
+class RunOutput:
+    """Writes thermo, dumps and computes of one Simulation.
+
+    sim: the Simulation (settings: thermo_settings, dumps, computes,
+    output_dir); engine; ref: the observe.Reference; stream: where the
+    thermo table is printed (default stdout).
+    """
+
+    def __init__(self, sim, engine, ref, stream=None):
+        self.sim = sim
+        self.engine = engine
+        self.ref = ref
+        self.stream = stream if stream is not None else sys.stdout
+        self.columns = tuple(sim.thermo_settings.columns)
+        self.thermo_csv = None
+        self.series = {}
+        self.compute_files = {}
+        self.history = {"phi": [], "P": []}
+        self.header_printed = False
+        self.last_stats = None
+
+    # ---------------------------------------------------------- values
+    def solver_stats(self):
+        s = self.last_stats
+        if s is None:
+            return {"dt": float("nan"), "nlgs_sweeps": 0, "nlgs_error": 0.0}
+        return {"dt": s.h, "nlgs_sweeps": s.sweeps, "nlgs_error": s.error}
+
+    def context(self):
+        return AnalysisContext(observe.snapshot(self.engine, self.ref))
+
+    def values(self, names, ctx=None):
+        """Thermo values by name (dict) for the current state."""
+        ctx = ctx or self.context()
+        return thermo_values(ctx, list(names), self.solver_stats())
+
+    # ---------------------------------------------------------- thermo
+    def thermo(self, ctx=None, progress=None):
+        """Print a thermo row and append it to thermo.csv."""
+        ctx = ctx or self.context()
+        vals = self.values(self.columns, ctx)
+        if self.thermo_csv is None:
+            path = Path(self.sim.output_dir) / "thermo.csv"
+            path.parent.mkdir(parents=True, exist_ok=True)
+            self.thermo_csv = ThermoCSV(path, self.columns, resume=False)
+        self.thermo_csv.write(vals)
+        if progress is not None:
+            progress.clear()
+        if not self.header_printed:
+            self.stream.write(" ".join(f"{c:>12}" for c in self.columns) + "\n")
+            self.header_printed = True
+        self.stream.write(" ".join(_format(vals[c]) for c in self.columns) + "\n")
+        self.stream.flush()
+        if progress is not None:
+            progress.draw()
+        return vals
+
+    def record_history(self, ctx):
+        vals = thermo_values(ctx, ["phi", "P"], self.solver_stats())
+        if math.isfinite(vals["P"]):
+            self.history["phi"].append(vals["phi"])
+            self.history["P"].append(vals["P"])
+
+    # ---------------------------------------------------------- dumps
+    def _series(self, stem):
+        if stem not in self.series:
+            self.series[stem] = PvdSeries(stem.with_suffix(".pvd"), resume=False)
+        return self.series[stem]
+
+    def dump(self, spec, ctx=None):
+        """Write one file of dump ``spec`` (DumpSpec) and add it to its .pvd."""
+        stem = Path(self.sim.output_dir) / spec.path
+        stem.parent.mkdir(parents=True, exist_ok=True)
+        step, t = self.engine.step_count, self.engine.time
+        if spec.kind == "particles":
+            ctx = ctx or self.context()
+            from deckrun.analysis.geometry import rearrangement
+            theta_i, _ = rearrangement(ctx.snapshot)
+            pm = observe.particle_mesh(self.engine, {"rearrangement": theta_i})
+            path = stem.parent / f"{stem.name}_{step:06d}.vtu"
+            write_particles_vtu(path, pm.points, pm.cells, "T3", pm.point_data, pm.cell_data, time=t)
+        elif spec.kind == "contacts":
+            cl = observe.contact_lines(self.engine)
+            path = stem.parent / f"{stem.name}_{step:06d}.vtp"
+            write_contacts_vtp(path, cl.centres_a, cl.centres_b, cell_data=cl.cell_data, time=t)
+        else:
+            seg, data = observe.wall_segments(self.engine, self.ref)
+            path = stem.parent / f"{stem.name}_{step:06d}.vtp"
+            write_walls_vtp(path, seg, cell_data=data, time=t)
+        self._series(stem).add(t, path)
+        return path
+
+    # ---------------------------------------------------------- computes
+    def compute(self, spec, ctx=None):
+        """Evaluate compute ``spec`` (ComputeSpec) and write its CSV."""
+        ctx = ctx or self.context()
+        opts = {}
+        if spec.bins and spec.style in ("force_pdf", "particle_stress"):
+            opts["bins"] = spec.bins
+        if spec.style == "bulk_modulus":
+            opts["history"] = {k: list(v) for k, v in self.history.items()}
+            if len(self.history["phi"]) < 3:
+                return None
+        header, rows = compute_table(spec.style, ctx, **opts)
+        if spec.path is None:
+            return header, rows
+        kind = compute_kind(spec.style, **{k: v for k, v in opts.items() if k != "history"})
+        key = spec.id
+        if key not in self.compute_files:
+            path = Path(self.sim.output_dir) / spec.path
+            self.compute_files[key] = ComputeCSV(path.parent, path.name, kind, resume=False)
+            path.parent.mkdir(parents=True, exist_ok=True)
+        self.compute_files[key].write(self.engine.step_count, self.engine.time, header, rows)
+        return header, rows
+
+    # ---------------------------------------------------------- per step
+    def after_step(self, stats, steps_done, progress=None, force=False):
+        """Do whatever is due after a step (``force``: everything, e.g. the
+        last step of a run). Returns the thermo values printed, if any."""
+        self.last_stats = stats
+        step = self.engine.step_count
+        every = self.sim.thermo_settings.every
+        due_thermo = force or (every > 0 and step % every == 0)
+        due_dumps = [d for d in self.sim.dumps if force or step % d.every == 0]
+        due_computes = [c for c in self.sim.computes.values() if force or step % c.every == 0]
+        vals = None
+        if due_thermo or due_dumps or due_computes:
+            ctx = self.context()
+            self.record_history(ctx)
+            for spec in due_computes:
+                self.compute(spec, ctx)
+            for spec in due_dumps:
+                self.dump(spec, ctx)
+            if due_thermo:
+                vals = self.thermo(ctx, progress)
+        elif progress is not None:
+            progress.draw()
+        return vals
+
+    def close(self):
+        if self.thermo_csv is not None:
+            self.thermo_csv.close()
+            self.thermo_csv = None
+        for f in self.compute_files.values():
+            f.close()
+        self.compute_files.clear()

@@ -1,0 +1,133 @@
+"""The paper's loading protocol on an :class:`~deckrun.solver.engine.Engine`.
+
+1. ``make_box``: four walls around a packing, in the analysis order
+   left, right, bottom, top (wall w is contact body ``-1 - w``).
+2. ``jam``: rigid particles, each wall pushed by a force ``S * L`` (S the
+   preparation stress in Pa, L the current wall length) until the packing
+   is static: kinetic energy and wall speed below thresholds for a number
+   of consecutive steps.
+3. ``compression_velocity``: the paper's wall speed
+   ``v = I0 L0 / (<d> sqrt(rho / S))``; ``set_compression`` makes the four
+   walls kinematic, moving inward at v.
+
+Units SI, per unit thickness (2D): forces N/m, masses kg/m.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from deckrun.errors import NumericalFailure
+
+#: box wall order, shared with :mod:`deckrun.analysis.snapshot`
+BOX_WALLS = ("left", "right", "bottom", "top")
+_INWARD = {"left": (1.0, 0.0), "right": (-1.0, 0.0), "bottom": (0.0, 1.0), "top": (0.0, -1.0)}
+
+
+def make_box(engine, box, overhang=None):
+    """Add the four kinematic (fixed) walls of ``box = (xmin, xmax, ymin, ymax)``
+    (m) to ``engine`` in the order left, right, bottom, top; returns their
+    wall indices. Each wall overhangs the box by ``overhang`` (default half
+    the box side) so that the corners stay closed while the walls move."""
+    xmin, xmax, ymin, ymax = map(float, box)
+    o = 0.5 * max(xmax - xmin, ymax - ymin) if overhang is None else float(overhang)
+    segments = {
+        "left": ((xmin, ymax + o), (xmin, ymin - o)),
+        "right": ((xmax, ymin - o), (xmax, ymax + o)),
+        "bottom": ((xmin - o, ymin), (xmax + o, ymin)),
+        "top": ((xmax + o, ymax), (xmin - o, ymax)),
+    }
+    return [engine.add_wall(*segments[name], normal=_INWARD[name]) for name in BOX_WALLS]
+
+
+def box_of(engine, walls):
+    """Current box (xmin, xmax, ymin, ymax) in m from the four box walls."""
+    st = engine.store.walls
+    left, right, bottom, top = (st[w] for w in walls)
+    return np.array([left.a[0], right.a[0], bottom.a[1], top.a[1]])
+
+
+def wall_lengths(box):
+    """Lengths (4,) m of the walls' faces on the assembly, order left, right, bottom, top."""
+    xmin, xmax, ymin, ymax = box
+    return np.array([ymax - ymin, ymax - ymin, xmax - xmin, xmax - xmin])
+
+
+def compression_velocity(inertial, L0, mean_diameter, density, stress):
+    """The paper's wall speed v = I0 L0 / (<d> sqrt(rho / S)) in m/s
+    (I0 -, L0 m, <d> m, rho kg/m^3, S Pa)."""
+    return inertial * L0 / (mean_diameter * math.sqrt(density / stress))
+
+
+def set_compression(engine, walls, speed):
+    """Make the four box walls kinematic, each moving inward at ``speed`` m/s."""
+    for w, name in zip(walls, BOX_WALLS):
+        engine.set_wall_velocity(w, speed * np.asarray(_INWARD[name]))
+
+
+def set_confining_force(engine, walls, stress, wall_mass):
+    """Drive each box wall by the force ``stress * L`` (N/m) along its inward
+    normal, L its current length; ``wall_mass`` kg/m."""
+    lengths = wall_lengths(box_of(engine, walls))
+    for w, length in zip(walls, lengths):
+        engine.set_wall_force(w, stress * length, mass=wall_mass)
+
+
+@dataclass
+class JamResult:
+    """Outcome of :func:`jam`: steps taken, final time (s), box (4,) m, side
+    L0 = sqrt of the box area (m), packing fraction phi_0, and the final
+    kinetic energy per particle over S <d>^2 (-)."""
+
+    steps: int
+    time: float
+    box: np.ndarray
+    L0: float
+    phi0: float
+    kinetic: float
+
+
+def jam(engine, walls, stress, h, mean_diameter, density, max_steps=200000,
+        ke_tol=1e-6, inertial_tol=1e-5, settle_steps=20, on_step=None):
+    """Rigid isotropic compaction under ``stress`` (Pa) until jammed.
+
+    Jammed means, for ``settle_steps`` consecutive steps, both
+    ``KE / (N S <d>^2) < ke_tol`` (mean kinetic energy per particle against
+    the work scale of the confining stress) and the inertial number of the
+    walls ``I_w = (|v_wall| / L) <d> sqrt(rho / S) < inertial_tol``.
+    The walls are force-driven with a mass of one row of particles
+    (rho L <d>), which moves them across a loose box in a few
+    ``<d> sqrt(rho/S)``. ``on_step(stats)`` is called after each step.
+    Raises NumericalFailure after ``max_steps`` steps without jamming.
+    """
+    n = engine.nbody
+    scale = stress * mean_diameter ** 2 * max(n, 1)
+    t_inertial = mean_diameter * math.sqrt(density / stress)
+    calm = 0
+    for k in range(1, max_steps + 1):
+        box = box_of(engine, walls)
+        side = math.sqrt((box[1] - box[0]) * (box[3] - box[2]))
+        set_confining_force(engine, walls, stress, wall_mass=density * side * mean_diameter)
+        stats = engine.step(h)
+        if on_step is not None:
+            on_step(stats)
+        kinetic = engine.kinetic_energy() / scale
+        wall_speed = max(abs(engine.store.walls[w].normal_speed) for w in walls)
+        inertial = wall_speed / side * t_inertial
+        calm = calm + 1 if (kinetic < ke_tol and inertial < inertial_tol) else 0
+        if calm >= settle_steps:
+            break
+    else:
+        raise NumericalFailure(
+            f"prepare jam: not jammed after {max_steps} steps (kinetic energy "
+            f"{kinetic:.3g} x N S <d>^2, wall inertial number {inertial:.3g}); raise "
+            f"max_steps or loosen ke_tol")
+    # stop the walls where they are: the soft stage drives them kinematically
+    set_compression(engine, walls, 0.0)
+    box = box_of(engine, walls)
+    area = (box[1] - box[0]) * (box[3] - box[2])
+    phi0 = float(engine.particle_summary().area.sum() / area)
+    return JamResult(k, engine.time, box, math.sqrt(area), phi0, kinetic)

@@ -1,0 +1,292 @@
+"""The engine side of a Simulation: particles, walls, the protocol and the
+run loop, built from the Simulation's (already validated) settings.
+
+A :class:`Scene` owns one :class:`~deckrun.solver.engine.Engine`, the list
+of particles it was given, the analysis reference state and the outputs.
+``Simulation`` methods delegate here, so that the Python API and the deck
+do exactly the same thing.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from deckrun.errors import DeckError, NumericalFailure
+from deckrun.study import observe, protocol
+from deckrun.study.outputs import Progress, RunOutput
+
+_NORMS = {"quad": "Quad", "maxm": "Maxm", "qm16": "QM/16"}
+
+
+@dataclass
+class Particle:
+    """One particle as the user described it: shape "disk"|"polygon",
+    n_sides (0 for disks), circumdiameter (m), angle (rad), material name,
+    rigid (stays rigid for the whole run)."""
+
+    shape: str
+    n_sides: int
+    diameter: float
+    angle: float
+    material: str
+    rigid: bool
+
+
+class Scene:
+    """Engine, particles and outputs of one run (see module docstring)."""
+
+    def __init__(self, sim):
+        from deckrun.solver.engine import Engine
+
+        self.sim = sim
+        self.engine = Engine(seed=int(sim.seed))
+        self.particles: list[Particle] = []
+        self.box = None               # (xmin, xmax, ymin, ymax) of created packings, m
+        self.box_walls = None         # engine wall indices left, right, bottom, top
+        self.jam = None               # protocol.JamResult once prepared
+        self.stress = None            # preparation stress S, Pa
+        self.ref = None
+        self.output = None
+        self.configured = False
+
+    # ------------------------------------------------------------ settings
+    def material(self, name):
+        from deckrun.fem.material import Material
+
+        spec = self.sim.materials.get(name)
+        if spec is None:
+            raise DeckError(f"material '{name}' is not defined (define it with 'material')")
+        return Material(spec.model, spec.E, spec.nu, spec.density)
+
+    def mean_diameter(self):
+        return float(np.mean([p.diameter for p in self.particles])) if self.particles else 1.0
+
+    def configure(self):
+        """Push the Simulation's solver, friction and gravity settings into the engine."""
+        s = self.sim.solver_settings
+        alert = s.alert * self.mean_diameter()
+        try:
+            self.engine.configure(theta=s.theta, tol=s.tol, norm=_NORMS.get(s.norm, s.norm),
+                                  max_sweeps=s.max_sweeps, check_every=s.check_every,
+                                  relax=s.relax, newton_tol=s.newton_tol,
+                                  newton_max=s.newton_max, detect_every=s.detect_every,
+                                  alert=alert, adaptive=s.adaptive, seed=int(self.sim.seed))
+        except ValueError as err:
+            raise DeckError(f"solver: {err}") from None
+        f = self.sim.friction
+        self.engine.set_friction(f.particle_particle, f.particle_wall)
+        self.engine.set_gravity(self.sim.gravity)
+        self.configured = True
+
+    # ------------------------------------------------------------ particles
+    def _add_rigid(self, p: Particle, centre, velocity=(0.0, 0.0)):
+        rho = self.sim.materials[p.material].density
+        if p.shape == "disk":
+            gid = self.engine.add_rigid_disk(centre, 0.5 * p.diameter, rho, velocity=velocity)
+        else:
+            gid = self.engine.add_rigid_polygon(centre, rho, n_sides=p.n_sides,
+                                                diameter=p.diameter, angle=p.angle,
+                                                velocity=velocity)
+        self.particles.append(p)
+        return gid
+
+    def add_packing(self, packing, material):
+        """Add every particle of a geometry.Packing as a rigid body (they
+        become soft when the run needs them soft)."""
+        self.material(material)        # fails early on an unknown material
+        rigid = self.sim.materials[material].model == "rigid"
+        for c, d, a, ns in zip(packing.centres, packing.diameters, packing.angles, packing.n_sides):
+            shape = "disk" if ns == 0 else "polygon"
+            self._add_rigid(Particle(shape, int(ns), float(d), float(a), material, rigid), c)
+        b = np.asarray(packing.box, float)
+        self.box = b if self.box is None else np.array(
+            [min(self.box[0], b[0]), max(self.box[1], b[1]), min(self.box[2], b[2]), max(self.box[3], b[3])])
+
+    def add_particle(self, shape, n_sides, x, y, diameter, angle, material, rigid, velocity):
+        """One particle at (x, y); soft ones are meshed right away."""
+        self.material(material)
+        model_rigid = self.sim.materials[material].model == "rigid"
+        rigid = model_rigid if rigid is None else bool(rigid)
+        if not rigid and model_rigid:
+            raise DeckError(f"particle add: material '{material}' is rigid; give a "
+                            f"linear or neohookean material for a soft particle")
+        p = Particle(shape, int(n_sides or 0), float(diameter), float(angle), material, rigid)
+        gid = self._add_rigid(p, (x, y), velocity)
+        if not rigid:
+            self._soften([gid])
+        return gid
+
+    def mesh_for(self, p: Particle):
+        from deckrun.mesh import reference_mesh
+
+        m = self.sim.mesh_settings
+        element = "T6" if m.element == "T6" else "T3"
+        return reference_mesh("disk" if p.shape == "disk" else "polygon", p.n_sides or 5,
+                              n_elements=m.triangles, element_type=element, min_angle=m.min_angle)
+
+    def _soften(self, ids):
+        """Turn the rigid particles ``ids`` into soft bodies (mesh + material)."""
+        groups = {}
+        for gid in ids:
+            p = self.particles[gid]
+            groups.setdefault((p.shape, p.n_sides, p.material), []).append(gid)
+        for (shape, n_sides, material), members in groups.items():
+            mesh = self.mesh_for(self.particles[members[0]])
+            self.engine.make_soft(members, mesh, self.material(material),
+                                  self.sim.mesh_settings.element)
+
+    def soften_all(self):
+        """Make every particle that is not declared rigid soft (once)."""
+        from deckrun.bodies import RIGID
+
+        kind = self.engine.store.kind
+        ids = [g for g, p in enumerate(self.particles) if not p.rigid and kind[g] == RIGID]
+        if ids:
+            self._soften(ids)
+
+    # ------------------------------------------------------------ walls
+    def add_box_walls(self):
+        if self.box is None:
+            raise DeckError("walls box: no particles yet; create particles first (they define the box)")
+        if self.box_walls is not None:
+            raise DeckError("walls box: the box walls exist already")
+        self.box_walls = protocol.make_box(self.engine, self.box)
+
+    def add_wall(self, x1, y1, x2, y2, velocity, force):
+        a, b = np.array([x1, y1], float), np.array([x2, y2], float)
+        e = b - a
+        length = float(np.hypot(*e))
+        if length == 0:
+            raise DeckError("wall add: the two end points coincide")
+        # the normal points to the left of a -> b (bodies are on that side)
+        normal = np.array([-e[1], e[0]]) / length
+        if force is not None:
+            rho = max((m.density for m in self.sim.materials.values()), default=1000.0)
+            mass = rho * length * self.mean_diameter()
+            return self.engine.add_force_wall(a, b, normal, force, mass)
+        return self.engine.add_wall(a, b, normal, velocity or (0.0, 0.0))
+
+    # ------------------------------------------------------------ reference
+    def soft_E(self):
+        for p in self.particles:
+            spec = self.sim.materials[p.material]
+            if spec.model != "rigid":
+                return float(spec.E)
+        return float("nan")
+
+    def make_reference(self, phi_jam=float("nan")):
+        summary = self.engine.particle_summary()
+        self.ref = observe.Reference(
+            diameter=np.array([p.diameter for p in self.particles]),
+            n_sides=np.array([p.n_sides for p in self.particles], np.int64),
+            area_initial=summary.area.copy(), centre_jam=summary.centroid.copy(),
+            phi_jam=phi_jam, E=self.soft_E(), box_walls=self.box_walls)
+        self.output = RunOutput(self.sim, self.engine, self.ref)
+
+    # ------------------------------------------------------------ protocol
+    def default_timestep(self, soft):
+        """Default step (s): rigid stage a fiftieth of the confinement time
+        <d> sqrt(rho/S); soft stage the shear-wave transit time of the
+        smallest particle's element, d_min / (sqrt(n_e) c_s)."""
+        d = np.array([p.diameter for p in self.particles]) if self.particles else np.ones(1)
+        rho = max((self.sim.materials[p.material].density for p in self.particles), default=1000.0)
+        if soft:
+            E = self.soft_E()
+            nu = next((self.sim.materials[p.material].nu for p in self.particles
+                       if self.sim.materials[p.material].model != "rigid"), 0.3)
+            c_s = math.sqrt(E / (2 * (1 + nu)) / rho)
+            return float(d.min() / (math.sqrt(self.sim.mesh_settings.triangles) * c_s) * 4)
+        stress = self.stress or 1.0
+        return float(0.02 * d.mean() * math.sqrt(rho / stress))
+
+    def prepare_jam(self, stress, max_steps, ke_tol):
+        if self.box_walls is None:
+            raise DeckError("prepare jam: needs the box walls ('walls box') first")
+        if not self.configured:
+            self.configure()
+        self.stress = float(stress)
+        rho = float(np.mean([self.sim.materials[p.material].density for p in self.particles]))
+        h = self.sim.timestep or self.default_timestep(soft=False)
+        self.jam = protocol.jam(self.engine, self.box_walls, self.stress, h,
+                                self.mean_diameter(), rho, max_steps=max_steps, ke_tol=ke_tol)
+        # the soft stage starts at rest, from the jammed configuration
+        self.engine.store.rigid.velocity[:] = 0.0
+        self.soften_all()
+        self.make_reference(phi_jam=self.jam.phi0)
+        return self.jam
+
+    def compress_isotropic(self, inertial, velocity):
+        if self.box_walls is None:
+            raise DeckError("compress isotropic: needs the box walls ('walls box') first")
+        if velocity is None:
+            if self.jam is None:
+                raise DeckError("compress isotropic inertial: needs 'prepare jam' first "
+                                "(the formula uses L0 and the preparation stress)")
+            rho = float(np.mean([self.sim.materials[p.material].density for p in self.particles]))
+            velocity = protocol.compression_velocity(inertial, self.jam.L0, self.mean_diameter(),
+                                                     rho, self.stress)
+        self.compression_speed = float(velocity)
+        protocol.set_compression(self.engine, self.box_walls, float(velocity))
+
+    # ------------------------------------------------------------ running
+    def _prepare_run(self):
+        if not self.configured:
+            self.configure()
+        self.soften_all()
+        if self.ref is None or len(self.ref.diameter) != len(self.particles):
+            self.make_reference()
+        from deckrun.bodies import SOFT
+
+        soft = bool(np.any(self.engine.store.kind == SOFT))
+        return self.sim.timestep or self.default_timestep(soft=soft)
+
+    def run(self, steps=None, condition=None, max_steps=None):
+        """Advance ``steps`` steps, or until ``condition`` holds (at most
+        ``max_steps``). On a numerical failure the last good state is dumped
+        (every dump series, plus ``last_good`` particles) before the error
+        goes up."""
+        h = self._prepare_run()
+        out = self.output
+        total = steps if steps is not None else max_steps
+        progress = Progress(condition.text if condition is not None else "", total)
+        names = sorted(condition.names) if condition is not None else []
+        done = 0
+        if self.engine.step_count == 0:
+            out.after_step(None, 0, force=True)
+        try:
+            while done < total:
+                stats = self.engine.step(h)
+                done += 1
+                vals = out.after_step(stats, done, progress)
+                if condition is not None:
+                    cvals = vals if vals is not None and all(n in vals for n in names) \
+                        else out.values(names)
+                    progress.update(done, cvals)
+                    if condition.holds(cvals):
+                        break
+                else:
+                    progress.update(done, {})
+            else:
+                if condition is not None:
+                    progress.clear()
+                    raise NumericalFailure(
+                        f"run until {condition.text}: not reached after {max_steps} steps "
+                        f"(raise max_steps, or check the loading)")
+        except NumericalFailure as err:
+            progress.clear()
+            path = self.write_last_good()
+            raise NumericalFailure(f"{err} [last good state written to {path}]") from None
+        progress.clear()
+        out.after_step(self.engine.last_stats, done, force=True)
+
+    def write_last_good(self):
+        """Dump the current (last good) state as ``last_good_*.vtu``."""
+        from deckrun.simulation import DumpSpec
+
+        try:
+            return self.output.dump(DumpSpec("particles", 1, self.sim.output_dir / "last_good"))
+        except Exception as exc:     # the error being reported matters more
+            return f"(could not write: {exc})"
