@@ -1,0 +1,141 @@
+"""The ``deckrun`` command.
+
+    deckrun DECK [-var NAME VALUE ...] [--check] [--echo] [--log FILE] [-o OUTDIR]
+    deckrun --list | deckrun help COMMAND | deckrun --version
+
+Exit status: 0 ok; 2 a mistake in the deck or on the command line;
+3 a run-time failure (numerical, or a command not implemented yet).
+A user mistake never shows a Python traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from deckrun import __version__
+from deckrun.errors import EXIT_DECK_ERROR, EXIT_OK, EXIT_RUNTIME_ERROR, DeckError, DeckrunError
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="deckrun",
+        description="Run a deckrun input deck (soft-particle assemblies: FEM + contact dynamics).",
+        epilog="Also: 'deckrun help COMMAND' shows one command's page.  Exit status: 0 ok, "
+               "2 deck or command-line error, 3 run-time failure or not implemented yet.")
+    p.add_argument("deck", nargs="?", help="the deck file to run")
+    p.add_argument("-var", "--var", nargs="+", action="append", default=[], metavar="NAME VALUE",
+                   help="set index variable NAME to VALUE (several values: a list); wins over the deck")
+    p.add_argument("--check", action="store_true", help="validate the whole deck without running it")
+    p.add_argument("--echo", action="store_true", help="print each command before executing it")
+    p.add_argument("--log", default="log.deckrun", metavar="FILE",
+                   help="log file, relative to OUTDIR (default log.deckrun; 'none' for no log)")
+    p.add_argument("-o", "--output", default=".", metavar="OUTDIR",
+                   help="folder for relative output paths, thermo.csv and the log (default: .)")
+    p.add_argument("--list", action="store_true", help="list every command with its one-line doc")
+    p.add_argument("--version", action="version", version=f"deckrun {__version__}")
+    return p
+
+
+def _list_commands(out) -> int:
+    from deckrun.commands.registry import load_all
+    registry = load_all()
+    width = max(len(n) for n in registry)
+    for name in sorted(registry):
+        print(f"{name:<{width}}  {registry[name].summary()}", file=out)
+    return EXIT_OK
+
+
+def _help(names: list[str], out) -> int:
+    from deckrun.commands.docgen import command_page
+    from deckrun.commands.registry import command_names, lookup
+    from deckrun.deck.expression import closest
+    if not names:
+        return _list_commands(out)
+    status = EXIT_OK
+    for name in names:
+        cls = lookup(name)
+        if cls is None:
+            hint = closest(name, command_names())
+            extra = f"; did you mean '{hint}'?" if hint else ""
+            print(f"deckrun: error: unknown command '{name}'{extra}", file=sys.stderr)
+            status = EXIT_DECK_ERROR
+            continue
+        print(command_page(cls), file=out)
+    return status
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the console script; returns the exit status."""
+    try:
+        return _main(argv)
+    except BrokenPipeError:
+        # output piped into e.g. `head`, which closed early: not an error
+        try:
+            sys.stdout = open(os.devnull, "w")
+        except OSError:
+            pass
+        return EXIT_OK
+
+
+def _main(argv: list[str] | None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    out = sys.stdout
+    if argv and argv[0] == "help" and not os.path.isfile("help"):
+        return _help(argv[1:], out)
+    args = _parser().parse_args(argv)
+    if args.list:
+        return _list_commands(out)
+    if args.deck is None:
+        _parser().print_usage(sys.stderr)
+        print("deckrun: error: a deck file is required (or --list, help COMMAND, --version)", file=sys.stderr)
+        return EXIT_DECK_ERROR
+    variables: dict[str, list[str]] = {}
+    for item in args.var:
+        if len(item) < 2:
+            print(f"deckrun: error: -var {item[0]} needs a value: -var NAME VALUE", file=sys.stderr)
+            return EXIT_DECK_ERROR
+        variables[item[0]] = item[1:]
+
+    from deckrun.deck.diagnostics import format_error
+    from deckrun.interpreter import Interpreter
+    interp = None
+    if not os.path.isfile(args.deck):
+        print(format_error(DeckError(f"deck file not found: '{args.deck}'")), file=sys.stderr)
+        return EXIT_DECK_ERROR
+    try:
+        outdir = Path(args.output)
+        if not args.check:
+            outdir.mkdir(parents=True, exist_ok=True)
+        log = None if args.check or args.log == "none" else args.log
+        interp = Interpreter(variables=variables, check=args.check, echo=args.echo, log=log,
+                             output_dir=outdir, stdout=out)
+        status = interp.run_file(args.deck)
+        if args.check:
+            print(f"{args.deck}: ok", file=out)
+            return EXIT_OK
+        return status
+    except DeckError as exc:
+        print(format_error(exc), file=sys.stderr)
+        return EXIT_DECK_ERROR
+    except DeckrunError as exc:
+        pos = getattr(exc, "deck_pos", None)
+        where = f"{pos}: " if pos is not None else ""
+        print(f"{where}error: {exc}", file=sys.stderr)
+        return EXIT_RUNTIME_ERROR
+    except OSError as exc:
+        # e.g. an unwritable output folder: the user's environment, not a bug
+        print(f"deckrun: error: {exc.strerror}: {exc.filename}", file=sys.stderr)
+        return EXIT_RUNTIME_ERROR
+    except KeyboardInterrupt:
+        print("deckrun: interrupted", file=sys.stderr)
+        return 130
+    finally:
+        if interp is not None:
+            interp.close()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

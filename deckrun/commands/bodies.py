@@ -1,0 +1,149 @@
+"""Commands that create bodies: particles (create/read), particle add,
+walls box, wall add."""
+
+from __future__ import annotations
+
+from deckrun.deck.expression import closest
+from .registry import Command, command
+from .schema import Choice, Float, Int, Keyword, Param, PathArg, Schema, Str
+
+SHAPE = Choice({"disk": [], "polygon": [Param("sides", Int(min=3), metavar="K", doc="number of sides")]})
+
+
+def check_material(args, ctx, name: str = "material") -> None:
+    """DeckError when the material named by argument ``name`` was not defined
+    (skipped after read_restart, which may define materials)."""
+    known = ctx.defined.get("material", set())
+    if ctx.defined.get("restart"):
+        return
+    value = getattr(args, name)
+    if value not in known:
+        raise args.error(name, f"undefined material '{value}' (define it with 'material' first)",
+                         closest(value, known))
+
+
+@command("particles")
+class Particles(Command):
+    """Create many particles at random (create) or read a packing from a file (read).
+
+    ``create`` places N particles of mean diameter D, diameters uniform in
+    [MIN, MAX] * D, random orientations, without overlap, in a square box at
+    packing fraction ``phi_init``.  ``read`` takes a CSV with columns x, y,
+    diameter, angle, shape per particle and the box, e.g. a packing made by
+    LMGC90 or YADE.
+    """
+
+    subcommands = {
+        "create": Schema(
+            positional=[Param("count", Int(min=1), metavar="N", doc="number of particles")],
+            keywords=[
+                Keyword("shape", SHAPE, required=True, doc="disk, or regular polygon of K sides"),
+                Keyword("diameter", Float(gt=0), required=True, units="m", doc="mean circumdiameter <d>"),
+                Keyword("spread", [Param("min", Float(gt=0)), Param("max", Float(gt=0))],
+                        default=(1.0, 1.0), doc="diameter range relative to D (the paper: 0.8 1.2)"),
+                Keyword("material", Str(identifier=True), required=True, doc="material name"),
+                Keyword("phi_init", Float(gt=0, lt=1), default=None,
+                        doc="initial packing fraction (default: the engine's loose value)"),
+            ]),
+        "read": Schema(
+            positional=[Param("file", PathArg("input"), doc="CSV packing")],
+            keywords=[Keyword("material", Str(identifier=True), required=True, doc="material name")]),
+    }
+    example = ("particles create 500 shape polygon 5 diameter 1.0e-3 spread 0.8 1.2 material rubber\n"
+               "particles read packing.csv material rubber")
+    lammps = "create_atoms random / read_data"
+    lmgc90 = "deposit2D / readBodies"
+    issue = 5
+    category = "bodies"
+
+    def check(self, args, ctx):
+        check_material(args, ctx)
+        if args.subcommand == "create" and args.spread[0] > args.spread[1]:
+            raise args.error("spread", f"value out of range for 'spread' of 'particles': "
+                             f"min {args.spread[0]:g} is larger than max {args.spread[1]:g}")
+
+    def run(self, args, ctx):
+        if args.subcommand == "create":
+            ctx.sim.create_particles(count=args.count, shape=args.shape, sides=args.sides,
+                                     diameter=args.diameter, spread=args.spread,
+                                     material=args.material, phi_init=args.phi_init)
+        else:
+            ctx.sim.read_particles(path=ctx.resolve_input(args.file, args, "file"), material=args.material)
+
+
+@command("particle")
+class Particle(Command):
+    """Add one particle at a given position (explicit scenes, verification).
+
+    ``rigid``/``soft`` override the material's kind (default: rigid for a
+    ``rigid`` material, soft otherwise).
+    """
+
+    subcommands = {
+        "add": Schema(keywords=[
+            Keyword("shape", SHAPE, required=True, doc="disk, or regular polygon of K sides"),
+            Keyword("x", Float(), required=True, units="m", doc="centre x"),
+            Keyword("y", Float(), required=True, units="m", doc="centre y"),
+            Keyword("diameter", Float(gt=0), required=True, units="m", doc="circumdiameter"),
+            Keyword("angle", Float(), default=0.0, units="rad", doc="orientation"),
+            Keyword("material", Str(identifier=True), required=True, doc="material name"),
+            Keyword("rigid", None, group="kind", doc="treat as a rigid body"),
+            Keyword("soft", None, group="kind", doc="treat as a deformable (FEM) body"),
+            Keyword("velocity", [Param("vx", Float(), units="m/s"), Param("vy", Float(), units="m/s")],
+                    default=(0.0, 0.0), units="m/s", doc="initial velocity"),
+        ]),
+    }
+    example = "particle add shape disk x 0 y 0.5e-3 diameter 1e-3 material rubber soft"
+    lammps = "create_atoms single"
+    lmgc90 = "rigidDisk / buildMeshedAvatar + translate"
+    issue = 4
+    category = "bodies"
+
+    def check(self, args, ctx):
+        check_material(args, ctx)
+
+    def run(self, args, ctx):
+        rigid = True if args.rigid else False if args.soft else None
+        ctx.sim.add_particle(shape=args.shape, sides=args.sides, x=args.x, y=args.y,
+                             diameter=args.diameter, angle=args.angle, material=args.material,
+                             rigid=rigid, velocity=args.velocity)
+
+
+@command("walls")
+class Walls(Command):
+    """Put four frictionless walls around the particles (box)."""
+
+    schema = Schema(positional=[Param("layout", Choice(("box",)), doc="wall layout")])
+    example = "walls box"
+    lammps = "fix wall/gran ... xplane/yplane"
+    lmgc90 = "rigidJonc x4 (or rigidPolygon walls)"
+    issue = 4
+    category = "bodies"
+
+    def run(self, args, ctx):
+        ctx.sim.add_box_walls()
+
+
+@command("wall")
+class Wall(Command):
+    """Add a rigid line wall from (x1, y1) to (x2, y2), fixed, moving, or pushed by a force."""
+
+    subcommands = {
+        "add": Schema(
+            positional=[Param(n, Float(), units="m") for n in ("x1", "y1", "x2", "y2")],
+            keywords=[
+                Keyword("velocity", [Param("vx", Float(), units="m/s"), Param("vy", Float(), units="m/s")],
+                        group="drive", units="m/s", doc="prescribed velocity"),
+                Keyword("force", Float(), group="drive", units="N/m",
+                        doc="prescribed normal force (the wall gets a mass)"),
+            ]),
+    }
+    example = "wall add -1e-3 0 1e-3 0\nwall add -1e-3 2e-3 1e-3 2e-3 force -10"
+    lammps = "fix wall/gran (with wiggle / fix move)"
+    lmgc90 = "rigidJonc + imposeDrivenDof / imposed force"
+    issue = 4
+    category = "bodies"
+
+    def run(self, args, ctx):
+        ctx.sim.add_wall(x1=args.x1, y1=args.y1, x2=args.x2, y2=args.y2,
+                         velocity=args.velocity, force=args.force)

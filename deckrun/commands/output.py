@@ -1,0 +1,127 @@
+"""Output commands: thermo, dump, compute, write_restart, read_restart."""
+
+from __future__ import annotations
+
+from deckrun.simulation import DEFAULT_THERMO_COLUMNS, THERMO_DESCRIPTIONS, THERMO_KEYWORDS
+from .registry import Command, command
+from .schema import Choice, Int, Keyword, Param, PathArg, Schema, Str
+
+COMPUTE_STYLES = ("phi", "pressure", "stress", "coordination", "connectivity", "force_pdf", "gamma",
+                  "particle_stress", "circularity", "rearrangement", "local_strain", "bulk_modulus")
+
+
+def _thermo_doc() -> str:
+    rows = "\n".join(f"- `{k}`: {d}" + (f" ({u})" if u else "") for k, (d, u) in THERMO_DESCRIPTIONS.items())
+    return rows
+
+
+@command("thermo")
+class Thermo(Command):
+    """Print and record thermo quantities every N steps (columns of thermo.csv).
+
+    Default columns: {default}.  The keywords:
+
+    {rows}
+    """
+
+    schema = Schema(positional=[
+        Param("every", Int(min=1), metavar="N", doc="output interval in steps"),
+        Param("columns", Choice(THERMO_KEYWORDS), nargs="*", metavar="KEYWORD",
+              doc="thermo keywords, in column order"),
+    ])
+    example = "thermo 100 step time phi P P_stress PE Z gamma R"
+    lammps = "thermo N + thermo_style custom"
+    lmgc90 = "display of the postpro commands"
+    category = "output"
+
+    def run(self, args, ctx):
+        ctx.sim.set_thermo(every=args.every, columns=tuple(args.columns) or DEFAULT_THERMO_COLUMNS)
+
+
+Thermo.__doc__ = Thermo.__doc__.replace("{default}", " ".join(DEFAULT_THERMO_COLUMNS)).replace(
+    "{rows}", _thermo_doc().replace("\n", "\n    "))
+
+
+@command("dump")
+class Dump(Command):
+    """Write a VTK time series (particles, contacts or walls) every N steps.
+
+    PATH is the file stem (relative to the output folder): ``PATH.pvd`` plus
+    ``PATH_000123.vtu`` (particles) or ``.vtp`` (contacts, walls).
+    """
+
+    schema = Schema(
+        positional=[Param("kind", Choice(("particles", "contacts", "walls")), doc="what to dump")],
+        keywords=[
+            Keyword("every", Int(min=1), default=1000, doc="interval in steps"),
+            Keyword("file", PathArg("output"), default=None, doc="file stem (default: the kind's name)"),
+        ])
+    example = "dump particles every 1000 file out/pentagons"
+    lammps = "dump custom / dump vtk"
+    lmgc90 = "WriteOutVtk / postpro"
+    category = "output"
+
+    def run(self, args, ctx):
+        ctx.sim.add_dump(kind=args.kind, every=args.every,
+                         path=ctx.resolve_output(args.file if args.file is not None else args.kind))
+
+
+@command("compute")
+class Compute(Command):
+    """Compute a statistic every N steps and write it to CSV (distributions as bin tables)."""
+
+    schema = Schema(
+        positional=[
+            Param("id", Str(identifier=True), doc="name of this compute"),
+            Param("style", Choice(COMPUTE_STYLES), doc="what is computed"),
+        ],
+        keywords=[
+            Keyword("every", Int(min=1), default=1000, doc="interval in steps"),
+            Keyword("file", PathArg("output"), default=None, doc="CSV file (default: ID.csv)"),
+            Keyword("bins", Int(min=1), default=50, doc="histogram bins (distributions)"),
+        ])
+    example = "compute fpdf force_pdf every 5000 file out/force_pdf.csv bins 40"
+    lammps = "compute + fix ave/time / fix ave/histo"
+    lmgc90 = "postpro commands"
+    issue = 5
+    category = "output"
+
+    def check(self, args, ctx):
+        ctx.defined.setdefault("compute", set()).add(args.id)
+
+    def run(self, args, ctx):
+        path = ctx.resolve_output(args.file if args.file is not None else f"{args.id}.csv")
+        ctx.sim.add_compute(id=args.id, style=args.style, every=args.every, path=path, bins=args.bins)
+
+
+@command("write_restart")
+class WriteRestart(Command):
+    """Write a restart file: everything needed to continue bit for bit."""
+
+    schema = Schema(positional=[Param("file", PathArg("output"), doc="restart file")])
+    example = "write_restart out/jammed.restart"
+    lammps = "write_restart"
+    lmgc90 = "WriteLastDof / WriteLastVlocRloc"
+    issue = 5
+    category = "output"
+
+    def run(self, args, ctx):
+        ctx.sim.write_restart(ctx.resolve_output(args.file))
+
+
+@command("read_restart")
+class ReadRestart(Command):
+    """Continue from a restart file written by write_restart."""
+
+    schema = Schema(positional=[Param("file", PathArg("input"), doc="restart file")])
+    example = "read_restart jammed.restart"
+    lammps = "read_restart"
+    lmgc90 = "ReadIniDof / ReadIniVlocRloc"
+    issue = 5
+    category = "output"
+
+    def check(self, args, ctx):
+        ctx.defined["restart"] = {args.file}
+
+    def run(self, args, ctx):
+        ctx.sim.read_restart(ctx.resolve_input(args.file, args, "file"))

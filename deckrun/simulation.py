@@ -1,0 +1,275 @@
+"""The Simulation: the state of one run and every operation a deck command
+needs — also the Python API (``deckrun.simulation.Simulation``).
+
+Settings (units, seed, materials, mesh, friction, solver, thermo, timestep,
+gravity, dumps, computes) are plain dataclass attributes, set by the
+``set_*``/``add_*`` methods and read by the engine.  Engine operations
+(creating particles and walls, preparing, compressing, running, restarts)
+raise ``NotImplementedYet`` until their issue lands.  Nothing here parses
+deck text: arguments arrive typed and validated.
+
+Units are SI throughout (2D plane strain: forces per unit thickness, N/m;
+stresses Pa; density kg/m^3).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Mapping
+
+from deckrun.errors import NotImplementedYet
+
+#: thermo keywords, in their canonical order: the allowed columns of
+#: ``thermo`` and of thermo.csv, and the names usable in ``run until``
+#: conditions and equal-style variables.  name -> (description, units)
+THERMO_DESCRIPTIONS: dict[str, tuple[str, str]] = {
+    "step": ("time step number since the start of the run", ""),
+    "time": ("physical time", "s"),
+    "dt": ("current time step h", "s"),
+    "phi": ("packing fraction: current particle area / box area", ""),
+    "phi_initial": ("packing fraction with the particles' initial (undeformed) areas", ""),
+    "P": ("pressure from the wall forces", "Pa"),
+    "P_stress": ("pressure tr(sigma)/2 from the granular stress tensor", "Pa"),
+    "PE": ("reduced pressure P / E", ""),
+    "Z": ("coordination (2 N_pp + N_pw) / N_p over non-rattlers", ""),
+    "Z_pp": ("particle-particle coordination 2 N_pp / N_p", ""),
+    "gamma": ("participation number Gamma = <f>^2 / <f^2> of the normal forces", ""),
+    "R": ("mean circularity < 4 pi V_i / a_i^2 >", ""),
+    "theta": ("mean rearrangement angle / pi (0 affine, 0.5 random)", ""),
+    "eps": ("volumetric strain ln(phi / phi_0)", ""),
+    "eps_l": ("mean local strain < ln(l / l_0) > over pair branch vectors", ""),
+    "nlgs_sweeps": ("NLGS sweeps of the last step", ""),
+    "nlgs_error": ("final NLGS convergence error of the last step", ""),
+}
+THERMO_KEYWORDS: tuple[str, ...] = tuple(THERMO_DESCRIPTIONS)
+DEFAULT_THERMO_COLUMNS: tuple[str, ...] = ("step", "time", "phi", "P", "PE", "Z")
+
+#: issue that builds each engine operation (for the "not implemented yet" message)
+_ISSUE_PARTICLES, _ISSUE_CONTACT, _ISSUE_STUDY = 5, 4, 5
+
+
+def _not_yet(what: str, issue: int):
+    raise NotImplementedYet(f"{what}: not implemented yet (issue {issue})")
+
+
+@dataclass
+class MaterialSpec:
+    """A named material: model ``linear``/``neohookean``/``rigid``, Young's
+    modulus E (Pa), Poisson ratio nu (-), density (kg/m^3)."""
+
+    name: str
+    model: str
+    E: float
+    nu: float
+    density: float
+
+
+@dataclass
+class MeshSettings:
+    """Reference-mesh settings: target triangle count per particle, element
+    formulation (T3, T3-ANP, T6), minimum angle (degrees)."""
+
+    triangles: int = 92
+    element: str = "T3-ANP"
+    min_angle: float = 20.0
+
+
+@dataclass
+class FrictionSettings:
+    """Coulomb friction coefficients (-)."""
+
+    particle_particle: float = 0.0
+    particle_wall: float = 0.0
+
+
+@dataclass
+class SolverSettings:
+    """Contact solver settings (see ``solver`` in docs/commands.md)."""
+
+    name: str = "nlgs"
+    tol: float = 1e-4
+    theta: float = 0.5
+    norm: str = "quad"
+    max_sweeps: int = 10000
+    check_every: int = 10
+    relax: float = 1.0
+    newton_tol: float = 1e-4
+    newton_max: int = 20
+    detect_every: int = 1
+    alert: float = 0.05
+    adaptive: bool = False
+
+
+@dataclass
+class ThermoSettings:
+    """Thermo output: every ``every`` steps, these columns (THERMO_KEYWORDS)."""
+
+    every: int = 100
+    columns: tuple[str, ...] = DEFAULT_THERMO_COLUMNS
+
+
+@dataclass
+class DumpSpec:
+    """A VTK dump series: kind particles/contacts/walls, every N steps, path stem."""
+
+    kind: str
+    every: int
+    path: Path
+
+
+@dataclass
+class ComputeSpec:
+    """A compute: id, style, every N steps, CSV path (or None), histogram bins."""
+
+    id: str
+    style: str
+    every: int
+    path: Path | None
+    bins: int
+
+
+@dataclass
+class Condition:
+    """A ``run until`` condition: ``holds(thermo)`` is True when the run stops.
+
+    text: the condition as written; names: thermo keywords it reads;
+    holds: callable(mapping of thermo keyword -> float) -> bool.
+    """
+
+    text: str
+    names: frozenset[str]
+    holds: Callable[[Mapping[str, float]], bool]
+
+
+@dataclass
+class Simulation:
+    """State and operations of one run.
+
+    output_dir: folder for every relative output path, thermo.csv and the log.
+    """
+
+    output_dir: Path = field(default_factory=lambda: Path("."))
+    units: str = "si"
+    seed: int = 0
+    materials: dict[str, MaterialSpec] = field(default_factory=dict)
+    mesh_settings: MeshSettings = field(default_factory=MeshSettings)
+    friction: FrictionSettings = field(default_factory=FrictionSettings)
+    solver_settings: SolverSettings = field(default_factory=SolverSettings)
+    thermo_settings: ThermoSettings = field(default_factory=ThermoSettings)
+    timestep: float | None = None          # s; None: chosen by the engine from the stiffest body
+    gravity: tuple[float, float] = (0.0, 0.0)   # m/s^2
+    dumps: list[DumpSpec] = field(default_factory=list)
+    computes: dict[str, ComputeSpec] = field(default_factory=dict)
+
+    # ------------------------------------------------------------ settings
+
+    def set_units(self, system: str) -> None:
+        """Unit system; only ``si`` (m, kg, s, Pa)."""
+        self.units = system
+
+    def set_seed(self, seed: int) -> None:
+        """Seed of every random choice (placement, orientations, NLGS order)."""
+        self.seed = seed
+
+    def add_material(self, name: str, model: str, E: float, nu: float, density: float) -> None:
+        """Define (or redefine) material ``name``: E in Pa, nu in [0, 0.5), density in kg/m^3."""
+        self.materials[name] = MaterialSpec(name, model, E, nu, density)
+
+    def set_mesh(self, triangles: int, element: str, min_angle: float) -> None:
+        """Reference mesh: target triangles per particle, element T3|T3-ANP|T6, min angle (deg)."""
+        self.mesh_settings = MeshSettings(triangles, element, min_angle)
+
+    def set_friction(self, particle_particle: float, particle_wall: float) -> None:
+        """Coulomb coefficients between particles and between particles and walls (-)."""
+        self.friction = FrictionSettings(particle_particle, particle_wall)
+
+    def set_solver(self, name: str, tol: float, theta: float, norm: str, max_sweeps: int,
+                   check_every: int, relax: float, newton_tol: float, newton_max: int,
+                   detect_every: int, alert: float, adaptive: bool) -> None:
+        """Contact solver settings (SolverSettings has the meaning of each)."""
+        self.solver_settings = SolverSettings(name, tol, theta, norm, max_sweeps, check_every, relax,
+                                              newton_tol, newton_max, detect_every, alert, adaptive)
+
+    def set_thermo(self, every: int, columns: tuple[str, ...]) -> None:
+        """Print and record the thermo columns every ``every`` steps."""
+        self.thermo_settings = ThermoSettings(every, tuple(columns))
+
+    def set_timestep(self, dt: float) -> None:
+        """Time step h in s."""
+        self.timestep = dt
+
+    def set_gravity(self, gx: float, gy: float) -> None:
+        """Body force per unit mass (m/s^2)."""
+        self.gravity = (gx, gy)
+
+    def add_dump(self, kind: str, every: int, path: Path) -> None:
+        """Write a VTK series of ``kind`` (particles|contacts|walls) every N steps to ``path``."""
+        self.dumps.append(DumpSpec(kind, every, Path(path)))
+
+    def add_compute(self, id: str, style: str, every: int, path: Path | None, bins: int) -> None:
+        """Register compute ``id`` of ``style``, written to CSV ``path`` every N steps."""
+        self.computes[id] = ComputeSpec(id, style, every, path, bins)
+
+    # ------------------------------------------------------------ engine
+
+    def create_particles(self, count: int, shape: str, sides: int | None, diameter: float,
+                         spread: tuple[float, float], material: str,
+                         phi_init: float | None) -> None:
+        """Place ``count`` particles (disk, or regular polygon with ``sides``)
+        of mean diameter ``diameter`` (m), diameters uniform in
+        [spread[0], spread[1]] * diameter, randomly in a square box at packing
+        fraction ``phi_init`` (None: the engine's default), of ``material``."""
+        _not_yet("particles create", _ISSUE_PARTICLES)
+
+    def read_particles(self, path: Path, material: str) -> None:
+        """Read a packing (CSV of x, y, diameter, angle, shape per particle, plus the box)."""
+        _not_yet("particles read", _ISSUE_STUDY)
+
+    def add_particle(self, shape: str, sides: int | None, x: float, y: float, diameter: float,
+                     angle: float, material: str, rigid: bool | None,
+                     velocity: tuple[float, float]) -> None:
+        """Add one particle at (x, y) m, circumdiameter m, angle rad, velocity m/s;
+        rigid None: rigid when the material is ``rigid``."""
+        _not_yet("particle add", _ISSUE_CONTACT)
+
+    def add_box_walls(self) -> None:
+        """Four frictionless walls around the particles' box."""
+        _not_yet("walls box", _ISSUE_CONTACT)
+
+    def add_wall(self, x1: float, y1: float, x2: float, y2: float,
+                 velocity: tuple[float, float] | None, force: float | None) -> None:
+        """A rigid line wall from (x1, y1) to (x2, y2) m, driven by a velocity
+        (m/s) or a normal force (N/m), or fixed when neither is given."""
+        _not_yet("wall add", _ISSUE_CONTACT)
+
+    def prepare_jam(self, stress: float, max_steps: int, ke_tol: float) -> None:
+        """Rigid isotropic compaction under wall stress ``stress`` (Pa) to the
+        jammed state (kinetic energy per particle / (stress d^2) < ke_tol)."""
+        _not_yet("prepare jam", _ISSUE_STUDY)
+
+    def compress_isotropic(self, inertial: float | None, velocity: float | None) -> None:
+        """Move the four walls inward: at v = I0 L0 / (<d> sqrt(rho / S)) for
+        inertial number I0, or at ``velocity`` m/s."""
+        _not_yet("compress isotropic", _ISSUE_STUDY)
+
+    def run(self, steps: int) -> None:
+        """Advance ``steps`` time steps."""
+        _not_yet("run", _ISSUE_CONTACT)
+
+    def run_until(self, condition: Condition, max_steps: int) -> None:
+        """Advance until ``condition`` holds (checked every step) or
+        ``max_steps`` steps have passed (then NumericalFailure)."""
+        _not_yet("run until", _ISSUE_STUDY)
+
+    def write_restart(self, path: Path) -> None:
+        """Write everything needed to continue bit-for-bit to ``path``."""
+        _not_yet("write_restart", _ISSUE_STUDY)
+
+    def read_restart(self, path: Path) -> None:
+        """Restore the state written by ``write_restart``."""
+        _not_yet("read_restart", _ISSUE_STUDY)
+
+    def thermo_value(self, name: str) -> float:
+        """Current value of thermo keyword ``name`` (used by expressions)."""
+        _not_yet(f"thermo value '{name}'", _ISSUE_STUDY)

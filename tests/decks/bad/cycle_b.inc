@@ -1,0 +1,2 @@
+seed 1
+include include_cycle.deck

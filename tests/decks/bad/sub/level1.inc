@@ -1,0 +1,2 @@
+# level 1
+include level2.inc
