@@ -1,0 +1,348 @@
+"""Numba kernels: strain energy, internal force and dense tangent of B bodies
+that share one reference mesh (total Lagrangian, plane strain, per unit
+thickness).  The pure-numpy twin used by the tests is ``reference.py``.
+
+Energy evaluated (see ``material.py`` and ``elements.py``)::
+
+    Pi(u) = sum_e sum_q w_q jX_q W_mu(F_q) + sum_g V_g U(v_g / V_g)
+
+g runs over volumetric groups: elements (T3, T6) or nodes (T3-ANP), with
+v_g, V_g the current and reference group areas (linearised current area
+V + int div u for the linear law).  The force is dPi/du and the tangent
+d^2Pi/du^2, so the tangent is symmetric for every formulation.
+
+Kernel conventions: X, u (B, n, 2) float64; elements (m, k) int64; dofs
+node-major; outputs are filled in place; ``status[b]`` is -1 when body b was
+evaluated, else the index of the first element with J <= 0 (neo-Hookean
+only: the linear law is defined for any J) and ``status_J[b]`` its J.
+No array is allocated inside an element loop (small work arrays are made
+once per body).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+LAW_LINEAR = 0
+LAW_NEOHOOKEAN = 1
+
+
+@njit(cache=True, inline="always")
+def _U_derivatives(law, lam, J):
+    """First and second derivative of the volumetric energy U(J), Pa."""
+    if law == LAW_NEOHOOKEAN:
+        lj = np.log(J)
+        return lam * lj / J, lam * (1.0 - lj) / (J * J)
+    return lam * (J - 1.0), lam
+
+
+@njit(cache=True, inline="always")
+def _U(law, lam, J):
+    if law == LAW_NEOHOOKEAN:
+        lj = np.log(J)
+        return 0.5 * lam * lj * lj
+    return 0.5 * lam * (J - 1.0) ** 2
+
+
+@njit(cache=True, inline="always")
+def _shear_and_volume(Xb, ub, conn, dN, w, law, mu, need_tangent,
+                      dNdX, cvec, fe, Ke, ge):
+    """Shear part (force fe (2k,), tangent Ke (2k,2k)) and the current /
+    reference area of one element with its gradient ge (2k,).
+
+    Returns (v, V, Jmin): current area (or its linearisation), reference
+    area, smallest det F over the quadrature points.
+    """
+    k = conn.shape[0]
+    nq = w.shape[0]
+    v = 0.0
+    V = 0.0
+    Jmin = 1e300
+    for a in range(2 * k):
+        fe[a] = 0.0
+        ge[a] = 0.0
+    if need_tangent:
+        for a in range(2 * k):
+            for c in range(2 * k):
+                Ke[a, c] = 0.0
+    for q in range(nq):
+        g00 = 0.0
+        g01 = 0.0
+        g10 = 0.0
+        g11 = 0.0
+        for I in range(k):
+            nI = conn[I]
+            g00 += Xb[nI, 0] * dN[q, I, 0]
+            g01 += Xb[nI, 0] * dN[q, I, 1]
+            g10 += Xb[nI, 1] * dN[q, I, 0]
+            g11 += Xb[nI, 1] * dN[q, I, 1]
+        jX = g00 * g11 - g01 * g10
+        # inverse of G[i, alpha] indexed [alpha, J]
+        i00 = g11 / jX
+        i01 = -g01 / jX
+        i10 = -g10 / jX
+        i11 = g00 / jX
+        F00 = 1.0
+        F01 = 0.0
+        F10 = 0.0
+        F11 = 1.0
+        for I in range(k):
+            d0 = dN[q, I, 0] * i00 + dN[q, I, 1] * i10
+            d1 = dN[q, I, 0] * i01 + dN[q, I, 1] * i11
+            dNdX[I, 0] = d0
+            dNdX[I, 1] = d1
+            nI = conn[I]
+            F00 += ub[nI, 0] * d0
+            F01 += ub[nI, 0] * d1
+            F10 += ub[nI, 1] * d0
+            F11 += ub[nI, 1] * d1
+        J = F00 * F11 - F01 * F10
+        if J < Jmin:
+            Jmin = J
+        wq = w[q] * jX
+        V += wq
+        if law == LAW_NEOHOOKEAN and J <= 0.0:
+            # inverted: the caller stops; skip the (undefined) rest
+            continue
+        if law == LAW_NEOHOOKEAN:
+            # F^{-T}
+            t00 = F11 / J
+            t01 = -F10 / J
+            t10 = -F01 / J
+            t11 = F00 / J
+            P00 = mu * (F00 - t00)
+            P01 = mu * (F01 - t01)
+            P10 = mu * (F10 - t10)
+            P11 = mu * (F11 - t11)
+            v += wq * J
+            for I in range(k):
+                # c_I[i] = F^{-T}_iJ dN_I/dX_J = dN_I/dx_i
+                cvec[I, 0] = t00 * dNdX[I, 0] + t01 * dNdX[I, 1]
+                cvec[I, 1] = t10 * dNdX[I, 0] + t11 * dNdX[I, 1]
+                ge[2 * I] += wq * J * cvec[I, 0]
+                ge[2 * I + 1] += wq * J * cvec[I, 1]
+        else:
+            e01 = 0.5 * (F01 + F10)
+            P00 = 2.0 * mu * (F00 - 1.0)
+            P01 = 2.0 * mu * e01
+            P10 = P01
+            P11 = 2.0 * mu * (F11 - 1.0)
+            v += wq * (F00 + F11 - 1.0)
+            for I in range(k):
+                cvec[I, 0] = dNdX[I, 0]
+                cvec[I, 1] = dNdX[I, 1]
+                ge[2 * I] += wq * dNdX[I, 0]
+                ge[2 * I + 1] += wq * dNdX[I, 1]
+        for I in range(k):
+            fe[2 * I] += wq * (P00 * dNdX[I, 0] + P01 * dNdX[I, 1])
+            fe[2 * I + 1] += wq * (P10 * dNdX[I, 0] + P11 * dNdX[I, 1])
+        if need_tangent:
+            # A_iJkL = mu d_ik d_JL + mu c-terms; block (I,K) of the tangent:
+            # mu d_ik (a_I . a_K) + mu c_I[k] c_K[i]
+            for I in range(k):
+                for K in range(k):
+                    dot = dNdX[I, 0] * dNdX[K, 0] + dNdX[I, 1] * dNdX[K, 1]
+                    s = wq * mu
+                    Ke[2 * I, 2 * K] += s * (dot + cvec[I, 0] * cvec[K, 0])
+                    Ke[2 * I, 2 * K + 1] += s * cvec[I, 1] * cvec[K, 0]
+                    Ke[2 * I + 1, 2 * K] += s * cvec[I, 0] * cvec[K, 1]
+                    Ke[2 * I + 1, 2 * K + 1] += s * (dot + cvec[I, 1] * cvec[K, 1])
+    return v, V, Jmin
+
+
+@njit(parallel=True, cache=True)
+def force_tangent_kernel(X, u, elements, dN, w, Hv, volume_mode,
+                         node_ptr, node_elems, patch_ptr, patch_nodes, patch_pos,
+                         law, mu, lam, need_tangent,
+                         f, K, g, ve, Ve, pnode, cnode, status, status_J):
+    """Internal force f (B, 2n) and tangent K (B, 2n, 2n) of B bodies.
+
+    g (B, m, 2k), ve/Ve (B, m), pnode/cnode (B, n) are work arrays.
+    Nodal volumetric average (volume_mode 1) only: node_ptr (n+1,),
+    node_elems: node -> adjacent elements (CSR); patch_ptr (n+1,),
+    patch_nodes: the nodes of each node's element patch (CSR);
+    patch_pos (len(node_elems), k): position in the patch of node a of
+    each corner of each adjacent element.
+    """
+    B = X.shape[0]
+    m, k = elements.shape
+    n = X.shape[1]
+    max_patch = 1
+    for a in range(n):
+        max_patch = max(max_patch, patch_ptr[a + 1] - patch_ptr[a])
+    for b in prange(B):
+        dNdX = np.empty((k, 2))
+        cvec = np.empty((k, 2))
+        fe = np.empty(2 * k)
+        Ke = np.empty((2 * k, 2 * k))
+        dva = np.empty(2 * max_patch)
+        status[b] = -1
+        for a in range(2 * n):
+            f[b, a] = 0.0
+        if need_tangent:
+            for a in range(2 * n):
+                for c in range(2 * n):
+                    K[b, a, c] = 0.0
+        Xb = X[b]
+        ub = u[b]
+        for e in range(m):
+            conn = elements[e]
+            ge = g[b, e]
+            v, V, Jmin = _shear_and_volume(Xb, ub, conn, dN, w, law, mu, need_tangent,
+                                           dNdX, cvec, fe, Ke, ge)
+            if law == LAW_NEOHOOKEAN and Jmin <= 0.0:
+                status[b] = e
+                status_J[b] = Jmin
+                break
+            ve[b, e] = v
+            Ve[b, e] = V
+            if volume_mode == 0:
+                # element-mean J: the volumetric term is local to the element
+                dU, d2U = _U_derivatives(law, lam, v / V)
+                for a in range(2 * k):
+                    fe[a] += dU * ge[a]
+                if need_tangent:
+                    s = d2U / V
+                    for a in range(2 * k):
+                        for c in range(2 * k):
+                            Ke[a, c] += s * ge[a] * ge[c]
+                    if law == LAW_NEOHOOKEAN:
+                        for a in range(2 * k):
+                            for c in range(2 * k):
+                                Ke[a, c] += dU * Hv[a, c]
+            for a in range(2 * k):
+                f[b, 2 * conn[a // 2] + a % 2] += fe[a]
+            if need_tangent:
+                for a in range(2 * k):
+                    r = 2 * conn[a // 2] + a % 2
+                    for c in range(2 * k):
+                        K[b, r, 2 * conn[c // 2] + c % 2] += Ke[a, c]
+        if status[b] >= 0 or volume_mode == 0:
+            continue
+        # nodal areas: one k-th of each adjacent element
+        for a in range(n):
+            vn = 0.0
+            Vn = 0.0
+            for p in range(node_ptr[a], node_ptr[a + 1]):
+                e = node_elems[p]
+                vn += ve[b, e] / k
+                Vn += Ve[b, e] / k
+            dU, d2U = _U_derivatives(law, lam, vn / Vn)
+            pnode[b, a] = dU
+            cnode[b, a] = d2U / Vn
+        # sum_a p_a dv_a/du = sum_e pbar_e g_e (and the same for the area Hessian)
+        for e in range(m):
+            conn = elements[e]
+            pbar = 0.0
+            for I in range(k):
+                pbar += pnode[b, conn[I]]
+            pbar /= k
+            ge = g[b, e]
+            for a in range(2 * k):
+                f[b, 2 * conn[a // 2] + a % 2] += pbar * ge[a]
+            if need_tangent and law == LAW_NEOHOOKEAN:
+                for a in range(2 * k):
+                    r = 2 * conn[a // 2] + a % 2
+                    for c in range(2 * k):
+                        K[b, r, 2 * conn[c // 2] + c % 2] += pbar * Hv[a, c]
+        if need_tangent:
+            # sum_a c_a (dv_a/du)(dv_a/du)^T, dv_a/du = sum_{e ni a} g_e / k,
+            # gathered on node a's patch first (one outer product per node)
+            for a in range(n):
+                p0 = patch_ptr[a]
+                npat = patch_ptr[a + 1] - p0
+                for r in range(2 * npat):
+                    dva[r] = 0.0
+                for p in range(node_ptr[a], node_ptr[a + 1]):
+                    ge = g[b, node_elems[p]]
+                    for I in range(k):
+                        q = patch_pos[p, I]
+                        dva[2 * q] += ge[2 * I] / k
+                        dva[2 * q + 1] += ge[2 * I + 1] / k
+                s = cnode[b, a]
+                for r in range(2 * npat):
+                    row = 2 * patch_nodes[p0 + r // 2] + r % 2
+                    sr = s * dva[r]
+                    for c in range(2 * npat):
+                        K[b, row, 2 * patch_nodes[p0 + c // 2] + c % 2] += sr * dva[c]
+
+
+@njit(parallel=True, cache=True)
+def energy_kernel(X, u, elements, dN, w, volume_mode, node_ptr, node_elems,
+                  law, mu, lam, energy, status, status_J):
+    """Strain energy per unit thickness energy (B,), J/m, of B bodies."""
+    B = X.shape[0]
+    m, k = elements.shape
+    n = X.shape[1]
+    nq = w.shape[0]
+    for b in prange(B):
+        status[b] = -1
+        ve = np.zeros(m)
+        Ve = np.zeros(m)
+        Wsum = 0.0
+        Xb = X[b]
+        ub = u[b]
+        for e in range(m):
+            conn = elements[e]
+            bad = False
+            for q in range(nq):
+                g00 = 0.0
+                g01 = 0.0
+                g10 = 0.0
+                g11 = 0.0
+                F00 = 0.0
+                F01 = 0.0
+                F10 = 0.0
+                F11 = 0.0
+                for I in range(k):
+                    nI = conn[I]
+                    g00 += Xb[nI, 0] * dN[q, I, 0]
+                    g01 += Xb[nI, 0] * dN[q, I, 1]
+                    g10 += Xb[nI, 1] * dN[q, I, 0]
+                    g11 += Xb[nI, 1] * dN[q, I, 1]
+                    F00 += ub[nI, 0] * dN[q, I, 0]
+                    F01 += ub[nI, 0] * dN[q, I, 1]
+                    F10 += ub[nI, 1] * dN[q, I, 0]
+                    F11 += ub[nI, 1] * dN[q, I, 1]
+                jX = g00 * g11 - g01 * g10
+                # grad u = (du/dxi) G^{-1}
+                H00 = (F00 * g11 - F01 * g10) / jX
+                H01 = (-F00 * g01 + F01 * g00) / jX
+                H10 = (F10 * g11 - F11 * g10) / jX
+                H11 = (-F10 * g01 + F11 * g00) / jX
+                wq = w[q] * jX
+                Ve[e] += wq
+                if law == LAW_NEOHOOKEAN:
+                    a00 = 1.0 + H00
+                    a11 = 1.0 + H11
+                    J = a00 * a11 - H01 * H10
+                    if J <= 0.0:
+                        bad = True
+                        status_J[b] = J
+                        break
+                    I1 = a00 * a00 + H01 * H01 + H10 * H10 + a11 * a11 + 1.0
+                    Wsum += wq * (0.5 * mu * (I1 - 3.0) - mu * np.log(J))
+                    ve[e] += wq * J
+                else:
+                    e01 = 0.5 * (H01 + H10)
+                    Wsum += wq * mu * (H00 * H00 + H11 * H11 + 2.0 * e01 * e01)
+                    ve[e] += wq * (1.0 + H00 + H11)
+            if bad:
+                status[b] = e
+                break
+        if status[b] >= 0:
+            energy[b] = np.inf  # never returned: the wrapper raises
+            continue
+        if volume_mode == 0:
+            for e in range(m):
+                Wsum += Ve[e] * _U(law, lam, ve[e] / Ve[e])
+        else:
+            for a in range(n):
+                vn = 0.0
+                Vn = 0.0
+                for p in range(node_ptr[a], node_ptr[a + 1]):
+                    vn += ve[node_elems[p]] / k
+                    Vn += Ve[node_elems[p]] / k
+                Wsum += Vn * _U(law, lam, vn / Vn)
+        energy[b] = Wsum

@@ -1,0 +1,148 @@
+"""Parent-element data of the triangle formulations: shape functions,
+quadrature rules and the (universal) second derivative of the element area.
+
+Parent triangle: corners (0,0), (1,0), (0,1); area 1/2.  Node order as in
+``ReferenceMesh``: T3 corners ccw; T6 corners then mid-sides 01, 12, 20.
+
+Formulations (``FORMULATIONS``):
+
+* ``T3``     linear triangle, one-point rule, volumetric term per element.
+* ``T3-ANP`` linear triangle, volumetric term ``U`` evaluated with the nodal
+  average J_a = v_a / V_a (v_a, V_a: one third of the current / reference
+  areas of the elements around node a; Bonet & Burton 1998).
+* ``T6``     quadratic isoparametric triangle, mean dilatation (P2/P0):
+  ``U`` uses the element-mean J = v_e / V_e, shear part by a 3-point rule.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+FORMULATIONS = ("T3", "T3-ANP", "T6")
+
+# volumetric grouping used by the kernels
+VOLUME_PER_ELEMENT = 0
+VOLUME_PER_NODE = 1
+
+
+def shape_functions(element_type: str, xi: np.ndarray):
+    """Shape functions and their parent derivatives.
+
+    Parameters
+    ----------
+    element_type : "T3" or "T6"
+    xi : (q, 2) parent coordinates.
+
+    Returns
+    -------
+    N : (q, k) values;  dN : (q, k, 2) derivatives d N / d xi.
+    """
+    xi = np.atleast_2d(np.asarray(xi, dtype=float))
+    s, t = xi[:, 0], xi[:, 1]
+    L0, L1, L2 = 1.0 - s - t, s, t
+    q = xi.shape[0]
+    if element_type == "T3":
+        N = np.stack([L0, L1, L2], axis=1)
+        dN = np.empty((q, 3, 2))
+        dN[:, 0] = (-1.0, -1.0)
+        dN[:, 1] = (1.0, 0.0)
+        dN[:, 2] = (0.0, 1.0)
+        return N, dN
+    if element_type == "T6":
+        N = np.stack([L0 * (2 * L0 - 1), L1 * (2 * L1 - 1), L2 * (2 * L2 - 1),
+                      4 * L0 * L1, 4 * L1 * L2, 4 * L2 * L0], axis=1)
+        # dL/dxi: L0 -> (-1,-1), L1 -> (1,0), L2 -> (0,1)
+        dL = np.array([[-1.0, -1.0], [1.0, 0.0], [0.0, 1.0]])
+        L = np.stack([L0, L1, L2], axis=1)
+        dN = np.empty((q, 6, 2))
+        for c in range(3):
+            dN[:, c] = (4 * L[:, c] - 1)[:, None] * dL[c]
+        for mid, (a, b) in zip((3, 4, 5), ((0, 1), (1, 2), (2, 0))):
+            dN[:, mid] = 4 * (L[:, a][:, None] * dL[b] + L[:, b][:, None] * dL[a])
+        return N, dN
+    raise ValueError(f"unknown element type {element_type!r} (expected T3 or T6)")
+
+
+def quadrature(rule: str):
+    """Triangle quadrature on the parent element (weights sum to 1/2).
+
+    ``"centroid"`` (degree 1), ``"3"`` interior 3-point (degree 2),
+    ``"6"`` Dunavant 6-point (degree 4), ``"7"`` Dunavant 7-point (degree 5).
+    Returns points (q, 2) and weights (q,).
+    """
+    if rule == "centroid":
+        return np.array([[1 / 3, 1 / 3]]), np.array([0.5])
+    if rule == "3":
+        p = np.array([[1 / 6, 1 / 6], [2 / 3, 1 / 6], [1 / 6, 2 / 3]])
+        return p, np.full(3, 1 / 6)
+    if rule == "6":
+        a, wa = 0.445948490915965, 0.223381589678011
+        b, wb = 0.091576213509771, 0.109951743655322
+        p = np.array([[a, a], [1 - 2 * a, a], [a, 1 - 2 * a],
+                      [b, b], [1 - 2 * b, b], [b, 1 - 2 * b]])
+        return p, 0.5 * np.array([wa] * 3 + [wb] * 3)
+    if rule == "7":
+        a1, w1 = 0.470142064105115, 0.132394152788506
+        b1, w2 = 0.101286507323456, 0.125939180544827
+        p = np.array([[1 / 3, 1 / 3],
+                      [a1, a1], [1 - 2 * a1, a1], [a1, 1 - 2 * a1],
+                      [b1, b1], [1 - 2 * b1, b1], [b1, 1 - 2 * b1]])
+        return p, 0.5 * np.array([0.225] + [w1] * 3 + [w2] * 3)
+    raise ValueError(f"unknown quadrature rule {rule!r}")
+
+
+def area_hessian(dN: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Second derivative of the current element area with respect to the
+    nodal positions, d^2 v / dx_Ii dx_Kk = sum_q w_q e_ik e_ab dN_Ia dN_Kb.
+
+    It does not depend on the positions (v is a sum of 2x2 determinants,
+    bilinear in x), so one (2k, 2k) matrix serves every element.
+    dN : (q, k, 2) parent derivatives; w : (q,) weights.
+    """
+    eps = np.array([[0.0, 1.0], [-1.0, 0.0]])
+    H = np.einsum("q,ik,qIa,qKb,ab->IiKk", w, eps, dN, dN, eps)
+    k = dN.shape[1]
+    return np.ascontiguousarray(H.reshape(2 * k, 2 * k))
+
+
+@dataclass(frozen=True)
+class FormulationData:
+    """Everything a kernel needs about one formulation (arrays read-only)."""
+
+    name: str
+    element_type: str          # "T3" or "T6"
+    nodes_per_element: int
+    dN: np.ndarray             # (q, k, 2) parent derivatives at the stiffness points
+    w: np.ndarray              # (q,) stiffness quadrature weights
+    volume_mode: int           # VOLUME_PER_ELEMENT or VOLUME_PER_NODE
+    area_hessian: np.ndarray   # (2k, 2k)
+    mass_rule: str             # quadrature used for the consistent mass
+
+
+_CACHE: dict = {}
+
+
+def formulation_data(name: str) -> FormulationData:
+    """Parent data of formulation ``name`` ("T3", "T3-ANP" or "T6")."""
+    if name in _CACHE:
+        return _CACHE[name]
+    if name in ("T3", "T3-ANP"):
+        pts, w = quadrature("centroid")
+        _, dN = shape_functions("T3", pts)
+        data = FormulationData(name, "T3", 3, dN, w,
+                               VOLUME_PER_NODE if name == "T3-ANP" else VOLUME_PER_ELEMENT,
+                               area_hessian(dN, w), "3")
+    elif name == "T6":
+        # 3-point rule: exact for the current area (det of a linear map is
+        # quadratic) and for the linear shear energy; full rank for P2.
+        pts, w = quadrature("3")
+        _, dN = shape_functions("T6", pts)
+        data = FormulationData(name, "T6", 6, dN, w, VOLUME_PER_ELEMENT,
+                               area_hessian(dN, w), "6")
+    else:
+        raise ValueError(
+            f"unknown element formulation {name!r}; expected one of {', '.join(FORMULATIONS)}")
+    _CACHE[name] = data
+    return data

@@ -1,0 +1,178 @@
+"""Macroscopic compaction figures: phi(P/E) (paper Fig. 2) and K/E(phi) (Fig. 3).
+
+Both overlay the corrected compaction model of REFERENCE.md §A
+(deckrun.analysis.compaction) on each run: phi_max is fitted to the run's
+(phi, P/E) series; Z_0 is run.json's ``Z_jam`` or the first recorded Z; xi
+is fitted to the run's Z(phi) with the exponent 0.5 when Z is recorded
+(otherwise Z_0 = 4, xi = 5.1, the paper's values); phi_0 is the run's
+``phi_jam``; c(n_s) needs ``n_sides``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from deckrun.analysis import compaction
+from deckrun.plots.registry import figure
+from deckrun.plots.run_data import PlotDataError, RunData
+from deckrun.plots.style import (MARKER, finite, group_by_shape, legend, new_figure, positive,
+                                 proxy, run_color)
+
+XI_PAPER = 5.1
+Z_JAM_PAPER = 4.0
+EXPONENT = 0.5
+
+
+@dataclass(frozen=True)
+class RunCompaction:
+    """A run's compaction series and its model.
+
+    phi, pe : ndarray(shape=[n])  packing fraction and P/E (dimensionless), by step
+    fit : compaction.CompactionFit (phi_max, phi_jam, n_sides, z_jam, xi, exponent, rms)
+    xi_fitted : bool  True when xi comes from the run's Z(phi), False for the paper's 5.1
+    """
+
+    phi: np.ndarray
+    pe: np.ndarray
+    fit: compaction.CompactionFit
+    xi_fitted: bool
+
+
+def run_compaction(run: RunData, figure_name: str) -> RunCompaction:
+    """Fit the compaction model to one run (see the module docstring)."""
+    n_sides = run.require_n_sides(figure_name)
+    phi, pe = finite(*run.series("phi", "PE"))
+    phi_jam = run.phi_jam
+    if run.has_column("Z"):
+        z_jam = run.z_jam
+        phi_z, z = finite(*run.series("phi", "Z"))
+        above = phi_z > phi_jam
+        if above.sum() >= 2:
+            xi = compaction.fit_coordination(phi_z, z, phi_jam, z_jam, EXPONENT).xi
+            xi_fitted = True
+        else:
+            xi, xi_fitted = XI_PAPER, False
+    else:
+        z_jam = float(run.meta.get("Z_jam", Z_JAM_PAPER))
+        xi, xi_fitted = XI_PAPER, False
+    if not np.any(phi > phi_jam):
+        raise PlotDataError(f"run folder '{run.folder}': no recorded phi above phi_jam = "
+                            f"{phi_jam:g}; the compaction model cannot be fitted")
+    try:
+        fit = compaction.fit_phi_max(phi, pe, phi_jam, n_sides, z_jam, xi, EXPONENT,
+                                     phi_max_upper=phi_max_bound(phi))
+    except ValueError as err:
+        raise PlotDataError(f"run folder '{run.folder}': cannot fit phi_max ({err})") from None
+    return RunCompaction(phi, pe, fit, xi_fitted)
+
+
+def phi_max_bound(phi) -> float:
+    """Upper bound of the phi_max search for a recorded phi series (ndarray(shape=[n]))."""
+    return max(1.5, float(np.nanmax(phi)) + 0.5)
+
+
+def phi_max_label(comp: RunCompaction) -> str:
+    """'phi_max = 0.9749', flagged when the fit ran into its upper bound (no asymptote
+    in the data: the model does not describe the run)."""
+    text = f"$\\phi_{{max}}$ = {comp.fit.phi_max:.4f}"
+    if comp.fit.phi_max >= phi_max_bound(comp.phi) * (1 - 1e-9):
+        text += " (at the fit bound)"
+    return text
+
+
+def model_phi_grid(fit: compaction.CompactionFit, n: int = 400) -> np.ndarray:
+    """phi from phi_0 towards phi_max, dense at both ends: ndarray(shape=[n])."""
+    t = 0.5 - 0.5 * np.cos(np.linspace(0.0, np.pi, n))
+    return fit.phi_jam + (fit.phi_max - fit.phi_jam) * t * (1.0 - 1e-6)
+
+
+@figure("phi_pe", paper="Fig. 2",
+        summary="phi vs P/E, lin and log, with Eq. Pgsd (dashed) and fitted Eq. Pglobal (solid)")
+def phi_pe(runs):
+    """Packing fraction phi vs reduced pressure P/E, lin-lin and log-lin.
+
+    Markers: the runs. Solid: the compaction model (corrected Eq. Pglobal)
+    with phi_max fitted to each run. Dashed: the small-deformation limit
+    P_sd/E = phi ln(phi/phi_0)/c(n_s) (Eq. Pgsd). One row per particle shape.
+    """
+    groups = group_by_shape(runs)
+    fig, axes = new_figure(len(groups), 2)
+    for row, (title, members) in enumerate(groups):
+        ax_lin, ax_log = axes[row]
+        for k, run in members:
+            c = run_color(k)
+            comp = run_compaction(run, "phi_pe")
+            fit = comp.fit
+            label = f"{run.label}: {phi_max_label(comp)}"
+            if not comp.xi_fitted:
+                label += f", $\\xi$ = {XI_PAPER} assumed"
+            grid = model_phi_grid(fit)
+            p_model = compaction.pressure_model(grid, fit.phi_jam, fit.phi_max, fit.n_sides,
+                                                fit.z_jam, fit.xi, fit.exponent)
+            limit = 1.05 * float(np.nanmax(comp.pe))
+            keep = np.isfinite(p_model) & (p_model <= limit)
+            sd_grid = np.linspace(fit.phi_jam, float(comp.phi.max()), 200)
+            p_sd = compaction.pressure_small_deformation(sd_grid, fit.phi_jam, fit.n_sides)
+            keep_sd = p_sd <= limit
+            # on the log axis the curves start at half the smallest recorded P/E
+            # (they reach P/E = 0 only at phi_0)
+            floor = 0.5 * float(np.min(positive(comp.pe)[0], initial=np.inf))
+            for ax, log in ((ax_lin, False), (ax_log, True)):
+                x, y = positive(comp.pe, comp.phi) if log else (comp.pe, comp.phi)
+                ax.plot(x, y, color=c, label=label, **MARKER)
+                for px, py, ls, lw in ((p_model[keep], grid[keep], "-", 1.4),
+                                       (p_sd[keep_sd], sd_grid[keep_sd], "--", 1.0)):
+                    if log:
+                        px, py = positive(px, py)
+                        px, py = px[px >= floor], py[px >= floor]
+                    ax.plot(px, py, color=c, linestyle=ls, linewidth=lw)
+        for ax, scale in ((ax_lin, "lin-lin"), (ax_log, "log-lin")):
+            ax.set_xlabel(r"$P/E$")
+            ax.set_ylabel(r"$\phi$")
+            ax.set_title(f"{title}, {scale}", fontsize="medium")
+        ax_log.set_xscale("log")
+        ax_lin.set_xlim(left=0.0)
+        ax_lin.ticklabel_format(axis="x", style="sci", scilimits=(-2, 3))
+        handles, _ = ax_lin.get_legend_handles_labels()
+        handles += [proxy("model, Eq. Pglobal (fitted $\\phi_{max}$)"),
+                    proxy("small deformation, Eq. Pgsd", ls="--")]
+        legend(ax_lin, handles, loc="lower right")
+    fig.suptitle(r"Fig. 2: packing fraction vs reduced pressure", fontsize="medium")
+    return fig
+
+
+@figure("bulk_modulus", paper="Fig. 3",
+        summary="K/E vs phi from the (phi, P/E) series, with Eq. Kglobal")
+def bulk_modulus(runs, window=7):
+    """Bulk modulus K/E = phi d(P/E)/dphi vs phi, with the model (corrected Eq. Kglobal).
+
+    Markers: K/E from each run's (phi, P/E) series by local least-squares
+    slopes (deckrun.analysis.compaction.bulk_modulus, ``window`` samples).
+    Solid: the model with the phi_max fitted as in phi_pe. Log K axis.
+    One panel per particle shape.
+    """
+    groups = group_by_shape(runs)
+    fig, axes = new_figure(1, len(groups))
+    for col, (title, members) in enumerate(groups):
+        ax = axes[0, col]
+        for k, run in members:
+            c = run_color(k)
+            comp = run_compaction(run, "bulk_modulus")
+            fit = comp.fit
+            phi_u, _, k_e = compaction.bulk_modulus(comp.phi, comp.pe, window=int(window))
+            x, y = positive(phi_u, k_e)
+            ax.plot(x, y, color=c, label=f"{run.label}: {phi_max_label(comp)}", **MARKER)
+            grid = np.linspace(fit.phi_jam, float(comp.phi.max()), 300)
+            k_model = compaction.bulk_modulus_model(grid, fit.phi_jam, fit.phi_max, fit.n_sides,
+                                                    fit.z_jam, fit.xi, fit.exponent)
+            ax.plot(*positive(grid, k_model), color=c, linestyle="-", linewidth=1.4)
+        ax.set_yscale("log")
+        ax.set_xlabel(r"$\phi$")
+        ax.set_ylabel(r"$K/E$")
+        ax.set_title(title, fontsize="medium")
+        handles, _ = ax.get_legend_handles_labels()
+        legend(ax, handles + [proxy("model, Eq. Kglobal")], loc="upper left")
+    fig.suptitle("Fig. 3: bulk modulus vs packing fraction", fontsize="medium")
+    return fig

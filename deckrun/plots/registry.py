@@ -1,0 +1,103 @@
+"""Figures registered by name, and :func:`plot_figure`, the one entry point.
+
+Each figure is a function ``(runs: list[RunData], **options) -> Figure``
+declared in its own topic module with the :func:`figure` decorator; the CLI,
+the docs and the tests list figures from :data:`FIGURES`.
+"""
+
+from __future__ import annotations
+
+import difflib
+import inspect
+import re
+from dataclasses import dataclass
+from typing import Callable, Mapping
+
+from deckrun.plots.run_data import PlotDataError, RunData, load_runs
+from deckrun.plots.style import DPI, save_png
+
+
+@dataclass(frozen=True)
+class FigureSpec:
+    """A registered figure: name, function, paper (which paper figure), summary
+    (one line), options (name -> default, from the signature), doc."""
+
+    name: str
+    function: Callable
+    paper: str
+    summary: str
+    options: Mapping
+    doc: str
+
+
+FIGURES: dict[str, FigureSpec] = {}
+
+
+def figure(name: str, paper: str, summary: str):
+    """Decorator registering a figure function under ``name`` (``paper``: e.g.
+    "Fig. 2"; ``summary``: one line for listings)."""
+    def register(function):
+        params = list(inspect.signature(function).parameters.values())[1:]
+        FIGURES[name] = FigureSpec(name, function, paper, summary,
+                                   {p.name: p.default for p in params},
+                                   inspect.getdoc(function) or "")
+        return function
+    return register
+
+
+def figure_names() -> list[str]:
+    """Registered figure names in the order of the paper's figure numbers."""
+    def number(name):
+        digits = re.search(r"\d+", FIGURES[name].paper)
+        return int(digits.group()) if digits else 10 ** 6
+    return sorted(FIGURES, key=number)
+
+
+def get_figure(name: str) -> FigureSpec:
+    """The figure ``name``; PlotDataError (exit 2) with a suggestion otherwise."""
+    if name in FIGURES:
+        return FIGURES[name]
+    close = difflib.get_close_matches(name, list(FIGURES), n=1)
+    hint = f"; did you mean '{close[0]}'?" if close else ""
+    raise PlotDataError(f"unknown figure '{name}'{hint} (figures: {', '.join(figure_names())})")
+
+
+def build_figure(name: str, runs: list[RunData], **options):
+    """The matplotlib Figure of figure ``name`` for loaded runs (nothing written).
+
+    Options that are None are dropped; an option the figure does not take
+    raises PlotDataError.
+    """
+    spec = get_figure(name)
+    options = {k: v for k, v in options.items() if v is not None}
+    for key in options:
+        if key not in spec.options:
+            takes = ", ".join(spec.options) or "none"
+            raise PlotDataError(f"figure {name} does not take option '{key}' (it takes: {takes})")
+    return spec.function(runs, **options)
+
+
+def plot_figure(name: str, run_dirs, path, labels=None, meta=None, dpi: int = DPI,
+                **options):
+    """Draw figure ``name`` from run folders and write it as a PNG (atomically).
+
+    Parameters
+    ----------
+    name : str               a key of FIGURES (phi_pe, bulk_modulus, ...)
+    run_dirs : list of paths one output folder per run, overlaid in the figure
+    path : path              the PNG to write (folders created)
+    labels : list of str     legend label per run (default: run.json 'label', else
+                             the folder name with mu)
+    meta : mapping or list   metadata overriding run.json: one mapping for all runs
+                             or one per run (keys: run_data.META_KEYS)
+    dpi : int                resolution of the PNG (dots per inch; 150 by default)
+    **options                the figure's options (see docs/plots.md)
+
+    Returns the matplotlib Figure (for inspection; it is not shown).
+    Raises PlotDataError when a file, column or metadata item is missing.
+    """
+    get_figure(name)
+    runs = load_runs(run_dirs, labels, meta)
+    fig = build_figure(name, runs, **options)
+    save_png(fig, path, dpi=dpi)
+    return fig

@@ -1,0 +1,45 @@
+"""Confined block under its own weight (oedometer), linear, small strain:
+a volumetric-dominated inhomogeneous state with a linear pressure profile.
+
+Closed form (rollers on the sides and the bottom, top free, body force b
+downward, height H = 1): u_y(top) = -b H^2 / (2 (lambda + 2 mu)).  T3 and
+T3-ANP (continuous nodal pressure) represent the linear pressure exactly up
+to quadrature of the load; T6 with P2/P0 has a piecewise-constant pressure,
+so the unbalanced part of the weight (~ b h) is carried by the shear
+stiffness: an error ~ (lambda / mu) (h / H)^2 of the (tiny) volumetric
+displacement that converges as h^2 but is large at nu -> 0.5 on coarse
+meshes.  Measured and documented in docs/validation.md.
+"""
+
+import numpy as np
+import pytest
+
+from deckrun.fem import Material
+from deckrun.fem.single_body import solve_static
+from deckrun.fem.test_meshes import unit_square
+
+
+def top_error(form, nu, N):
+    et = "T6" if form == "T6" else "T3"
+    mat = Material("linear", 1.0, nu, 1.0)
+    m = unit_square(N, element_type=et)
+    fixed = np.concatenate([2 * m.sides["left"], 2 * m.sides["right"], 2 * m.sides["bottom"] + 1])
+    r = solve_static(form, mat, m.nodes, m.elements, fixed_dofs=fixed, body_force=(0.0, -3.0))
+    exact = -3.0 / (2 * (mat.lam + 2 * mat.mu))
+    return r.u[m.sides["top"], 1].mean() / exact - 1
+
+
+@pytest.mark.parametrize("nu", [0.3, 0.495, 0.4999])
+@pytest.mark.parametrize("form", ["T3", "T3-ANP"])
+def test_linear_elements_carry_the_hydrostatic_gradient(form, nu):
+    # measured <= 2.5e-4 at N = 8 (load quadrature / interpolation of the
+    # quadratic u_y by linear elements); 1e-3 leaves margin
+    assert abs(top_error(form, nu, 8)) < 1e-3
+
+
+@pytest.mark.parametrize("nu,max_err_n8", [(0.3, 1e-3), (0.495, 3e-2)])
+def test_t6_p2p0_pressure_gradient_error_converges(nu, max_err_n8):
+    e4, e8 = abs(top_error("T6", nu, 4)), abs(top_error("T6", nu, 8))
+    # measured nu = 0.495: 7.4e-2 (N = 4) -> 1.3e-2 (N = 8), order ~2.5
+    assert e8 < max_err_n8
+    assert e4 / e8 > 3.5
