@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Mapping
 
-from deckrun.errors import NotImplementedYet
+from deckrun.errors import DeckError, NotImplementedYet
 
 #: thermo keywords, in their canonical order: the allowed columns of
 #: ``thermo`` and of thermo.csv, and the names usable in ``run until``
@@ -161,6 +161,7 @@ class Simulation:
     gravity: tuple[float, float] = (0.0, 0.0)   # m/s^2
     dumps: list[DumpSpec] = field(default_factory=list)
     computes: dict[str, ComputeSpec] = field(default_factory=dict)
+    _scene: object = field(default=None, repr=False)
 
     # ------------------------------------------------------------ settings
 
@@ -213,54 +214,82 @@ class Simulation:
 
     # ------------------------------------------------------------ engine
 
+    @property
+    def scene(self):
+        """The engine side (:class:`deckrun.study.scene.Scene`), created on first use."""
+        if self._scene is None:
+            from deckrun.study.scene import Scene
+            self._scene = Scene(self)
+        return self._scene
+
     def create_particles(self, count: int, shape: str, sides: int | None, diameter: float,
                          spread: tuple[float, float], material: str,
                          phi_init: float | None) -> None:
         """Place ``count`` particles (disk, or regular polygon with ``sides``)
         of mean diameter ``diameter`` (m), diameters uniform in
         [spread[0], spread[1]] * diameter, randomly in a square box at packing
-        fraction ``phi_init`` (None: the engine's default), of ``material``."""
-        _not_yet("particles create", _ISSUE_PARTICLES)
+        fraction ``phi_init`` (None: 0.5), of ``material``. They start rigid
+        and become soft when the run needs them (after ``prepare jam``, or at
+        the first ``run``)."""
+        import numpy as np
+
+        from deckrun.geometry import random_packing
+
+        rng = np.random.default_rng(self.seed)
+        try:
+            packing = random_packing(count, shape=shape, n_sides=sides or 0,
+                                     mean_diameter=diameter, spread=tuple(spread),
+                                     phi_target=0.5 if phi_init is None else phi_init, rng=rng)
+        except ValueError as err:
+            raise DeckError(f"particles create: {err}") from None
+        self.scene.add_packing(packing, material)
 
     def read_particles(self, path: Path, material: str) -> None:
-        """Read a packing (CSV of x, y, diameter, angle, shape per particle, plus the box)."""
-        _not_yet("particles read", _ISSUE_STUDY)
+        """Read a packing (CSV of x, y, diameter, angle, shape per particle,
+        plus the box; format in ``deckrun.geometry.packing_csv``)."""
+        from deckrun.geometry import read_packing_csv
+
+        self.scene.add_packing(read_packing_csv(path), material)
 
     def add_particle(self, shape: str, sides: int | None, x: float, y: float, diameter: float,
                      angle: float, material: str, rigid: bool | None,
                      velocity: tuple[float, float]) -> None:
         """Add one particle at (x, y) m, circumdiameter m, angle rad, velocity m/s;
         rigid None: rigid when the material is ``rigid``."""
-        _not_yet("particle add", _ISSUE_CONTACT)
+        self.scene.add_particle(shape, sides, x, y, diameter, angle, material, rigid, velocity)
 
     def add_box_walls(self) -> None:
-        """Four frictionless walls around the particles' box."""
-        _not_yet("walls box", _ISSUE_CONTACT)
+        """Four frictionless walls around the particles' box (left, right, bottom, top)."""
+        self.scene.add_box_walls()
 
     def add_wall(self, x1: float, y1: float, x2: float, y2: float,
                  velocity: tuple[float, float] | None, force: float | None) -> None:
         """A rigid line wall from (x1, y1) to (x2, y2) m, driven by a velocity
-        (m/s) or a normal force (N/m), or fixed when neither is given."""
-        _not_yet("wall add", _ISSUE_CONTACT)
+        (m/s) or a normal force (N/m), or fixed when neither is given. The
+        particles are on its left, seen from (x1, y1) towards (x2, y2)."""
+        self.scene.add_wall(x1, y1, x2, y2, velocity, force)
 
     def prepare_jam(self, stress: float, max_steps: int, ke_tol: float) -> None:
         """Rigid isotropic compaction under wall stress ``stress`` (Pa) to the
-        jammed state (kinetic energy per particle / (stress d^2) < ke_tol)."""
-        _not_yet("prepare jam", _ISSUE_STUDY)
+        jammed state (kinetic energy per particle / (stress d^2) < ke_tol),
+        then the particles become soft; records L0 and phi_0."""
+        jam = self.scene.prepare_jam(stress, max_steps, ke_tol)
+        print(f"jammed after {jam.steps} rigid steps: phi_0 = {jam.phi0:.4f}, "
+              f"L0 = {jam.L0:.6g} m")
 
     def compress_isotropic(self, inertial: float | None, velocity: float | None) -> None:
         """Move the four walls inward: at v = I0 L0 / (<d> sqrt(rho / S)) for
         inertial number I0, or at ``velocity`` m/s."""
-        _not_yet("compress isotropic", _ISSUE_STUDY)
+        self.scene.compress_isotropic(inertial, velocity)
 
     def run(self, steps: int) -> None:
         """Advance ``steps`` time steps."""
-        _not_yet("run", _ISSUE_CONTACT)
+        self.scene.run(steps=steps)
 
     def run_until(self, condition: Condition, max_steps: int) -> None:
         """Advance until ``condition`` holds (checked every step) or
         ``max_steps`` steps have passed (then NumericalFailure)."""
-        _not_yet("run until", _ISSUE_STUDY)
+        self.scene.run(condition=condition, max_steps=max_steps)
 
     def write_restart(self, path: Path) -> None:
         """Write everything needed to continue bit-for-bit to ``path``."""
@@ -272,4 +301,7 @@ class Simulation:
 
     def thermo_value(self, name: str) -> float:
         """Current value of thermo keyword ``name`` (used by expressions)."""
-        _not_yet(f"thermo value '{name}'", _ISSUE_STUDY)
+        scene = self.scene
+        if scene.output is None:
+            scene.make_reference()
+        return scene.output.values([name])[name]

@@ -102,13 +102,13 @@ class RunOutput:
         self.engine = engine
         self.ref = ref
         self.stream = stream if stream is not None else sys.stdout
-        self.columns = tuple(sim.thermo_settings.columns)
         self.thermo_csv = None
         self.series = {}
         self.compute_files = {}
         self.history = {"phi": [], "P": []}
         self.header_printed = False
         self.last_stats = None
+        self._thermo_started = False
 
     # ---------------------------------------------------------- values
     def solver_stats(self):
@@ -129,11 +129,18 @@ class RunOutput:
     def thermo(self, ctx=None, progress=None):
         """Print a thermo row and append it to thermo.csv."""
         ctx = ctx or self.context()
-        vals = self.values(self.columns, ctx)
+        columns = tuple(self.sim.thermo_settings.columns)
+        if self.thermo_csv is not None and tuple(self.thermo_csv.columns) != columns:
+            self.thermo_csv.close()       # thermo changed between runs: a new table
+            self.thermo_csv = None
+            self.header_printed = False
+        self.columns = columns
+        vals = self.values(columns, ctx)
         if self.thermo_csv is None:
             path = Path(self.sim.output_dir) / "thermo.csv"
             path.parent.mkdir(parents=True, exist_ok=True)
-            self.thermo_csv = ThermoCSV(path, self.columns, resume=False)
+            self.thermo_csv = ThermoCSV(path, columns, resume=self._thermo_started)
+            self._thermo_started = True
         self.thermo_csv.write(vals)
         if progress is not None:
             progress.clear()

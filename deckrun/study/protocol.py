@@ -69,11 +69,19 @@ def set_compression(engine, walls, speed):
 
 
 def set_confining_force(engine, walls, stress, wall_mass):
-    """Drive each box wall by the force ``stress * L`` (N/m) along its inward
-    normal, L its current length; ``wall_mass`` kg/m."""
+    """Confine the box under ``stress`` (Pa): the left and bottom walls are
+    held fixed, the right and top walls are driven by the force
+    ``stress * L`` (N/m) along their inward normals (L their current
+    length, ``wall_mass`` kg/m). Holding two walls removes the rigid drift
+    of the whole assembly that four force-driven walls leave undamped
+    (nothing external fixes the total momentum); the stress state is the
+    same isotropic one."""
     lengths = wall_lengths(box_of(engine, walls))
-    for w, length in zip(walls, lengths):
-        engine.set_wall_force(w, stress * length, mass=wall_mass)
+    for k, (w, length) in enumerate(zip(walls, lengths)):
+        if BOX_WALLS[k] in ("left", "bottom"):
+            engine.set_wall_velocity(w, (0.0, 0.0))
+        else:
+            engine.set_wall_force(w, stress * length, mass=wall_mass)
 
 
 @dataclass
@@ -91,18 +99,51 @@ class JamResult:
 
 
 def jam(engine, walls, stress, h, mean_diameter, density, max_steps=200000,
-        ke_tol=1e-6, inertial_tol=1e-5, settle_steps=20, on_step=None):
+        ke_tol=1e-6, inertial_tol=1e-4, settle_steps=20, on_step=None):
     """Rigid isotropic compaction under ``stress`` (Pa) until jammed.
 
     Jammed means, for ``settle_steps`` consecutive steps, both
     ``KE / (N S <d>^2) < ke_tol`` (mean kinetic energy per particle against
     the work scale of the confining stress) and the inertial number of the
     walls ``I_w = (|v_wall| / L) <d> sqrt(rho / S) < inertial_tol``.
-    The walls are force-driven with a mass of one row of particles
+    Left and bottom walls are fixed, right and top walls force-driven
+    (:func:`set_confining_force`) with a mass of one row of particles
     (rho L <d>), which moves them across a loose box in a few
     ``<d> sqrt(rho/S)``. ``on_step(stats)`` is called after each step.
-    Raises NumericalFailure after ``max_steps`` steps without jamming.
+    ``inertial_tol`` defaults to the paper's quasi-static bound I < 1e-4
+    (a force-driven wall keeps a creep of order the NLGS tolerance times
+    the per-step velocity increment S h / (rho <d>), so a much tighter bound
+    is never met). Raises NumericalFailure after ``max_steps`` steps without jamming.
     """
+    # theta = 1 for the rigid preparation: with theta = 0.5 persistent rigid
+    # contacts under a constant force chatter (end-of-step velocities
+    # alternate in sign while the positions stand still), so the kinetic
+    # energy never decays and the jammed state is never detected.
+    theta_user = engine.settings.theta
+    engine.configure(theta=1.0)
+    try:
+        return _jam(engine, walls, stress, h, mean_diameter, density, max_steps, ke_tol,
+                    inertial_tol, settle_steps, on_step)
+    finally:
+        engine.configure(theta=theta_user)
+
+
+def translational_kinetic_energy(engine):
+    """Kinetic energy of the particles' centre-of-mass motion, J/m. The
+    rotational part is left out: a rattler spinning inside its cage touches
+    nothing and would keep the assembly from ever counting as static."""
+    st = engine.store
+    e = 0.5 * np.sum(st.rigid.mass * (st.rigid.velocity[:, :2] ** 2).sum(1))
+    for g in st.groups:
+        if len(g):
+            m = g.mass.sum(1)
+            vc = (g.mass[..., None] * g.v).sum(1) / m[:, None]
+            e += 0.5 * np.sum(m * (vc ** 2).sum(1))
+    return float(e)
+
+
+def _jam(engine, walls, stress, h, mean_diameter, density, max_steps, ke_tol,
+         inertial_tol, settle_steps, on_step):
     n = engine.nbody
     scale = stress * mean_diameter ** 2 * max(n, 1)
     t_inertial = mean_diameter * math.sqrt(density / stress)
@@ -114,7 +155,7 @@ def jam(engine, walls, stress, h, mean_diameter, density, max_steps=200000,
         stats = engine.step(h)
         if on_step is not None:
             on_step(stats)
-        kinetic = engine.kinetic_energy() / scale
+        kinetic = translational_kinetic_energy(engine) / scale
         wall_speed = max(abs(engine.store.walls[w].normal_speed) for w in walls)
         inertial = wall_speed / side * t_inertial
         calm = calm + 1 if (kinetic < ke_tol and inertial < inertial_tol) else 0

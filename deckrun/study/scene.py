@@ -215,7 +215,12 @@ class Scene:
         # the soft stage starts at rest, from the jammed configuration
         self.engine.store.rigid.velocity[:] = 0.0
         self.soften_all()
-        self.make_reference(phi_jam=self.jam.phi0)
+        # phi_0 on the particles as they will be measured from now on (a
+        # meshed disk is a polygon, slightly smaller than the rigid disk)
+        self.make_reference()
+        box = self.jam.box
+        self.jam.phi0 = float(self.ref.area_initial.sum() / ((box[1] - box[0]) * (box[3] - box[2])))
+        self.ref.phi_jam = self.jam.phi0
         return self.jam
 
     def compress_isotropic(self, inertial, velocity):
@@ -254,8 +259,8 @@ class Scene:
         progress = Progress(condition.text if condition is not None else "", total)
         names = sorted(condition.names) if condition is not None else []
         done = 0
-        if self.engine.step_count == 0:
-            out.after_step(None, 0, force=True)
+        # like LAMMPS, every run prints (and dumps) its starting state
+        out.after_step(self.engine.last_stats, 0, force=True)
         try:
             while done < total:
                 stats = self.engine.step(h)
