@@ -67,6 +67,12 @@ def _help(names: list[str], out) -> int:
     return status
 
 
+def _sha256(path) -> str:
+    import hashlib
+    with open(path, "rb") as handle:
+        return hashlib.sha256(handle.read()).hexdigest()
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
     try:
@@ -112,6 +118,8 @@ def _main(argv: list[str] | None) -> int:
         log = None if args.check or args.log == "none" else args.log
         interp = Interpreter(variables=variables, check=args.check, echo=args.echo, log=log,
                              output_dir=outdir, stdout=out)
+        interp.sim.run_info.update(deck=os.path.abspath(args.deck), sha256=_sha256(args.deck),
+                                   variables=variables)
         status = interp.run_file(args.deck)
         if args.check:
             print(f"{args.deck}: ok", file=out)

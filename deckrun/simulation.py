@@ -161,6 +161,7 @@ class Simulation:
     gravity: tuple[float, float] = (0.0, 0.0)   # m/s^2
     dumps: list[DumpSpec] = field(default_factory=list)
     computes: dict[str, ComputeSpec] = field(default_factory=dict)
+    run_info: dict = field(default_factory=dict)   # deck path, sha256, -var values (run.json)
     _scene: object = field(default=None, repr=False)
 
     # ------------------------------------------------------------ settings

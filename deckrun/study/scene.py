@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -212,6 +213,9 @@ class Scene:
         h = self.sim.timestep or self.default_timestep(soft=False)
         self.jam = protocol.jam(self.engine, self.box_walls, self.stress, h,
                                 self.mean_diameter(), rho, max_steps=max_steps, ke_tol=ke_tol)
+        # Z_0 of the rigid jammed network, before the particles soften
+        self.make_reference()
+        self.jam_Z = self.output.values(["Z"])["Z"]
         # the soft stage starts at rest, from the jammed configuration
         self.engine.store.rigid.velocity[:] = 0.0
         self.soften_all()
@@ -248,12 +252,46 @@ class Scene:
         soft = bool(np.any(self.engine.store.kind == SOFT))
         return self.sim.timestep or self.default_timestep(soft=soft)
 
+    def write_run_info(self):
+        """``run.json`` in the output folder: what the plots and a later reader
+        need to know about the run (shape, friction, E, jamming state, deck,
+        variables, seed, versions), written atomically."""
+        import json
+        import platform
+
+        import numba
+
+        from deckrun import __version__
+        from deckrun.io.atomic import atomic_open
+
+        shapes = {p.shape for p in self.particles}
+        sides = {p.n_sides for p in self.particles}
+        info = dict(self.sim.run_info)
+        info.update(
+            shape=shapes.pop() if len(shapes) == 1 else "mixed",
+            n_sides=sides.pop() if len(sides) == 1 else None,
+            n_particles=len(self.particles), mu=self.sim.friction.particle_particle,
+            mu_wall=self.sim.friction.particle_wall, E=self.soft_E(),
+            phi_jam=None if self.jam is None else self.jam.phi0,
+            Z_jam=None if self.jam is None else self.jam_Z,
+            L0=None if self.jam is None else self.jam.L0,
+            stress=self.stress, compression_speed=getattr(self, "compression_speed", None),
+            seed=self.sim.seed, element=self.sim.mesh_settings.element,
+            triangles=self.sim.mesh_settings.triangles,
+            versions={"deckrun": __version__, "numpy": np.__version__, "numba": numba.__version__,
+                      "python": platform.python_version()})
+        path = Path(self.sim.output_dir) / "run.json"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_open(path) as handle:
+            json.dump(info, handle, indent=2, default=float)
+
     def run(self, steps=None, condition=None, max_steps=None):
         """Advance ``steps`` steps, or until ``condition`` holds (at most
         ``max_steps``). On a numerical failure the last good state is dumped
         (every dump series, plus ``last_good`` particles) before the error
         goes up."""
         h = self._prepare_run()
+        self.write_run_info()
         out = self.output
         total = steps if steps is not None else max_steps
         progress = Progress(condition.text if condition is not None else "", total)

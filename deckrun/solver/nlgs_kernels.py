@@ -1,0 +1,426 @@
+"""Numba kernels of the contact solver: contact map, local Delassus blocks,
+the closed-form 2D local solve and the NLGS sweep.
+
+Layout shared by every kernel
+-----------------------------
+*Solver bodies* (soft bodies, rigid bodies, force-driven walls) each own a
+contact dof space of size ``nd[s]`` (soft: 2 nb boundary-node velocities,
+ordered node k -> dofs 2k, 2k+1; rigid: vx, vy, omega; force wall: its
+normal speed).  Velocities in those spaces are one flat vector ``vc``
+(``vc[dof_off[s] : dof_off[s] + nd[s]]``); compliances are one flat vector
+``G`` (``G[g_off[s] : g_off[s] + nd[s]**2]``, row major, symmetric).
+
+Contact c has up to ``MAX_ENTRIES`` = 8 H entries ``e`` (a soft node 2, a
+soft segment 4, a rigid body 3, a force-driven wall 1: at most 7): solver body ``sb[c, e]`` (-1 =
+unused), local dof ``ld[c, e]`` and coefficients ``cn[c, e]``, ``ct[c, e]``
+so that the relative velocity of A with respect to B is
+
+    u_n = ukn[c] + sum_e cn[c, e] vc[dof_off[sb] + ld],   (same for t)
+
+where ``ukn, ukt`` hold the kinematic walls' contributions (-v_wall . n).
+The reaction r = (r_n, r_t) of contact c acts on A (and -r on B); r is an
+impulse over the step, N s/m.  The velocity change it causes is
+``dv_s = G_s H_s^T r`` for each of its bodies.
+
+Status codes: 0 open, 1 stick, 2 slip.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+MAX_ENTRIES = 8
+
+OPEN = 0
+STICK = 1
+SLIP = 2
+
+NORM_QUAD = 0
+NORM_MAXM = 1
+NORM_QM16 = 2
+
+
+def _contact_map_kernel(body_a, body_b, node_a, seg_b, xi_b, point, normal, gap,
+                       body_kind, body_sbody, body_nb, rigid_centre,
+                       wall_sbody, wall_normal, wall_velocity,
+                       sb, ld, cn, ct, ukn, ukt):
+    """Fill the H entries of every contact.
+
+    Inputs (nc contacts; nbody bodies; nw walls)
+    ------
+    body_a, body_b, node_a, seg_b, xi_b, point (nc, 2) m, normal (nc, 2),
+    gap (nc,) m : the ContactSet arrays.
+    body_kind (nbody,) int: 0 rigid, 1 soft.
+    body_sbody (nbody,) int: solver body index.
+    body_nb (nbody,) int: boundary points of a soft body (0 for rigid).
+    rigid_centre (nbody, 2) m: centre of mass at the detection
+        configuration (rows of soft bodies unused).
+    wall_sbody (nw,) int: solver body of a force-driven wall, -1 kinematic.
+    wall_normal (nw, 2), wall_velocity (nw, 2) m/s (kinematic walls).
+
+    Outputs: sb, ld (nc, MAX_ENTRIES) int64; cn, ct (nc, MAX_ENTRIES); ukn, ukt (nc,) m/s.
+    """
+    nc = body_a.shape[0]
+    for c in prange(nc):
+        for e in range(sb.shape[1]):
+            sb[c, e] = -1
+            ld[c, e] = 0
+            cn[c, e] = 0.0
+            ct[c, e] = 0.0
+        ukn[c] = 0.0
+        ukt[c] = 0.0
+        nx = normal[c, 0]
+        ny = normal[c, 1]
+        tx = -ny
+        ty = nx
+        e = 0
+        # ---- body A (sign +1) at the contact point
+        a = body_a[c]
+        if body_kind[a] == 1:
+            k = node_a[c]
+            s = body_sbody[a]
+            sb[c, 0] = s
+            ld[c, 0] = 2 * k
+            cn[c, 0] = nx
+            ct[c, 0] = tx
+            sb[c, 1] = s
+            ld[c, 1] = 2 * k + 1
+            cn[c, 1] = ny
+            ct[c, 1] = ty
+            e = 2
+        else:
+            s = body_sbody[a]
+            rx = point[c, 0] - rigid_centre[a, 0]
+            ry = point[c, 1] - rigid_centre[a, 1]
+            sb[c, 0] = s
+            ld[c, 0] = 0
+            cn[c, 0] = nx
+            ct[c, 0] = tx
+            sb[c, 1] = s
+            ld[c, 1] = 1
+            cn[c, 1] = ny
+            ct[c, 1] = ty
+            # v = (vx - w ry, vy + w rx): d(u.n)/dw = -ry nx + rx ny
+            sb[c, 2] = s
+            ld[c, 2] = 2
+            cn[c, 2] = rx * ny - ry * nx
+            ct[c, 2] = rx * ty - ry * tx
+            e = 3
+        # ---- body B (sign -1)
+        b = body_b[c]
+        if b < 0:
+            w = -1 - b
+            s = wall_sbody[w]
+            if s >= 0:
+                wn = wall_normal[w, 0] * nx + wall_normal[w, 1] * ny
+                wt = wall_normal[w, 0] * tx + wall_normal[w, 1] * ty
+                sb[c, e] = s
+                ld[c, e] = 0
+                cn[c, e] = -wn
+                ct[c, e] = -wt
+            else:
+                ukn[c] = -(wall_velocity[w, 0] * nx + wall_velocity[w, 1] * ny)
+                ukt[c] = -(wall_velocity[w, 0] * tx + wall_velocity[w, 1] * ty)
+        elif body_kind[b] == 1:
+            s = body_sbody[b]
+            k0 = seg_b[c]
+            k1 = k0 + 1
+            if k1 == body_nb[b]:
+                k1 = 0
+            w0 = 1.0 - xi_b[c]
+            w1 = xi_b[c]
+            sb[c, e] = s
+            ld[c, e] = 2 * k0
+            cn[c, e] = -w0 * nx
+            ct[c, e] = -w0 * tx
+            sb[c, e + 1] = s
+            ld[c, e + 1] = 2 * k0 + 1
+            cn[c, e + 1] = -w0 * ny
+            ct[c, e + 1] = -w0 * ty
+            sb[c, e + 2] = s
+            ld[c, e + 2] = 2 * k1
+            cn[c, e + 2] = -w1 * nx
+            ct[c, e + 2] = -w1 * tx
+            sb[c, e + 3] = s
+            ld[c, e + 3] = 2 * k1 + 1
+            cn[c, e + 3] = -w1 * ny
+            ct[c, e + 3] = -w1 * ty
+        else:
+            s = body_sbody[b]
+            pbx = point[c, 0] - gap[c] * nx
+            pby = point[c, 1] - gap[c] * ny
+            rx = pbx - rigid_centre[b, 0]
+            ry = pby - rigid_centre[b, 1]
+            sb[c, e] = s
+            ld[c, e] = 0
+            cn[c, e] = -nx
+            ct[c, e] = -tx
+            sb[c, e + 1] = s
+            ld[c, e + 1] = 1
+            cn[c, e + 1] = -ny
+            ct[c, e + 1] = -ty
+            sb[c, e + 2] = s
+            ld[c, e + 2] = 2
+            cn[c, e + 2] = -(rx * ny - ry * nx)
+            ct[c, e + 2] = -(rx * ty - ry * tx)
+
+
+def _local_delassus_kernel(sb, ld, cn, ct, nd, g_off, G, W):
+    """W[c] = (W_nn, W_nt, W_tt) = H_c G H_c^T of each contact, 1/(kg/m).
+
+    Sums over every pair of entries of the same solver body (this covers a
+    contact whose A and B are the same body)."""
+    nc = sb.shape[0]
+    for c in prange(nc):
+        wnn = 0.0
+        wnt = 0.0
+        wtt = 0.0
+        for e in range(sb.shape[1]):
+            s = sb[c, e]
+            if s < 0:
+                continue
+            m = nd[s]
+            base = g_off[s] + ld[c, e] * m
+            for f in range(sb.shape[1]):
+                if sb[c, f] != s:
+                    continue
+                gef = G[base + ld[c, f]]
+                wnn += cn[c, e] * gef * cn[c, f]
+                wnt += cn[c, e] * gef * ct[c, f]
+                wtt += ct[c, e] * gef * ct[c, f]
+        W[c, 0] = wnn
+        W[c, 1] = wnt
+        W[c, 2] = wtt
+
+
+@njit(cache=True)
+def local_solve(ufn, uft, wnn, wnt, wtt, mu):
+    """Closed-form 2D Signorini-Coulomb solve of ``u = u_f + W r``.
+
+    ``ufn`` already contains the gap anticipation term g_m / (theta h).
+    Returns (r_n, r_t, status) with r_n >= 0, |r_t| <= mu r_n, and either
+    r = 0 and u_n >= 0 (open), u = 0 (stick), or u_n = 0, r_t = -mu r_n
+    sign(u_t) (slip)."""
+    if ufn >= 0.0:
+        return 0.0, 0.0, OPEN
+    if mu == 0.0:
+        return -ufn / wnn, 0.0, SLIP
+    det = wnn * wtt - wnt * wnt
+    if det > 1e-14 * wnn * wtt:
+        rn = (-ufn * wtt + uft * wnt) / det
+        rt = (-uft * wnn + ufn * wnt) / det
+        if rn > 0.0 and abs(rt) <= mu * rn:
+            return rn, rt, STICK
+        s1 = 1.0 if rt > 0.0 else -1.0
+        if rn <= 0.0:
+            s1 = -1.0 if uft > 0.0 else 1.0
+    else:
+        s1 = -1.0 if uft > 0.0 else 1.0
+    for trial in range(2):
+        sig = s1 if trial == 0 else -s1
+        den = wnn + sig * mu * wnt
+        if den > 0.0:
+            rn = -ufn / den
+            ut = uft + (wnt + sig * mu * wtt) * rn
+            if sig * ut <= 0.0:
+                return rn, sig * mu * rn, SLIP
+    # fallback (strongly coupled W): project the decoupled solution
+    rn = -ufn / wnn
+    rt = -(uft + wnt * rn) / wtt
+    lim = mu * rn
+    if rt > lim:
+        rt = lim
+    elif rt < -lim:
+        rt = -lim
+    return rn, rt, SLIP
+
+
+@njit(cache=True)
+def scramble_kernel(order, state):
+    """Fisher-Yates shuffle of ``order`` in place with a xorshift64 generator
+    whose state is ``state[0]`` (uint64, updated)."""
+    x = state[0]
+    n = order.shape[0]
+    for i in range(n - 1, 0, -1):
+        x ^= (x << np.uint64(13))
+        x ^= (x >> np.uint64(7))
+        x ^= (x << np.uint64(17))
+        j = np.int64(x % np.uint64(i + 1))
+        tmp = order[i]
+        order[i] = order[j]
+        order[j] = tmp
+    state[0] = x
+
+
+@njit(cache=True)
+def apply_impulse(c, drn, drt, sb, ld, cn, ct, nd, dof_off, g_off, G, vc, use_t):
+    """vc += G_s H_s^T dr for the bodies of contact c (in place)."""
+    for e in range(sb.shape[1]):
+        s = sb[c, e]
+        if s < 0:
+            continue
+        p = cn[c, e] * drn
+        if use_t:
+            p += ct[c, e] * drt
+        if p == 0.0:
+            continue
+        m = nd[s]
+        base = g_off[s] + ld[c, e] * m
+        off = dof_off[s]
+        for k in range(m):
+            vc[off + k] += G[base + k] * p
+
+
+@njit(cache=True)
+def contact_velocity(c, sb, ld, cn, ct, ukn, ukt, dof_off, vc, use_t):
+    """(u_n, u_t) of contact c from the current contact-space velocities."""
+    un = ukn[c]
+    ut = ukt[c] if use_t else 0.0
+    for e in range(sb.shape[1]):
+        s = sb[c, e]
+        if s < 0:
+            continue
+        val = vc[dof_off[s] + ld[c, e]]
+        un += cn[c, e] * val
+        if use_t:
+            ut += ct[c, e] * val
+    return un, ut
+
+
+@njit(cache=True)
+def apply_all_kernel(r, sb, ld, cn, ct, nd, dof_off, g_off, G, vc, use_t):
+    """vc += G H^T r for every contact (warm start initialisation)."""
+    for c in range(r.shape[0]):
+        apply_impulse(c, r[c, 0], r[c, 1], sb, ld, cn, ct, nd, dof_off, g_off, G, vc, use_t)
+
+
+@njit(cache=True)
+def nlgs_sweep_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
+                      nd, dof_off, g_off, G, vc, r, status, frictionless, out):
+    """One Gauss-Seidel sweep over the contacts in ``order``.
+
+    gap_rate (nc,) = g_m / (theta h), m/s; mu (nc,); relax in (0, 2).
+    r (nc, 2) N s/m and status (nc,) are updated in place, vc in place.
+    frictionless: never read or write a tangential quantity (r_t stays 0).
+
+    out[0] = sum_c dr.Wd.dr, out[1] = max_c dr.Wd.dr, out[2] = sum_c r.Wd.r,
+    out[3] = number of tangential impulse updates applied, with
+    Wd = diag(W_nn, W_tt) and dr the change of r over this sweep.
+    """
+    use_t = not frictionless
+    s_e = 0.0
+    m_e = 0.0
+    s_w = 0.0
+    n_t = 0.0
+    for it in range(order.shape[0]):
+        c = order[it]
+        wnn = W[c, 0]
+        un, ut = contact_velocity(c, sb, ld, cn, ct, ukn, ukt, dof_off, vc, use_t)
+        rn0 = r[c, 0]
+        if use_t:
+            wnt = W[c, 1]
+            wtt = W[c, 2]
+            rt0 = r[c, 1]
+            ufn = un - wnn * rn0 - wnt * rt0 + gap_rate[c]
+            uft = ut - wnt * rn0 - wtt * rt0
+            rn, rt, st = local_solve(ufn, uft, wnn, wnt, wtt, mu[c])
+            if relax != 1.0:
+                rn = relax * rn + (1.0 - relax) * rn0
+                rt = relax * rt + (1.0 - relax) * rt0
+            drn = rn - rn0
+            drt = rt - rt0
+            if drn != 0.0 or drt != 0.0:
+                apply_impulse(c, drn, drt, sb, ld, cn, ct, nd, dof_off, g_off, G, vc, True)
+                if drt != 0.0:
+                    n_t += 1.0
+            r[c, 0] = rn
+            r[c, 1] = rt
+            e = wnn * drn * drn + wtt * drt * drt
+            s_w += wnn * rn * rn + wtt * rt * rt
+        else:
+            ufn = un - wnn * rn0 + gap_rate[c]
+            if ufn >= 0.0:
+                rn = 0.0
+                st = OPEN
+            else:
+                rn = -ufn / wnn
+                st = SLIP
+            if relax != 1.0:
+                rn = relax * rn + (1.0 - relax) * rn0
+            drn = rn - rn0
+            if drn != 0.0:
+                apply_impulse(c, drn, 0.0, sb, ld, cn, ct, nd, dof_off, g_off, G, vc, False)
+            r[c, 0] = rn
+            e = wnn * drn * drn
+            s_w += wnn * rn * rn
+        status[c] = st
+        s_e += e
+        if e > m_e:
+            m_e = e
+    out[0] = s_e
+    out[1] = m_e
+    out[2] = s_w
+    out[3] = n_t
+
+
+@njit(cache=True)
+def contact_space_impulse_kernel(r, sb, ld, cn, ct, dof_off, p, use_t):
+    """p += H^T r: the contact impulses in every body's contact dof space
+    (p flat like vc), N s/m."""
+    for c in range(r.shape[0]):
+        for e in range(sb.shape[1]):
+            s = sb[c, e]
+            if s < 0:
+                continue
+            val = cn[c, e] * r[c, 0]
+            if use_t:
+                val += ct[c, e] * r[c, 1]
+            p[dof_off[s] + ld[c, e]] += val
+
+
+def convergence_error(norm, sums, nc):
+    """LMGC90-style convergence measure from one sweep's sums.
+
+    With Wd = diag(W_nn, W_tt) per contact, dr the change of a contact's
+    impulse over the last sweep and r its value:
+
+    * ``Quad``  sqrt( sum_c dr.Wd.dr / sum_c r.Wd.r )    (quadratic mean)
+    * ``Maxm``  sqrt( max_c dr.Wd.dr / mean_c r.Wd.r )    (worst contact)
+    * ``QM/16`` max(Quad, Maxm / 16)
+
+    Each is a relative change of the impulses in the energy norm of the
+    local compliance (dimensionless); 0 when nothing carries load and
+    nothing changed.
+    """
+    s_e, m_e, s_w = float(sums[0]), float(sums[1]), float(sums[2])
+    if s_w <= 0.0:
+        return 0.0 if s_e <= 0.0 and m_e <= 0.0 else np.inf
+    quad = np.sqrt(s_e / s_w)
+    maxm = np.sqrt(m_e / (s_w / max(nc, 1)))
+    if norm == NORM_QUAD:
+        return quad
+    if norm == NORM_MAXM:
+        return maxm
+    return max(quad, maxm / 16.0)
+
+
+contact_map_kernel = njit(parallel=True, cache=True)(_contact_map_kernel)
+contact_map_serial = njit(cache=True)(_contact_map_kernel)
+
+
+local_delassus_kernel = njit(parallel=True, cache=True)(_local_delassus_kernel)
+local_delassus_serial = njit(cache=True)(_local_delassus_kernel)
+
+PARALLEL_MIN_CONTACTS = 8192
+
+
+def contact_map(*args):
+    """Dispatch :func:`contact_map_kernel` (parallel for many contacts)."""
+    (contact_map_kernel if args[0].shape[0] >= PARALLEL_MIN_CONTACTS else contact_map_serial)(*args)
+
+
+def local_delassus(sb, ld, cn, ct, nd, g_off, G, W):
+    """Dispatch :func:`local_delassus_kernel` (parallel for many contacts)."""
+    (local_delassus_kernel if sb.shape[0] >= PARALLEL_MIN_CONTACTS else local_delassus_serial)(
+        sb, ld, cn, ct, nd, g_off, G, W)
