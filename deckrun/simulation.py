@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Mapping
 
-from deckrun.errors import DeckError, NotImplementedYet
+from deckrun.errors import DeckError
 
 #: thermo keywords, in their canonical order: the allowed columns of
 #: ``thermo`` and of thermo.csv, and the names usable in ``run until``
@@ -44,14 +44,6 @@ THERMO_DESCRIPTIONS: dict[str, tuple[str, str]] = {
 }
 THERMO_KEYWORDS: tuple[str, ...] = tuple(THERMO_DESCRIPTIONS)
 DEFAULT_THERMO_COLUMNS: tuple[str, ...] = ("step", "time", "phi", "P", "PE", "Z")
-
-#: issue that builds each engine operation (for the "not implemented yet" message)
-_ISSUE_PARTICLES, _ISSUE_CONTACT, _ISSUE_STUDY = 5, 4, 5
-
-
-def _not_yet(what: str, issue: int):
-    raise NotImplementedYet(f"{what}: not implemented yet (issue {issue})")
-
 
 @dataclass
 class MaterialSpec:
@@ -294,11 +286,13 @@ class Simulation:
 
     def write_restart(self, path: Path) -> None:
         """Write everything needed to continue bit-for-bit to ``path``."""
-        _not_yet("write_restart", _ISSUE_STUDY)
+        from deckrun.io.restart import write_restart
+        write_restart(self, path)
 
     def read_restart(self, path: Path) -> None:
         """Restore the state written by ``write_restart``."""
-        _not_yet("read_restart", _ISSUE_STUDY)
+        from deckrun.io.restart import read_restart
+        read_restart(self, path)
 
     def thermo_value(self, name: str) -> float:
         """Current value of thermo keyword ``name`` (used by expressions)."""

@@ -260,7 +260,7 @@ class Engine:
     ``set_wall_velocity``, ``set_wall_force``, ``set_gravity``,
     ``set_friction``, ``configure`` (solver settings), ``make_soft``
     (rigid -> soft with the rigid velocity field).
-    State: ``time``, ``step_count``, ``cap_hits``, ``last_stats``, ``store``
+    State: ``time``, ``step_count``, ``cap_hits``, ``last_stats``, ``store``, ``snapshot``
     (the :class:`~deckrun.bodies.BodyStore`), ``soft_positions``,
     ``soft_velocities``, ``soft_displacements``, ``rigid_pose``,
     ``rigid_velocity``, ``particle_summary``, ``kinetic_energy``,
@@ -418,6 +418,7 @@ class Engine:
         return self.store.nbody
 
     def alert(self):
+        """Detection alert distance, m (settings.alert or 0.05 x the smallest diameter)."""
         if self.settings.alert is not None:
             return float(self.settings.alert)
         d = list(self.store.rigid.diameter) + [x for g in self.store.groups for x in g.diameter]
@@ -458,7 +459,15 @@ class Engine:
         return st.rigid.velocity[i].copy()
 
     def particle_summary(self):
+        """Centroid (m), area (m^2), perimeter (m) and centre-of-mass velocity
+        (m/s) of every particle, in global body order (see
+        :class:`~deckrun.bodies.ParticleSummary`)."""
         return self.store.particle_summary()
+
+    def snapshot(self, alert=None):
+        """The contact :class:`~deckrun.contact.snapshot.GeometrySnapshot` of
+        the current configuration (alert in m, default :meth:`alert`)."""
+        return self.store.snapshot(self.alert() if alert is None else alert)
 
     def kinetic_energy(self):
         """Total kinetic energy, J/m."""
@@ -824,7 +833,6 @@ class Engine:
                 vfree_full = [None] * len(st.groups)
                 newton_ok = False
                 res_err = 0.0
-                res = None
                 for k in range(s.newton_max + 1):
                     # residual at v_k and (k == 0 or nonlinear) tangent
                     res_err = 0.0

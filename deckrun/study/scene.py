@@ -53,6 +53,33 @@ class Scene:
         self.output = None
         self.configured = False
 
+    # ------------------------------------------------------------ restart
+    def __getstate__(self):
+        """Pickled state for restart files: everything but the Simulation
+        back-reference and the open output files (the (phi, P) history is
+        kept)."""
+        state = dict(self.__dict__)
+        state["sim"] = None
+        state["output"] = None
+        state["history"] = None if self.output is None else self.output.history
+        engine = state["engine"]
+        engine._cache.clear()      # work arrays only; rebuilt on the next step
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+
+    def attach(self, sim):
+        """Bind a restored Scene to its Simulation and reopen its outputs
+        (thermo.csv is appended to)."""
+        self.sim = sim
+        history = self.__dict__.pop("history", None)
+        if self.ref is not None:
+            self.output = RunOutput(sim, self.engine, self.ref)
+            self.output._thermo_started = True
+            if history:
+                self.output.history = history
+
     # ------------------------------------------------------------ settings
     def material(self, name):
         from deckrun.fem.material import Material
