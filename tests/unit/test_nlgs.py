@@ -1,0 +1,230 @@
+"""Contact solver kernels against pure-numpy references."""
+
+import numpy as np
+import pytest
+
+from deckrun.contact.contact_set import ContactSet
+from deckrun.fem.material import Material
+from deckrun.solver import condensation_kernels as CK
+from deckrun.solver import nlgs_kernels as NK
+from deckrun.solver.engine import Engine, _Layout
+from deckrun.solver.nlgs import ContactProblem, solve_nlgs, solve_reference
+from deckrun.solver.scenes import structured_disk_mesh
+
+
+def random_spd(rng, n, cond=10.0):
+    q, _ = np.linalg.qr(rng.normal(size=(n, n)))
+    return (q * np.geomspace(1.0, cond, n)) @ q.T
+
+
+# ------------------------------------------------------------------ local solve
+def test_local_solve_satisfies_signorini_coulomb():
+    rng = np.random.default_rng(1)
+    for _ in range(3000):
+        W = random_spd(rng, 2, cond=rng.uniform(1, 20))
+        uf = rng.normal(size=2)
+        mu = rng.choice([0.0, 0.1, 0.5, 1.0, 10.0])
+        rn, rt, st = NK.local_solve(uf[0], uf[1], W[0, 0], W[0, 1], W[1, 1], mu)
+        u = uf + W @ np.array([rn, rt])
+        tol = 1e-10 * (1 + np.abs(uf).max())
+        assert rn >= 0 and abs(rt) <= mu * rn * (1 + 1e-12) + 1e-300
+        if st == NK.OPEN:
+            assert rn == 0 and rt == 0 and u[0] >= -tol
+        elif st == NK.STICK:
+            assert np.abs(u).max() < tol
+        else:
+            assert abs(u[0]) < tol
+            if mu > 0 and abs(u[1]) > tol:
+                assert abs(abs(rt) - mu * rn) <= 1e-10 * rn
+                assert rt * u[1] <= 0  # friction opposes sliding
+
+
+def test_frictionless_local_solve_has_no_tangential_impulse():
+    rn, rt, st = NK.local_solve(-1.0, 5.0, 2.0, 0.5, 1.0, 0.0)
+    assert rt == 0.0 and rn == pytest.approx(0.5)
+
+
+# ------------------------------------------------------------------ a random problem
+def random_problem(rng, n_bodies=6, nd=6, nc=14, mu=0.4):
+    nd_arr = np.full(n_bodies, nd, np.int64)
+    dof_off = np.concatenate([[0], np.cumsum(nd_arr)]).astype(np.int64)
+    g_off = np.concatenate([[0], np.cumsum(nd_arr ** 2)]).astype(np.int64)
+    Gs = [random_spd(rng, nd, 5.0) for _ in range(n_bodies)]
+    G = np.concatenate([g.ravel() for g in Gs])
+    sb = np.full((nc, 6), -1, np.int64)
+    ld = np.zeros((nc, 6), np.int64)
+    cn = np.zeros((nc, 6))
+    ct = np.zeros((nc, 6))
+    for c in range(nc):
+        a, b = rng.choice(n_bodies, 2, replace=False)
+        sb[c, :3] = a
+        sb[c, 3:] = b
+        ld[c, :3] = rng.choice(nd, 3, replace=False)
+        ld[c, 3:] = rng.choice(nd, 3, replace=False)
+        cn[c] = rng.normal(size=6)
+        ct[c] = rng.normal(size=6)
+    vfree = rng.normal(size=dof_off[-1])
+    ukn = rng.normal(size=nc) * 0.1
+    ukt = rng.normal(size=nc) * 0.1
+    gap = rng.uniform(-0.1, 0.3, nc)
+    prob = ContactProblem(sb, ld, cn, ct, ukn, ukt, gap, np.full(nc, mu), nd_arr, dof_off, g_off,
+                          G, vfree)
+    # dense reference: H (2nc x ndof), W = H G H^T, ufree = H vfree + uk
+    H = np.zeros((2 * nc, dof_off[-1]))
+    for c in range(nc):
+        for e in range(6):
+            s = sb[c, e]
+            H[2 * c, dof_off[s] + ld[c, e]] += cn[c, e]
+            H[2 * c + 1, dof_off[s] + ld[c, e]] += ct[c, e]
+    Gd = np.zeros((dof_off[-1], dof_off[-1]))
+    for s in range(n_bodies):
+        Gd[dof_off[s]:dof_off[s + 1], dof_off[s]:dof_off[s + 1]] = Gs[s]
+    uf = H @ vfree + np.stack([ukn, ukt], 1).ravel()
+    return prob, H, Gd, uf
+
+
+@pytest.mark.parametrize("mu", [0.0, 0.4, 5.0])
+def test_nlgs_matches_dense_reference(mu):
+    rng = np.random.default_rng(7)
+    prob, H, Gd, uf = random_problem(rng, mu=mu)
+    W = H @ Gd @ H.T
+    r_ref = solve_reference(W, uf, prob.gap_rate, prob.mu, tol=1e-13)
+    out = solve_nlgs(prob, tol=1e-12, max_sweeps=20000, check_every=1, scramble=True)
+    assert out.converged
+    np.testing.assert_allclose(out.r, r_ref, atol=1e-7 * np.abs(r_ref).max())
+    # the in-place velocity updates equal vfree + G H^T r
+    np.testing.assert_allclose(out.vc, prob.vfree + Gd @ H.T @ out.r.ravel(), atol=1e-10)
+    # local Delassus blocks equal the diagonal 2x2 blocks of W
+    Wl = np.empty((prob.nc, 3))
+    NK.local_delassus(prob.sb, prob.ld, prob.cn, prob.ct, prob.nd, prob.g_off, prob.G, Wl)
+    np.testing.assert_allclose(Wl[:, 0], np.diag(W)[0::2], rtol=1e-12)
+    np.testing.assert_allclose(Wl[:, 1], np.diag(W, 1)[0::2], rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(Wl[:, 2], np.diag(W)[1::2], rtol=1e-12)
+    if mu == 0.0:
+        assert out.tangential_updates == 0 and np.all(out.r[:, 1] == 0.0)
+
+
+def test_warm_start_and_cap_reporting():
+    rng = np.random.default_rng(3)
+    prob, *_ = random_problem(rng)
+    out = solve_nlgs(prob, tol=1e-12, max_sweeps=20000, check_every=1)
+    warm = solve_nlgs(prob, r0=out.r, tol=1e-10, check_every=1)
+    assert warm.converged and warm.sweeps == 1
+    capped = solve_nlgs(prob, tol=1e-14, max_sweeps=3, check_every=10)
+    assert not capped.converged and capped.sweeps == 3 and np.isfinite(capped.error)
+
+
+def test_convergence_norms():
+    sums = np.array([4.0, 3.0, 100.0, 0.0])
+    assert NK.convergence_error(NK.NORM_QUAD, sums, 10) == pytest.approx(0.2)
+    assert NK.convergence_error(NK.NORM_MAXM, sums, 10) == pytest.approx(np.sqrt(3.0 / 10.0))
+    assert NK.convergence_error(NK.NORM_QM16, sums, 10) == pytest.approx(0.2)
+    assert NK.convergence_error(NK.NORM_QUAD, np.zeros(4), 10) == 0.0
+
+
+# ------------------------------------------------------------------ condensation
+@pytest.mark.parametrize("parallel", [False, True])
+def test_boundary_compliance_matches_inverse(parallel):
+    rng = np.random.default_rng(0)
+    B, n, nbd = 3, 20, 12
+    perm = CK.boundary_last_permutation(n, np.arange(6, 12))
+    A = np.stack([random_spd(rng, 2 * n, 1e3) for _ in range(B)])
+    K = A.copy()
+    mass = np.zeros((B, n))
+    Ap = np.empty_like(A)
+    (CK.build_keff_kernel if parallel else CK.build_keff_serial)(K, mass, 1.0, perm, Ap)
+    ref = [CK.boundary_compliance_reference(A[b][np.ix_(perm, perm)], nbd) for b in range(B)]
+    G = np.empty((B, nbd, nbd))
+    info = np.empty(B, np.int64)
+    L = Ap.copy()
+    (CK.factor_boundary_compliance_kernel if parallel else CK.factor_boundary_compliance_serial)(
+        L, nbd, G, np.empty_like(G), info)
+    assert np.all(info == -1)
+    for b in range(B):
+        np.testing.assert_allclose(G[b], ref[b], rtol=1e-9, atol=1e-12)
+    rhs = rng.normal(size=(B, 2 * n))
+    x = rhs.copy()
+    CK.cholesky_solve(L, x)
+    for b in range(B):
+        np.testing.assert_allclose(x[b], np.linalg.solve(A[b][np.ix_(perm, perm)], rhs[b]), rtol=1e-9)
+    # LAPACK path (large bodies) gives the same
+    L2 = Ap.copy()
+    G2 = np.empty_like(G)
+    CK.factor_boundary_compliance(L2, nbd, G2, info, lapack_above=0)
+    np.testing.assert_allclose(G2, G, rtol=1e-9, atol=1e-12)
+
+
+def test_not_positive_definite_is_flagged():
+    A = np.array([[[1.0, 2.0], [2.0, 1.0]]])
+    G = np.empty((1, 1, 1))
+    info = np.empty(1, np.int64)
+    CK.factor_boundary_compliance_serial(A, 1, G, np.empty_like(G), info)
+    assert info[0] == 1
+
+
+# ------------------------------------------------------------------ contact map
+def test_contact_map_gives_relative_velocity_at_contact_points():
+    """u = v_A(point) - v_B(point_B) through H equals the direct evaluation,
+    for soft-node A, rigid A, soft-segment B, rigid B, kinematic and
+    force-driven walls."""
+    rng = np.random.default_rng(5)
+    eng = Engine()
+    mesh = structured_disk_mesh(2)
+    soft = eng.add_soft_group(mesh, Material("linear", 1.0, 0.3, 1.0), "T3",
+                              [(0.0, 0.0), (1.0, 0.0)], 1.0)
+    disk = eng.add_rigid_disk((0.0, 1.0), 0.5, 1.0)
+    poly = eng.add_rigid_polygon((1.0, 1.0), 1.0, n_sides=5, diameter=1.0)
+    w_kin = eng.add_wall((-5, -0.5), (5, -0.5), (0, 1), velocity=(0.3, -0.2))
+    w_frc = eng.add_force_wall((-0.5, 5), (-0.5, -5), (1, 0), force=1.0, mass=2.0, velocity=0.7)
+    st = eng.store
+    grp = st.groups[0]
+    grp.v = rng.normal(size=grp.v.shape)
+    st.rigid.velocity = rng.normal(size=st.rigid.velocity.shape)
+    nb = grp.nb
+    # hand-built contacts (geometry need not be realistic for the map)
+    body_a = np.array([soft[0], disk, poly, soft[1], soft[0]])
+    body_b = np.array([soft[1], soft[0], disk, -1 - w_kin, -1 - w_frc])
+    node_a = np.array([2, -1, 3, 4, 1])
+    seg_b = np.array([nb - 1, 5, -1, -1, -1])
+    xi_b = np.array([0.3, 0.6, 0.0, 0.2, 0.5])
+    point = rng.normal(size=(5, 2))
+    ang = rng.uniform(0, 2 * np.pi, 5)
+    normal = np.stack([np.cos(ang), np.sin(ang)], 1)
+    gap = rng.normal(size=5) * 0.01
+    cs = ContactSet(body_a, body_b, node_a, seg_b, xi_b, point, normal, gap)
+    lay = _Layout(st)
+    for gi, g in enumerate(st.groups):
+        lay.group_dofs(gi, g, lay.vfree)[...] = g.v[:, g.boundary, :].reshape(len(g), -1)
+    for i, gid in enumerate(st.rigid.ids):
+        o = lay.dof_off[lay.body_sbody[gid]]
+        lay.vfree[o:o + 3] = st.rigid.velocity[i]
+    sbw = lay.wall_sbody[w_frc]
+    lay.vfree[lay.dof_off[sbw]] = st.walls[w_frc].normal_speed
+    prob = eng._build_problem(lay, cs, st.rigid.position, 1.0, 0.3, 0.3)
+
+    def vel(body, p, node=None, seg=None, xi=None):
+        if body < 0:
+            return st.walls[-1 - body].velocity
+        if st.kind[body] == 1:
+            vb = grp.v[st.local[body]][grp.boundary]
+            if node is not None:
+                return vb[node]
+            return (1 - xi) * vb[seg] + xi * vb[(seg + 1) % nb]
+        i = st.local[body]
+        v = st.rigid.velocity[i]
+        r = p - st.rigid.position[i]
+        return v[:2] + v[2] * np.array([-r[1], r[0]])
+
+    for c in range(5):
+        n, t = normal[c], np.array([-normal[c, 1], normal[c, 0]])
+        pb = point[c] - gap[c] * n
+        va = vel(body_a[c], point[c], node=node_a[c] if node_a[c] >= 0 else None)
+        if body_b[c] >= 0 and st.kind[body_b[c]] == 1:
+            vb = vel(body_b[c], pb, seg=seg_b[c], xi=xi_b[c])
+        else:
+            vb = vel(body_b[c], pb)
+        un, ut = NK.contact_velocity(c, prob.sb, prob.ld, prob.cn, prob.ct, prob.ukn, prob.ukt,
+                                     lay.dof_off, lay.vfree, True)
+        print(c, un, (va - vb) @ n, ut, (va - vb) @ t)
+        assert un == pytest.approx((va - vb) @ n, abs=1e-12)
+        assert ut == pytest.approx((va - vb) @ t, abs=1e-12)
