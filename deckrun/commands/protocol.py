@@ -21,8 +21,9 @@ class Prepare(Command):
         keywords=[
             Keyword("stress", Float(gt=0), required=True, units="Pa", doc="confining wall stress sigma_0"),
             Keyword("max_steps", Int(min=1), default=200000, doc="give up (NumericalFailure) after this"),
-            Keyword("ke_tol", Float(gt=0), default=1e-8,
-                    doc="jammed when kinetic energy / (N S <d>^2) falls below this"),
+            Keyword("ke_tol", Float(gt=0), default=1e-6,
+                    doc="jammed when the translational kinetic energy / (N S <d>^2) stays below "
+                        "this (and the walls' inertial number below 1e-4) for 20 steps"),
         ])
     example = "prepare jam stress $(1.0e-4*v_E)"
     lammps = "fix deform / fix press/berendsen + minimize"

@@ -167,7 +167,7 @@ class RunOutput:
 
     def dump(self, spec, ctx=None):
         """Write one file of dump ``spec`` (DumpSpec) and add it to its .pvd."""
-        stem = Path(self.sim.output_dir) / spec.path
+        stem = Path(spec.path)          # already resolved against the output folder
         stem.parent.mkdir(parents=True, exist_ok=True)
         step, t = self.engine.step_count, self.engine.time
         if spec.kind == "particles":
@@ -205,7 +205,7 @@ class RunOutput:
         kind = compute_kind(spec.style, **{k: v for k, v in opts.items() if k != "history"})
         key = spec.id
         if key not in self.compute_files:
-            path = Path(self.sim.output_dir) / spec.path
+            path = Path(spec.path)      # already resolved against the output folder
             self.compute_files[key] = ComputeCSV(path.parent, path.name, kind, resume=False)
             path.parent.mkdir(parents=True, exist_ok=True)
         self.compute_files[key].write(self.engine.step_count, self.engine.time, header, rows)

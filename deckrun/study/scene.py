@@ -20,6 +20,13 @@ from deckrun.study import observe, protocol
 from deckrun.study.outputs import Progress, RunOutput
 
 _NORMS = {"quad": "Quad", "maxm": "Maxm", "qm16": "QM/16"}
+#: overlap (fraction of the smaller diameter) at the detection configuration
+#: q_m = q_n + (1 - theta) h v_n beyond which a run stops. q_m is a
+#: prediction: with theta = 0.5 the boundary nodes of a vibrating soft
+#: particle (speeds ~ strain x c_p, metres per second at nu = 0.495) are
+#: extrapolated a few percent of d into a neighbour although the end-of-step
+#: gap is non-negative, so the engine's 2 % guard stops healthy runs.
+MAX_OVERLAP = 0.1
 
 
 @dataclass
@@ -101,7 +108,8 @@ class Scene:
                                   max_sweeps=s.max_sweeps, check_every=s.check_every,
                                   relax=s.relax, newton_tol=s.newton_tol,
                                   newton_max=s.newton_max, detect_every=s.detect_every,
-                                  alert=alert, adaptive=s.adaptive, seed=int(self.sim.seed))
+                                  alert=alert, adaptive=s.adaptive, seed=int(self.sim.seed),
+                                  max_overlap=MAX_OVERLAP)
         except ValueError as err:
             raise DeckError(f"solver: {err}") from None
         f = self.sim.friction
@@ -216,9 +224,17 @@ class Scene:
 
     # ------------------------------------------------------------ protocol
     def default_timestep(self, soft):
-        """Default step (s): rigid stage a fiftieth of the confinement time
-        <d> sqrt(rho/S); soft stage the shear-wave transit time of the
-        smallest particle's element, d_min / (sqrt(n_e) c_s)."""
+        """Default step (s) when the deck sets none.
+
+        Rigid stage: a fiftieth of the confinement time <d> sqrt(rho/S).
+        Soft stage: the shear-wave transit time of one element of the
+        smallest particle, d_min / (sqrt(n_e) c_s), c_s = sqrt(mu/rho).
+        Measured on the regression scenes (16 soft disks, nu = 0.495,
+        I = 1e-2): with theta = 0.5, four times this step lets undamped
+        high-frequency modes grow (node speeds 450 x the wall speed) until
+        an element's tangent loses definiteness; theta >= 0.6 runs at four
+        times this step. ``timestep`` overrides it (docs/speed_accuracy.md).
+        """
         d = np.array([p.diameter for p in self.particles]) if self.particles else np.ones(1)
         rho = max((self.sim.materials[p.material].density for p in self.particles), default=1000.0)
         if soft:
@@ -226,7 +242,7 @@ class Scene:
             nu = next((self.sim.materials[p.material].nu for p in self.particles
                        if self.sim.materials[p.material].model != "rigid"), 0.3)
             c_s = math.sqrt(E / (2 * (1 + nu)) / rho)
-            return float(d.min() / (math.sqrt(self.sim.mesh_settings.triangles) * c_s) * 4)
+            return float(d.min() / (math.sqrt(self.sim.mesh_settings.triangles) * c_s))
         stress = self.stress or 1.0
         return float(0.02 * d.mean() * math.sqrt(rho / stress))
 

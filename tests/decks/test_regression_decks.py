@@ -1,0 +1,119 @@
+"""Deck regression: the small compaction scenes of tests/decks/regression/.
+
+Each deck (pentagons and disks, mu = 0 and 0.8, N = 16) is jammed rigid
+and compressed soft to P/E = 0.01. Its final thermo row and jammed state
+are compared with reference.json (regenerate with
+``python tests/decks/regression_runs.py`` only for an intended change),
+and physics that must hold whatever the reference says is checked on the
+same runs.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from regression_runs import COMPARED, DECKS, HERE, run_deck, summary
+
+REFERENCE = json.loads((HERE / "reference.json").read_text())
+
+# Runs are deterministic (seeded placement and NLGS order, no threaded
+# reductions): on one platform they repeat bit for bit. 1e-6 leaves room
+# for libm/BLAS rounding across machines of the CI kind, and is still far
+# below any physical effect (phi changes by 1e-3 per step here).
+REL_TOL = 1e-6
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    out = {}
+    for name in DECKS:
+        folder = tmp_path_factory.mktemp(name)
+        out[name] = run_deck(name, folder)
+    return out
+
+
+@pytest.mark.parametrize("name", DECKS)
+def test_final_state_matches_reference(runs, name):
+    _, rows, info = runs[name]
+    got = summary(rows, info)
+    ref = REFERENCE[name]
+    for key, value in ref["jam"].items():
+        assert got["jam"][key] == pytest.approx(value, rel=REL_TOL), key
+    for key in COMPARED:
+        assert got["final"][key] == pytest.approx(ref["final"][key], rel=REL_TOL, abs=1e-12), key
+
+
+@pytest.mark.parametrize("name", DECKS)
+def test_wall_and_stress_pressures_agree_when_jammed(runs, name):
+    # The first row is the rigid jammed state: static, so the wall pressure and
+    # tr(sigma)/2 of the granular stress tensor must agree (2 %: the NLGS
+    # tolerance 1e-4 and the residual kinetic energy are far below that).
+    _, rows, _ = runs[name]
+    first = rows[0]
+    assert first["P"] == pytest.approx(100.0, rel=0.01)     # the preparation stress S
+    assert abs(first["P"] - first["P_stress"]) <= 0.02 * first["P"]
+
+
+@pytest.mark.parametrize("name", DECKS)
+def test_packing_fraction_grows_under_compression(runs, name):
+    _, rows, _ = runs[name]
+    phi = np.array([r["phi"] for r in rows])
+    phi0 = np.array([r["phi_initial"] for r in rows])
+    assert np.all(np.diff(phi) > 0)
+    assert np.all(np.diff(phi0) > 0)
+    assert rows[-1]["PE"] >= 0.01
+
+
+@pytest.mark.parametrize("name", DECKS)
+def test_undeformed_circularity(runs, name):
+    _, rows, info = runs[name]
+    if info["shape"] == "polygon":
+        expected = math.pi / (5 * math.tan(math.pi / 5))          # 0.864806
+    else:
+        interp = runs[name][0]
+        n = interp.sim.scene.engine.store.groups[0].nb           # boundary edges of the mesh
+        expected = math.pi / (n * math.tan(math.pi / n))
+    assert rows[0]["R"] == pytest.approx(expected, abs=1e-6)
+
+
+@pytest.mark.parametrize("name", DECKS)
+def test_coordination_at_jamming(runs, name):
+    _, _, info = runs[name]
+    assert 3.0 <= info["Z_jam"] <= 4.5
+
+
+@pytest.mark.parametrize("name", DECKS)
+def test_area_change_bounded_by_bulk_estimate(runs, name):
+    # No particle may lose more area than the closed-form equibiaxial
+    # estimate [mu (J-1) + lambda ln J] / J = -P allows at the highest
+    # particle stress P = max_i P_i of the assembly. Against its *own* P_i
+    # a loaded pentagon loses 0.99-1.07 x the estimate, a loaded disk up to
+    # 1.18 x (measured): these scenes compress at I = 1e-2, a hundred times
+    # the paper's quasi-static rate, so each particle's contact moment M/V
+    # lags its internal stress by the inertia of its vibration. Lightly loaded
+    # particles of the frictionless scenes reach 1.8 x their own tiny
+    # estimate while their contact load fluctuates, which is why the bound
+    # uses the assembly's largest particle stress, and 1.25 x it.
+    from deckrun.analysis import particle_pressures
+    from deckrun.study import observe
+
+    interp = runs[name][0]
+    scene = interp.sim.scene
+    snap = observe.snapshot(scene.engine, scene.ref)
+    E, nu = 1.0e6, 0.495
+    mu, lam = E / (2 * (1 + nu)), E * nu / ((1 + nu) * (1 - 2 * nu))
+
+    def area_loss(p):
+        J = brentq(lambda J: (mu * (J - 1) + lam * math.log(J)) / J + p, 0.3, 1.0 + 1e-12)
+        return 1.0 - J
+
+    pressure = particle_pressures(snap)
+    loss = 1.0 - snap.area / snap.area_initial
+    bound = area_loss(float(pressure.max()))
+    assert np.all(loss <= 1.25 * bound), (loss, bound)
+    assert np.all(loss > 0)           # every particle is compressed
