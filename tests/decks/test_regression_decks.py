@@ -116,4 +116,5 @@ def test_area_change_bounded_by_bulk_estimate(runs, name):
     loss = 1.0 - snap.area / snap.area_initial
     bound = area_loss(float(pressure.max()))
     assert np.all(loss <= 1.25 * bound), (loss, bound)
-    assert np.all(loss > 0)           # every particle is compressed
+    loaded = pressure > 0             # rattlers carry no load and may ring slightly
+    assert np.all(loss[loaded] > 0)   # every loaded particle is compressed
