@@ -63,6 +63,8 @@ class Interpreter:
         self.check_mode = check
         self.echo = echo
         self.stdout = stdout if stdout is not None else sys.stdout
+        if self.sim.stdout is None:
+            self.sim.stdout = self.stdout
         self.variables = VariableStore(quantity=self._quantity)
         for name, values in (variables or {}).items():
             try:

@@ -153,6 +153,7 @@ class Simulation:
     gravity: tuple[float, float] = (0.0, 0.0)   # m/s^2
     dumps: list[DumpSpec] = field(default_factory=list)
     computes: dict[str, ComputeSpec] = field(default_factory=dict)
+    stdout: object = field(default=None, repr=False)   # thermo table stream (None: sys.stdout)
     run_info: dict = field(default_factory=dict)   # deck path, sha256, -var values (run.json)
     _scene: object = field(default=None, repr=False)
 
@@ -221,20 +222,29 @@ class Simulation:
         """Place ``count`` particles (disk, or regular polygon with ``sides``)
         of mean diameter ``diameter`` (m), diameters uniform in
         [spread[0], spread[1]] * diameter, randomly in a square box at packing
-        fraction ``phi_init`` (None: 0.5), of ``material``. They start rigid
+        fraction ``phi_init`` (None: 0.5, loosened in steps of 0.05 down to
+        0.2 when the placement fails), of ``material``. They start rigid
         and become soft when the run needs them (after ``prepare jam``, or at
         the first ``run``)."""
         import numpy as np
 
         from deckrun.geometry import random_packing
 
-        rng = np.random.default_rng(self.seed)
-        try:
-            packing = random_packing(count, shape=shape, n_sides=sides or 0,
-                                     mean_diameter=diameter, spread=tuple(spread),
-                                     phi_target=0.5 if phi_init is None else phi_init, rng=rng)
-        except ValueError as err:
-            raise DeckError(f"particles create: {err}") from None
+        # without phi_init, start at 0.5 and loosen until the placement
+        # succeeds (a few particles in a small box cannot reach 0.5)
+        targets = [phi_init] if phi_init is not None else [0.5, 0.45, 0.4, 0.35, 0.3, 0.25, 0.2]
+        for k, phi in enumerate(targets):
+            rng = np.random.default_rng(self.seed)
+            try:
+                packing = random_packing(count, shape=shape, n_sides=sides or 0,
+                                         mean_diameter=diameter, spread=tuple(spread),
+                                         phi_target=phi, rng=rng)
+                break
+            except (ValueError, RuntimeError) as err:
+                if k == len(targets) - 1:
+                    raise DeckError(f"particles create: could not place {count} particles "
+                                    f"at packing fraction {phi:g} ({err}); give a lower "
+                                    f"phi_init") from None
         self.scene.add_packing(packing, material)
 
     def read_particles(self, path: Path, material: str) -> None:
@@ -268,7 +278,7 @@ class Simulation:
         then the particles become soft; records L0 and phi_0."""
         jam = self.scene.prepare_jam(stress, max_steps, ke_tol)
         print(f"jammed after {jam.steps} rigid steps: phi_0 = {jam.phi0:.4f}, "
-              f"L0 = {jam.L0:.6g} m")
+              f"L0 = {jam.L0:.6g} m", file=self.stdout)
 
     def compress_isotropic(self, inertial: float | None, velocity: float | None) -> None:
         """Move the four walls inward: at v = I0 L0 / (<d> sqrt(rho / S)) for

@@ -10,6 +10,7 @@ do exactly the same thing.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -82,7 +83,7 @@ class Scene:
         self.sim = sim
         history = self.__dict__.pop("history", None)
         if self.ref is not None:
-            self.output = RunOutput(sim, self.engine, self.ref)
+            self.output = RunOutput(sim, self.engine, self.ref, stream=sim.stdout)
             self.output._thermo_started = True
             if history:
                 self.output.history = history
@@ -220,7 +221,7 @@ class Scene:
             n_sides=np.array([p.n_sides for p in self.particles], np.int64),
             area_initial=summary.area.copy(), centre_jam=summary.centroid.copy(),
             phi_jam=phi_jam, E=self.soft_E(), box_walls=self.box_walls)
-        self.output = RunOutput(self.sim, self.engine, self.ref)
+        self.output = RunOutput(self.sim, self.engine, self.ref, stream=self.sim.stdout)
 
     # ------------------------------------------------------------ protocol
     def default_timestep(self, soft):
@@ -328,9 +329,10 @@ class Scene:
         with atomic_open(path) as handle:
             json.dump(info, handle, indent=2, default=float)
 
-    def run(self, steps=None, condition=None, max_steps=None):
+    def run(self, steps=None, condition=None, max_steps=None, deadline=None):
         """Advance ``steps`` steps, or until ``condition`` holds (at most
-        ``max_steps``). On a numerical failure the last good state is dumped
+        ``max_steps``), or until the wall clock (``time.perf_counter``)
+        passes ``deadline`` (benchmarks; ends the run normally). On a numerical failure the last good state is dumped
         (every dump series, plus ``last_good`` particles) before the error
         goes up."""
         h = self._prepare_run()
@@ -344,6 +346,8 @@ class Scene:
         out.after_step(self.engine.last_stats, 0, force=True)
         try:
             while done < total:
+                if deadline is not None and time.perf_counter() > deadline:
+                    break
                 stats = self.engine.step(h)
                 done += 1
                 vals = out.after_step(stats, done, progress)
@@ -356,7 +360,7 @@ class Scene:
                 else:
                     progress.update(done, {})
             else:
-                if condition is not None:
+                if condition is not None and (deadline is None or time.perf_counter() <= deadline):
                     progress.clear()
                     raise NumericalFailure(
                         f"run until {condition.text}: not reached after {max_steps} steps "

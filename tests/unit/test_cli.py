@@ -27,12 +27,18 @@ def test_check_canonical_decks_ok(deck):
     no_traceback(proc)
 
 
-def test_run_stops_cleanly_with_not_implemented(tmp_path):
-    proc = deckrun(PENTAGONS, "-o", str(tmp_path))
+def test_run_time_failure_exits_3_with_one_line(tmp_path):
+    deck = tmp_path / "in.fail"
+    deck.write_text("material m neohookean E 1e6 nu 0.3 density 1000\n"
+                    "particles create 8 shape disk diameter 1e-3 material m\n"
+                    "walls box\n"
+                    "prepare jam stress 100 max_steps 1\n")
+    proc = deckrun(str(deck), "-o", str(tmp_path))
     assert proc.returncode == 3
     no_traceback(proc)
-    assert proc.stderr.strip().splitlines() == [
-        f"{PENTAGONS}:8:1: error: particles create: not implemented yet (issue 5)"]
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1
+    assert lines[0].startswith(f"{deck}:4:1: error: prepare jam: not jammed after 1 steps")
     assert (tmp_path / "log.deckrun").exists()       # the log goes to OUTDIR
 
 

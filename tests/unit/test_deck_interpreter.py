@@ -5,7 +5,7 @@ import io
 
 import pytest
 
-from deckrun.errors import DeckError, NotImplementedYet
+from deckrun.errors import DeckError, NumericalFailure
 from deckrun.interpreter import Interpreter
 from deckrun.simulation import Simulation
 
@@ -180,11 +180,12 @@ compute f force_pdf bins 20
     assert str(sim.dumps[0].path) == "out/p" and sim.computes["f"].bins == 20
 
 
-def test_engine_command_raises_not_implemented_with_position():
-    deck = "material m linear E 1e6\nparticles create 5 shape polygon 5 diameter 1e-3 material m\n"
-    with pytest.raises(NotImplementedYet, match="particles create: not implemented yet") as info:
+def test_engine_failure_carries_the_deck_position():
+    deck = ("material m linear E 1e6\nparticles create 5 shape polygon 5 diameter 1e-3 material m\n"
+            "walls box\nprepare jam stress 100 max_steps 2\n")
+    with pytest.raises(NumericalFailure, match="prepare jam: not jammed after 2 steps") as info:
         run(deck)
-    assert info.value.deck_pos.line == 2
+    assert info.value.deck_pos.line == 4
 
 
 def test_typed_arguments_reach_handlers(monkeypatch):

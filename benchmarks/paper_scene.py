@@ -1,0 +1,106 @@
+"""The paper's scene: N soft pentagons (92 T3-ANP elements each), mu = 0.4,
+jammed rigid under S = 1e-4 E, then compressed at I0 = 1e-4 towards
+P/E = 0.3, for as long as a wall-clock budget allows.
+
+Prints the rigid preparation time, then the soft stage: steps, wall time,
+time per step split into detection / FEM / condensation (K_eff, Cholesky,
+G_b) / NLGS / output (thermo, dumps), NLGS sweeps per step, and the state
+reached (phi, P/E, Z, Gamma). LMGC90 on this kind of machine: 2.79 s per
+step on 500 soft disks (1.52 s of it in detection); our target is a tenth.
+
+    python benchmarks/paper_scene.py                 # N = 500, one hour
+    python benchmarks/paper_scene.py --n 100 --budget 300 --inertial 1e-2
+
+The deck is decks/in.pentagons itself, run up to its final ``run`` line;
+the benchmark then runs until P/E >= target or the budget's deadline.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import os
+import re
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+DECK = Path(__file__).resolve().parents[1] / "decks" / "in.pentagons"
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=500, help="particles (paper: 500)")
+    ap.add_argument("--mu", type=float, default=0.4)
+    ap.add_argument("--budget", type=float, default=3600.0, help="wall-clock seconds for the soft stage")
+    ap.add_argument("--inertial", type=float, default=None,
+                    help="override the deck's I0 (1e-4) to see a whole compaction sooner")
+    ap.add_argument("--target", type=float, default=0.3, help="stop at P/E >= target")
+    ap.add_argument("--out", default=None, help="output folder (default: a temporary one)")
+    args = ap.parse_args()
+
+    from deckrun.interpreter import Interpreter
+    from deckrun.simulation import Condition
+
+    text = DECK.read_text()
+    text = re.sub(r"(?m)^run\s.*$", "", text)            # the benchmark drives the run itself
+    if args.inertial is not None:
+        text = re.sub(r"(?m)^(compress\s+isotropic\s+inertial\s+)\S+", rf"\g<1>{args.inertial:g}", text)
+    out = Path(args.out or tempfile.mkdtemp(prefix="paper_scene_"))
+    out.mkdir(parents=True, exist_ok=True)
+    deck = out / "in.pentagons.bench"
+    deck.write_text(text)
+    interp = Interpreter(variables={"N": [str(args.n)], "mu": [str(args.mu)]},
+                         output_dir=out, stdout=io.StringIO())
+    t0 = time.perf_counter()
+    interp.run_file(str(deck))
+    t_prep = time.perf_counter() - t0
+    sim = interp.sim
+    scene = sim.scene
+    engine = scene.engine
+    print(f"N = {args.n}, mu = {args.mu}: rigid preparation {scene.jam.steps} steps in "
+          f"{t_prep:.1f} s (incl. meshing and numba compilation), phi_0 = {scene.jam.phi0:.4f}, "
+          f"Z_0 = {scene.jam_Z:.2f}, wall speed {scene.compression_speed:.3g} m/s, "
+          f"h = {sim.timestep or scene.default_timestep(soft=True):.3g} s")
+
+    # collect every step's statistics and the output time
+    stats = []
+    step = engine.step
+
+    def recording_step(h=None):
+        s = step(h)
+        stats.append(s)
+        return s
+
+    engine.step = recording_step
+    target = args.target
+    until = Condition(f"PE >= {target}", frozenset({"PE"}), lambda v: v["PE"] >= target)
+    t_start = time.perf_counter()
+    scene.run(condition=until, max_steps=10**9, deadline=t_start + args.budget)
+    wall = time.perf_counter() - t_start
+    pe = sim.thermo_value("PE")
+    vals = scene.output.values(["phi", "PE", "Z", "gamma", "P_stress", "P"])
+    steps = len(stats)
+    parts = {k: [getattr(s, k) for s in stats[5:]] or [0.0]
+             for k in ("t_detection", "t_fem", "t_condensation", "t_nlgs", "t_total")}
+    med = {k: statistics.median(v) for k, v in parts.items()}
+    engine_total = sum(s.t_total for s in stats)
+    other = (wall - engine_total) / max(steps, 1)
+    sweeps = statistics.median(s.sweeps for s in stats) if stats else 0
+    print(f"soft stage: {steps} steps in {wall:.1f} s ({'reached' if pe >= args.target else 'budget hit at'} "
+          f"P/E = {pe:.4g}); time per step (median, s): detection {med['t_detection']:.4f}, "
+          f"FEM {med['t_fem']:.4f}, G_b/condensation {med['t_condensation']:.4f}, "
+          f"NLGS {med['t_nlgs']:.4f}, engine total {med['t_total']:.4f}, "
+          f"output+analysis (mean) {other:.4f}; NLGS sweeps per step (median) {sweeps}")
+    print(f"state: phi = {vals['phi']:.4f}, P/E = {vals['PE']:.4g}, Z = {vals['Z']:.3f}, "
+          f"Gamma = {vals['gamma']:.3f}, P_stress/P = {vals['P_stress'] / vals['P']:.3f}")
+    print(f"LMGC90 reference: 2.79 s per step (500 soft disks); ratio "
+          f"{2.79 / max(med['t_total'], 1e-12):.1f}x faster per step (different machine, disks)")
+    print(f"output folder: {out}")
+
+
+if __name__ == "__main__":
+    main()
