@@ -135,11 +135,11 @@ def incline_history(tmp_path, recorder, block, ratio, theta):
 # the block creeps at 0.032 m/s^2 instead of sticking, and at 1.01 mu it
 # slides at 0.098 m/s^2 instead of 0.0438. theta = 1 damps that mode in a
 # few steps (energy ratio 1/(1 + (w h)^2) per step, w h ~ 3 here).
-# Soft and rigid use ratio 0.95 / 0.999 for the near-threshold case: the
-# soft block starts with no normal force and slips while its contact
+# Near the threshold the rigid block is checked at 0.999 mu, the soft one
+# at 0.95 mu: the soft block starts with no normal force and slips while its contact
 # loads up (v = 2e-3 m/s after step 1); at 0.999 mu it then decelerates at
 # g (mu cos - sin) = 0.0043 m/s^2 (measured 0.0044) and is still sliding
-# at 0.2 s, so "sticks" is checked at 0.95 mu for the soft block.
+# at 0.2 s (physical: it stops at ~0.55 s).
 STICK_CASES = [("steel", 0.5, 0.5), ("steel", 0.999, 0.5),
                ("rubber", 0.5, 1.0), ("rubber", 0.95, 1.0)]
 
@@ -148,9 +148,9 @@ STICK_CASES = [("steel", 0.5, 0.5), ("steel", 0.999, 0.5),
 def test_block_sticks_below_the_coulomb_threshold(tmp_path, recorder, block, ratio, theta):
     t, x, v, beta = incline_history(tmp_path, recorder, block, ratio, theta)
     q = 3 * len(t) // 4
-    # no drift over the last quarter, at rest: solver tolerance (tol 1e-8
-    # on velocities of order g h = 1e-2 m/s) gives ~1e-13; 1e-9 as the
-    # engine test
+    # no drift over the last quarter, at rest (measured: drift <= 1.4e-17 m,
+    # |v| <= 5.6e-14 m/s, the NLGS tol 1e-8 on velocities ~ g h = 1e-2 m/s);
+    # 1e-9 as the engine test
     assert abs(x[-1] - x[q]) < 1e-9
     assert abs(v[-1]) < 1e-9
     # total displacement: rigid exactly 0 (round-off); soft: elastic shear
