@@ -40,6 +40,8 @@ def main():
                     help="override the deck's I0 (1e-4) to see a whole compaction sooner")
     ap.add_argument("--target", type=float, default=0.3, help="stop at P/E >= target")
     ap.add_argument("--out", default=None, help="output folder (default: a temporary one)")
+    ap.add_argument("--restart", default=None,
+                    help="start from this jammed state (written as OUT/jammed.restart by a previous run)")
     args = ap.parse_args()
 
     from deckrun.interpreter import Interpreter
@@ -53,11 +55,17 @@ def main():
     out.mkdir(parents=True, exist_ok=True)
     deck = out / "in.pentagons.bench"
     deck.write_text(text)
+    if args.restart:
+        # the jammed state of an earlier run; only the compression is redone
+        text = re.sub(r"(?ms)^particles\s.*?^prepare\s[^\n]*\n", f"read_restart {Path(args.restart).resolve()}\n", text)
+        deck.write_text(text)
     interp = Interpreter(variables={"N": [str(args.n)], "mu": [str(args.mu)]},
                          output_dir=out, stdout=io.StringIO())
     t0 = time.perf_counter()
     interp.run_file(str(deck))
     t_prep = time.perf_counter() - t0
+    if not args.restart:
+        interp.sim.write_restart(out / "jammed.restart")
     sim = interp.sim
     scene = sim.scene
     engine = scene.engine

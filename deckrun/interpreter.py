@@ -162,7 +162,11 @@ class Interpreter:
         if cmd.control or not self.check_mode:
             try:
                 cmd.run(args, self)
-            except DeckError:
+            except DeckError as exc:
+                # a mistake only the engine can see (e.g. walls before particles):
+                # point at the command that made it
+                if exc.line is None:
+                    exc.file, exc.line, exc.col = line.pos.file, line.pos.line, line.pos.col
                 raise
             except DeckrunError as exc:
                 # run-time failure: remember which line, for a one-line message

@@ -81,9 +81,6 @@ def command_page(cls: type[Command]) -> str:
     if cls.long_doc():
         out += ["", "**Description**", "", cls.long_doc()]
     out += ["", "**Analogues**", "", f"- LAMMPS: {cls.lammps or 'none'}", f"- LMGC90: {cls.lmgc90 or 'none'}"]
-    if cls.issue:
-        out += ["", f"**Engine**: issue {cls.issue}; until it lands the command is validated "
-                    f"(also by `--check`) and a run stops with exit status 3."]
     return "\n".join(out) + "\n"
 
 

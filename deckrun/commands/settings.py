@@ -129,7 +129,9 @@ class Solver(Command):
             Keyword("max_sweeps", Int(min=1), default=10000, doc="sweep cap per step (reported when hit)"),
             Keyword("check_every", Int(min=1), default=10, doc="check convergence every k sweeps"),
             Keyword("relax", Float(gt=0, le=1.0), default=1.0, doc="NLGS relaxation"),
-            Keyword("newton_tol", Float(gt=0), default=1e-4, doc="Newton tolerance on the material"),
+            Keyword("newton_tol", Float(gt=0), default=1e-3,
+                    doc="Newton tolerance (relative residual) on the material; keep it above the "
+                        "NLGS tol, whose contact-impulse error is a floor for the residual"),
             Keyword("newton_max", Int(min=1), default=20, doc="Newton iterations before the step is cut"),
             Keyword("detect_every", Int(min=1), default=1, doc="contact detection every N steps"),
             Keyword("alert", Float(gt=0), default=0.05, doc="alert distance, in mean diameters"),

@@ -109,6 +109,7 @@ class RunOutput:
         self.header_printed = False
         self.last_stats = None
         self._thermo_started = False
+        self._last_output_step = None
 
     # ---------------------------------------------------------- values
     def solver_stats(self):
@@ -218,9 +219,14 @@ class RunOutput:
         self.last_stats = stats
         step = self.engine.step_count
         every = self.sim.thermo_settings.every
-        due_thermo = force or (every > 0 and step % every == 0)
-        due_dumps = [d for d in self.sim.dumps if force or step % d.every == 0]
-        due_computes = [c for c in self.sim.computes.values() if force or step % c.every == 0]
+        # forced output (start and end of a run) skips what this step already wrote
+        fresh = not force or step != self._last_output_step
+        due_thermo = (force and fresh) or (every > 0 and step % every == 0)
+        due_dumps = [d for d in self.sim.dumps if (force and fresh) or step % d.every == 0]
+        due_computes = [c for c in self.sim.computes.values()
+                        if (force and fresh) or step % c.every == 0]
+        if due_thermo or due_dumps or due_computes:
+            self._last_output_step = step
         vals = None
         if due_thermo or due_dumps or due_computes:
             ctx = self.context()

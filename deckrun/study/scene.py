@@ -152,6 +152,10 @@ class Scene:
                             f"linear or neohookean material for a soft particle")
         p = Particle(shape, int(n_sides or 0), float(diameter), float(angle), material, rigid)
         gid = self._add_rigid(p, (x, y), velocity)
+        r = 0.5 * p.diameter          # `walls box` then encloses every particle added so far
+        b = np.array([x - r, x + r, y - r, y + r])
+        self.box = b if self.box is None else np.array(
+            [min(self.box[0], b[0]), max(self.box[1], b[1]), min(self.box[2], b[2]), max(self.box[3], b[3])])
         if not rigid:
             self._soften([gid])
         return gid
@@ -286,8 +290,8 @@ class Scene:
 
     # ------------------------------------------------------------ running
     def _prepare_run(self):
-        if not self.configured:
-            self.configure()
+        # settings may change between runs (gravity, friction, solver)
+        self.configure()
         self.soften_all()
         if self.ref is None or len(self.ref.diameter) != len(self.particles):
             self.make_reference()
