@@ -126,6 +126,9 @@ def state(interp):
 
 
 class Bench:
+    DEFAULTS = {"knobs": "restart,element,triangles,timestep,tol,rigid,reference,friction",
+                "ref_name": None, "tag": "main"}
+
     def __init__(self, args):
         self.args = args
         self.work = Path(tempfile.mkdtemp(prefix="fidelity_knobs_", dir=args.work))
@@ -254,46 +257,51 @@ class Bench:
         t0 = time.perf_counter()
         load0 = os.getloadavg()
         self.jam_and_write()
+        knobs = set(a.knobs.split(","))
         # warm the numba caches of every element (not timed)
         say("warm-up (numba caches, not timed) ...")
         for el in ("T3-ANP", "T3", "T6"):
             it, _ = self.start(f"warm_{el}", "rejam", element=el)
-            with contextlib.redirect_stdout(io.StringIO()):
-                it.run_text("run 3\n")
+            try:
+                with contextlib.redirect_stdout(io.StringIO()):
+                    it.run_text("run 3\n")
+            except Exception as err:
+                say(f"  warm-up {el}: {type(err).__name__}: {str(err)[:120]}")
         # the baseline fixes T (time to reach P/E = pe)
         say("runs:")
         base = self.variant("baseline", "baseline T3-ANP 92 h0 1e-4", until=f"PE >= {a.pe}")
         self.T = base["steps"] * base["h"]
         say(f"  compression time T = {self.T:.6e} s ({base['steps']} baseline steps)")
         base["planned_steps"] = base["steps"]
-        # restart check: the baseline re-jammed from the deck must give the same end state
-        chk = self.variant("restart", "baseline, re-jammed", source="rejam", h_abs=base["h"])
-        chk["restart_diff"] = {k: abs(chk[k] - base[k]) for k in ("phi", "PE", "Z")}
-        # element
-        self.variant("element", "T3", source="rejam", element="T3")
-        self.variant("element", "T6", source="rejam", element="T6")
-        # triangles
-        self.variant("triangles", "40 triangles", source="rejam", tri=40)
-        self.variant("triangles", "200 triangles", source="rejam", tri=200)
-        # time step
-        for f in (0.5, 2.0, 4.0):
-            self.variant("timestep", f"h = {f:g} h0", h_factor=f)
-        self.variant("timestep", "h = 4 h0, theta 0.6", h_factor=4.0, theta=0.6)
-        # tolerance
-        for tol in (1e-3, 1e-5):
-            self.variant("tol", f"tol {tol:g}", tol=tol)
-        # rigid
-        self.variant("rigid", "rigid, rigid default h", source="rejam", model="rigid")
-        self.variant("rigid", "rigid, h = h0 (soft default)", source="rejam", model="rigid",
-                     h_abs=self.h0)
-        # references
-        self.variant("reference", "REF T6 92 h0/2 tol 1e-5", source="rejam", element="T6",
-                     h_factor=0.5, tol=1e-5, ref=True)
-        if not a.quick:
-            row = self.variant("reference", "xcheck T3-ANP 200 h0/2 1e-5", source="rejam", tri=200,
-                               h_factor=0.5, tol=1e-5)
-            row["ref_fallback"] = True
-        if a.mu == 0 and not a.quick:
+        if "restart" in knobs:
+            # restart check: the baseline re-jammed from the deck must give the same end state
+            chk = self.variant("restart", "baseline, re-jammed", source="rejam", h_abs=base["h"])
+            chk["restart_diff"] = {k: abs(chk[k] - base[k]) for k in ("phi", "PE", "Z")}
+        if "element" in knobs:
+            self.variant("element", "T3", source="rejam", element="T3")
+            self.variant("element", "T6", source="rejam", element="T6")
+        if "triangles" in knobs:
+            self.variant("triangles", "40 triangles", source="rejam", tri=40)
+            self.variant("triangles", "200 triangles", source="rejam", tri=200)
+        if "timestep" in knobs or "timestep-fast" in knobs:
+            for f in ((0.5, 2.0, 4.0) if "timestep" in knobs else (2.0, 4.0)):
+                self.variant("timestep", f"h = {f:g} h0", h_factor=f)
+            self.variant("timestep", "h = 4 h0, theta 0.6", h_factor=4.0, theta=0.6)
+        if "tol" in knobs:
+            for tol in (1e-3, 1e-5):
+                self.variant("tol", f"tol {tol:g}", tol=tol)
+        if "rigid" in knobs:
+            self.variant("rigid", "rigid, rigid default h", source="rejam", model="rigid")
+            self.variant("rigid", "rigid, h = h0 (soft default)", source="rejam", model="rigid",
+                         h_abs=self.h0)
+        if "reference" in knobs:
+            self.variant("reference", "REF T6 92 h0/2 tol 1e-5", source="rejam", element="T6",
+                         h_factor=0.5, tol=1e-5, ref=True)
+            if not a.quick:
+                row = self.variant("reference", "xcheck T3-ANP 200 h0/2 1e-5", source="rejam",
+                                   tri=200, h_factor=0.5, tol=1e-5)
+                row["ref_fallback"] = True
+        if "friction" in knobs and a.mu == 0 and not a.quick:
             # T6 with friction, as the paper's decks use it (mu = 0.4)
             self.variant("friction", "T3-ANP, mu 0.4 (20 steps)", source="rejam", mu=0.4, nsteps=20)
             self.variant("friction", "T6, mu 0.4 (20 steps)", source="rejam", element="T6",
@@ -307,17 +315,21 @@ class Bench:
 
     # ------------------------------------------------------------ report
     def table(self):
-        ref = next((r for r in self.results if r["ref"] and r["ok"]), None)
+        if self.args.ref_name:
+            ref = next((r for r in self.results if r["name"] == self.args.ref_name and r["ok"]), None)
+        else:
+            ref = next((r for r in self.results if r["ref"] and r["ok"]), None)
         if ref is None:         # the T6 reference failed: fall back on the cross-check
             ref = next((r for r in self.results if r["ok"] and (
                 r.get("ref_fallback") or r["name"].startswith("xcheck"))), None)
         self.ref_row = ref
         hdr = ("| knob | variant | h (s) | h / h0 | steps | wall (s) | step (ms) median | "
                "fem / cond / nlgs / det (ms) | NLGS sweeps / step | phi | d phi | P/E | "
-               "d(P/E) | Z | d Z |")
+               "d(P/E) | d(P/E) vs baseline | Z | d Z |")
+        base = next((r for r in self.results if r["knob"] == "baseline" and r["ok"]), None)
         lines = [hdr, "|" + "---|" * (hdr.count("|") - 1)]
         for r in self.results:
-            if r["knob"] == "rigid" or not r["ok"] or ref is None:
+            if r["knob"] in ("rigid", "friction") or not r["ok"] or ref is None:
                 dphi = dpe = dz = "—"
             else:
                 dphi = f"{r['phi'] - ref['phi']:+.1e}"
@@ -325,6 +337,10 @@ class Bench:
                 dz = f"{r['Z'] - ref['Z']:+.2f}"
             if r is ref:
                 dphi = dpe = dz = "(ref)"
+            if r["knob"] in ("rigid", "friction") or not r["ok"] or base is None:
+                dbase = "—"
+            else:
+                dbase = f"{100 * (r['PE'] / base['PE'] - 1):+.1f} %"
             ms = lambda x: f"{1e3 * x:.2f}" if math.isfinite(x) else "—"  # noqa: E731
             name = r["name"] if r["ok"] else f"{r['name']} **FAILED**"
             pe = "n/a" if (r["model"] == "rigid" or not math.isfinite(r["PE"])) else f"{r['PE']:.5f}"
@@ -332,7 +348,7 @@ class Bench:
                 f"| {r['knob']} | {name} | {r['h']:.3e} | {r['h_factor']:.2f} | {r['steps']} | "
                 f"{r['wall']:.1f} | {ms(r['t_step'])} | {ms(r['t_fem'])} / {ms(r['t_cond'])} / "
                 f"{ms(r['t_nlgs'])} / {ms(r['t_det'])} | {r['sweeps']:.0f} | {r['phi']:.5f} | {dphi} | "
-                f"{pe} | {dpe} | {r['Z']:.2f} | {dz} |")
+                f"{pe} | {dpe} | {dbase} | {r['Z']:.2f} | {dz} |")
         fails = [r for r in self.results if not r["ok"]]
         notes = []
         for r in fails:
@@ -355,6 +371,10 @@ class Bench:
         maxd = {k: max(r["same_jam"][k] for r in same) for k in ("dphi0", "dL0", "dcentre")} if same else {}
         cmd = ("OPENBLAS_NUM_THREADS=1 NUMBA_NUM_THREADS=1 /work/venv/bin/python "
                f"benchmarks/fidelity_knobs.py --n {a.n} --pe {a.pe:g} --mu {a.mu:g} --seed {a.seed}")
+        for opt in ("knobs", "ref_name", "tag"):
+            val = getattr(a, opt)
+            if val is not None and val != self.DEFAULTS.get(opt):
+                cmd += f" --{opt.replace('_', '-')} '{val}'"
         now = getattr(self, "date", None) or \
             datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
         self.date = now
@@ -377,7 +397,7 @@ class Bench:
                f"(the `h / h0` column is relative to the default of the variant's own mesh). "
                f"Times are medians over the steps of a run; `wall` is the whole compression run. "
                f"d phi, d Z are absolute and d(P/E) relative differences to the reference "
-               f"(marked `(ref)`).", "",
+               f"`{ref['name'] if ref else 'none'}` (marked `(ref)`).", "",
                table, ""]
         if notes:
             out += ["Failures and solver warnings:", ""] + notes + [""]
@@ -426,7 +446,17 @@ def main(argv=None):
                    help="only rewrite the table from a results.json of an earlier run")
     p.add_argument("--load", default=None, help="with --report: 'start,end' load averages, "
                    "when the results.json does not hold them")
+    p.add_argument("--knobs", default="restart,element,triangles,timestep,tol,rigid,reference,friction",
+                   help="comma list of the knob groups to run (the baseline always runs; "
+                        "'timestep-fast' = 2x, 4x and 4x theta 0.6 only)")
+    p.add_argument("--ref-name", default=None,
+                   help="variant name to measure the errors against (default: the T6 reference, "
+                        "else the T3-ANP 200 cross-check)")
+    p.add_argument("--tag", default="main", help="name of the generated block in the doc")
     args = p.parse_args(argv)
+    global BEGIN, END
+    BEGIN = f"<!-- BEGIN GENERATED by benchmarks/fidelity_knobs.py: {args.tag} -->"
+    END = f"<!-- END GENERATED: {args.tag} -->"
     b = Bench(args)
     if args.report:
         data = json.loads(Path(args.report).read_text())

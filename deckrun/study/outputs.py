@@ -201,14 +201,16 @@ class RunOutput:
             if len(self.history["phi"]) < 3:
                 return None
         header, rows = compute_table(spec.style, ctx, **opts)
-        if spec.path is None:
-            return header, rows
         kind = compute_kind(spec.style, **{k: v for k, v in opts.items() if k != "history"})
         key = spec.id
         if key not in self.compute_files:
-            path = Path(spec.path)      # already resolved against the output folder
-            self.compute_files[key] = ComputeCSV(path.parent, path.name, kind, resume=False)
+            # default file: ID.csv in the output folder (already resolved when given);
+            # a ".csv" suffix is dropped: tables are written as STEM_000123.csv
+            path = Path(spec.path) if spec.path is not None else Path(self.sim.output_dir) / spec.id
+            if path.suffix == ".csv":
+                path = path.with_suffix("")
             path.parent.mkdir(parents=True, exist_ok=True)
+            self.compute_files[key] = ComputeCSV(path.parent, path.name, kind, resume=False)
         self.compute_files[key].write(self.engine.step_count, self.engine.time, header, rows)
         return header, rows
 

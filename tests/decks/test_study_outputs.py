@@ -1,0 +1,95 @@
+"""The compaction study's plumbing on a tiny scene: a packing read from CSV
+(as from LMGC90 or YADE), every compute style written to CSV, run.json,
+restart continuing bit for bit, and the progress estimate."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+
+import numpy as np
+import pytest
+
+from deckrun.analysis.registry import COMPUTE_STYLES
+from deckrun.geometry import random_packing, write_packing_csv
+from deckrun.interpreter import Interpreter
+from deckrun.study.outputs import Progress
+
+HEADER = """units      si
+seed       5
+material   rubber neohookean E 1e6 nu 0.495 density 1000
+particles  read {packing} material rubber
+friction   particle-particle 0.2 particle-wall 0.0
+walls      box
+prepare    jam stress 100
+compress   isotropic inertial 1e-2
+thermo     10 step phi P PE Z
+"""
+
+
+@pytest.fixture(scope="module")
+def packing_file(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("packing")
+    pk = random_packing(10, shape="disk", n_sides=0, mean_diameter=1e-3,
+                        rng=np.random.default_rng(3))
+    path = folder / "sample.csv"
+    write_packing_csv(path, pk, comment="ten disks, as another code would write them")
+    return path, pk
+
+
+def run(text, folder):
+    deck = folder / "in.deck"
+    deck.write_text(text)
+    interp = Interpreter(output_dir=folder, stdout=io.StringIO())
+    interp.run_file(str(deck))
+    interp.close()
+    return interp
+
+
+def test_packing_read_from_csv_is_the_packing(tmp_path, packing_file):
+    path, pk = packing_file
+    interp = run(HEADER.format(packing=path).split("prepare")[0], tmp_path)
+    scene = interp.sim.scene
+    assert len(scene.particles) == pk.n
+    assert np.allclose(scene.engine.particle_summary().centroid, pk.centres, rtol=0, atol=1e-15)
+    assert np.allclose([p.diameter for p in scene.particles], pk.diameters)
+    assert np.allclose(scene.box, pk.box)
+
+
+def test_every_compute_style_writes_its_csv(tmp_path, packing_file):
+    path, _ = packing_file
+    lines = [f"compute c_{s} {s} every 10" for s in COMPUTE_STYLES]
+    interp = run(HEADER.format(packing=path) + "\n".join(lines) + "\nrun 30\n", tmp_path)
+    step = interp.sim.scene.engine.step_count
+    for style in COMPUTE_STYLES:
+        scalar = tmp_path / f"c_{style}.csv"
+        table = tmp_path / f"c_{style}_{step:06d}.csv"
+        assert scalar.exists() or table.exists(), style
+        with open(scalar if scalar.exists() else table, newline="") as handle:
+            rows = list(csv.reader(handle))
+        assert len(rows) >= 2, style           # a header and at least one row
+    info = json.loads((tmp_path / "run.json").read_text())
+    assert info["shape"] == "disk" and info["mu"] == 0.2 and info["n_particles"] == 10
+    assert 0.5 < info["phi_jam"] < 0.9
+
+
+def test_restart_continues_bit_for_bit(tmp_path, packing_file):
+    path, _ = packing_file
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    a = run(HEADER.format(packing=path) + "run 10\nwrite_restart state.bin\nrun 15\n", tmp_path / "a")
+    b = run(f"read_restart {tmp_path / 'a' / 'state.bin'}\nrun 15\n", tmp_path / "b")
+    ea, eb = a.sim.scene.engine, b.sim.scene.engine
+    assert ea.step_count == eb.step_count and ea.time == eb.time
+    for ga, gb in zip(ea.store.groups, eb.store.groups):
+        assert np.array_equal(ga.u, gb.u) and np.array_equal(ga.v, gb.v)
+
+
+def test_progress_follows_the_until_quantity():
+    p = Progress("PE >= 0.3", max_steps=1000, stream=io.StringIO())
+    p.update(0, {"PE": 0.0})
+    assert p.update(10, {"PE": 0.15}) == pytest.approx(0.5)
+    assert "50.0%" in p.text()
+    q = Progress("phi > 0.5 && PE < 1", max_steps=200, stream=io.StringIO())
+    assert q.update(50, {}) == pytest.approx(0.25)        # not NAME op NUMBER: steps
