@@ -39,9 +39,14 @@ docs/speed_accuracy.md (the hand-written guide around them is kept).
 Run:  OPENBLAS_NUM_THREADS=1 NUMBA_NUM_THREADS=1 \\
       /work/venv/bin/python benchmarks/fidelity_knobs.py [--n 20] [--pe 0.01] [--mu 0]
 
-Note: ``solver`` given after ``prepare jam`` or ``read_restart`` does not
-reach the engine (Scene.configure runs once); this script calls
-``scene.configure()`` after each ``solver`` line (see the report).
+Note: this script calls ``scene.configure()`` after its ``solver`` line and
+asserts that tol/theta reached the engine: until 2026-12-13 a ``solver``
+given after ``prepare jam`` or ``read_restart`` was silently ignored
+(Scene.configure ran once); ``Scene._prepare_run`` now configures every run.
+
+Also: ``--knobs`` picks the groups to run, ``--ref-name`` the row the errors
+are measured against, ``--tag`` the GENERATED block, ``--report JSON``
+rewrites a block from an earlier run's results.json.
 """
 
 from __future__ import annotations
@@ -375,6 +380,8 @@ class Bench:
             val = getattr(a, opt)
             if val is not None and val != self.DEFAULTS.get(opt):
                 cmd += f" --{opt.replace('_', '-')} '{val}'"
+        self.numba_threads = getattr(self, "numba_threads", None) or \
+            os.environ.get("NUMBA_NUM_THREADS", "default")
         now = getattr(self, "date", None) or \
             datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
         self.date = now
@@ -386,8 +393,7 @@ class Bench:
                f"{platform.processor() or platform.machine()}, Python {platform.python_version()}, "
                f"numba {numba.__version__}, deckrun {__version__}; other jobs were running: load "
                f"average {self.load[0][0]:.2f} at the start, {self.load[1][0]:.2f} at the end). "
-               f"One process, OPENBLAS_NUM_THREADS=1, NUMBA_NUM_THREADS="
-               f"{os.environ.get('NUMBA_NUM_THREADS', 'default')}.", "",
+               f"One process, OPENBLAS_NUM_THREADS=1, NUMBA_NUM_THREADS={self.numba_threads}.", "",
                f"Command: `{cmd}` ({self.total:.0f} s in all).", "",
                f"Scene: {a.n} soft pentagons, seed {a.seed}, mu = {a.mu:g}, neo-Hookean E = 1 MPa, "
                f"nu = 0.495, jammed rigid at S = 1e-4 E (phi_0 = {self.jam['phi0']:.4f}), then "
@@ -428,6 +434,7 @@ class Bench:
         with open(self.work / "results.json", "w") as handle:
             json.dump(dict(results=self.results, T=self.T, h0=self.h0, total=self.total,
                            load=self.load, date=self.date, args=vars(a),
+                           numba_threads=self.numba_threads,
                            jam={k: v for k, v in self.jam.items() if k != "centres"}),
                       handle, indent=1, default=lambda o: o.tolist() if hasattr(o, "tolist") else str(o))
         say(f"results: {self.work / 'results.json'}" + ("" if a.no_doc else f"; table written to {DOC}"))
@@ -435,7 +442,7 @@ class Bench:
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--n", type=int, default=20, help="particles")
+    p.add_argument("--n", type=int, default=16, help="particles")
     p.add_argument("--pe", type=float, default=0.01, help="baseline target P/E (fixes T)")
     p.add_argument("--mu", type=float, default=0.0, help="particle-particle friction")
     p.add_argument("--seed", type=int, default=11)
@@ -469,6 +476,7 @@ def main(argv=None):
             b.load = ((x[0],), (x[1],))
         b.date = data.get("date") or datetime.datetime.fromtimestamp(
             Path(args.report).stat().st_mtime, datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+        b.numba_threads = data.get("numba_threads")
         b.work = Path(tempfile.mkdtemp(prefix="fidelity_knobs_report_", dir=args.work))
     else:
         b.run()
