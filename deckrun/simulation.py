@@ -24,7 +24,7 @@ from deckrun.errors import DeckError
 #: ``thermo`` and of thermo.csv, and the names usable in ``run until``
 #: conditions and equal-style variables.  name -> (description, units)
 THERMO_DESCRIPTIONS: dict[str, tuple[str, str]] = {
-    "step": ("time step number since the start of the run", ""),
+    "step": ("time step number since the first step of the deck (the rigid preparation's steps included)", ""),
     "time": ("physical time", "s"),
     "dt": ("current time step h", "s"),
     "phi": ("packing fraction: current particle area / box area", ""),

@@ -212,11 +212,13 @@ class Scene:
 
     # ------------------------------------------------------------ reference
     def soft_E(self):
-        for p in self.particles:
-            spec = self.sim.materials[p.material]
+        """E (Pa) that PE = P/E refers to: the first soft particle's material,
+        else (an all-rigid scene) the first particle's material's E."""
+        specs = [self.sim.materials[p.material] for p in self.particles]
+        for spec in specs:
             if spec.model != "rigid":
                 return float(spec.E)
-        return float("nan")
+        return float(specs[0].E) if specs else float("nan")
 
     def make_reference(self, phi_jam=float("nan")):
         summary = self.engine.particle_summary()
@@ -247,7 +249,10 @@ class Scene:
             nu = next((self.sim.materials[p.material].nu for p in self.particles
                        if self.sim.materials[p.material].model != "rigid"), 0.3)
             c_s = math.sqrt(E / (2 * (1 + nu)) / rho)
-            return float(d.min() / (math.sqrt(self.sim.mesh_settings.triangles) * c_s))
+            h = d.min() / (math.sqrt(self.sim.mesh_settings.triangles) * c_s)
+            # T6: mid-side nodes halve the node spacing (measured: the T3-ANP
+            # default step fails after ~2200 steps with T6, half of it runs)
+            return float(h / 2 if self.sim.mesh_settings.element == "T6" else h)
         stress = self.stress or 1.0
         return float(0.02 * d.mean() * math.sqrt(rho / stress))
 
