@@ -49,8 +49,6 @@ def main():
 
     text = DECK.read_text()
     text = re.sub(r"(?m)^run\s.*$", "", text)            # the benchmark drives the run itself
-    if args.inertial is not None:
-        text = re.sub(r"(?m)^(compress\s+isotropic\s+inertial\s+)\S+", rf"\g<1>{args.inertial:g}", text)
     out = Path(args.out or tempfile.mkdtemp(prefix="paper_scene_"))
     out.mkdir(parents=True, exist_ok=True)
     deck = out / "in.pentagons.bench"
@@ -59,7 +57,10 @@ def main():
         # the jammed state of an earlier run; only the compression is redone
         text = re.sub(r"(?ms)^particles\s.*?^prepare\s[^\n]*\n", f"read_restart {Path(args.restart).resolve()}\n", text)
         deck.write_text(text)
-    interp = Interpreter(variables={"N": [str(args.n)], "mu": [str(args.mu)]},
+    variables = {"N": [str(args.n)], "mu": [str(args.mu)]}
+    if args.inertial is not None:
+        variables["I0"] = [repr(args.inertial)]
+    interp = Interpreter(variables=variables,
                          output_dir=out, stdout=io.StringIO())
     t0 = time.perf_counter()
     interp.run_file(str(deck))

@@ -46,6 +46,11 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--eps-max", type=float, help="local_strain: keep eps_v <= EPS_MAX")
     g.add_argument("--c", dest="c_values", nargs="+", type=int,
                    help="connectivity: the c of the P_c curves (default 3 4 5 6 7)")
+    g.add_argument("--field", help="snapshot: cell field to colour by (default pressure)")
+    g.add_argument("--dump", help="snapshot: particle dump stem in the run folder (default: found)")
+    g.add_argument("--index", type=int, help="snapshot: dump index (default -1, the last)")
+    g.add_argument("--no-chains", dest="chains", action="store_const", const=False,
+                   help="snapshot: leave the force chains out")
     p.add_argument("--list", action="store_true", help="list the figures and exit")
     return p
 
@@ -78,7 +83,8 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return EXIT_DECK_ERROR
     options = {k: getattr(args, k) for k in ("table", "steps", "phi", "max_curves", "window",
-                                             "eps_max", "c_values")}
+                                             "eps_max", "c_values", "field", "dump", "index",
+                                             "chains")}
     output = args.output or f"{args.figure}.png"
     try:
         plot_figure(args.figure, args.run_dirs, output, labels=args.label,

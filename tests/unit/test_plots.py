@@ -109,7 +109,8 @@ EXPECTED = {
 
 
 def test_every_figure_is_registered():
-    assert set(FIGURES) == set(EXPECTED)
+    # snapshot reads VTK dumps, not CSV series: tests/unit/test_plots_snapshot.py
+    assert set(FIGURES) == set(EXPECTED) | {"snapshot"}
 
 
 @pytest.mark.parametrize("name", sorted(EXPECTED))
