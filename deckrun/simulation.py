@@ -86,11 +86,11 @@ class SolverSettings:
     max_sweeps: int = 10000
     check_every: int = 10
     relax: float = 1.0
-    newton_tol: float = 1e-3
+    newton_tol: float = 1e-4
     newton_max: int = 20
     detect_every: int = 1
     alert: float = 0.05
-    adaptive: bool = False
+    adaptive: bool = True
 
 
 @dataclass

@@ -129,13 +129,16 @@ class Solver(Command):
             Keyword("max_sweeps", Int(min=1), default=10000, doc="sweep cap per step (reported when hit)"),
             Keyword("check_every", Int(min=1), default=10, doc="check convergence every k sweeps"),
             Keyword("relax", Float(gt=0, le=1.0), default=1.0, doc="NLGS relaxation"),
-            Keyword("newton_tol", Float(gt=0), default=1e-3,
-                    doc="Newton tolerance (relative residual) on the material; keep it above the "
-                        "NLGS tol, whose contact-impulse error is a floor for the residual"),
+            Keyword("newton_tol", Float(gt=0), default=1e-4,
+                    doc="Newton tolerance (relative residual) on the material; 1e-3 lets area "
+                        "errors of 1e-4 through at nu = 0.495 (tests/decks regression scenes)"),
             Keyword("newton_max", Int(min=1), default=20, doc="Newton iterations before the step is cut"),
             Keyword("detect_every", Int(min=1), default=1, doc="contact detection every N steps"),
             Keyword("alert", Float(gt=0), default=0.05, doc="alert distance, in mean diameters"),
-            Keyword("adaptive", Bool(), default=False, doc="adaptive time step (h/sqrt2 on failure)"),
+            Keyword("adaptive", Bool(), default=True,
+                    doc="adaptive time step: redo a failed step at h/sqrt2, grow back by sqrt2 "
+                        "after 10 good steps (the first soft step after 'prepare jam' of 500 "
+                        "pentagons needs it)"),
         ])
     example = "solver nlgs tol 1e-4 theta 0.5"
     lammps = "run_style / min_style (solver choice)"

@@ -222,11 +222,15 @@ class RunOutput:
         step = self.engine.step_count
         every = self.sim.thermo_settings.every
         # forced output (start and end of a run) skips what this step already wrote
-        fresh = not force or step != self._last_output_step
-        due_thermo = (force and fresh) or (every > 0 and step % every == 0)
-        due_dumps = [d for d in self.sim.dumps if (force and fresh) or step % d.every == 0]
-        due_computes = [c for c in self.sim.computes.values()
-                        if (force and fresh) or step % c.every == 0]
+        if force:
+            due = step != self._last_output_step
+            due_thermo = due
+            due_dumps = list(self.sim.dumps) if due else []
+            due_computes = list(self.sim.computes.values()) if due else []
+        else:
+            due_thermo = every > 0 and step % every == 0
+            due_dumps = [d for d in self.sim.dumps if step % d.every == 0]
+            due_computes = [c for c in self.sim.computes.values() if step % c.every == 0]
         if due_thermo or due_dumps or due_computes:
             self._last_output_step = step
         vals = None
