@@ -55,7 +55,10 @@ def main():
     deck.write_text(text)
     if args.restart:
         # the jammed state of an earlier run; only the compression is redone
-        text = re.sub(r"(?ms)^particles\s.*?^prepare\s[^\n]*\n", f"read_restart {Path(args.restart).resolve()}\n", text)
+        solver = re.search(r"(?m)^solver\s.*$", text)
+        text = re.sub(r"(?ms)^particles\s.*?^prepare\s[^\n]*\n",
+                      f"read_restart {Path(args.restart).resolve()}\n"
+                      + (solver.group(0) + "\n" if solver else ""), text)
         deck.write_text(text)
     variables = {"N": [str(args.n)], "mu": [str(args.mu)]}
     if args.inertial is not None:
