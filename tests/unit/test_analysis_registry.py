@@ -91,3 +91,12 @@ def test_tables_agree_with_the_known_lattice_answers():
     assert [r[2] for r in rows] == pytest.approx([1.0, 1.0, 1.0])
     with pytest.raises(DeckError):
         compute_table("bulk_modulus", ctx)
+
+
+def test_deck_thermo_keywords_are_the_analysis_keywords():
+    # the deck layer documents the thermo keywords (units, descriptions) and the
+    # analysis registry computes them: the two lists must name the same set
+    from deckrun.analysis.registry import THERMO_KEYWORDS as COMPUTED
+    from deckrun.simulation import THERMO_KEYWORDS as DOCUMENTED
+
+    assert set(DOCUMENTED) == set(COMPUTED)
