@@ -351,6 +351,7 @@ class Engine:
         ids = [self.store.add_soft(mesh, material, formulation, centres[i], d[i], a[i], vel[i])
                for i in range(B)]
         self._cache.clear()
+        self._forget_warm_start()
         return np.array(ids, np.int64)
 
     def add_wall(self, a, b, normal, velocity=(0.0, 0.0)):
@@ -411,6 +412,14 @@ class Engine:
             st.add_soft(mesh, material, formulation, c, d, a + angle_offset, v[:2], v[2], gid=int(g))
         st.reindex()
         self._cache.clear()
+        self._forget_warm_start()
+
+    def _forget_warm_start(self):
+        """Drop the previous step's reactions as a warm start: contact keys
+        index nodes by their local boundary number, which means another node
+        once a rigid polygon's vertex k becomes a soft boundary (its corners
+        are not nodes 0..k-1) or once the number of boundary nodes changes."""
+        self._keys = np.zeros(0, np.int64)
 
     # ------------------------------------------------------------ accessors
     @property
