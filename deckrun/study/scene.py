@@ -130,6 +130,15 @@ class Scene:
         self.particles.append(p)
         return gid
 
+    def _grow_box(self, box):
+        """Extend the scene's box (xmin, xmax, ymin, ymax), m, to cover ``box``."""
+        b = np.asarray(box, float)
+        if self.box is None:
+            self.box = b
+        else:
+            self.box = np.concatenate([np.minimum(self.box[[0, 2]], b[[0, 2]]),
+                                       np.maximum(self.box[[1, 3]], b[[1, 3]])])[[0, 2, 1, 3]]
+
     def add_packing(self, packing, material):
         """Add every particle of a geometry.Packing as a rigid body (they
         become soft when the run needs them soft)."""
@@ -138,9 +147,7 @@ class Scene:
         for c, d, a, ns in zip(packing.centres, packing.diameters, packing.angles, packing.n_sides):
             shape = "disk" if ns == 0 else "polygon"
             self._add_rigid(Particle(shape, int(ns), float(d), float(a), material, rigid), c)
-        b = np.asarray(packing.box, float)
-        self.box = b if self.box is None else np.array(
-            [min(self.box[0], b[0]), max(self.box[1], b[1]), min(self.box[2], b[2]), max(self.box[3], b[3])])
+        self._grow_box(packing.box)
 
     def add_particle(self, shape, n_sides, x, y, diameter, angle, material, rigid, velocity):
         """One particle at (x, y); soft ones are meshed right away."""
@@ -153,9 +160,7 @@ class Scene:
         p = Particle(shape, int(n_sides or 0), float(diameter), float(angle), material, rigid)
         gid = self._add_rigid(p, (x, y), velocity)
         r = 0.5 * p.diameter          # `walls box` then encloses every particle added so far
-        b = np.array([x - r, x + r, y - r, y + r])
-        self.box = b if self.box is None else np.array(
-            [min(self.box[0], b[0]), max(self.box[1], b[1]), min(self.box[2], b[2]), max(self.box[3], b[3])])
+        self._grow_box((x - r, x + r, y - r, y + r))
         if not rigid:
             self._soften([gid])
         return gid
