@@ -18,7 +18,7 @@ from deckrun.analysis.geometry import (
     assembly_centre, circularities, circularity, jamming_branch_lengths, local_strain,
     polygon_properties, rearrangement, regular_polygon_circularity)
 from deckrun.analysis.network import (
-    ContactPairs, ForceNetwork, connectivity, contact_pairs, coordination, force_bearing,
+    ForceNetwork, connectivity, contact_pairs, coordination, force_bearing,
     force_network)
 from deckrun.analysis.registry import (
     COMPUTE_STYLES, THERMO_KEYWORDS, AnalysisContext, check_compute_options,

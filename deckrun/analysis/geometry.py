@@ -127,7 +127,7 @@ def local_strain(snapshot: Snapshot, network: ForceNetwork):
     """
     pairs = network.pairs
     select = network.bearing & ~pairs.is_wall
-    i, j = pairs.body_i[select], pairs.body_j[select]
+    i, j = pairs.first[select], pairs.second[select]
     if i.size == 0:
         return float("nan"), 0
     length = np.linalg.norm(snapshot.centre[i] - snapshot.centre[j], axis=1)

@@ -4,11 +4,11 @@ Between two deformable particles there are many nodal contacts along their
 common interface; the paper's "contact" is the *pair*, whose force is the
 vector sum of its nodal forces. Every network statistic (Z, P_c, Gamma,
 force PDF, local strain) is computed on pairs, never on nodal contacts.
-
-Pair orientation: ``body_i`` is always a particle. For a particle pair
-``body_i < body_j``; for a particle-wall pair ``body_j = -1 - w < 0``.
-``force`` is the force on ``body_i`` and ``normal`` points from j into i,
-so ``f_n > 0`` is compressive.
+Pairs and their forces are :class:`deckrun.contact.pairs.PairForces`, the
+same records as the force-chain dump's: ``first`` is always a particle
+(``first < second`` for a particle pair, ``second = -1 - w < 0`` for a
+particle-wall pair), ``force`` acts on ``first``, ``normal`` points from
+``second`` into ``first``, so ``f_n > 0`` is compressive.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from deckrun.analysis.snapshot import Snapshot
+from deckrun.contact.pairs import PairForces, orient_contacts, pair_forces
 
 #: Default relative threshold: a pair bears force when
 #: f_n > REL_FORCE_TOL * mean(f_n over pairs with f_n > 0). It only guards
@@ -26,40 +27,9 @@ from deckrun.analysis.snapshot import Snapshot
 REL_FORCE_TOL = 1e-10
 
 
-@dataclass(frozen=True, eq=False)
-class ContactPairs:
-    """Nodal contacts aggregated per body pair (np pairs).
-
-    Attributes
-    ----------
-    body_i : ndarray(shape=[np], int)    particle index (always >= 0)
-    body_j : ndarray(shape=[np], int)    particle index > body_i, or wall -1 - w
-    force : ndarray(shape=[np, 2])       vector sum of nodal forces on i (N/m)
-    normal : ndarray(shape=[np, 2])      unit pair normal, from j into i
-    f_n : ndarray(shape=[np])            normal force F . n (N/m), > 0 compressive
-    f_t : ndarray(shape=[np])            tangential force F . t, t = (-n_y, n_x) (N/m)
-    n_nodes : ndarray(shape=[np], int)   number of nodal contacts in the pair
-    """
-
-    body_i: np.ndarray
-    body_j: np.ndarray
-    force: np.ndarray
-    normal: np.ndarray
-    f_n: np.ndarray
-    f_t: np.ndarray
-    n_nodes: np.ndarray
-
-    @property
-    def is_wall(self) -> np.ndarray:
-        """ndarray(shape=[np], bool): True for particle-wall pairs."""
-        return self.body_j < 0
-
-    def __len__(self) -> int:
-        return self.body_i.shape[0]
-
-
 def oriented_contacts(snapshot: Snapshot):
-    """Nodal contacts re-oriented so that body i is a particle, i < j for pairs.
+    """Nodal contacts re-oriented as their pairs (:func:`deckrun.contact.pairs.orient_contacts`):
+    body i is a particle, i < j for two particles.
 
     Returns
     -------
@@ -67,56 +37,25 @@ def oriented_contacts(snapshot: Snapshot):
     force : ndarray(shape=[nc, 2])   force on i (N/m)
     normal : ndarray(shape=[nc, 2])  unit normal from j into i
     """
-    a, b = snapshot.contact_body_a, snapshot.contact_body_b
-    # swap when A is a wall, or when both are particles and A > B
-    swap = (a < 0) | ((b >= 0) & (a > b))
-    sign = np.where(swap, -1.0, 1.0)[:, None]
-    i = np.where(swap, b, a)
-    j = np.where(swap, a, b)
-    return i, j, snapshot.contact_force * sign, snapshot.contact_normal * sign
+    i, j, sign = orient_contacts(snapshot.contact_body_a, snapshot.contact_body_b)
+    sign = sign[:, None]
+    return i, j, sign * snapshot.contact_force, sign * snapshot.contact_normal
 
 
-def contact_pairs(snapshot: Snapshot) -> ContactPairs:
+def contact_pairs(snapshot: Snapshot) -> PairForces:
     """Group the nodal contacts of a snapshot by body pair.
 
-    The pair force is the vector sum of nodal forces, F = sum_c f^c. The pair
-    normal is the mean of the nodal normals weighted by their normal
-    reactions r_n^c = f^c . n^c (unweighted when every r_n^c is zero); then
-    f_n = F . n and f_t = F . t. On a straight interface f_n = sum_c r_n^c.
-    Open nodal contacts are included (they add zero force).
+    :func:`deckrun.contact.pairs.pair_forces` of the snapshot's contacts:
+    F = sum_c f^c, the pair normal n the nodal normals weighted by their
+    normal reactions, f_n = F . n, f_t = F . t. Open nodal contacts are
+    included (they add zero force); ``gap`` is NaN (a snapshot has no gaps).
     """
-    i, j, f, n = oriented_contacts(snapshot)
-    if i.size == 0:
-        e = np.zeros(0, dtype=np.int64)
-        z = np.zeros(0)
-        return ContactPairs(e, e.copy(), np.zeros((0, 2)), np.zeros((0, 2)), z, z.copy(), e.copy())
-    n_bodies = snapshot.n_particles + 4
-    key = i * n_bodies + (j + 4)
-    keys, inverse = np.unique(key, return_inverse=True)
-    npairs = keys.size
-    body_i = keys // n_bodies
-    body_j = keys % n_bodies - 4
-
-    force = np.zeros((npairs, 2))
-    np.add.at(force, inverse, f)
-    r_n = np.maximum(np.einsum("ij,ij->i", f, n), 0.0)
-    weighted = np.zeros((npairs, 2))
-    np.add.at(weighted, inverse, n * r_n[:, None])
-    plain = np.zeros((npairs, 2))
-    np.add.at(plain, inverse, n)
-    norm_w = np.linalg.norm(weighted, axis=1)
-    normal = np.where((norm_w > 0)[:, None], weighted, plain)
-    norm = np.linalg.norm(normal, axis=1)
-    normal = normal / np.where(norm > 0, norm, 1.0)[:, None]
-    tangent = np.column_stack([-normal[:, 1], normal[:, 0]])
-    f_n = np.einsum("ij,ij->i", force, normal)
-    f_t = np.einsum("ij,ij->i", force, tangent)
-    n_nodes = np.bincount(inverse, minlength=npairs).astype(np.int64)
-    return ContactPairs(body_i.astype(np.int64), body_j.astype(np.int64),
-                        force, normal, f_n, f_t, n_nodes)
+    return pair_forces(snapshot.contact_body_a, snapshot.contact_body_b,
+                       snapshot.contact_normal, snapshot.contact_force,
+                       status=snapshot.contact_status)
 
 
-def force_bearing(pairs: ContactPairs, rel_tol: float = REL_FORCE_TOL) -> np.ndarray:
+def force_bearing(pairs: PairForces, rel_tol: float = REL_FORCE_TOL) -> np.ndarray:
     """ndarray(shape=[np], bool): pairs with a non-zero compressive normal force.
 
     f_n > rel_tol * mean(f_n over pairs with f_n > 0); see ``REL_FORCE_TOL``.
@@ -133,7 +72,7 @@ class ForceNetwork:
 
     Attributes
     ----------
-    pairs : ContactPairs               all pairs of the snapshot
+    pairs : PairForces                 all pairs of the snapshot
     bearing : ndarray(shape=[np], bool)   pair has non-zero normal force
     active : ndarray(shape=[np], bool)    bearing and both ends non-rattlers
     rattler : ndarray(shape=[N], bool)    particle removed as a rattler
@@ -141,7 +80,7 @@ class ForceNetwork:
                                           to non-rattlers and walls (0 for rattlers)
     """
 
-    pairs: ContactPairs
+    pairs: PairForces
     bearing: np.ndarray
     active: np.ndarray
     rattler: np.ndarray
@@ -165,7 +104,7 @@ class ForceNetwork:
 
 def force_network(snapshot: Snapshot, min_contacts: int = 2,
                   rel_tol: float = REL_FORCE_TOL,
-                  pairs: ContactPairs | None = None) -> ForceNetwork:
+                  pairs: PairForces | None = None) -> ForceNetwork:
     """Force-bearing contact network with rattlers removed iteratively.
 
     A particle is a rattler when it has fewer than ``min_contacts``
@@ -177,7 +116,7 @@ def force_network(snapshot: Snapshot, min_contacts: int = 2,
         pairs = contact_pairs(snapshot)
     n = snapshot.n_particles
     bearing = force_bearing(pairs, rel_tol)
-    i, j = pairs.body_i, pairs.body_j
+    i, j = pairs.first, pairs.second
     is_pp = j >= 0
     rattler = np.zeros(n, dtype=bool)
     while True:

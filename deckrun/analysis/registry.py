@@ -28,6 +28,7 @@ import numpy as np
 
 from deckrun.analysis import compaction, distributions, geometry, network, stress
 from deckrun.analysis.snapshot import WALL_NAMES, Snapshot
+from deckrun.contact.pairs import PairForces
 from deckrun.errors import DeckError
 
 
@@ -48,7 +49,7 @@ class AnalysisContext:
         self.rel_force_tol = float(rel_force_tol)
 
     @cached_property
-    def pairs(self) -> network.ContactPairs:
+    def pairs(self) -> PairForces:
         return network.contact_pairs(self.snapshot)
 
     @cached_property

@@ -14,7 +14,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from deckrun.contact import broad_phase_kernels as kernels
 from deckrun.contact.snapshot import GeometrySnapshot
 from deckrun.errors import NumericalFailure
 
@@ -44,6 +43,8 @@ def bounding_boxes(snapshot: GeometrySnapshot) -> np.ndarray:
     Raises :class:`NumericalFailure` naming the first body with a
     non-finite coordinate.
     """
+    from deckrun.contact import broad_phase_kernels as kernels   # numba, loaded on first use
+
     boxes = np.empty((snapshot.nbody, 4))
     kernels.bounding_boxes_kernel(snapshot.kind, snapshot.boundary_offsets, snapshot.boundary_xy,
                                   snapshot.centre, snapshot.radius, boxes)
@@ -63,6 +64,8 @@ def _sorted_rows(rows: np.ndarray) -> np.ndarray:
 
 def broad_phase(snapshot: GeometrySnapshot) -> CandidatePairs:
     """Candidate pairs by the cell grid (numba), O(nbody + pairs)."""
+    from deckrun.contact import broad_phase_kernels as kernels
+
     boxes = bounding_boxes(snapshot)
     pairs = kernels.grid_pairs_kernel(boxes, snapshot.alert)
     walls = kernels.wall_pairs_kernel(boxes, snapshot.wall_a, snapshot.wall_b,

@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from deckrun.contact import narrow_phase_kernels as kernels
 from deckrun.contact.broad_phase import CandidatePairs
 from deckrun.contact.contact_set import ContactSet
 from deckrun.contact.snapshot import DISK, POLYLINE, GeometrySnapshot
@@ -76,6 +75,8 @@ def narrow_phase(snapshot: GeometrySnapshot, candidates: CandidatePairs,
     ContactSet, ordered by candidate pair (pass A->B before B->A, nodes in
     boundary order), then body-wall pairs.
     """
+    from deckrun.contact import narrow_phase_kernels as kernels   # numba, loaded on first use
+
     upper = _upper_bound(snapshot, candidates)
     cap = max(1024, upper // 4) if capacity is None else max(1, int(capacity))
     cap = min(cap, max(upper, 1))
@@ -164,7 +165,8 @@ def narrow_phase_reference(snapshot: GeometrySnapshot, candidates: CandidatePair
                            max_penetration_fraction: float = DEFAULT_MAX_PENETRATION_FRACTION
                            ) -> ContactSet:
     """Pure numpy narrow phase (no box pruning of nodes), same output order as the kernel."""
-    eps_frac = kernels.ON_SURFACE_FRACTION
+    from deckrun.contact.narrow_phase_kernels import ON_SURFACE_FRACTION as eps_frac
+
     alert = snapshot.alert
     rows = {name: [] for name in ("a", "b", "node", "seg", "xi", "point", "normal", "gap")}
     pair_depth = np.zeros(candidates.pairs.shape[0])

@@ -14,6 +14,7 @@ import numpy as np
 
 from deckrun.analysis.snapshot import Snapshot
 from deckrun.bodies import RIGID
+from deckrun.contact.pairs import pair_forces_of
 from deckrun.study.protocol import box_of
 
 
@@ -189,9 +190,11 @@ class ContactLines:
 
 
 def contact_lines(engine, load_bearing_only=True) -> ContactLines:
-    """Per-pair force-chain segments of the last step."""
-    pf = engine.pair_forces()
+    """Per-pair force-chain segments of the last step (pairs and their
+    forces from :func:`deckrun.contact.pairs.pair_forces`, the definition
+    the analysis uses too)."""
     cf = engine.contact_forces()
+    pf = pair_forces_of(cf)
     centre = engine.particle_summary().centroid
     keep = pf.n_active > 0 if load_bearing_only else np.ones(len(pf.first), bool)
     first, second = pf.first[keep], pf.second[keep]

@@ -19,6 +19,7 @@ import subprocess
 import numpy as np
 import pytest
 
+from deckrun.contact.pairs import pair_forces_of
 from deckrun.interpreter import Interpreter
 
 EVERY, STEPS, H = 5, 22, 0.01
@@ -137,7 +138,7 @@ def test_particle_mesh_at_the_last_step(dumped):
 def test_contact_network_at_the_last_step(dumped):
     eng, report = dumped
     c = report["c"]
-    pf = eng.pair_forces()
+    pf = pair_forces_of(eng.contact_forces())
     loaded = pf.n_active > 0
     assert loaded.sum() >= 3                         # the scene is squeezed
     assert c["n_cells"] == int(loaded.sum())         # one line per load-bearing pair

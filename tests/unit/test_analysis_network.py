@@ -17,7 +17,7 @@ def test_pair_force_is_vector_sum_whatever_the_orientation():
         contact_force=[[2.0, 0.5], [-3.0, 0.0]])
     pairs = contact_pairs(snap)
     assert len(pairs) == 1
-    assert (pairs.body_i[0], pairs.body_j[0]) == (0, 1)
+    assert (pairs.first[0], pairs.second[0]) == (0, 1)
     # force on 0: -(2, 0.5) from the first contact, (-3, 0) from the second
     np.testing.assert_allclose(pairs.force[0], [-5.0, -0.5])
     np.testing.assert_allclose(pairs.normal[0], [-1.0, 0.0])
@@ -29,7 +29,7 @@ def test_pair_force_is_vector_sum_whatever_the_orientation():
 def test_wall_pairs_keep_the_particle_first():
     snap = examples.pair_snapshot(2, [(0, -1), (1, -3), (0, 1)], [1.0, 2.0, 3.0])
     pairs = contact_pairs(snap)
-    got = sorted(zip(pairs.body_i.tolist(), pairs.body_j.tolist(), pairs.f_n.tolist()))
+    got = sorted(zip(pairs.first.tolist(), pairs.second.tolist(), pairs.f_n.tolist()))
     assert got == [(0, -1, 1.0), (0, 1, 3.0), (1, -3, 2.0)]
     assert pairs.is_wall.sum() == 2
 
@@ -43,7 +43,7 @@ def test_square_lattice_coordination(nodes):
     assert np.all(net.n_contacts == 4)
     interior = [5, 6, 9, 10]
     pp = net.active & ~net.pairs.is_wall
-    deg = np.bincount(np.r_[net.pairs.body_i[pp], net.pairs.body_j[pp]], minlength=16)
+    deg = np.bincount(np.r_[net.pairs.first[pp], net.pairs.second[pp]], minlength=16)
     assert np.all(deg[interior] == 4)
 
 
