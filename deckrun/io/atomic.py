@@ -7,6 +7,12 @@ The temporary file lives in the same folder because ``os.replace`` is only
 atomic within one file system. Its name starts with a dot and ends in
 ``.tmp`` so that it is hidden and never matches a ``*.vtu`` series glob.
 
+Every file written here gets the mode a plain ``open(path, "w")`` would
+give, ``0o666 & ~umask`` (:data:`file_mode`), whatever the writer that
+filled the temporary file used (``tempfile.mkstemp`` makes 0600 files): on
+a shared cluster a colleague in the group reads the outputs when the umask
+says so.
+
 Usage::
 
     with atomic_path("out/p_000010.vtu") as tmp:
@@ -24,6 +30,26 @@ import secrets
 from pathlib import Path
 
 TEMP_SUFFIX = ".tmp"
+
+
+def current_umask() -> int:
+    """The process umask (e.g. 0o022), read without changing it where the
+    system says it (Linux ``/proc/self/status``), else by setting it back."""
+    try:
+        with open("/proc/self/status") as status:
+            for line in status:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except OSError:
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def file_mode() -> int:
+    """Permission bits of a new output file: ``0o666 & ~umask``."""
+    return 0o666 & ~current_umask()
 
 
 def temp_name_for(target) -> Path:
@@ -49,6 +75,7 @@ def atomic_path(target, fsync: bool = False):
         yield tmp
         if not tmp.exists():
             raise FileNotFoundError(f"nothing was written to the temporary file for {target}")
+        os.chmod(tmp, file_mode())
         if fsync:
             fd = os.open(tmp, os.O_RDONLY)
             try:

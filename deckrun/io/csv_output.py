@@ -11,13 +11,13 @@ import csv
 import io
 import math
 import os
-import tempfile
 from pathlib import Path
 from typing import Iterable, Sequence
 
 import numpy as np
 
 from deckrun.errors import DeckrunError
+from deckrun.io.atomic import atomic_open
 
 
 def format_value(value) -> str:
@@ -49,28 +49,16 @@ def _csv_text(header: Sequence[str] | None, rows: Iterable) -> str:
 
 
 def write_table_csv(path, header: Sequence[str], rows: Iterable) -> Path:
-    """Write a whole CSV table atomically; returns the path.
+    """Write a whole CSV table atomically (:func:`deckrun.io.atomic.atomic_open`,
+    flushed to disk before the rename); returns the path.
 
-    The text goes to a temporary file in the same folder (created if needed),
-    is flushed to disk, then ``os.replace``-d over ``path``: a reader (or a
-    killed run) sees either the old file or the complete new one.
+    A reader (or a killed run) sees either the old file or the complete new
+    one; the folder is created if needed; the file gets the umask's mode.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     text = _csv_text(header, rows)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", newline="") as handle:
-            handle.write(text)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+    with atomic_open(path, "w", fsync=True, newline="") as handle:
+        handle.write(text)
     return path
 
 
