@@ -18,6 +18,7 @@ import numpy as np
 
 from deckrun.errors import DeckrunError
 from deckrun.io.atomic import atomic_open
+from deckrun.io.run_layout import scalar_file_name, step_file_name
 
 
 def format_value(value) -> str:
@@ -71,7 +72,8 @@ def read_csv(path):
 
 
 class ThermoCSV:
-    """Append-only CSV log of thermo rows (``thermo.csv``).
+    """Append-only CSV log of thermo rows (``thermo.csv``, see
+    :mod:`deckrun.io.run_layout`).
 
     Parameters
     ----------
@@ -185,11 +187,11 @@ class ComputeCSV:
     @property
     def scalar_path(self) -> Path:
         """The file of a scalar compute."""
-        return self.folder / f"{self.name}.csv"
+        return self.folder / scalar_file_name(self.name)
 
     def table_path(self, step: int) -> Path:
         """The file of a table compute at ``step``."""
-        return self.folder / f"{self.name}_{int(step):06d}.csv"
+        return self.folder / step_file_name(self.name, step)
 
     def write(self, step: int, time: float, header: Sequence[str], rows) -> Path:
         """Write one output step; returns the file written."""

@@ -12,6 +12,8 @@ A run folder holds
   ``bin_left, bin_right, bin_centre, count, pdf``);
 * ``run.json`` (optional) - metadata, see :data:`META_KEYS`.
 
+The names are those of :mod:`deckrun.io.run_layout`, which the writers use.
+
 A column is looked up in ``thermo.csv`` first, then in the scalar compute
 logs (alphabetical); two columns from different files are joined on
 ``step``. Anything missing raises :class:`PlotDataError` naming the folder,
@@ -23,7 +25,6 @@ from __future__ import annotations
 import csv
 import json
 import math
-import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping
@@ -31,20 +32,15 @@ from typing import Mapping
 import numpy as np
 
 from deckrun.errors import EXIT_DECK_ERROR, DeckrunError
+from deckrun.io.run_layout import (RUN_INFO_FILE as META_FILE, RUN_INFO_KEYS,
+                                   THERMO_FILE, parse_step_file_name, step_file_name)
 
-THERMO_FILE = "thermo.csv"
-META_FILE = "run.json"
-
-#: run.json keys read by the plots: key -> (type, meaning). Aliases in META_ALIASES.
+#: run.json keys read by the plots: key -> (type the value is converted to,
+#: meaning, from deckrun.io.run_layout.RUN_INFO_KEYS). Aliases in META_ALIASES.
 META_KEYS: dict[str, tuple[type, str]] = {
-    "label": (str, "legend label of the run (default: the folder name, with mu when known)"),
-    "shape": (str, '"disk" or "polygon"'),
-    "n_sides": (int, "sides of the polygons, 0 for disks (the shape factor c(n_s) of the models)"),
-    "mu": (float, "inter-particle friction coefficient (legend, theta asymptote vs mu)"),
-    "E": (float, "Young modulus (Pa); turns P into P/E when thermo.csv has no PE column"),
-    "phi_jam": (float, "packing fraction phi_0 of the jammed state the compaction starts from"),
-    "Z_jam": (float, "coordination Z_0 at jamming"),
-}
+    key: (kind, RUN_INFO_KEYS[key].doc)
+    for key, kind in (("label", str), ("shape", str), ("n_sides", int), ("mu", float),
+                      ("E", float), ("phi_jam", float), ("Z_jam", float))}
 META_ALIASES = {"phi_0": "phi_jam", "Z_0": "Z_jam", "z_jam": "Z_jam", "n_s": "n_sides"}
 
 #: how to get each column recorded (used in error messages)
@@ -60,8 +56,6 @@ COLUMN_HINTS = {
     "eps": "add eps to the thermo keywords, or give phi_jam in run.json / --phi-jam",
     "SD_rel": "add 'compute ID particle_stress' with output summary",
 }
-
-_TABLE_RE = re.compile(r"^(?P<stem>.+)_(?P<step>\d+)\.csv$")
 
 
 class PlotDataError(DeckrunError):
@@ -274,7 +268,7 @@ class RunData:
         if thermo.exists():
             files.append(thermo)
         for path in sorted(self.folder.glob("*.csv")):
-            if path.name == THERMO_FILE or _TABLE_RE.match(path.name):
+            if path.name == THERMO_FILE or parse_step_file_name(path.name) is not None:
                 continue
             try:
                 header = self._read(path).header
@@ -376,9 +370,9 @@ class RunData:
         found = []
         if folder.is_dir():
             for path in folder.glob(f"{stem.name}_*.csv"):
-                m = _TABLE_RE.match(path.name)
-                if m and m.group("stem") == stem.name:
-                    found.append(TableStep(int(m.group("step")), self._read(path)))
+                parsed = parse_step_file_name(path.name)
+                if parsed is not None and parsed[0] == stem.name:
+                    found.append(TableStep(parsed[1], self._read(path)))
         if not found:
             raise PlotDataError(
                 f"run folder '{self.folder}': no table files {name}_NNNNNN.csv; record them "
@@ -426,9 +420,9 @@ def select_tables(run: RunData, tables: list[TableStep], steps=None, phi=None,
         by_step = {t.step: t for t in tables}
         missing = [int(s) for s in steps if int(s) not in by_step]
         if missing:
-            name = _TABLE_RE.match(tables[0].table.path.name).group("stem")
-            raise PlotDataError(f"run folder '{run.folder}': no table file {name}_"
-                                f"{missing[0]:06d}.csv for step {missing[0]} (steps with a "
+            name = parse_step_file_name(tables[0].table.path.name)[0]
+            raise PlotDataError(f"run folder '{run.folder}': no table file "
+                                f"{step_file_name(name, missing[0])} for step {missing[0]} (steps with a "
                                 f"file: {', '.join(str(t.step) for t in tables)})")
         return sorted({int(s): by_step[int(s)] for s in steps}.values(), key=lambda t: t.step)
     if phi is not None:

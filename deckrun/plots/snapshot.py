@@ -11,6 +11,7 @@ import numpy as np
 from matplotlib.collections import LineCollection
 
 from deckrun.io.pvd import read_pvd
+from deckrun.io.run_layout import LAST_GOOD_STEM
 from deckrun.plots.registry import figure
 from deckrun.plots.run_data import PlotDataError
 from deckrun.plots.style import new_figure
@@ -27,7 +28,7 @@ def _series(run, dump):
             raise PlotDataError(f"run folder '{folder}': no dump series '{dump}.pvd'")
     else:
         found = [p for p in sorted(folder.rglob("*.pvd"))
-                 if not p.stem.endswith("_contacts") and p.stem != "last_good"
+                 if not p.stem.endswith("_contacts") and p.stem != LAST_GOOD_STEM
                  and p.with_name(p.stem + "_contacts.pvd").exists()]
         if not found:
             raise PlotDataError(f"run folder '{folder}': no particle dump with a contacts "

@@ -16,6 +16,7 @@ import numpy as np
 from deckrun.analysis.registry import AnalysisContext, compute_kind, compute_table, thermo_values
 from deckrun.io.csv_output import ComputeCSV, ThermoCSV
 from deckrun.io.pvd import PvdSeries
+from deckrun.io.run_layout import THERMO_FILE, step_file_name
 from deckrun.io.vtk_output import write_contacts_vtp, write_particles_vtu, write_walls_vtp
 from deckrun.study import observe
 
@@ -138,7 +139,7 @@ class RunOutput:
         self.columns = columns
         vals = self.values(columns, ctx)
         if self.thermo_csv is None:
-            path = Path(self.sim.output_dir) / "thermo.csv"
+            path = Path(self.sim.output_dir) / THERMO_FILE
             path.parent.mkdir(parents=True, exist_ok=True)
             self.thermo_csv = ThermoCSV(path, columns, resume=self._thermo_started)
             self._thermo_started = True
@@ -176,15 +177,15 @@ class RunOutput:
             from deckrun.analysis.geometry import rearrangement
             theta_i, _ = rearrangement(ctx.snapshot)
             pm = observe.particle_mesh(self.engine, {"rearrangement": theta_i})
-            path = stem.parent / f"{stem.name}_{step:06d}.vtu"
+            path = stem.parent / step_file_name(stem.name, step, ".vtu")
             write_particles_vtu(path, pm.points, pm.cells, "T3", pm.point_data, pm.cell_data, time=t)
         elif spec.kind == "contacts":
             cl = observe.contact_lines(self.engine)
-            path = stem.parent / f"{stem.name}_{step:06d}.vtp"
+            path = stem.parent / step_file_name(stem.name, step, ".vtp")
             write_contacts_vtp(path, cl.centres_a, cl.centres_b, cell_data=cl.cell_data, time=t)
         else:
             seg, data = observe.wall_segments(self.engine, self.ref)
-            path = stem.parent / f"{stem.name}_{step:06d}.vtp"
+            path = stem.parent / step_file_name(stem.name, step, ".vtp")
             write_walls_vtp(path, seg, cell_data=data, time=t)
         self._series(stem).add(t, path)
         return path

@@ -14,6 +14,7 @@ import pytest
 from deckrun.analysis.registry import COMPUTE_STYLES
 from deckrun.geometry import random_packing, write_packing_csv
 from deckrun.interpreter import Interpreter
+from deckrun.io.run_layout import RUN_INFO_FILE, RUN_INFO_KEYS
 from deckrun.study.outputs import Progress
 
 HEADER = """units      si
@@ -69,7 +70,8 @@ def test_every_compute_style_writes_its_csv(tmp_path, packing_file):
         with open(scalar if scalar.exists() else table, newline="") as handle:
             rows = list(csv.reader(handle))
         assert len(rows) >= 2, style           # a header and at least one row
-    info = json.loads((tmp_path / "run.json").read_text())
+    info = json.loads((tmp_path / RUN_INFO_FILE).read_text())
+    assert set(info) <= set(RUN_INFO_KEYS)            # the readers know every key
     assert info["shape"] == "disk" and info["mu"] == 0.2 and info["n_particles"] == 10
     assert 0.5 < info["phi_jam"] < 0.9
 

@@ -1,0 +1,117 @@
+"""What a run folder holds: file names and the keys of ``run.json``.
+
+One place for the names the writers (:mod:`deckrun.study`, :mod:`deckrun.io`)
+use and the readers (:mod:`deckrun.plots`) look for:
+
+* ``thermo.csv`` (:data:`THERMO_FILE`) -- one row per thermo output;
+* ``run.json`` (:data:`RUN_INFO_FILE`) -- what a later reader needs to know
+  about the run; its keys, types and meanings are :data:`RUN_INFO_KEYS`;
+* ``ID.csv`` (:func:`scalar_file_name`) -- a scalar compute, one row per
+  output step; ``ID_000123.csv`` (:func:`step_file_name`) -- a table compute
+  at step 123; ``STEM_000123.vtu`` / ``.vtp`` -- one file of a dump series
+  ``STEM.pvd``; steps are zero-padded to :data:`STEP_DIGITS` digits;
+* ``last_good_*.vtu`` (:data:`LAST_GOOD_STEM`) -- the particles at the last
+  good state, written before a numerical failure is reported;
+* ``log.deckrun`` (:data:`LOG_FILE`) -- the default log of the command line.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Mapping
+
+THERMO_FILE = "thermo.csv"
+RUN_INFO_FILE = "run.json"
+LOG_FILE = "log.deckrun"
+LAST_GOOD_STEM = "last_good"
+STEP_DIGITS = 6
+
+#: ``STEM_NNNNNN.EXT`` of a per-step file; groups ``stem``, ``step``, ``ext``.
+STEP_FILE_RE = re.compile(r"^(?P<stem>.+)_(?P<step>\d+)\.(?P<ext>[A-Za-z0-9]+)$")
+
+
+def step_file_name(stem: str, step: int, suffix: str = ".csv") -> str:
+    """``STEM_000123.csv``: the file of output step ``step`` of a series
+    (``suffix`` ".csv" for table computes, ".vtu"/".vtp" for dumps)."""
+    return f"{stem}_{int(step):0{STEP_DIGITS}d}{suffix}"
+
+
+def scalar_file_name(stem: str) -> str:
+    """``STEM.csv``: the one file of a scalar compute."""
+    return f"{stem}.csv"
+
+
+def parse_step_file_name(name: str, suffix: str = ".csv"):
+    """(stem, step) of a per-step file name with ``suffix``, else None."""
+    m = STEP_FILE_RE.match(name)
+    if m is None or f".{m.group('ext')}" != suffix:
+        return None
+    return m.group("stem"), int(m.group("step"))
+
+
+@dataclass(frozen=True)
+class RunInfoKey:
+    """One ``run.json`` key: JSON type(s) of its value, units, meaning."""
+
+    types: tuple
+    units: str
+    doc: str
+
+
+_NUM = (int, float)
+
+#: Every ``run.json`` key (written by the run, or added by hand for the
+#: plots, e.g. ``label``): name -> RunInfoKey. A value may also be null.
+RUN_INFO_KEYS: dict[str, RunInfoKey] = {
+    "deck": RunInfoKey((str,), "", "absolute path of the deck"),
+    "sha256": RunInfoKey((str,), "", "SHA-256 of the deck text"),
+    "variables": RunInfoKey((dict,), "", "the -var values given on the command line"),
+    "label": RunInfoKey((str,), "", "legend label of the run (default: the folder name, "
+                                    "with mu when known)"),
+    "shape": RunInfoKey((str,), "", '"disk", "polygon" or "mixed"'),
+    "n_sides": RunInfoKey((int,), "", "sides of the polygons, 0 for disks (the shape factor "
+                                      "c(n_s) of the models)"),
+    "n_particles": RunInfoKey((int,), "", "number of particles"),
+    "mu": RunInfoKey(_NUM, "", "inter-particle friction coefficient"),
+    "mu_wall": RunInfoKey(_NUM, "", "particle-wall friction coefficient"),
+    "E": RunInfoKey(_NUM, "Pa", "Young modulus of the soft material (P/E)"),
+    "phi_jam": RunInfoKey(_NUM, "", "packing fraction phi_0 of the jammed state"),
+    "Z_jam": RunInfoKey(_NUM, "", "coordination Z_0 at jamming"),
+    "L0": RunInfoKey(_NUM, "m", "box size at jamming"),
+    "stress": RunInfoKey(_NUM, "Pa", "stress S of the jamming preparation"),
+    "compression_speed": RunInfoKey(_NUM, "m/s", "wall speed of the compression"),
+    "seed": RunInfoKey((int,), "", "seed of every random choice"),
+    "element": RunInfoKey((str,), "", "element formulation of the soft particles"),
+    "triangles": RunInfoKey((int,), "", "target triangles per particle mesh"),
+    "versions": RunInfoKey((dict,), "", "versions of deckrun, numpy, numba, python"),
+}
+
+
+def run_info_record(values: Mapping) -> dict:
+    """The ``run.json`` object of ``values``: keys in :data:`RUN_INFO_KEYS`
+    order; ValueError naming a key that is not declared there."""
+    unknown = [k for k in values if k not in RUN_INFO_KEYS]
+    if unknown:
+        raise ValueError(f"run.json key(s) {', '.join(map(repr, unknown))} not declared in "
+                         f"deckrun.io.run_layout.RUN_INFO_KEYS")
+    return {k: values[k] for k in RUN_INFO_KEYS if k in values}
+
+
+def write_run_info(folder, values: Mapping) -> Path:
+    """Write ``FOLDER/run.json`` atomically (JSON, indented; numpy numbers as
+    floats); returns its path. Keys as :func:`run_info_record`."""
+    from deckrun.io.atomic import atomic_open
+
+    path = Path(folder) / RUN_INFO_FILE
+    record = run_info_record(values)
+    with atomic_open(path) as handle:
+        json.dump(record, handle, indent=2, default=float)
+    return path
+
+
+__all__ = ["LAST_GOOD_STEM", "LOG_FILE", "RUN_INFO_FILE", "RUN_INFO_KEYS", "RunInfoKey",
+           "STEP_DIGITS", "STEP_FILE_RE", "THERMO_FILE", "parse_step_file_name",
+           "run_info_record", "scalar_file_name", "step_file_name", "write_run_info"]
