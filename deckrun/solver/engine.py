@@ -34,6 +34,7 @@ from deckrun.errors import NumericalFailure
 from deckrun.solver import condensation_kernels as CK
 from deckrun.solver import nlgs_kernels as NK
 from deckrun.solver.nlgs import ContactProblem, NORMS, solve_nlgs
+from deckrun.solver.rotation_stabilisation import FollowerRotation
 
 STATUS_NAMES = ("open", "stick", "slip")
 
@@ -84,6 +85,7 @@ class SolverSettings:
     seed: int = 2026
     max_overlap: float = 0.02
     recovery_speed: float | None = None
+    follower_trigger: float = -0.5
 
     def validate(self):
         if not 0.5 <= self.theta <= 1.0:
@@ -860,9 +862,15 @@ class Engine:
                         f_k, K_k = self._fem(grp, u_k, with_K, c)
                         stats.t_fem += time.perf_counter() - t0
                         c["u_k"] = u_k
+                        if k == 0:
+                            c["follow"] = None if linear else FollowerRotation(
+                                K_k, grp.X + u_k, grp.mass, (th * h) ** 2, trigger=s.follower_trigger)
+                        follow = c["follow"]
                         M2 = np.repeat(grp.mass, 2, axis=1)
                         dv = (v_k[gi] - grp.v).reshape(len(grp), -1)
                         R = M2 * dv - h * ((1 - th) * (fext[gi] - grp.f_int) + th * (fext[gi] - f_k))
+                        if follow:
+                            R += h * th * follow.force((u_k - grp.u).reshape(len(grp), -1))
                         c["R"] = R
                         c["f_k"] = f_k
                         if k > 0:
@@ -906,6 +914,8 @@ class Engine:
                         t0 = time.perf_counter()
                         w = c.get("which")
                         if c.get("needs_factor", False) and w is None:
+                            if c["follow"]:
+                                c["follow"].add_tangent(c["K"])
                             CK.build_keff(c["K"], grp.mass, (th * h) ** 2, c["perm"], c["A"])
                             G = lay.group_G(gi, grp)
                             CK.factor_boundary_compliance(c["A"], 2 * grp.nb, G, c["info"], work=c["T"])
@@ -914,6 +924,8 @@ class Engine:
                             c["h"] = (h, th) if grp.material.kind == "linear" else None
                             stats.bodies_factored += B
                         elif c.get("needs_factor", False) and w.size:
+                            if c["follow"]:
+                                c["follow"].add_tangent(c["K_sub"], w)
                             A_sub = np.empty((w.size,) + c["A"].shape[1:])
                             CK.build_keff(c["K_sub"], grp.mass[w], (th * h) ** 2, c["perm"], A_sub)
                             G_sub = np.empty((w.size,) + c["G"].shape[1:])

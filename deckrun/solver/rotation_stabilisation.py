@@ -1,0 +1,92 @@
+"""Contact forces that turn with a compressed body over one step.
+
+Why (measured; ``docs/speed_accuracy.md``, "Why large steps failed"): within
+a step the contact frames are fixed at the detection configuration, so the
+contact forces act on a soft body as *dead* loads. Rotating a body that is
+held in equilibrium by dead compressive loads releases energy: for the rigid
+rotation field ``r = (-(y - y_c), x - x_c)`` the material tangent gives
+``r^T K_t r = integral of tr(sigma) dA < 0`` (the geometric stiffness).
+``K_eff = M + (theta h)^2 K_t`` then stops being positive definite once
+``(theta h)^2 |r^T K_t r| > r^T M r``, i.e. above a step
+``h_max ~ sqrt(I_b / (2 P_b A_b))`` that falls as the particle pressure P_b
+grows: 3.8 h0 at P/E = 0.05 on 16 pentagons, the very limit the adaptive
+step found by failing (the smallest eigenvector of ``M^-1/2 K_t M^-1/2``
+overlaps the rigid rotation to 0.997 there). Real contact forces follow the
+surfaces as the body turns (their *load stiffness* cancels this term: a
+frictionless disk under radial loads turns freely), and the contacts are
+re-detected every step, so across steps they do follow.
+
+What: for the bodies whose rotational stiffness is negative, this module
+adds, for the duration of one step, the missing load stiffness along the
+rigid rotation,
+
+    g(u) = kappa (w . (u - u_n)) w,    w = M r,
+    kappa = -(1 + margin) r^T K_t r / (r^T M r)^2   (frozen at the step's start),
+
+to the internal force and ``kappa w w^T`` to the tangent: the residual and
+the Newton matrix stay consistent (quadratic Newton), the rotation is left
+with its inertia and a stiffness of ``margin`` times the dead-load one, and
+every direction M-orthogonal to r is untouched. ``w . du = 0`` for any
+translation, so g is a pure torque that vanishes when the body does not
+turn within the step; its work over a step is second order in the step's
+rotation.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: the rotation keeps this fraction of the dead-load stiffness, with a
+#: positive sign: the rigid rotation about the centre of mass is not
+#: exactly the tangent's eigenvector (overlap 0.997), and the margin covers
+#: the rest
+MARGIN = 0.5
+
+
+def rotation_modes(x, mass):
+    """Rigid rotation field about each body's centre of mass.
+
+    x : (B, n, 2) current node positions, m; mass : (B, n) lumped nodal
+    masses, kg/m. Returns r (B, 2n): nodal velocities (m/s) of a unit
+    angular velocity, interleaved x, y.
+    """
+    m = mass[..., None]
+    c = (m * x).sum(1, keepdims=True) / m.sum(1, keepdims=True)
+    d = x - c
+    return np.stack([-d[..., 1], d[..., 0]], -1).reshape(x.shape[0], -1)
+
+
+class FollowerRotation:
+    """The per-step load-stiffness correction of one group (see module doc).
+
+    kappa (B,) 1/(kg m^2) s^-2 scale (0 where no correction), w (B, 2n)
+    kg m/m (``M r``); ``trigger``: the correction is made when
+    ``c2 r^T K r < trigger r^T M r`` (c2 = (theta h)^2): 0 makes it wherever
+    the rotational stiffness is negative (the quasi-static integrator);
+    a negative value only where the rotation would lose that fraction of
+    its inertia (Moreau-Jean, so that small dynamic steps are unchanged).
+    """
+
+    def __init__(self, K, x, mass, c2, trigger=0.0, margin=MARGIN):
+        r = rotation_modes(x, mass)
+        self.w = np.repeat(mass, 2, axis=1) * r
+        rMr = np.einsum("bi,bi->b", r, self.w)
+        rKr = np.einsum("bi,bij,bj->b", r, K, r)
+        need = (rKr < 0.0) & (c2 * rKr < trigger * rMr)
+        self.kappa = np.where(need, -(1.0 + margin) * rKr / rMr ** 2, 0.0)
+        self.active = np.flatnonzero(need)
+
+    def __bool__(self):
+        return self.active.size > 0
+
+    def force(self, du):
+        """Correction force (B, 2n), N/m, for step displacements du (B, 2n), m."""
+        return (self.kappa * np.einsum("bi,bi->b", self.w, du))[:, None] * self.w
+
+    def add_tangent(self, K, which=None):
+        """``K += kappa w w^T`` in place; K (B, 2n, 2n), or the members
+        ``which`` of the group when K holds only them."""
+        idx = self.active if which is None else np.flatnonzero(self.kappa[which] > 0)
+        for j in idx:
+            b = j if which is None else which[j]
+            K[j] += self.kappa[b] * np.outer(self.w[b], self.w[b])
