@@ -1,6 +1,15 @@
 """Time stepping and contact solution (Moreau-Jean theta scheme + NLGS).
 
-* :mod:`deckrun.solver.engine` -- :class:`Engine`, the scene and its step;
+* :mod:`deckrun.solver.engine` -- :class:`Engine`, the scene, its contact
+  state and accessors; ``Engine.step`` calls the integrator;
+* :mod:`deckrun.solver.integrator` -- the integrator protocol and registry;
+  :mod:`deckrun.solver.moreau_jean` (dynamics) and
+  :mod:`deckrun.solver.quasistatic` (load-increment backward Euler);
+* :mod:`deckrun.solver.rotation_stabilisation` -- the load-stiffness
+  correction that keeps K_eff of compressed bodies positive definite;
+* :mod:`deckrun.solver.settings`, :mod:`deckrun.solver.records`,
+  :mod:`deckrun.solver.layout` -- settings, step and force records, the
+  contact dof layout;
 * :mod:`deckrun.solver.nlgs` -- the nonlinear Gauss-Seidel contact solver
   (conventions: impulses r = force * h, gap-anticipated Signorini, exact
   Coulomb);
@@ -11,8 +20,9 @@
   benchmarks.
 """
 
-from deckrun.solver.engine import (STATUS_NAMES, ContactForces, Engine, PairForces,
-                                   SolverSettings, StepStats)
+from deckrun.solver.engine import Engine
+from deckrun.solver.records import STATUS_NAMES, ContactForces, PairForces, StepStats
+from deckrun.solver.settings import SolverSettings
 
 __all__ = ["Engine", "SolverSettings", "StepStats", "ContactForces", "PairForces",
            "STATUS_NAMES"]

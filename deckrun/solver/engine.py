@@ -1,21 +1,14 @@
-"""The engine: bodies + walls + contact detection + Moreau-Jean NSCD steps.
+"""The engine: a scene of rigid and soft bodies between walls, and its step.
 
-One step (DESIGN.md §3, "One step, in order"), theta in [0.5, 1]:
-
-1. detection at ``q_m = q_n + (1 - theta) h v_n`` (bodies and walls);
-2. Newton on every soft body around the contact solve: at iterate v^k,
-   ``R(v) = M (v - v_n) - h[(1 - theta)(F_ext - f_n) + theta (F_ext - f(q(v)))]``
-   (f = dW/du the internal force), ``q(v) = q_n + h[(1 - theta) v_n + theta v]``,
-   ``K_eff = M + (theta h)^2 K_t``, ``v_free = v^k - K_eff^-1 R(v^k)``,
-   boundary compliance ``G_b = (K_eff^-1)_bb``; rigid bodies ``K_eff = M``,
-   force-driven walls a 1-dof mass along their normal;
-3.-4. NLGS on ``u = u_free + W r`` (see :mod:`deckrun.solver.nlgs`);
-5. ``v^{k+1} = v_free + K_eff^-1 H^T r``; converged when the relative
-   residual ``|R(v^{k+1}) - H^T r|_inf / |scale|_inf <= newton_tol``
-   (scale: momentum M v, internal, external and contact impulses of the body);
-   re-detect at ``q_m`` with a larger alert when ``theta h |v|`` exceeds
-   the alert distance (a contact farther than alert could close).
-   Then ``q_{n+1} = q_n + h[(1 - theta) v_n + theta v_{n+1}]``.
+:class:`Engine` holds the scene (bodies, walls, friction, gravity), the
+contact state of the last step (reactions for the warm start, status,
+gaps) and the accessors every reader uses; ``step`` hands the work to the
+integrator chosen by ``SolverSettings.integrator``
+(:mod:`deckrun.solver.integrator`): Moreau-Jean
+(:mod:`deckrun.solver.moreau_jean`) or quasi-static
+(:mod:`deckrun.solver.quasistatic`). Settings live in
+:mod:`deckrun.solver.settings`, result records in
+:mod:`deckrun.solver.records`, the dof layout in :mod:`deckrun.solver.layout`.
 
 Reactions are impulses over the step (``r = force * h``, N s/m); every
 force this module reports is ``r / h`` (N/m per unit thickness).
@@ -23,225 +16,18 @@ force this module reports is ``r / h`` (N/m per unit thickness).
 
 from __future__ import annotations
 
-import math
-import time
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 import numpy as np
 
 from deckrun.bodies import RIGID, SOFT, BodyStore, Wall, rotation
 from deckrun.errors import NumericalFailure
-from deckrun.solver import condensation_kernels as CK
 from deckrun.solver import nlgs_kernels as NK
-from deckrun.solver.nlgs import ContactProblem, NORMS, solve_nlgs
-from deckrun.solver.rotation_stabilisation import FollowerRotation
-
-STATUS_NAMES = ("open", "stick", "slip")
-
-
-@dataclass
-class SolverSettings:
-    """Settings of the time stepper and the contact solver.
-
-    theta : Moreau-Jean parameter in [0.5, 1].
-    tol : NLGS tolerance on ``norm`` ("Quad", "Maxm", "QM/16").
-    max_sweeps : NLGS sweep cap per solve (hits are reported in the stats).
-    check_every : sweeps between convergence checks.
-    relax : NLGS relaxation omega in (0, 2).
-    newton_tol, newton_max : soft-body Newton relative residual tolerance
-        and iteration cap.
-    detect_every : steps between detections (only 1 is supported).
-    alert : detection alert distance, m (None: 0.05 x the smallest
-        particle diameter).
-    adaptive : redo a failed step at h / sqrt 2, grow h by sqrt 2 after
-        ``grow_after`` good steps up to the requested h; ``h_min`` (s)
-        stops the cutting (default requested h / 1000).
-    cap_is_failure : with ``adaptive``, a sweep-cap hit also cuts the step.
-    scramble, seed : shuffle the contact order every sweep (seeded).
-    max_overlap : a detected penetration deeper than this fraction of the
-        smaller particle diameter raises NumericalFailure naming the pair
-        (the exact Signorini condition would remove it within one step at a
-        speed overlap / (theta h)).
-    recovery_speed : m/s or None; when set, penetrations are removed at
-        most at this speed (gap term clipped to -recovery_speed), a gentle
-        separation of initially overlapping particles.
-    """
-
-    theta: float = 0.5
-    tol: float = 1e-4
-    norm: str = "Quad"
-    max_sweeps: int = 2000
-    check_every: int = 10
-    relax: float = 1.0
-    newton_tol: float = 1e-4
-    newton_max: int = 20
-    detect_every: int = 1
-    alert: float | None = None
-    adaptive: bool = False
-    grow_after: int = 10
-    h_min: float | None = None
-    cap_is_failure: bool = True
-    scramble: bool = True
-    seed: int = 2026
-    max_overlap: float = 0.02
-    recovery_speed: float | None = None
-    follower_trigger: float = -0.5
-
-    def validate(self):
-        if not 0.5 <= self.theta <= 1.0:
-            raise ValueError(f"theta must be in [0.5, 1], got {self.theta}")
-        if self.norm not in NORMS:
-            raise ValueError(f"norm must be one of {', '.join(NORMS)}, got {self.norm!r}")
-        if not 0.0 < self.relax < 2.0:
-            raise ValueError(f"relax must be in (0, 2), got {self.relax}")
-        if self.tol <= 0 or self.max_sweeps < 1 or self.check_every < 1 or self.newton_max < 1:
-            raise ValueError("tol > 0, max_sweeps >= 1, check_every >= 1, newton_max >= 1 needed")
-        if self.detect_every != 1:
-            raise ValueError("detect_every other than 1 is not supported yet")
-
-
-@dataclass
-class StepStats:
-    """What one step did.
-
-    step, time (s, after the step), h (s, the step actually taken);
-    sweeps (NLGS sweeps summed over Newton iterations), sweeps_last (of the
-    final solve), error (final NLGS error in the chosen norm), converged
-    (final NLGS met tol), cap_hit (some NLGS solve in this step hit
-    max_sweeps), newton_iterations, newton_error (final relative residual);
-    n_contacts (nodal contacts detected), n_active (carrying load),
-    n_stick, n_slip; redetections; retries (adaptive cuts before success);
-    tangential_updates (local updates that changed a tangential impulse,
-    0 when mu = 0); bodies_factored (soft-body K_eff factorisations, summed
-    over Newton iterations: bodies already converged keep theirs);
-    newton_restarts (1 when Newton was restarted from q_n after its start
-    from q_n + h v_n failed); timings in s: t_detection, t_fem (internal forces and
-    tangents), t_condensation (K_eff, Cholesky, G_b, free velocities),
-    t_nlgs, t_total.
-    """
-
-    step: int = 0
-    time: float = 0.0
-    h: float = 0.0
-    sweeps: int = 0
-    sweeps_last: int = 0
-    error: float = 0.0
-    converged: bool = True
-    cap_hit: bool = False
-    newton_iterations: int = 0
-    newton_error: float = 0.0
-    n_contacts: int = 0
-    n_active: int = 0
-    n_stick: int = 0
-    n_slip: int = 0
-    redetections: int = 0
-    retries: int = 0
-    tangential_updates: int = 0
-    bodies_factored: int = 0
-    newton_restarts: int = 0
-    t_detection: float = 0.0
-    t_fem: float = 0.0
-    t_condensation: float = 0.0
-    t_nlgs: float = 0.0
-    t_total: float = 0.0
-
-
-@dataclass
-class ContactForces:
-    """Nodal contacts of the last step and their forces (N/m, per unit thickness).
-
-    body_a, body_b (nc,) (wall w as -1-w), node_a (nc,), point (nc, 2) m,
-    normal (nc, 2) (B -> A), force (nc, 2) N/m: force on A (B gets -force),
-    f_n, f_t (nc,) N/m: components along n and t = (-n_y, n_x);
-    gap (nc,) m at the detection configuration q_m; gap_end (nc,) m the
-    end-of-step estimate g_m + theta h u_n; status (nc,) int8 0 open /
-    1 stick / 2 slip (see :data:`STATUS_NAMES`).
-    """
-
-    body_a: np.ndarray
-    body_b: np.ndarray
-    node_a: np.ndarray
-    point: np.ndarray
-    normal: np.ndarray
-    force: np.ndarray
-    f_n: np.ndarray
-    f_t: np.ndarray
-    gap: np.ndarray
-    gap_end: np.ndarray
-    status: np.ndarray
-
-
-@dataclass
-class PairForces:
-    """Per interacting pair: ``first`` (particle, the smaller index of two
-    particles), ``second`` (the other particle or a wall code -1-w);
-    force (np, 2) N/m: total force on ``first`` from ``second`` (the sum of
-    the pair's nodal forces); f_n, f_t (np,) N/m: sums of the nodal normal
-    and tangential components, each in its contact's frame turned so that
-    the normal points towards ``first`` (t = (-n_y, n_x) of that normal) --
-    i.e. the components of the force on ``first``; gap (np,) m:
-    the smallest end-of-step nodal gap; n_nodes (np,) nodal contacts,
-    n_active (np,) load-bearing; status (np,) int8: 0 open (no load),
-    2 slip (any active node slips), 1 stick otherwise."""
-
-    first: np.ndarray
-    second: np.ndarray
-    force: np.ndarray
-    f_n: np.ndarray
-    f_t: np.ndarray
-    gap: np.ndarray
-    n_nodes: np.ndarray
-    n_active: np.ndarray
-    status: np.ndarray
-
-
-class _Layout:
-    """Solver bodies and their contact dof spaces for one step."""
-
-    def __init__(self, store: BodyStore):
-        nbody = store.nbody
-        self.body_sbody = np.full(nbody, -1, np.int64)
-        self.body_nb = np.zeros(nbody, np.int64)
-        nd = []
-        self.group_sbody0 = []
-        s = 0
-        for grp in store.groups:
-            self.group_sbody0.append(s)
-            for i, g in enumerate(grp.ids):
-                self.body_sbody[g] = s
-                self.body_nb[g] = grp.nb
-                nd.append(2 * grp.nb)
-                s += 1
-        self.rigid_sbody0 = s
-        for i, g in enumerate(store.rigid.ids):
-            self.body_sbody[g] = s
-            nd.append(3)
-            s += 1
-        self.wall_sbody = np.full(len(store.walls), -1, np.int64)
-        for w, wall in enumerate(store.walls):
-            if wall.mode == "force":
-                self.wall_sbody[w] = s
-                nd.append(1)
-                s += 1
-        self.ns = s
-        self.nd = np.array(nd, np.int64)
-        self.dof_off = np.concatenate([[0], np.cumsum(self.nd)]).astype(np.int64)
-        self.g_off = np.concatenate([[0], np.cumsum(self.nd ** 2)]).astype(np.int64)
-        self.G = np.zeros(int(self.g_off[-1]))
-        self.vfree = np.zeros(int(self.dof_off[-1]))
-
-    def group_G(self, gi, grp):
-        """View of group gi's G blocks, (B, 2nb, 2nb)."""
-        s0 = self.group_sbody0[gi]
-        m = 2 * grp.nb
-        a = self.g_off[s0]
-        return self.G[a:a + len(grp) * m * m].reshape(len(grp), m, m)
-
-    def group_dofs(self, gi, grp, flat):
-        s0 = self.group_sbody0[gi]
-        m = 2 * grp.nb
-        a = self.dof_off[s0]
-        return flat[a:a + len(grp) * m].reshape(len(grp), m)
+from deckrun.solver.integrator import make_integrator
+from deckrun.solver.layout import DofLayout, _Layout  # noqa: F401  (_Layout: old name)
+from deckrun.solver.nlgs import ContactProblem
+from deckrun.solver.records import STATUS_NAMES, ContactForces, PairForces, StepStats  # noqa: F401
+from deckrun.solver.settings import SolverSettings
 
 
 class Engine:
@@ -298,8 +84,11 @@ class Engine:
         self._gap_end = np.zeros(0)
         self._h_last = None
         self._keys = np.zeros(0, np.int64)
-        self._cache = {}
+        self._cache = {}              # GroupWork per (group, size), rebuilt on demand
+        self._h_request = None        # the last step asked for, s
+        self._body_force = None       # (nbody, 2) net contact force of the last step, N/m
         self.last_stats = None
+        self.integrator = make_integrator(self.settings.integrator)
 
     # ------------------------------------------------------------ scene setup
     def configure(self, **kw):
@@ -307,6 +96,8 @@ class Engine:
         self.settings = replace(self.settings, **kw)
         self.settings.validate()
         self._cache.clear()
+        if self.integrator.name != self.settings.integrator:
+            self.integrator = make_integrator(self.settings.integrator)
 
     def set_gravity(self, g):
         """Gravity vector (2,), m/s^2."""
@@ -549,7 +340,7 @@ class Engine:
     def body_contact_forces(self):
         """Net contact force on every particle, (nbody, 2) N/m, from the
         impulses actually applied to its dofs (H^T r / h)."""
-        b = getattr(self, "_body_force", None)
+        b = self._body_force
         return np.zeros((self.nbody, 2)) if b is None else b.copy()
 
     def _net_forces(self, lay, p, contacts, r, h):
@@ -586,7 +377,7 @@ class Engine:
         contacts = None if c is None else {k: getattr(c, k).copy() for k in (
             "body_a", "body_b", "node_a", "seg_b", "xi_b", "point", "normal", "gap")}
         return dict(time=self.time, step_count=self.step_count, cap_hits=self.cap_hits,
-                    h_current=self.h_current, h_request=getattr(self, "_h_request", None),
+                    h_current=self.h_current, h_request=self._h_request,
                     good_steps=self._good_steps, rng=self._rng.copy(), contacts=contacts,
                     r=self._r.copy(), status=self._status.copy(), gap_end=self._gap_end.copy(),
                     keys=self._keys.copy(), h_last=self._h_last, mu=(self.mu_pp, self.mu_pw),
@@ -619,55 +410,19 @@ class Engine:
     def step(self, h=None) -> StepStats:
         """Advance one step of (at most) ``h`` seconds; returns its stats.
 
-        With ``adaptive`` the step actually taken may be smaller (see
-        ``stats.h``); failures cut it by sqrt 2 and retry; without it any
-        failure raises :class:`NumericalFailure` and leaves the state of
-        the last good step untouched.
+        The integrator may take a smaller step (``stats.h``): with
+        ``adaptive`` failures cut it and retry; without it any failure
+        raises :class:`NumericalFailure` and leaves the state of the last
+        good step untouched.
         """
-        s = self.settings
         if h is None:
             if self.h_current is None:
                 raise ValueError("give a time step h (s) for the first step")
-            h = self.h_current if s.adaptive else self._h_request
-        self._h_request = float(h)
+            h = self.h_current if self.settings.adaptive else self._h_request
         if not h > 0:
             raise ValueError(f"time step must be > 0, got {h}")
-        if not s.adaptive:
-            saved = self._save()
-            try:
-                return self._step_once(float(h), 0)
-            except NumericalFailure:
-                self._restore(saved)
-                raise
-        h_max = float(h)
-        h_try = h_max if self.h_current is None else min(self.h_current, h_max)
-        h_min = s.h_min if s.h_min is not None else h_max * 1e-3
-        retries = 0
-        while True:
-            saved = self._save()
-            try:
-                st = self._step_once(h_try, retries)
-                if st.cap_hit and s.cap_is_failure:
-                    raise NumericalFailure(
-                        f"NLGS hit max_sweeps = {s.max_sweeps} (error {st.error:.3g} > tol "
-                        f"{s.tol:g}) at step {self.step_count}")
-            except NumericalFailure as err:
-                self._restore(saved)
-                h_next = h_try / math.sqrt(2.0)
-                if h_next < h_min:
-                    raise NumericalFailure(
-                        f"{err} -- and the adaptive step reached h_min = {h_min:.3g} s; lower "
-                        f"h_min, loosen tol / raise max_sweeps, or reduce the loading rate") from err
-                h_try = h_next
-                retries += 1
-                self._good_steps = 0
-                continue
-            self._good_steps += 1
-            if self._good_steps >= s.grow_after:
-                h_try = min(h_try * math.sqrt(2.0), h_max)
-                self._good_steps = 0
-            self.h_current = h_try
-            return st
+        self._h_request = float(h)
+        return self.integrator.advance(self, float(h))
 
     def _save(self):
         st = self.store
@@ -767,398 +522,3 @@ class Engine:
         hit = sk[pos] == keys
         r0[hit] = self._r[order[pos[hit]]] * (h / self._h_last)
         return r0
-
-    def _step_once(self, h, retries) -> StepStats:
-        s = self.settings
-        st = self.store
-        th = s.theta
-        stats = StepStats(step=self.step_count + 1, h=h, retries=retries)
-        t_start = time.perf_counter()
-        alert = self.alert()
-        g = st.gravity
-        # ---- 1. detection configuration q_m
-        t0 = time.perf_counter()
-        rv = st.rigid.velocity
-        rp_m = st.rigid.position + (1 - th) * h * rv[:, :2]
-        ra_m = st.rigid.angle + (1 - th) * h * rv[:, 2]
-        soft_xm = [grp.X + grp.u + (1 - th) * h * grp.v for grp in st.groups]
-        nw = len(st.walls)
-        wall_shift = np.array([(1 - th) * h * w.velocity for w in st.walls]).reshape(nw, 2)
-        contacts = self._detect(alert, rp_m, ra_m, soft_xm, wall_shift)
-        stats.t_detection += time.perf_counter() - t0
-        mu_pp = self.mu_pp
-        mu_pw = self.mu_pw
-        lay = _Layout(st)
-        # ---- rigid bodies and force walls: K_eff = M, constant in the step
-        nr = len(st.rigid)
-        if nr:
-            r0 = lay.rigid_sbody0
-            dof = lay.dof_off[r0:r0 + nr]
-            goff = lay.g_off[r0:r0 + nr]
-            vfr = rv.copy()
-            vfr[:, :2] += h * g
-            for k in range(3):
-                lay.vfree[dof + k] = vfr[:, k]
-            lay.G[goff] = 1.0 / st.rigid.mass
-            lay.G[goff + 4] = 1.0 / st.rigid.mass
-            lay.G[goff + 8] = 1.0 / st.rigid.inertia
-        for w, wall in enumerate(st.walls):
-            sbw = lay.wall_sbody[w]
-            if sbw >= 0:
-                lay.vfree[lay.dof_off[sbw]] = wall.normal_speed + h * wall.force / wall.mass
-                lay.G[lay.g_off[sbw]] = 1.0 / wall.mass
-        # ---- soft groups: per-group work arrays
-        gw = []
-        for gi, grp in enumerate(st.groups):
-            B, n = len(grp), grp.n
-            key = (gi, B)
-            c = self._cache.get(key)
-            if c is None:
-                c = dict(perm=CK.boundary_last_permutation(n, grp.boundary),
-                         K=np.empty((B, 2 * n, 2 * n)), A=np.empty((B, 2 * n, 2 * n)),
-                         f=np.empty((B, 2 * n)), info=np.empty(B, np.int64), h=None,
-                         T=np.empty((B, 2 * grp.nb, 2 * grp.nb)))
-                self._cache[key] = c
-            gw.append(c)
-            if grp.f_int is None and B:
-                t0 = time.perf_counter()
-                f, _ = self._fem(grp, grp.u, False, c)
-                grp.f_int = f.copy()
-                stats.t_fem += time.perf_counter() - t0
-        fext = [np.repeat(grp.mass, 2, axis=1) * np.tile(g, grp.n)[None, :] for grp in st.groups]
-        prob = self._build_problem(lay, contacts, rp_m, h, mu_pp, mu_pw)
-        r_warm = self._warm_start(contacts, h)
-        soft = any(len(grp) for grp in st.groups)
-        # Newton starts at v^0 = v_n (q^0 = q_n + h v_n); if that predicted
-        # configuration cannot be factorised or inverts an element, or Newton
-        # fails, it restarts once from q^0 = q_n (v^0 = -(1 - theta)/theta v_n)
-        for attempt in range(2 if soft else 1):
-            try:
-                if attempt == 0:
-                    v_k = [grp.v.copy() for grp in st.groups]
-                else:
-                    v_k = [-(1 - th) / th * grp.v for grp in st.groups]
-                    stats.newton_restarts += 1
-                r = r_warm.copy() if r_warm.shape[0] == prob.nc else np.zeros((prob.nc, 2))
-                P_full = [np.zeros((len(grp), 2 * grp.n)) for grp in st.groups]
-                vfree_full = [None] * len(st.groups)
-                newton_ok = False
-                res_err = 0.0
-                for k in range(s.newton_max + 1):
-                    # residual at v_k and (k == 0 or nonlinear) tangent
-                    res_err = 0.0
-                    for gi, grp in enumerate(st.groups):
-                        if len(grp) == 0:
-                            continue
-                        c = gw[gi]
-                        u_k = grp.u + h * ((1 - th) * grp.v + th * v_k[gi])
-                        linear = grp.material.kind == "linear"
-                        need_K = (not linear) or c["h"] != (h, th)
-                        # at k > 0 the force alone decides convergence; the tangent is
-                        # assembled below only if another iteration is needed
-                        with_K = need_K and k == 0
-                        t0 = time.perf_counter()
-                        u_k = u_k.reshape(len(grp), grp.n, 2)
-                        f_k, K_k = self._fem(grp, u_k, with_K, c)
-                        stats.t_fem += time.perf_counter() - t0
-                        c["u_k"] = u_k
-                        if k == 0:
-                            c["follow"] = None if linear else FollowerRotation(
-                                K_k, grp.X + u_k, grp.mass, (th * h) ** 2, trigger=s.follower_trigger)
-                        follow = c["follow"]
-                        M2 = np.repeat(grp.mass, 2, axis=1)
-                        dv = (v_k[gi] - grp.v).reshape(len(grp), -1)
-                        R = M2 * dv - h * ((1 - th) * (fext[gi] - grp.f_int) + th * (fext[gi] - f_k))
-                        if follow:
-                            R += h * th * follow.force((u_k - grp.u).reshape(len(grp), -1))
-                        c["R"] = R
-                        c["f_k"] = f_k
-                        if k > 0:
-                            resid = R - P_full[gi]
-                            scale = (np.abs(M2 * v_k[gi].reshape(len(grp), -1)).max(1)
-                                     + h * np.abs(f_k).max(1) + h * np.abs(grp.f_int).max(1)
-                                     + h * np.abs(fext[gi]).max(1) + np.abs(P_full[gi]).max(1) + 1e-300)
-                            e = np.abs(resid).max(1) / scale
-                            res_err = max(res_err, float(e.max()))
-                            # per-body Newton: only bodies not yet converged get a new
-                            # tangent; the others keep their factorisation (a
-                            # modified Newton step for them)
-                            c["which"] = np.flatnonzero(e > s.newton_tol) if need_K else None
-                        else:
-                            c["which"] = None
-                        c["needs_factor"] = need_K
-                        c["needs_K"] = need_K and k > 0
-                    if k > 0 and res_err <= s.newton_tol:
-                        newton_ok = True
-                        break
-                    if k == s.newton_max:
-                        break
-                    for gi, grp in enumerate(st.groups):
-                        c = gw[gi]
-                        if len(grp) and c.get("needs_K", False):
-                            t0 = time.perf_counter()
-                            w = c["which"]
-                            if w.size == len(grp):
-                                f_k, _ = self._fem(grp, c["u_k"], True, c)
-                                c["f_k"] = f_k
-                                c["which"] = None
-                            elif w.size:
-                                c["K_sub"] = self._tangent_subset(grp, w, c["u_k"][w])
-                            stats.t_fem += time.perf_counter() - t0
-                    # ---- condensation per group
-                    for gi, grp in enumerate(st.groups):
-                        B = len(grp)
-                        if B == 0:
-                            continue
-                        c = gw[gi]
-                        t0 = time.perf_counter()
-                        w = c.get("which")
-                        if c.get("needs_factor", False) and w is None:
-                            if c["follow"]:
-                                c["follow"].add_tangent(c["K"])
-                            CK.build_keff(c["K"], grp.mass, (th * h) ** 2, c["perm"], c["A"])
-                            G = lay.group_G(gi, grp)
-                            CK.factor_boundary_compliance(c["A"], 2 * grp.nb, G, c["info"], work=c["T"])
-                            self._check_factor(grp, c["info"], np.arange(B), stats)
-                            c["G"] = G.copy()
-                            c["h"] = (h, th) if grp.material.kind == "linear" else None
-                            stats.bodies_factored += B
-                        elif c.get("needs_factor", False) and w.size:
-                            if c["follow"]:
-                                c["follow"].add_tangent(c["K_sub"], w)
-                            A_sub = np.empty((w.size,) + c["A"].shape[1:])
-                            CK.build_keff(c["K_sub"], grp.mass[w], (th * h) ** 2, c["perm"], A_sub)
-                            G_sub = np.empty((w.size,) + c["G"].shape[1:])
-                            info = np.empty(w.size, np.int64)
-                            CK.factor_boundary_compliance(A_sub, 2 * grp.nb, G_sub, info)
-                            self._check_factor(grp, info, w, stats)
-                            c["A"][w] = A_sub
-                            c["G"][w] = G_sub
-                            lay.group_G(gi, grp)[...] = c["G"]
-                            stats.bodies_factored += w.size
-                        else:
-                            lay.group_G(gi, grp)[...] = c["G"]
-                        c["needs_factor"] = False
-                        rhs = c["R"][:, c["perm"]].copy()
-                        CK.cholesky_solve(c["A"], rhs)
-                        corr = np.empty_like(rhs)
-                        corr[:, c["perm"]] = rhs
-                        vf = v_k[gi].reshape(B, -1) - corr
-                        vfree_full[gi] = vf
-                        vb = vf.reshape(B, grp.n, 2)[:, grp.boundary, :]
-                        lay.group_dofs(gi, grp, lay.vfree)[...] = vb.reshape(B, -1)
-                        stats.t_condensation += time.perf_counter() - t0
-                    # ---- contact solve and velocities v^{k+1}
-                    r, move = self._contact_solve(prob, r, lay, gw, vfree_full, P_full, v_k, stats)
-                    if move > alert and stats.redetections < 3:
-                        # a pair farther than alert at q_m could close within the
-                        # step: detect again at q_m with a larger alert and re-solve
-                        t0 = time.perf_counter()
-                        alert = 2.0 * move
-                        keys_old = self._contact_keys(contacts)
-                        contacts = self._detect(alert, rp_m, ra_m, soft_xm, wall_shift)
-                        keys_new = self._contact_keys(contacts)
-                        r_new = np.zeros((contacts.nc, 2))
-                        if keys_old.size and keys_new.size:
-                            o = np.argsort(keys_old)
-                            pos = np.minimum(np.searchsorted(keys_old[o], keys_new), keys_old.size - 1)
-                            hit = keys_old[o][pos] == keys_new
-                            r_new[hit] = r[o[pos[hit]]]
-                        prob = self._build_problem(lay, contacts, rp_m, h, mu_pp, mu_pw)
-                        stats.redetections += 1
-                        stats.t_detection += time.perf_counter() - t0
-                        r, _ = self._contact_solve(prob, r_new, lay, gw, vfree_full, P_full, v_k, stats)
-                    if not st.groups or all(len(gr) == 0 for gr in st.groups):
-                        newton_ok = True
-                        stats.newton_iterations = k + 1
-                        break
-                    stats.newton_iterations = k + 1
-                stats.newton_error = res_err
-                if not newton_ok:
-                    raise NumericalFailure(
-                        f"Newton did not converge in newton_max = {s.newton_max} iterations at step "
-                        f"{stats.step} (t = {self.time:.6g} s, h = {h:.3g} s): relative residual "
-                        f"{res_err:.3g} > newton_tol = {s.newton_tol:g}; reduce h (or enable adaptive), "
-                        "or raise newton_max")
-                break
-            except NumericalFailure:
-                if attempt == 1 or not soft:
-                    raise
-        if stats.newton_iterations == 0:
-            stats.newton_iterations = 1
-        # ---- 5. update the state
-        vc = getattr(self, "_vc", lay.vfree)
-        if contacts.nc == 0:
-            vc = lay.vfree
-        new_rv = None
-        if nr:
-            new_rv = np.stack([vc[dof + j] for j in range(3)], 1)
-        for gi, grp in enumerate(st.groups):
-            if len(grp) == 0:
-                continue
-            if not np.all(np.isfinite(v_k[gi])):
-                bad = int(grp.ids[np.flatnonzero(~np.all(np.isfinite(v_k[gi]), axis=(1, 2)))[0]])
-                raise NumericalFailure(f"non-finite velocity of body {bad} at step {stats.step}; "
-                                       "reduce h")
-        if new_rv is not None and not np.all(np.isfinite(new_rv)):
-            bad = int(st.rigid.ids[np.flatnonzero(~np.all(np.isfinite(new_rv), axis=1))[0]])
-            raise NumericalFailure(f"non-finite velocity of rigid body {bad} at step {stats.step}")
-        for gi, grp in enumerate(st.groups):
-            if len(grp) == 0:
-                continue
-            grp.u = grp.u + h * ((1 - th) * grp.v + th * v_k[gi])
-            grp.v = v_k[gi]
-            grp.f_int = gw[gi]["f_k"].copy()
-        if nr:
-            st.rigid.position = st.rigid.position + h * ((1 - th) * rv[:, :2] + th * new_rv[:, :2])
-            st.rigid.angle = st.rigid.angle + h * ((1 - th) * rv[:, 2] + th * new_rv[:, 2])
-            st.rigid.velocity = new_rv
-        for w, wall in enumerate(st.walls):
-            sbw = lay.wall_sbody[w]
-            if sbw >= 0:
-                s_new = float(vc[lay.dof_off[sbw]])
-                s_old = wall.normal_speed
-                wall.translate(h * ((1 - th) * s_old + th * s_new) * wall.normal)
-                wall.velocity = s_new * wall.normal
-            else:
-                wall.translate(h * wall.velocity)
-        # ---- contact state for users
-        un = prob.ukn.copy()
-        if contacts.nc:
-            used = prob.sb >= 0
-            idx = np.where(used, lay.dof_off[np.maximum(prob.sb, 0)] + prob.ld, 0)
-            un += np.sum(np.where(used, prob.cn * vc[idx], 0.0), axis=1)
-        # status: open (no load); slip when on the Coulomb cone and sliding
-        # (|u_t| above 1e-9 of the largest contact-space speed + |g| h); else stick.
-        # Frictionless contacts that carry load report slip.
-        status = np.zeros(contacts.nc, np.int8)
-        if contacts.nc:
-            ut = prob.ukt.copy()
-            ut += np.sum(np.where(used, prob.ct * vc[idx], 0.0), axis=1)
-            vscale = 1e-9 * (np.abs(vc).max(initial=0.0) + np.abs(prob.ukt).max(initial=0.0)
-                             + np.linalg.norm(g) * h) + 1e-300
-            on_cone = np.abs(r[:, 1]) >= prob.mu * r[:, 0] * (1 - 1e-9)
-            sliding = (prob.mu == 0.0) | (on_cone & (np.abs(ut) > vscale))
-            status[r[:, 0] > 0.0] = 1
-            status[(r[:, 0] > 0.0) & sliding] = 2
-        p_last = np.zeros_like(lay.vfree)
-        if contacts.nc:
-            NK.contact_space_impulse_kernel(r, prob.sb, prob.ld, prob.cn, prob.ct, lay.dof_off, p_last,
-                                            not np.all(prob.mu == 0.0))
-        self._body_force = self._net_forces(lay, p_last, contacts, r, h)
-        self._contacts = contacts
-        self._r = r
-        self._status = status
-        self._gap_end = contacts.gap + th * h * un
-        self._keys = self._contact_keys(contacts)
-        self._h_last = h
-        self.time += h
-        self.step_count += 1
-        if stats.cap_hit:
-            self.cap_hits += 1
-        stats.time = self.time
-        stats.n_contacts = contacts.nc
-        stats.n_active = int(np.count_nonzero(status))
-        stats.n_stick = int(np.count_nonzero(status == 1))
-        stats.n_slip = int(np.count_nonzero(status == 2))
-        stats.t_total = time.perf_counter() - t_start
-        self.last_stats = stats
-        return stats
-
-    def _check_factor(self, grp, info, which, stats):
-        bad = np.flatnonzero(info >= 0)
-        if bad.size:
-            raise NumericalFailure(
-                f"K_eff of body {int(grp.ids[which[bad[0]]])} is not positive definite at step "
-                f"{stats.step} (Cholesky row {int(info[bad[0]])}); the tangent lost stability: "
-                "reduce h or the loading rate")
-
-    def _tangent_subset(self, grp, which, u_sub):
-        """Tangent (len(which), 2n, 2n) of the group members ``which``."""
-        from deckrun.fem.assembly import internal_force_and_tangent
-        try:
-            _, K = internal_force_and_tangent(grp.formulation, grp.material,
-                                              np.ascontiguousarray(grp.X[which]), grp.elements,
-                                              np.ascontiguousarray(u_sub), need_tangent=True)
-        except NumericalFailure as err:
-            raise NumericalFailure(f"{err} (numbered within bodies {grp.ids[which].tolist()[:8]}.., "
-                                   f"step {self.step_count + 1}); reduce h or the loading rate") from err
-        return K
-
-    def _contact_solve(self, prob, r, lay, gw, vfree_full, P_full, v_k, stats):
-        """NLGS on the current problem, then the soft bodies' velocities
-        ``v = v_free + K_eff^-1 H^T r`` (v_k, P_full updated in place).
-        Returns (r, largest theta h |v| over the bodies, m)."""
-        s = self.settings
-        st = self.store
-        h = stats.h
-        t0 = time.perf_counter()
-        prob.G = lay.G
-        prob.vfree = lay.vfree
-        out = solve_nlgs(prob, r, tol=s.tol, norm=s.norm, max_sweeps=s.max_sweeps,
-                         check_every=s.check_every, relax=s.relax, scramble=s.scramble,
-                         rng_state=self._rng)
-        stats.t_nlgs += time.perf_counter() - t0
-        r = out.r
-        stats.sweeps += out.sweeps
-        stats.sweeps_last = out.sweeps
-        stats.error = out.error
-        stats.converged = out.converged
-        stats.tangential_updates += out.tangential_updates
-        if not out.converged:
-            stats.cap_hit = True
-        t0 = time.perf_counter()
-        p = np.zeros_like(lay.vfree)
-        if prob.nc:
-            NK.contact_space_impulse_kernel(r, prob.sb, prob.ld, prob.cn, prob.ct, lay.dof_off, p,
-                                            not np.all(prob.mu == 0.0))
-        th = s.theta
-        move = 0.0
-        for gi, grp in enumerate(st.groups):
-            B = len(grp)
-            if B == 0:
-                continue
-            c = gw[gi]
-            pb = lay.group_dofs(gi, grp, p)
-            Pf = np.zeros((B, grp.n, 2))
-            Pf[:, grp.boundary, :] = pb.reshape(B, grp.nb, 2)
-            P_full[gi] = Pf.reshape(B, -1)
-            rhs = P_full[gi][:, c["perm"]].copy()
-            CK.cholesky_solve(c["A"], rhs)
-            corr = np.empty_like(rhs)
-            corr[:, c["perm"]] = rhs
-            v_k[gi] = (vfree_full[gi] + corr).reshape(B, grp.n, 2)
-            move = max(move, th * h * float(np.abs(v_k[gi]).max()))
-        stats.t_condensation += time.perf_counter() - t0
-        self._vc = out.vc
-        nr = len(st.rigid)
-        if nr:
-            dof = lay.dof_off[lay.rigid_sbody0:lay.rigid_sbody0 + nr]
-            vrig = np.stack([out.vc[dof + j] for j in range(3)], 1)
-            move = max(move, th * h * float(np.max(np.abs(vrig[:, :2]).max(1)
-                                                   + np.abs(vrig[:, 2]) * st.rigid.radius)))
-        return r, move
-
-    def _fem(self, grp, u, need_K, c):
-        """Internal force (B, 2n) and, if ``need_K``, tangent (B, 2n, 2n).
-
-        Linear elasticity has f = K u with a constant K: it is assembled
-        once and reused (a batched mat-vec instead of an assembly)."""
-        from deckrun.fem.assembly import internal_force_and_tangent
-        if grp.material.kind == "linear":
-            if c.get("K_lin") is None:
-                _, K = internal_force_and_tangent(grp.formulation, grp.material, grp.X, grp.elements,
-                                                  np.zeros_like(grp.X), need_tangent=True)
-                c["K_lin"] = K.copy()
-            c["K"][...] = c["K_lin"] if need_K else c["K"]
-            B = len(grp)
-            np.matmul(c["K_lin"], np.ascontiguousarray(u).reshape(B, -1, 1), out=c["f"].reshape(B, -1, 1))
-            return c["f"], (c["K"] if need_K else None)
-        try:
-            f, K = internal_force_and_tangent(grp.formulation, grp.material, grp.X, grp.elements,
-                                              np.ascontiguousarray(u), need_tangent=need_K,
-                                              out_f=c["f"], out_K=c["K"] if need_K else None)
-        except NumericalFailure as err:
-            raise NumericalFailure(f"{err} (group of body {int(grp.ids[0])}.., step "
-                                   f"{self.step_count + 1}); reduce h or the loading rate") from err
-        return f, K

@@ -1,0 +1,640 @@
+"""The Moreau-Jean theta step (DESIGN.md §3, "One step, in order").
+
+theta in [0.5, 1]:
+
+1. detection at ``q_m = q_n + (1 - theta) h v_n`` (bodies and walls);
+2. Newton on every soft body around the contact solve: at iterate v^k,
+   ``R(v) = M (v - v_n) - h[(1 - theta)(F_ext - f_n) + theta (F_ext - f(q(v)))]``
+   (f = dW/du the internal force), ``q(v) = q_n + h[(1 - theta) v_n + theta v]``,
+   ``K_eff = M + (theta h)^2 K_t``, ``v_free = v^k - K_eff^-1 R(v^k)``,
+   boundary compliance ``G_b = (K_eff^-1)_bb``; rigid bodies ``K_eff = M``,
+   force-driven walls a 1-dof mass along their normal;
+3.-4. NLGS on ``u = u_free + W r`` (see :mod:`deckrun.solver.nlgs`);
+5. ``v^{k+1} = v_free + K_eff^-1 H^T r``; converged when the relative
+   residual ``|R(v^{k+1}) - H^T r|_inf / |scale|_inf <= newton_tol``
+   (scale: momentum M v, internal, external and contact impulses of the body);
+   re-detect at ``q_m`` with a larger alert when ``theta h |v|`` exceeds
+   the alert distance (a contact farther than alert could close).
+   Then ``q_{n+1} = q_n + h[(1 - theta) v_n + theta v_{n+1}]``.
+
+Compressed soft bodies get the load-stiffness correction of
+:mod:`deckrun.solver.rotation_stabilisation` where their rotation would
+otherwise lose more than half its inertia (``follower_trigger``).
+
+:class:`MoreauJean` is the integrator (with LMGC90's adaptive rule: redo a
+failed step at h / sqrt 2, grow by sqrt 2 after ``grow_after`` good steps);
+:func:`attempt_step` is one try at a given h, shared with the quasi-static
+integrator. Reactions are impulses over the step (``r = force * h``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from deckrun.errors import NumericalFailure
+from deckrun.solver import condensation_kernels as CK
+from deckrun.solver import nlgs_kernels as NK
+from deckrun.solver.integrator import register
+from deckrun.solver.layout import DofLayout
+from deckrun.solver.nlgs import ContactProblem, solve_nlgs
+from deckrun.solver.records import StepStats
+from deckrun.solver.rotation_stabilisation import FollowerRotation
+
+
+@dataclass
+class StepParams:
+    """What distinguishes one integrator's step from another's: theta, and
+    the rotation trigger of :class:`FollowerRotation` (0: correct every
+    body whose rotational stiffness is negative)."""
+
+    theta: float
+    follower_trigger: float = -0.5
+
+
+@dataclass
+class GroupWork:
+    """Work arrays of one soft group (B bodies of n nodes, nb on the boundary).
+
+    Kept by the engine between steps (``engine._cache``, keyed by group and
+    size); the per-iterate fields are overwritten every Newton iteration.
+    perm (2n,) boundary-last dof permutation; K (B, 2n, 2n) tangent; A
+    (B, 2n, 2n) Cholesky factor of K_eff (permuted); f (B, 2n) internal force
+    buffer; info (B,) factorisation status; T (B, 2nb, 2nb) scratch;
+    h_linear: (h, theta) of the factorisation of a linear group (reused while
+    unchanged); K_linear: its constant stiffness; G (B, 2nb, 2nb) the boundary
+    compliance of the current factorisation.
+    """
+
+    perm: np.ndarray
+    K: np.ndarray
+    A: np.ndarray
+    f: np.ndarray
+    info: np.ndarray
+    T: np.ndarray
+    h_linear: tuple | None = None
+    K_linear: np.ndarray | None = None
+    G: np.ndarray | None = None
+    # per Newton iterate
+    u_k: np.ndarray | None = None          # (B, n, 2) displacement of the iterate, m
+    f_k: np.ndarray | None = None          # (B, 2n) internal force at u_k, N/m
+    R: np.ndarray | None = None            # (B, 2n) residual, N s/m
+    K_sub: np.ndarray | None = None        # tangents of the bodies in `which`
+    which: np.ndarray | None = None        # bodies to refactor (None: all)
+    needs_factor: bool = False
+    needs_K: bool = False
+    follow: FollowerRotation | None = None
+
+    @classmethod
+    def new(cls, grp):
+        B, n = len(grp), grp.n
+        return cls(perm=CK.boundary_last_permutation(n, grp.boundary),
+                   K=np.empty((B, 2 * n, 2 * n)), A=np.empty((B, 2 * n, 2 * n)),
+                   f=np.empty((B, 2 * n)), info=np.empty(B, np.int64),
+                   T=np.empty((B, 2 * grp.nb, 2 * grp.nb)))
+
+
+@dataclass
+class StepState:
+    """The state of one attempt at a step.
+
+    lay: the dof layout; contacts: the detected ContactSet; prob: its
+    ContactProblem; work: GroupWork per group; v_k: velocities (B, n, 2)
+    per group of the current iterate; P_full (B, 2n) per group: contact
+    impulses on every dof; vfree_full (B, 2n) per group: free velocities;
+    vc: contact-space velocities after the last NLGS solve (rigid bodies
+    and force walls read theirs from it); rp_m, ra_m, soft_xm, wall_shift:
+    the detection configuration (rigid positions (nr, 2) m and angles (nr,),
+    soft node positions per group (B, n, 2) m, wall shifts (nw, 2) m), kept
+    for a re-detection within the step.
+    """
+
+    h: float
+    theta: float
+    lay: DofLayout
+    contacts: object
+    prob: ContactProblem
+    work: list
+    fext: list
+    v_k: list = field(default_factory=list)
+    P_full: list = field(default_factory=list)
+    vfree_full: list = field(default_factory=list)
+    vc: np.ndarray | None = None
+    rp_m: np.ndarray | None = None
+    ra_m: np.ndarray | None = None
+    soft_xm: list | None = None
+    wall_shift: np.ndarray | None = None
+
+
+# ---------------------------------------------------------------- the integrator
+@register("moreau_jean")
+class MoreauJean:
+    """Moreau-Jean theta stepping (theta from the settings), adaptive or fixed step."""
+
+    def params(self, engine) -> StepParams:
+        return StepParams(theta=engine.settings.theta, follower_trigger=-0.5)
+
+    def advance(self, engine, h) -> StepStats:
+        s = engine.settings
+        params = self.params(engine)
+        if not s.adaptive:
+            saved = engine._save()
+            try:
+                return attempt_step(engine, float(h), 0, params)
+            except NumericalFailure:
+                engine._restore(saved)
+                raise
+        h_max = float(h)
+        h_try = h_max if engine.h_current is None else min(engine.h_current, h_max)
+        h_min = s.h_min if s.h_min is not None else h_max * 1e-3
+        retries = 0
+        while True:
+            saved = engine._save()
+            try:
+                st = attempt_step(engine, h_try, retries, params)
+                if st.cap_hit and s.cap_is_failure:
+                    raise NumericalFailure(
+                        f"NLGS hit max_sweeps = {s.max_sweeps} (error {st.error:.3g} > tol "
+                        f"{s.tol:g}) at step {engine.step_count}")
+            except NumericalFailure as err:
+                engine._restore(saved)
+                h_next = h_try / math.sqrt(2.0)
+                if h_next < h_min:
+                    raise NumericalFailure(
+                        f"{err} -- and the adaptive step reached h_min = {h_min:.3g} s; lower "
+                        f"h_min, loosen tol / raise max_sweeps, or reduce the loading rate") from err
+                h_try = h_next
+                retries += 1
+                engine._good_steps = 0
+                continue
+            engine._good_steps += 1
+            if engine._good_steps >= s.grow_after:
+                h_try = min(h_try * math.sqrt(2.0), h_max)
+                engine._good_steps = 0
+            engine.h_current = h_try
+            return st
+
+
+# ---------------------------------------------------------------- one attempt
+def attempt_step(engine, h, retries, params: StepParams) -> StepStats:
+    """One try at a step of h seconds; raises NumericalFailure (the caller
+    restores the state) when Newton, a factorisation or the state fails."""
+    st = engine.store
+    stats = StepStats(step=engine.step_count + 1, h=h, retries=retries)
+    t_start = time.perf_counter()
+    work = prepare_groups(engine, stats)
+    ss = detect_and_pose(engine, h, params.theta, work, stats)
+    r_warm = engine._warm_start(ss.contacts, h)
+    soft = any(len(grp) for grp in st.groups)
+    # Newton starts at v^0 = v_n (q^0 = q_n + h v_n); if that predicted
+    # configuration cannot be factorised or inverts an element, or Newton
+    # fails, it restarts once from q^0 = q_n (v^0 = -(1 - theta)/theta v_n)
+    for attempt in range(2 if soft else 1):
+        try:
+            if attempt == 0:
+                ss.v_k = [grp.v.copy() for grp in st.groups]
+            else:
+                ss.v_k = [-(1 - ss.theta) / ss.theta * grp.v for grp in st.groups]
+                stats.newton_restarts += 1
+            r = r_warm.copy() if r_warm.shape[0] == ss.prob.nc else np.zeros((ss.prob.nc, 2))
+            r = newton(engine, ss, r, params, stats)
+            break
+        except NumericalFailure:
+            if attempt == 1 or not soft:
+                raise
+    if stats.newton_iterations == 0:
+        stats.newton_iterations = 1
+    update_state(engine, ss, r, stats)
+    stats.t_total = time.perf_counter() - t_start
+    engine.last_stats = stats
+    return stats
+
+
+def prepare_groups(engine, stats):
+    """GroupWork of every soft group (cached on the engine), with the
+    internal force at the step start computed where it is missing."""
+    work = []
+    for gi, grp in enumerate(engine.store.groups):
+        key = (gi, len(grp))
+        gw = engine._cache.get(key)
+        if gw is None:
+            gw = GroupWork.new(grp)
+            engine._cache[key] = gw
+        work.append(gw)
+        if grp.f_int is None and len(grp):
+            t0 = time.perf_counter()
+            f, _ = internal_forces(engine, grp, grp.u, False, gw)
+            grp.f_int = f.copy()
+            stats.t_fem += time.perf_counter() - t0
+    return work
+
+
+def detect_and_pose(engine, h, th, work, stats) -> StepState:
+    """Detection at q_m and the constant parts of the step: rigid bodies'
+    and force walls' free velocities and compliances, external forces."""
+    st = engine.store
+    g = st.gravity
+    t0 = time.perf_counter()
+    rv = st.rigid.velocity
+    rp_m = st.rigid.position + (1 - th) * h * rv[:, :2]
+    ra_m = st.rigid.angle + (1 - th) * h * rv[:, 2]
+    soft_xm = [grp.X + grp.u + (1 - th) * h * grp.v for grp in st.groups]
+    nw = len(st.walls)
+    wall_shift = np.array([(1 - th) * h * w.velocity for w in st.walls]).reshape(nw, 2)
+    contacts = engine._detect(engine.alert(), rp_m, ra_m, soft_xm, wall_shift)
+    stats.t_detection += time.perf_counter() - t0
+    lay = DofLayout(st)
+    # rigid bodies and force walls: K_eff = M, constant in the step
+    nr = len(st.rigid)
+    if nr:
+        r0 = lay.rigid_sbody0
+        dof = lay.dof_off[r0:r0 + nr]
+        goff = lay.g_off[r0:r0 + nr]
+        vfr = rv.copy()
+        vfr[:, :2] += h * g
+        for k in range(3):
+            lay.vfree[dof + k] = vfr[:, k]
+        lay.G[goff] = 1.0 / st.rigid.mass
+        lay.G[goff + 4] = 1.0 / st.rigid.mass
+        lay.G[goff + 8] = 1.0 / st.rigid.inertia
+    for w, wall in enumerate(st.walls):
+        sbw = lay.wall_sbody[w]
+        if sbw >= 0:
+            lay.vfree[lay.dof_off[sbw]] = wall.normal_speed + h * wall.force / wall.mass
+            lay.G[lay.g_off[sbw]] = 1.0 / wall.mass
+    fext = [np.repeat(grp.mass, 2, axis=1) * np.tile(g, grp.n)[None, :] for grp in st.groups]
+    prob = engine._build_problem(lay, contacts, rp_m, h, engine.mu_pp, engine.mu_pw)
+    return StepState(h=h, theta=th, lay=lay, contacts=contacts, prob=prob, work=work, fext=fext,
+                     rp_m=rp_m, ra_m=ra_m, soft_xm=soft_xm, wall_shift=wall_shift)
+
+
+def newton(engine, ss: StepState, r, params: StepParams, stats):
+    """Newton iterations around the contact solve; returns the reactions r
+    (nc, 2) and leaves ss.v_k at the converged velocities."""
+    s = engine.settings
+    st = engine.store
+    ss.P_full = [np.zeros((len(grp), 2 * grp.n)) for grp in st.groups]
+    ss.vfree_full = [None] * len(st.groups)
+    alert = engine.alert()
+    newton_ok = False
+    res_err = 0.0
+    for k in range(s.newton_max + 1):
+        res_err = residuals(engine, ss, k, params, stats)
+        if k > 0 and res_err <= s.newton_tol:
+            newton_ok = True
+            break
+        if k == s.newton_max:
+            break
+        reassemble_tangents(engine, ss, stats)
+        condense(engine, ss, stats)
+        r, move = contact_solve(engine, ss, r, stats)
+        if move > alert and stats.redetections < 3:
+            alert = 2.0 * move
+            r = redetect(engine, ss, r, alert, stats)
+        if not st.groups or all(len(gr) == 0 for gr in st.groups):
+            newton_ok = True
+            stats.newton_iterations = k + 1
+            break
+        stats.newton_iterations = k + 1
+    stats.newton_error = res_err
+    if not newton_ok:
+        raise NumericalFailure(
+            f"Newton did not converge in newton_max = {s.newton_max} iterations at step "
+            f"{stats.step} (t = {engine.time:.6g} s, h = {ss.h:.3g} s): relative residual "
+            f"{res_err:.3g} > newton_tol = {s.newton_tol:g}; reduce h (or enable adaptive), "
+            "or raise newton_max")
+    return r
+
+
+def residuals(engine, ss: StepState, k, params, stats):
+    """Residual R(v^k) of every soft group (and at k = 0 the tangent);
+    returns the largest relative residual (k > 0) and marks which bodies
+    need a new tangent."""
+    s = engine.settings
+    h, th = ss.h, ss.theta
+    res_err = 0.0
+    for gi, grp in enumerate(engine.store.groups):
+        if len(grp) == 0:
+            continue
+        c = ss.work[gi]
+        u_k = grp.u + h * ((1 - th) * grp.v + th * ss.v_k[gi])
+        linear = grp.material.kind == "linear"
+        need_K = (not linear) or c.h_linear != (h, th)
+        # at k > 0 the force alone decides convergence; the tangent is
+        # assembled below only if another iteration is needed
+        with_K = need_K and k == 0
+        t0 = time.perf_counter()
+        u_k = u_k.reshape(len(grp), grp.n, 2)
+        f_k, K_k = internal_forces(engine, grp, u_k, with_K, c)
+        stats.t_fem += time.perf_counter() - t0
+        c.u_k = u_k
+        if k == 0:
+            c.follow = None if linear else FollowerRotation(
+                K_k, grp.X + u_k, grp.mass, (th * h) ** 2, trigger=params.follower_trigger)
+        M2 = np.repeat(grp.mass, 2, axis=1)
+        dv = (ss.v_k[gi] - grp.v).reshape(len(grp), -1)
+        R = M2 * dv - h * ((1 - th) * (ss.fext[gi] - grp.f_int) + th * (ss.fext[gi] - f_k))
+        if c.follow:
+            R += h * th * c.follow.force((u_k - grp.u).reshape(len(grp), -1))
+        c.R = R
+        c.f_k = f_k
+        if k > 0:
+            resid = R - ss.P_full[gi]
+            scale = (np.abs(M2 * ss.v_k[gi].reshape(len(grp), -1)).max(1)
+                     + h * np.abs(f_k).max(1) + h * np.abs(grp.f_int).max(1)
+                     + h * np.abs(ss.fext[gi]).max(1) + np.abs(ss.P_full[gi]).max(1) + 1e-300)
+            e = np.abs(resid).max(1) / scale
+            res_err = max(res_err, float(e.max()))
+            # per-body Newton: only bodies not yet converged get a new
+            # tangent; the others keep their factorisation (a
+            # modified Newton step for them)
+            c.which = np.flatnonzero(e > s.newton_tol) if need_K else None
+        else:
+            c.which = None
+        c.needs_factor = need_K
+        c.needs_K = need_K and k > 0
+    return res_err
+
+
+def reassemble_tangents(engine, ss: StepState, stats):
+    """New tangents for the bodies that have not converged (k > 0)."""
+    for gi, grp in enumerate(engine.store.groups):
+        c = ss.work[gi]
+        if len(grp) and c.needs_K:
+            t0 = time.perf_counter()
+            w = c.which
+            if w.size == len(grp):
+                f_k, _ = internal_forces(engine, grp, c.u_k, True, c)
+                c.f_k = f_k
+                c.which = None
+            elif w.size:
+                c.K_sub = tangent_subset(engine, grp, w, c.u_k[w])
+            stats.t_fem += time.perf_counter() - t0
+
+
+def condense(engine, ss: StepState, stats):
+    """Factorise K_eff where needed, fill the boundary compliances G_b and
+    the free velocities of every soft group."""
+    h, th = ss.h, ss.theta
+    lay = ss.lay
+    for gi, grp in enumerate(engine.store.groups):
+        B = len(grp)
+        if B == 0:
+            continue
+        c = ss.work[gi]
+        t0 = time.perf_counter()
+        w = c.which
+        if c.needs_factor and w is None:
+            if c.follow:
+                c.follow.add_tangent(c.K)
+            CK.build_keff(c.K, grp.mass, (th * h) ** 2, c.perm, c.A)
+            G = lay.group_G(gi, grp)
+            CK.factor_boundary_compliance(c.A, 2 * grp.nb, G, c.info, work=c.T)
+            check_factor(grp, c.info, np.arange(B), stats)
+            c.G = G.copy()
+            c.h_linear = (h, th) if grp.material.kind == "linear" else None
+            stats.bodies_factored += B
+        elif c.needs_factor and w.size:
+            if c.follow:
+                c.follow.add_tangent(c.K_sub, w)
+            A_sub = np.empty((w.size,) + c.A.shape[1:])
+            CK.build_keff(c.K_sub, grp.mass[w], (th * h) ** 2, c.perm, A_sub)
+            G_sub = np.empty((w.size,) + c.G.shape[1:])
+            info = np.empty(w.size, np.int64)
+            CK.factor_boundary_compliance(A_sub, 2 * grp.nb, G_sub, info)
+            check_factor(grp, info, w, stats)
+            c.A[w] = A_sub
+            c.G[w] = G_sub
+            lay.group_G(gi, grp)[...] = c.G
+            stats.bodies_factored += w.size
+        else:
+            lay.group_G(gi, grp)[...] = c.G
+        c.needs_factor = False
+        rhs = c.R[:, c.perm].copy()
+        CK.cholesky_solve(c.A, rhs)
+        corr = np.empty_like(rhs)
+        corr[:, c.perm] = rhs
+        vf = ss.v_k[gi].reshape(B, -1) - corr
+        ss.vfree_full[gi] = vf
+        vb = vf.reshape(B, grp.n, 2)[:, grp.boundary, :]
+        lay.group_dofs(gi, grp, lay.vfree)[...] = vb.reshape(B, -1)
+        stats.t_condensation += time.perf_counter() - t0
+
+
+def contact_solve(engine, ss: StepState, r, stats):
+    """NLGS on the current problem, then the soft bodies' velocities
+    ``v = v_free + K_eff^-1 H^T r`` (ss.v_k, ss.P_full updated).
+    Returns (r, largest theta h |v| over the bodies, m)."""
+    s = engine.settings
+    st = engine.store
+    lay, prob = ss.lay, ss.prob
+    h, th = ss.h, ss.theta
+    t0 = time.perf_counter()
+    prob.G = lay.G
+    prob.vfree = lay.vfree
+    out = solve_nlgs(prob, r, tol=s.tol, norm=s.norm, max_sweeps=s.max_sweeps,
+                     check_every=s.check_every, relax=s.relax, scramble=s.scramble,
+                     rng_state=engine._rng)
+    stats.t_nlgs += time.perf_counter() - t0
+    r = out.r
+    stats.sweeps += out.sweeps
+    stats.sweeps_last = out.sweeps
+    stats.error = out.error
+    stats.converged = out.converged
+    stats.tangential_updates += out.tangential_updates
+    if not out.converged:
+        stats.cap_hit = True
+    t0 = time.perf_counter()
+    p = np.zeros_like(lay.vfree)
+    if prob.nc:
+        NK.contact_space_impulse_kernel(r, prob.sb, prob.ld, prob.cn, prob.ct, lay.dof_off, p,
+                                        not np.all(prob.mu == 0.0))
+    move = 0.0
+    for gi, grp in enumerate(st.groups):
+        B = len(grp)
+        if B == 0:
+            continue
+        c = ss.work[gi]
+        pb = lay.group_dofs(gi, grp, p)
+        Pf = np.zeros((B, grp.n, 2))
+        Pf[:, grp.boundary, :] = pb.reshape(B, grp.nb, 2)
+        ss.P_full[gi] = Pf.reshape(B, -1)
+        rhs = ss.P_full[gi][:, c.perm].copy()
+        CK.cholesky_solve(c.A, rhs)
+        corr = np.empty_like(rhs)
+        corr[:, c.perm] = rhs
+        ss.v_k[gi] = (ss.vfree_full[gi] + corr).reshape(B, grp.n, 2)
+        move = max(move, th * h * float(np.abs(ss.v_k[gi]).max()))
+    stats.t_condensation += time.perf_counter() - t0
+    ss.vc = out.vc
+    nr = len(st.rigid)
+    if nr:
+        dof = lay.dof_off[lay.rigid_sbody0:lay.rigid_sbody0 + nr]
+        vrig = np.stack([out.vc[dof + j] for j in range(3)], 1)
+        move = max(move, th * h * float(np.max(np.abs(vrig[:, :2]).max(1)
+                                               + np.abs(vrig[:, 2]) * st.rigid.radius)))
+    return r, move
+
+
+def redetect(engine, ss: StepState, r, alert, stats):
+    """A pair farther than alert at q_m could close within the step: detect
+    again at q_m with the larger ``alert``, carry the reactions of the
+    contacts found again, and re-solve."""
+    t0 = time.perf_counter()
+    keys_old = engine._contact_keys(ss.contacts)
+    contacts = engine._detect(alert, ss.rp_m, ss.ra_m, ss.soft_xm, ss.wall_shift)
+    keys_new = engine._contact_keys(contacts)
+    r_new = np.zeros((contacts.nc, 2))
+    if keys_old.size and keys_new.size:
+        o = np.argsort(keys_old)
+        pos = np.minimum(np.searchsorted(keys_old[o], keys_new), keys_old.size - 1)
+        hit = keys_old[o][pos] == keys_new
+        r_new[hit] = r[o[pos[hit]]]
+    ss.contacts = contacts
+    ss.prob = engine._build_problem(ss.lay, contacts, ss.rp_m, ss.h, engine.mu_pp, engine.mu_pw)
+    stats.redetections += 1
+    stats.t_detection += time.perf_counter() - t0
+    r, _ = contact_solve(engine, ss, r_new, stats)
+    return r
+
+
+def update_state(engine, ss: StepState, r, stats):
+    """``q_{n+1}``, ``v_{n+1}`` of every body and wall, and the contact
+    state users read (forces, status, end-of-step gaps)."""
+    st = engine.store
+    lay, contacts, prob = ss.lay, ss.contacts, ss.prob
+    h, th = ss.h, ss.theta
+    vc = ss.vc if ss.vc is not None else lay.vfree
+    if contacts.nc == 0:
+        vc = lay.vfree
+    nr = len(st.rigid)
+    rv = st.rigid.velocity
+    new_rv = None
+    if nr:
+        dof = lay.dof_off[lay.rigid_sbody0:lay.rigid_sbody0 + nr]
+        new_rv = np.stack([vc[dof + j] for j in range(3)], 1)
+    for gi, grp in enumerate(st.groups):
+        if len(grp) == 0:
+            continue
+        if not np.all(np.isfinite(ss.v_k[gi])):
+            bad = int(grp.ids[np.flatnonzero(~np.all(np.isfinite(ss.v_k[gi]), axis=(1, 2)))[0]])
+            raise NumericalFailure(f"non-finite velocity of body {bad} at step {stats.step}; "
+                                   "reduce h")
+    if new_rv is not None and not np.all(np.isfinite(new_rv)):
+        bad = int(st.rigid.ids[np.flatnonzero(~np.all(np.isfinite(new_rv), axis=1))[0]])
+        raise NumericalFailure(f"non-finite velocity of rigid body {bad} at step {stats.step}")
+    for gi, grp in enumerate(st.groups):
+        if len(grp) == 0:
+            continue
+        grp.u = grp.u + h * ((1 - th) * grp.v + th * ss.v_k[gi])
+        grp.v = ss.v_k[gi]
+        grp.f_int = ss.work[gi].f_k.copy()
+    if nr:
+        st.rigid.position = st.rigid.position + h * ((1 - th) * rv[:, :2] + th * new_rv[:, :2])
+        st.rigid.angle = st.rigid.angle + h * ((1 - th) * rv[:, 2] + th * new_rv[:, 2])
+        st.rigid.velocity = new_rv
+    for w, wall in enumerate(st.walls):
+        sbw = lay.wall_sbody[w]
+        if sbw >= 0:
+            s_new = float(vc[lay.dof_off[sbw]])
+            s_old = wall.normal_speed
+            wall.translate(h * ((1 - th) * s_old + th * s_new) * wall.normal)
+            wall.velocity = s_new * wall.normal
+        else:
+            wall.translate(h * wall.velocity)
+    status, un = contact_status(st, ss, r, vc)
+    p_last = np.zeros_like(lay.vfree)
+    if contacts.nc:
+        NK.contact_space_impulse_kernel(r, prob.sb, prob.ld, prob.cn, prob.ct, lay.dof_off, p_last,
+                                        not np.all(prob.mu == 0.0))
+    engine._body_force = engine._net_forces(lay, p_last, contacts, r, h)
+    engine._contacts = contacts
+    engine._r = r
+    engine._status = status
+    engine._gap_end = contacts.gap + th * h * un
+    engine._keys = engine._contact_keys(contacts)
+    engine._h_last = h
+    engine.time += h
+    engine.step_count += 1
+    if stats.cap_hit:
+        engine.cap_hits += 1
+    stats.time = engine.time
+    stats.n_contacts = contacts.nc
+    stats.n_active = int(np.count_nonzero(status))
+    stats.n_stick = int(np.count_nonzero(status == 1))
+    stats.n_slip = int(np.count_nonzero(status == 2))
+
+
+def contact_status(st, ss: StepState, r, vc):
+    """Status (nc,) int8 of every contact -- open (no load); slip when on
+    the Coulomb cone and sliding (|u_t| above 1e-9 of the largest
+    contact-space speed + |g| h); else stick; frictionless contacts that
+    carry load report slip -- and the end-of-step normal velocities (nc,)."""
+    contacts, prob, lay = ss.contacts, ss.prob, ss.lay
+    un = prob.ukn.copy()
+    status = np.zeros(contacts.nc, np.int8)
+    if not contacts.nc:
+        return status, un
+    used = prob.sb >= 0
+    idx = np.where(used, lay.dof_off[np.maximum(prob.sb, 0)] + prob.ld, 0)
+    un += np.sum(np.where(used, prob.cn * vc[idx], 0.0), axis=1)
+    ut = prob.ukt.copy()
+    ut += np.sum(np.where(used, prob.ct * vc[idx], 0.0), axis=1)
+    vscale = 1e-9 * (np.abs(vc).max(initial=0.0) + np.abs(prob.ukt).max(initial=0.0)
+                     + np.linalg.norm(st.gravity) * ss.h) + 1e-300
+    on_cone = np.abs(r[:, 1]) >= prob.mu * r[:, 0] * (1 - 1e-9)
+    sliding = (prob.mu == 0.0) | (on_cone & (np.abs(ut) > vscale))
+    status[r[:, 0] > 0.0] = 1
+    status[(r[:, 0] > 0.0) & sliding] = 2
+    return status, un
+
+
+# ---------------------------------------------------------------- FEM access
+def check_factor(grp, info, which, stats):
+    bad = np.flatnonzero(info >= 0)
+    if bad.size:
+        raise NumericalFailure(
+            f"K_eff of body {int(grp.ids[which[bad[0]]])} is not positive definite at step "
+            f"{stats.step} (Cholesky row {int(info[bad[0]])}); the tangent lost stability: "
+            "reduce h or the loading rate")
+
+
+def tangent_subset(engine, grp, which, u_sub):
+    """Tangent (len(which), 2n, 2n) of the group members ``which``."""
+    from deckrun.fem.assembly import internal_force_and_tangent
+    try:
+        _, K = internal_force_and_tangent(grp.formulation, grp.material,
+                                          np.ascontiguousarray(grp.X[which]), grp.elements,
+                                          np.ascontiguousarray(u_sub), need_tangent=True)
+    except NumericalFailure as err:
+        raise NumericalFailure(f"{err} (numbered within bodies {grp.ids[which].tolist()[:8]}.., "
+                               f"step {engine.step_count + 1}); reduce h or the loading rate") from err
+    return K
+
+
+def internal_forces(engine, grp, u, need_K, c: GroupWork):
+    """Internal force (B, 2n) and, if ``need_K``, tangent (B, 2n, 2n).
+
+    Linear elasticity has f = K u with a constant K: it is assembled
+    once and reused (a batched mat-vec instead of an assembly)."""
+    from deckrun.fem.assembly import internal_force_and_tangent
+    if grp.material.kind == "linear":
+        if c.K_linear is None:
+            _, K = internal_force_and_tangent(grp.formulation, grp.material, grp.X, grp.elements,
+                                              np.zeros_like(grp.X), need_tangent=True)
+            c.K_linear = K.copy()
+        c.K[...] = c.K_linear if need_K else c.K
+        B = len(grp)
+        np.matmul(c.K_linear, np.ascontiguousarray(u).reshape(B, -1, 1), out=c.f.reshape(B, -1, 1))
+        return c.f, (c.K if need_K else None)
+    try:
+        f, K = internal_force_and_tangent(grp.formulation, grp.material, grp.X, grp.elements,
+                                          np.ascontiguousarray(u), need_tangent=need_K,
+                                          out_f=c.f, out_K=c.K if need_K else None)
+    except NumericalFailure as err:
+        raise NumericalFailure(f"{err} (group of body {int(grp.ids[0])}.., step "
+                               f"{engine.step_count + 1}); reduce h or the loading rate") from err
+    return f, K

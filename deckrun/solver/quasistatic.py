@@ -1,0 +1,105 @@
+"""Quasi-static stepping: backward Euler whose step is a load increment.
+
+For loading slow enough that inertia plays no role (the paper's I0 = 1e-4),
+resolving elastic waves is wasted work. This integrator takes the
+Moreau-Jean step with theta = 1 (backward Euler) at steps set by the
+loading -- the caller asks for the step that moves the walls by one strain
+increment (``study.scene``: ``h = strain_step L / (2 v_wall)``), hundreds
+of elastic transit times -- and keeps the inertia as a regularisation:
+``K_eff = M + h^2 K_t`` with ``M / h^2`` about 1e-5 of the stiffness, which
+keeps rattlers and caged particles (no stiffness in their rigid modes)
+regular without affecting loaded ones. Over such steps backward Euler is
+an over-damped relaxation: a packing that loses static equilibrium moves
+to its next equilibrium within a few steps (its rearrangement is counted
+in steps, not resolved in time).
+
+What makes the large step hold is the load-stiffness correction of
+:mod:`deckrun.solver.rotation_stabilisation`, applied here to every body
+whose rotational stiffness is negative (trigger 0), so that K_eff stays
+positive definite at any step, and Newton stays quadratic.
+
+Step control (``advance``): the step starts at the one asked for, is cut
+by 2 on a failure (Newton, a factorisation, an NLGS sweep cap, an overlap)
+down to ``h_min``; it grows by sqrt 2 after a step that was easy (at most
+``EASY_NEWTON`` Newton iterations and a final NLGS solve under a quarter of
+``max_sweeps``), shrinks by sqrt 2 after a hard one (more than half of
+``newton_max``), and is kept below the step at which the fastest node would
+travel ``ALERT_FRACTION`` of the alert distance -- never above the step
+asked for. ``theta`` and ``adaptive`` of the settings are not used.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from deckrun.errors import NumericalFailure
+from deckrun.solver.integrator import register
+from deckrun.solver.moreau_jean import MoreauJean, StepParams, attempt_step
+
+#: Newton iterations of a step that lets the next one grow
+EASY_NEWTON = 4
+#: the fastest body may travel at most this fraction of the alert distance per step
+ALERT_FRACTION = 0.5
+
+
+@register("quasistatic")
+class QuasiStatic(MoreauJean):
+    """Backward Euler at load-increment steps (see module docstring)."""
+
+    def params(self, engine) -> StepParams:
+        return StepParams(theta=1.0, follower_trigger=0.0)
+
+    def advance(self, engine, h):
+        s = engine.settings
+        params = self.params(engine)
+        h_max = float(h)
+        h_try = h_max if engine.h_current is None else min(engine.h_current, h_max)
+        h_min = s.h_min if s.h_min is not None else h_max * 1e-4
+        retries = 0
+        while True:
+            saved = engine._save()
+            try:
+                st = attempt_step(engine, h_try, retries, params)
+                if st.cap_hit and s.cap_is_failure:
+                    raise NumericalFailure(
+                        f"NLGS hit max_sweeps = {s.max_sweeps} (error {st.error:.3g} > tol "
+                        f"{s.tol:g}) at step {engine.step_count}")
+            except NumericalFailure as err:
+                engine._restore(saved)
+                if h_try / 2.0 < h_min:
+                    raise NumericalFailure(
+                        f"{err} -- and the quasi-static step reached h_min = {h_min:.3g} s; "
+                        "lower the strain step, loosen tol / raise max_sweeps") from err
+                h_try /= 2.0
+                retries += 1
+                continue
+            engine.h_current = self._next_step(engine, st, h_try, h_max)
+            return st
+
+    def _next_step(self, engine, st, h, h_max):
+        s = engine.settings
+        if st.newton_iterations <= EASY_NEWTON and st.sweeps_last < s.max_sweeps / 4:
+            h_next = h * math.sqrt(2.0)
+        elif st.newton_iterations > s.newton_max / 2:
+            h_next = h / math.sqrt(2.0)
+        else:
+            h_next = h
+        speed = fastest_speed(engine.store)
+        if speed > 0:
+            h_next = min(h_next, ALERT_FRACTION * engine.alert() / speed)
+        return min(h_next, h_max)
+
+
+def fastest_speed(store):
+    """Largest node (soft) or rim (rigid) speed of any body, m/s."""
+    v = 0.0
+    for grp in store.groups:
+        if len(grp):
+            v = max(v, float(np.sqrt((grp.v ** 2).sum(-1)).max()))
+    r = store.rigid
+    if len(r):
+        v = max(v, float((np.hypot(r.velocity[:, 0], r.velocity[:, 1])
+                          + np.abs(r.velocity[:, 2]) * r.radius).max()))
+    return v

@@ -1,0 +1,109 @@
+"""What the engine reports: per-step statistics and contact forces.
+
+Forces are per unit thickness (N/m); reactions inside the solver are
+impulses over the step (``r = force * h``), divided by h here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: contact status codes of :attr:`ContactForces.status`
+STATUS_NAMES = ("open", "stick", "slip")
+
+
+@dataclass
+class StepStats:
+    """What one step did.
+
+    step, time (s, after the step), h (s, the step actually taken);
+    sweeps (NLGS sweeps summed over Newton iterations), sweeps_last (of the
+    final solve), error (final NLGS error in the chosen norm), converged
+    (final NLGS met tol), cap_hit (some NLGS solve in this step hit
+    max_sweeps), newton_iterations, newton_error (final relative residual);
+    n_contacts (nodal contacts detected), n_active (carrying load),
+    n_stick, n_slip; redetections; retries (adaptive cuts before success);
+    tangential_updates (local updates that changed a tangential impulse,
+    0 when mu = 0); bodies_factored (soft-body K_eff factorisations, summed
+    over Newton iterations: bodies already converged keep theirs);
+    newton_restarts (1 when Newton was restarted from q_n after its start
+    from q_n + h v_n failed); timings in s: t_detection, t_fem (internal forces and
+    tangents), t_condensation (K_eff, Cholesky, G_b, free velocities),
+    t_nlgs, t_total.
+    """
+
+    step: int = 0
+    time: float = 0.0
+    h: float = 0.0
+    sweeps: int = 0
+    sweeps_last: int = 0
+    error: float = 0.0
+    converged: bool = True
+    cap_hit: bool = False
+    newton_iterations: int = 0
+    newton_error: float = 0.0
+    n_contacts: int = 0
+    n_active: int = 0
+    n_stick: int = 0
+    n_slip: int = 0
+    redetections: int = 0
+    retries: int = 0
+    tangential_updates: int = 0
+    bodies_factored: int = 0
+    newton_restarts: int = 0
+    t_detection: float = 0.0
+    t_fem: float = 0.0
+    t_condensation: float = 0.0
+    t_nlgs: float = 0.0
+    t_total: float = 0.0
+
+
+@dataclass
+class ContactForces:
+    """Nodal contacts of the last step and their forces (N/m, per unit thickness).
+
+    body_a, body_b (nc,) (wall w as -1-w), node_a (nc,), point (nc, 2) m,
+    normal (nc, 2) (B -> A), force (nc, 2) N/m: force on A (B gets -force),
+    f_n, f_t (nc,) N/m: components along n and t = (-n_y, n_x);
+    gap (nc,) m at the detection configuration q_m; gap_end (nc,) m the
+    end-of-step estimate g_m + theta h u_n; status (nc,) int8 0 open /
+    1 stick / 2 slip (see :data:`STATUS_NAMES`).
+    """
+
+    body_a: np.ndarray
+    body_b: np.ndarray
+    node_a: np.ndarray
+    point: np.ndarray
+    normal: np.ndarray
+    force: np.ndarray
+    f_n: np.ndarray
+    f_t: np.ndarray
+    gap: np.ndarray
+    gap_end: np.ndarray
+    status: np.ndarray
+
+
+@dataclass
+class PairForces:
+    """Per interacting pair: ``first`` (particle, the smaller index of two
+    particles), ``second`` (the other particle or a wall code -1-w);
+    force (np, 2) N/m: total force on ``first`` from ``second`` (the sum of
+    the pair's nodal forces); f_n, f_t (np,) N/m: sums of the nodal normal
+    and tangential components, each in its contact's frame turned so that
+    the normal points towards ``first`` (t = (-n_y, n_x) of that normal) --
+    i.e. the components of the force on ``first``; gap (np,) m:
+    the smallest end-of-step nodal gap; n_nodes (np,) nodal contacts,
+    n_active (np,) load-bearing; status (np,) int8: 0 open (no load),
+    2 slip (any active node slips), 1 stick otherwise."""
+
+    first: np.ndarray
+    second: np.ndarray
+    force: np.ndarray
+    f_n: np.ndarray
+    f_t: np.ndarray
+    gap: np.ndarray
+    n_nodes: np.ndarray
+    n_active: np.ndarray
+    status: np.ndarray
