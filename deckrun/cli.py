@@ -1,17 +1,21 @@
 """The ``deckrun`` command.
 
-    deckrun DECK [-var NAME VALUE ...] [--check] [--echo] [--log FILE] [-o OUTDIR]
+    deckrun DECK [-var NAME VALUE ...] [--check] [--echo] [--log FILE] [-o OUTDIR] [--resume]
+    deckrun sweep DECK -var NAME V1 V2 ... [--table FILE] [-o OUTROOT] ...  (deckrun.sweep)
     deckrun --list | deckrun help COMMAND | deckrun --version
 
 Exit status: 0 ok; 2 a mistake in the deck or on the command line;
-3 a run-time failure (numerical, or a command not implemented yet).
-A user mistake never shows a Python traceback.
+3 a run-time failure (numerical, or a command not implemented yet);
+130 / 143 stopped by SIGINT (Ctrl-C) / SIGTERM, after writing a checkpoint
+(``deckrun DECK --resume`` continues). A user mistake never shows a Python
+traceback.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -34,6 +38,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="log file, relative to OUTDIR (default log.deckrun; 'none' for no log)")
     p.add_argument("-o", "--output", default=".", metavar="OUTDIR",
                    help="folder for relative output paths, thermo.csv and the log (default: .)")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the run in OUTDIR from its newest checkpoint (restart every N; "
+                        "Ctrl-C writes one); without a checkpoint, run from the start")
     p.add_argument("--list", action="store_true", help="list every command with its one-line doc")
     p.add_argument("--version", action="version", version=f"deckrun {__version__}")
     return p
@@ -91,6 +98,9 @@ def _main(argv: list[str] | None) -> int:
     out = sys.stdout
     if argv and argv[0] == "help" and not os.path.isfile("help"):
         return _help(argv[1:], out)
+    if argv and argv[0] == "sweep" and not os.path.isfile("sweep"):
+        from deckrun.sweep.cli import main as sweep_main
+        return sweep_main(argv[1:])
     args = _parser().parse_args(argv)
     if args.list:
         return _list_commands(out)
@@ -106,25 +116,41 @@ def _main(argv: list[str] | None) -> int:
         variables[item[0]] = item[1:]
 
     from deckrun.deck.diagnostics import format_error
-    from deckrun.interpreter import Interpreter
+    from deckrun.io.checkpoint import CheckpointInterpreter, Interrupted
     interp = None
+    handlers = None
     if not os.path.isfile(args.deck):
         print(format_error(DeckError(f"deck file not found: '{args.deck}'")), file=sys.stderr)
         return EXIT_DECK_ERROR
     try:
         outdir = Path(args.output)
+        sha = _sha256(args.deck)
+        resume = None
+        if args.resume and not args.check:
+            resume, variables = _plan_resume(outdir, sha, variables, bool(args.var))
         if not args.check:
             outdir.mkdir(parents=True, exist_ok=True)
         log = None if args.check or args.log == "none" else args.log
-        interp = Interpreter(variables=variables, check=args.check, echo=args.echo, log=log,
-                             output_dir=outdir, stdout=out)
-        interp.sim.run_info.update(deck=os.path.abspath(args.deck), sha256=_sha256(args.deck),
+        interp = CheckpointInterpreter(variables=variables, check=args.check, echo=args.echo,
+                                       log=None if resume is not None else log,
+                                       output_dir=outdir, stdout=out, resume=resume)
+        if resume is not None and log is not None:
+            interp._open_log(interp.resolve_output(log), append=True)
+        interp.sim.run_info.update(deck=os.path.abspath(args.deck), sha256=sha,
                                    variables=variables)
+        if not args.check:
+            handlers = _install_stop_handlers(interp.sim.checkpoint)
         status = interp.run_file(args.deck)
         if args.check:
             print(f"{args.deck}: ok", file=out)
             return EXIT_OK
         return status
+    except Interrupted as exc:
+        name = "SIGINT" if exc.signum == signal.SIGINT else "SIGTERM"
+        again = f"deckrun {args.deck} --resume" + ("" if args.output == "." else f" -o {args.output}")
+        print(f"deckrun: stopped by {name} at step {exc.step}; checkpoint written to {exc.path}; "
+              f"continue with: {again}", file=sys.stderr)
+        return 128 + exc.signum
     except DeckError as exc:
         print(format_error(exc), file=sys.stderr)
         return EXIT_DECK_ERROR
@@ -138,11 +164,56 @@ def _main(argv: list[str] | None) -> int:
         print(f"deckrun: error: {exc.strerror}: {exc.filename}", file=sys.stderr)
         return EXIT_RUNTIME_ERROR
     except KeyboardInterrupt:
-        print("deckrun: interrupted", file=sys.stderr)
+        print("deckrun: interrupted (no checkpoint written)", file=sys.stderr)
         return 130
     finally:
+        if handlers is not None:
+            for signum, previous in handlers.items():
+                signal.signal(signum, previous)
         if interp is not None:
             interp.close()
+
+
+def _plan_resume(outdir: Path, sha: str, variables: dict, given: bool):
+    """The checkpoint to continue from (None: none, run from the start) and
+    the -var values to run with (the checkpoint's when none are given)."""
+    from deckrun.io.checkpoint import check_resume, plan_resume
+
+    def warn(text):
+        print(f"deckrun: warning: {text}", file=sys.stderr)
+
+    resume = plan_resume(outdir, warn=warn) if outdir.is_dir() else None
+    if resume is None:
+        print(f"deckrun: --resume: no checkpoint in '{outdir}'; running from the start",
+              file=sys.stderr)
+        return None, variables
+    if not given:
+        variables = {k: list(v) for k, v in (resume.info.get("variables") or {}).items()}
+    check_resume(resume, sha, variables)
+    return resume, variables
+
+
+def _install_stop_handlers(checkpointer) -> dict:
+    """SIGINT and SIGTERM ask ``checkpointer`` for a checkpoint at the next
+    safe point (end of a step, or of a command); a second signal stops at
+    once. Returns the previous handlers (main thread only; else {})."""
+    import threading
+
+    if checkpointer is None or threading.current_thread() is not threading.main_thread():
+        return {}
+
+    def handler(signum, frame):
+        if checkpointer.pending_signal is not None:
+            raise KeyboardInterrupt
+        checkpointer.request_stop(signum)
+        name = signal.Signals(signum).name
+        print(f"\ndeckrun: {name}: writing a checkpoint at the end of this step "
+              f"(or command), then stopping; send it again to stop at once", file=sys.stderr)
+
+    previous = {}
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        previous[signum] = signal.signal(signum, handler)
+    return previous
 
 
 if __name__ == "__main__":

@@ -156,6 +156,8 @@ class Simulation:
     stdout: object = field(default=None, repr=False)   # thermo table stream (None: sys.stdout)
     run_info: dict = field(default_factory=dict)   # deck path, sha256, -var values (run.json)
     _scene: object = field(default=None, repr=False)
+    #: periodic / on-signal checkpoints (deckrun.io.checkpoint.Checkpointer), None: none
+    checkpoint: object = field(default=None, repr=False)
 
     # ------------------------------------------------------------ settings
 
@@ -295,14 +297,26 @@ class Simulation:
         self.scene.run(condition=condition, max_steps=max_steps)
 
     def write_restart(self, path: Path) -> None:
-        """Write everything needed to continue bit-for-bit to ``path``."""
+        """Write everything needed to continue bit-for-bit to ``path``
+        (format: ``deckrun.io.restart``, docs/restart.md)."""
         from deckrun.io.restart import write_restart
         write_restart(self, path)
 
     def read_restart(self, path: Path) -> None:
-        """Restore the state written by ``write_restart``."""
+        """Restore the state written by ``write_restart`` (or a checkpoint)."""
         from deckrun.io.restart import read_restart
         read_restart(self, path)
+
+    def set_checkpoints(self, every: int, path: Path, keep: int = 2, interpreter=None) -> None:
+        """Write a checkpoint every ``every`` steps (0: only when stopped by a
+        signal) to ``PATH_000012345.restart``, keeping the newest ``keep``
+        (``deckrun.io.checkpoint``); ``interpreter`` locates them in the deck."""
+        from deckrun.io.checkpoint import Checkpointer
+        if self.checkpoint is None:
+            self.checkpoint = Checkpointer(self, interpreter)
+        elif interpreter is not None and self.checkpoint.interpreter is None:
+            self.checkpoint.interpreter = interpreter
+        self.checkpoint.configure(every, path, keep)
 
     def thermo_value(self, name: str) -> float:
         """Current value of thermo keyword ``name`` (used by expressions)."""

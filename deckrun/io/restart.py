@@ -1,61 +1,502 @@
-"""Restart files: everything needed to continue a run bit-for-bit.
+"""Restart files: everything needed to continue a run bit for bit, as data.
 
-A restart holds the Simulation's settings and its Scene (engine state:
-bodies, meshes, displacements, velocities, walls, contact reactions for the
-warm start, RNG state, step and time counters; the particle list, the
-jamming reference and the (phi, P) history), plus the deck's hash. It is a
-pickle (protocol 5) written atomically, with a format number checked on
-reading. Open file handles (thermo.csv, .pvd series) are not stored: the
-restarted run opens its own, appending to thermo.csv.
+A restart file is a NumPy ``.npz`` archive (a zip of ``.npy`` arrays) that
+loads with ``numpy.load(path, allow_pickle=False)``: it holds no pickled
+objects and loading it runs no code from the file. Member ``header`` is a
+``uint8`` array holding UTF-8 JSON (the header); every other member is one
+numpy array named after where it sits in the state, e.g.
+``scene/engine/store/groups/0/u``. The layout is documented in
+``docs/restart.md``; in short the header holds
 
-Only read restart files you wrote: a pickle can run code when loaded.
+* ``format`` = ``"deckrun-restart"``, ``format_version`` (:data:`FORMAT_VERSION`),
+  ``deckrun_version``, ``numpy_version``, ``written`` (UTC, ISO 8601),
+  ``step``, ``time`` (s);
+* ``settings``: the Simulation's settings, field by field;
+* ``scene``: the Scene's own fields (particles, box, box walls, jamming
+  result, preparation stress, analysis reference, ...), the Engine's
+  solver settings, body store (rigid bodies, soft groups with their
+  reference meshes, materials, u, v, f_int..., walls) and
+  ``solver_state()``, and the output state (the (phi, P) history); or
+  ``null`` before any body exists;
+* ``checkpoint``: for checkpoints (``deckrun.io.checkpoint``), where in the
+  deck the run stood; ``null`` for ``write_restart``.
+
+Values are encoded generically (:class:`Encoder`), so new keys of the
+engine's ``solver_state()`` or new Scene fields are stored without a change
+here: JSON scalars and lists as themselves, and tagged JSON objects for the
+rest (``{"__array__": KEY}``, ``{"__tuple__": [...]}``, ``{"__dict__":
+{...}}``, ``{"__object__": TAG, "attrs": {...}}``...). Objects are restored
+only for the classes on an allow-list (:func:`allowed_classes`, extended
+with :func:`allow`), by setting their attributes without calling
+``__init__`` (bit for bit: no re-normalisation).
+
+Reading validates the file: a missing, truncated, damaged or foreign file,
+or one of a newer format version, gives a :class:`~deckrun.errors.DeckError`
+whose message says which and what to do.
 """
 
 from __future__ import annotations
 
-import pickle
+import dataclasses
+import datetime as _dt
+import json
+import math
+import os
+import re
+import zipfile
 from dataclasses import fields
-from pathlib import Path
+from pathlib import Path, PurePath
+
+import numpy as np
 
 from deckrun.errors import DeckError
-from deckrun.io.atomic import atomic_open
+from deckrun.io.atomic import atomic_path
 
-FORMAT = 1
-MAGIC = "deckrun-restart"
+#: what the header's ``format`` says
+FORMAT_NAME = "deckrun-restart"
+#: the restart format written and the newest read (1 was the pickle of deckrun <= 0.1)
+FORMAT_VERSION = 2
+#: oldest format version this code reads
+OLDEST_READABLE = 2
+#: archive member holding the JSON header (uint8)
+HEADER_KEY = "header"
+#: Simulation fields that are run-time plumbing, not settings
+RUNTIME_FIELDS = frozenset({"_scene", "output_dir", "stdout", "checkpoint"})
+
+_PICKLE_MAGIC = b"\x80"
+_ZIP_MAGIC = b"PK\x03\x04"
 
 
-def write_restart(sim, path) -> Path:
-    """Write ``sim`` (a Simulation) to ``path``; returns the path."""
+class RestartEncodeError(DeckError):
+    """A value of the state that the restart format cannot hold."""
+
+
+# ---------------------------------------------------------------- allow-list
+
+_ALLOWED: dict[str, type] = {}
+_DEFAULT_CLASSES = (
+    ("deckrun.study.scene", ("Particle",)),
+    ("deckrun.study.protocol", ("JamResult",)),
+    ("deckrun.study.observe", ("Reference",)),
+    ("deckrun.bodies", ("BodyStore", "RigidBodies", "SoftGroup", "Wall")),
+    ("deckrun.mesh.reference", ("ReferenceMesh",)),
+    ("deckrun.fem.material", ("Material",)),
+)
+_defaults_loaded = False
+
+
+def class_tag(cls: type) -> str:
+    """The type tag of ``cls`` in restart files: ``module.QualName``."""
+    return f"{cls.__module__}.{cls.__qualname__}"
+
+
+def allow(cls: type) -> type:
+    """Allow instances of ``cls`` (a deckrun class whose attributes are data)
+    in restart files; usable as a class decorator."""
+    _ALLOWED[class_tag(cls)] = cls
+    return cls
+
+
+def allowed_classes() -> dict[str, type]:
+    """Tag -> class of every class a restart file may hold: the dataclasses
+    of ``deckrun.simulation`` (the settings), the Scene's ``Particle``, the
+    protocol's ``JamResult``, the analysis ``Reference``, the body store
+    (``BodyStore``, ``RigidBodies``, ``SoftGroup``, ``Wall``), ``ReferenceMesh``,
+    the FEM ``Material``, and whatever :func:`allow` added."""
+    global _defaults_loaded
+    if not _defaults_loaded:
+        import importlib
+
+        import deckrun.simulation as simulation
+        for value in vars(simulation).values():
+            if (isinstance(value, type) and dataclasses.is_dataclass(value)
+                    and value.__module__ == simulation.__name__ and value is not simulation.Simulation):
+                _ALLOWED.setdefault(class_tag(value), value)
+        for module_name, names in _DEFAULT_CLASSES:
+            module = importlib.import_module(module_name)
+            for name in names:
+                cls = getattr(module, name)
+                _ALLOWED.setdefault(class_tag(cls), cls)
+        _defaults_loaded = True
+    return _ALLOWED
+
+
+# ---------------------------------------------------------------- encoding
+
+_KEY_SAFE = re.compile(r"[^A-Za-z0-9_.=+-]")
+
+
+class Encoder:
+    """Turns a state (nested Python / numpy values) into JSON plus arrays.
+
+    ``encode(value, path)`` returns the JSON value; arrays collect in
+    :attr:`arrays` (archive key -> ndarray). ``output_dir``: paths inside it
+    are stored relative to it (a restart read in another output folder
+    writes there). Objects met twice (the same list, dict, array or object)
+    are stored once and referenced (``{"__ref__": PATH}``) so that sharing
+    survives the round trip.
+    """
+
+    def __init__(self, output_dir=None):
+        self.arrays: dict[str, np.ndarray] = {}
+        self._memo: dict[int, str] = {}
+        self._alive: list = []
+        self.output_dir = Path(output_dir).resolve() if output_dir is not None else None
+        self._allowed = allowed_classes()
+
+    def _array_key(self, path: str) -> str:
+        key = "/".join(_KEY_SAFE.sub("_", part) or "_" for part in path.split("/"))
+        base, n = key, 1
+        while key in self.arrays or key == HEADER_KEY:
+            n += 1
+            key = f"{base}~{n}"
+        return key
+
+    def _path(self, p: PurePath):
+        p = Path(p)
+        if self.output_dir is not None:
+            absolute = p if p.is_absolute() else Path(os.path.abspath(p))
+            try:
+                rel = absolute.relative_to(self.output_dir)
+                return {"__path__": rel.as_posix(), "base": "output"}
+            except ValueError:
+                pass
+        return {"__path__": str(p), "base": None}
+
+    def encode(self, v, path: str = ""):
+        if v is None or isinstance(v, (bool, str)):
+            return v
+        if isinstance(v, np.generic):
+            if v.dtype.hasobject:
+                raise RestartEncodeError(f"restart: cannot store {path}: an object scalar")
+            key = self._array_key(path)
+            self.arrays[key] = np.asarray(v)
+            return {"__scalar__": key}
+        if isinstance(v, int):
+            return int(v)
+        if isinstance(v, float):
+            if math.isfinite(v):
+                return float(v)
+            return {"__float__": "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf")}
+        if isinstance(v, PurePath):
+            return self._path(v)
+        if isinstance(v, tuple):
+            return {"__tuple__": [self.encode(x, f"{path}/{i}") for i, x in enumerate(v)]}
+        if isinstance(v, (set, frozenset)):
+            items = sorted(v, key=repr)
+            tag = "__set__" if isinstance(v, set) else "__frozenset__"
+            return {tag: [self.encode(x, f"{path}/{i}") for i, x in enumerate(items)]}
+        seen = self._memo.get(id(v))
+        if seen is not None:
+            return {"__ref__": seen}
+        self._memo[id(v)] = path
+        self._alive.append(v)
+        if isinstance(v, np.ndarray):
+            if v.dtype.hasobject:
+                raise RestartEncodeError(f"restart: cannot store {path}: an array of Python objects")
+            key = self._array_key(path)
+            self.arrays[key] = v
+            out = {"__array__": key}
+            if not v.flags.writeable:
+                out["readonly"] = True
+            return out
+        if isinstance(v, list):
+            return [self.encode(x, f"{path}/{i}") for i, x in enumerate(v)]
+        if isinstance(v, dict):
+            if all(isinstance(k, str) for k in v):
+                return {"__dict__": {k: self.encode(x, f"{path}/{k}") for k, x in v.items()}}
+            return {"__items__": [[self.encode(k, f"{path}/#{i}k"), self.encode(x, f"{path}/#{i}")]
+                                  for i, (k, x) in enumerate(v.items())]}
+        tag = class_tag(type(v))
+        if tag in self._allowed and type(v) is self._allowed[tag]:
+            attrs = vars(v) if hasattr(v, "__dict__") else {
+                f.name: getattr(v, f.name) for f in fields(v)}
+            return {"__object__": tag,
+                    "attrs": {k: self.encode(x, f"{path}/{k}") for k, x in attrs.items()}}
+        raise RestartEncodeError(
+            f"restart: cannot store {path or 'the state'}: a {type(v).__module__}."
+            f"{type(v).__qualname__} is not a type restart files hold (numbers, strings, "
+            f"arrays, lists, tuples, dicts, paths, and the classes of "
+            f"deckrun.io.restart.allowed_classes(); add a data class with deckrun.io.restart.allow)")
+
+
+class Decoder:
+    """The inverse of :class:`Encoder`: ``decode(json_value, path)`` with the
+    archive's arrays; paths stored relative to the output folder resolve
+    against ``output_dir``. Raises ``ValueError`` on anything malformed."""
+
+    def __init__(self, arrays: dict, output_dir=None):
+        self.arrays = arrays
+        self.output_dir = Path(output_dir) if output_dir is not None else None
+        self._refs: dict[str, object] = {}
+        self._allowed = allowed_classes()
+
+    def _array(self, key):
+        if not isinstance(key, str) or key not in self.arrays:
+            raise ValueError(f"array {key!r} is missing from the archive")
+        return self.arrays[key]
+
+    def decode(self, v, path: str = ""):
+        if v is None or isinstance(v, (bool, int, float, str)):
+            return v
+        if isinstance(v, list):
+            out: list = []
+            self._refs[path] = out
+            out.extend(self.decode(x, f"{path}/{i}") for i, x in enumerate(v))
+            return out
+        if not isinstance(v, dict) or len(v) == 0:
+            raise ValueError(f"{path}: unexpected value {v!r}")
+        tag = next(iter(v))
+        body = v[tag]
+        if tag == "__scalar__":
+            return self._array(body)[()]
+        if tag == "__float__":
+            if body not in ("nan", "inf", "-inf"):
+                raise ValueError(f"{path}: bad float {body!r}")
+            return float(body)
+        if tag == "__path__":
+            if v.get("base") == "output" and self.output_dir is not None:
+                return self.output_dir / body
+            return Path(body)
+        if tag == "__tuple__":
+            return tuple(self.decode(x, f"{path}/{i}") for i, x in enumerate(body))
+        if tag in ("__set__", "__frozenset__"):
+            items = [self.decode(x, f"{path}/{i}") for i, x in enumerate(body)]
+            return set(items) if tag == "__set__" else frozenset(items)
+        if tag == "__ref__":
+            if body not in self._refs:
+                raise ValueError(f"{path}: reference to unknown {body!r}")
+            return self._refs[body]
+        if tag == "__array__":
+            arr = self._array(body)
+            if v.get("readonly"):
+                arr.setflags(write=False)
+            self._refs[path] = arr
+            return arr
+        if tag == "__dict__":
+            out_d: dict = {}
+            self._refs[path] = out_d
+            for k, x in body.items():
+                out_d[k] = self.decode(x, f"{path}/{k}")
+            return out_d
+        if tag == "__items__":
+            out_d = {}
+            self._refs[path] = out_d
+            for i, (k, x) in enumerate(body):
+                out_d[self.decode(k, f"{path}/#{i}k")] = self.decode(x, f"{path}/#{i}")
+            return out_d
+        if tag == "__object__":
+            cls = self._allowed.get(body)
+            if cls is None:
+                raise ValueError(f"{path}: type {body!r} is not one restart files may hold "
+                                 f"(written by another deckrun version?)")
+            obj = cls.__new__(cls)
+            self._refs[path] = obj
+            attrs = {k: self.decode(x, f"{path}/{k}") for k, x in v.get("attrs", {}).items()}
+            if hasattr(obj, "__dict__"):
+                obj.__dict__.update(attrs)
+            else:
+                for k, x in attrs.items():
+                    object.__setattr__(obj, k, x)
+            return obj
+        raise ValueError(f"{path}: unknown tag {tag!r}")
+
+
+# ---------------------------------------------------------------- files
+
+
+def simulation_settings(sim) -> dict:
+    """The Simulation's settings by field name (run-time plumbing left out)."""
+    return {f.name: getattr(sim, f.name) for f in fields(sim) if f.name not in RUNTIME_FIELDS}
+
+
+def write_restart(sim, path, checkpoint: dict | None = None) -> Path:
+    """Write ``sim`` (a Simulation) to ``path`` atomically; returns the path.
+
+    ``checkpoint``: the deck position of a checkpoint (a dict of plain
+    values, stored as the header's ``checkpoint``), None for
+    ``write_restart``. The file is complete or absent: it is written to a
+    temporary file in the same folder, flushed to disk and renamed.
+    """
     from deckrun import __version__
 
-    settings = {f.name: getattr(sim, f.name) for f in fields(sim)
-                if f.name not in ("_scene", "output_dir")}
-    payload = {"magic": MAGIC, "format": FORMAT, "version": __version__,
-               "settings": settings, "scene": sim._scene}
     path = Path(path)
-    with atomic_open(path, "wb", fsync=True) as handle:
-        pickle.dump(payload, handle, protocol=5)
+    enc = Encoder(sim.output_dir)
+    scene = sim._scene
+    engine = getattr(scene, "engine", None)
+    header = {
+        "format": FORMAT_NAME,
+        "format_version": FORMAT_VERSION,
+        "deckrun_version": __version__,
+        "numpy_version": np.__version__,
+        "written": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "step": None if engine is None else int(engine.step_count),
+        "time": None if engine is None else float(engine.time),
+        "settings": enc.encode(simulation_settings(sim), "settings")["__dict__"],
+        "scene": None if scene is None else enc.encode(scene.__getstate__(), "scene"),
+        "checkpoint": None if checkpoint is None else enc.encode(checkpoint, "checkpoint"),
+    }
+    text = json.dumps(header, allow_nan=False, separators=(",", ":"))
+    members = {HEADER_KEY: np.frombuffer(text.encode("utf-8"), np.uint8)}
+    members.update(enc.arrays)
+    with atomic_path(path, fsync=True) as tmp:
+        with open(tmp, "wb") as handle:
+            np.savez(handle, **members)
     return path
 
 
-def read_restart(sim, path) -> None:
-    """Restore the state written by :func:`write_restart` into ``sim``."""
+def _damaged(path, what, who="read_restart") -> DeckError:
+    return DeckError(f"{who}: '{path}' is damaged or truncated ({what}); use an "
+                     f"older checkpoint or write the restart again")
+
+
+def load_restart(path, *, who: str = "read_restart") -> tuple[dict, dict]:
+    """The validated header and the arrays of restart file ``path``.
+
+    Raises DeckError for a missing file, a file that is not a restart (a
+    foreign file, or a pickle restart of deckrun 0.1), a truncated or
+    damaged one, and one of a newer format version than this deckrun reads.
+    """
     path = Path(path)
     try:
         with open(path, "rb") as handle:
-            payload = pickle.load(handle)
+            magic = handle.read(4)
     except FileNotFoundError:
-        raise DeckError(f"read_restart: file not found: '{path}'") from None
-    except (pickle.UnpicklingError, EOFError, AttributeError, ImportError) as err:
-        raise DeckError(f"read_restart: '{path}' is not a deckrun restart file ({err})") from None
-    if not isinstance(payload, dict) or payload.get("magic") != MAGIC:
-        raise DeckError(f"read_restart: '{path}' is not a deckrun restart file")
-    if payload.get("format") != FORMAT:
-        raise DeckError(f"read_restart: '{path}' has restart format {payload.get('format')}, "
-                        f"this deckrun reads format {FORMAT}")
-    for name, value in payload["settings"].items():
-        setattr(sim, name, value)
-    scene = payload["scene"]
-    if scene is not None:
-        scene.attach(sim)
+        raise DeckError(f"{who}: file not found: '{path}'") from None
+    except IsADirectoryError:
+        raise DeckError(f"{who}: '{path}' is a folder, not a restart file") from None
+    except OSError as err:
+        raise DeckError(f"{who}: cannot read '{path}': {err.strerror}") from None
+    if magic[:1] == _PICKLE_MAGIC:
+        raise DeckError(f"{who}: '{path}' is a restart of deckrun 0.1 (restart format 1, a "
+                        f"pickle, which runs code when loaded); this deckrun reads format "
+                        f"{FORMAT_VERSION} only: write it again with this version")
+    if magic != _ZIP_MAGIC:
+        raise DeckError(f"{who}: '{path}' is not a deckrun restart file "
+                        f"(not an .npz archive)")
+    try:
+        archive = np.load(path, allow_pickle=False)
+    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as err:
+        raise _damaged(path, err, who) from None
+    with archive:
+        if HEADER_KEY not in archive.files:
+            raise DeckError(f"{who}: '{path}' is an .npz archive but not a deckrun "
+                            f"restart file (no '{HEADER_KEY}' member)")
+        try:
+            header = json.loads(archive[HEADER_KEY].tobytes().decode("utf-8"))
+        except (ValueError, UnicodeDecodeError, zipfile.BadZipFile, EOFError) as err:
+            raise _damaged(path, f"header: {err}", who) from None
+        if not isinstance(header, dict) or header.get("format") != FORMAT_NAME:
+            raise DeckError(f"{who}: '{path}' is an .npz archive but not a deckrun "
+                            f"restart file")
+        version = header.get("format_version")
+        if not isinstance(version, int):
+            raise _damaged(path, "no format version", who)
+        if version > FORMAT_VERSION:
+            raise DeckError(
+                f"{who}: '{path}' has restart format {version}, written by deckrun "
+                f"{header.get('deckrun_version', '?')}; this deckrun reads formats "
+                f"{OLDEST_READABLE} to {FORMAT_VERSION}: upgrade deckrun to read it")
+        if version < OLDEST_READABLE:
+            raise DeckError(f"{who}: '{path}' has restart format {version}, which this "
+                            f"deckrun no longer reads (it reads {OLDEST_READABLE} to "
+                            f"{FORMAT_VERSION})")
+        try:
+            arrays = {k: archive[k] for k in archive.files if k != HEADER_KEY}
+        except (zipfile.BadZipFile, ValueError, OSError, EOFError, KeyError) as err:
+            raise _damaged(path, err, who) from None
+    return header, arrays
+
+
+def read_header(path, *, who: str = "read_restart") -> dict:
+    """The validated header of restart file ``path`` (see :func:`load_restart`)."""
+    return load_restart(path, who=who)[0]
+
+
+def decode_restart(header: dict, arrays: dict, output_dir=None, path="restart") -> dict:
+    """Decode a loaded restart into ``{"settings": dict, "scene": state or
+    None, "checkpoint": dict or None}`` (DeckError when malformed)."""
+    dec = Decoder(arrays, output_dir)
+    try:
+        settings = {k: dec.decode(v, f"settings/{k}") for k, v in header["settings"].items()}
+        scene = None if header.get("scene") is None else dec.decode(header["scene"], "scene")
+        ck = None if header.get("checkpoint") is None else dec.decode(header["checkpoint"], "checkpoint")
+    except (ValueError, KeyError, TypeError, AttributeError) as err:
+        raise DeckError(f"read_restart: '{path}' is damaged or not readable by this "
+                        f"deckrun ({err})") from None
+    return {"settings": settings, "scene": scene, "checkpoint": ck}
+
+
+def read_restart(sim, path, resume: dict | None = None) -> dict:
+    """Restore the state written by :func:`write_restart` into ``sim``.
+
+    ``resume``: a checkpoint's position when ``deckrun --resume`` continues
+    a killed run (outputs are cut back to the checkpoint exactly; see
+    ``Scene.attach``), None for ``read_restart`` in a deck. Returns the
+    decoded restart (``settings``, ``scene``, ``checkpoint``).
+    """
+    from deckrun.study.scene import Scene
+
+    header, arrays = load_restart(path)
+    data = decode_restart(header, arrays, sim.output_dir, path)
+    known = {f.name for f in fields(sim)} - RUNTIME_FIELDS
+    for name, value in data["settings"].items():
+        if name in known:
+            setattr(sim, name, value)
+    scene = None
+    if data["scene"] is not None:
+        scene = Scene.__new__(Scene)
+        try:
+            scene.__setstate__(data["scene"])
+        except (KeyError, TypeError, ValueError) as err:
+            raise DeckError(f"read_restart: '{path}' holds a scene this deckrun cannot "
+                            f"restore ({err})") from None
+        scene.attach(sim, resume=resume)
     sim._scene = scene
+    return data
+
+
+def restart_differences(a, b) -> list[str]:
+    """Where two restart files differ, as ``PATH: a-value != b-value`` lines
+    (empty: the same state bit for bit). Compared: settings, scene, step,
+    time and every array (dtype, shape and bytes); not compared: when they
+    were written, the checkpoint position, and the wall-clock timings
+    (``t_*``) of the engine's last step stats."""
+    ha, aa = load_restart(a)
+    hb, ab = load_restart(b)
+    out: list[str] = []
+
+    def walk(x, y, path):
+        if path.rsplit("/", 1)[-1].startswith("t_") and "/last_stats/" in path:
+            return
+        if type(x) is not type(y):
+            out.append(f"{path}: {x!r} != {y!r}")
+        elif isinstance(x, dict):
+            for k in list(x) + [k for k in y if k not in x]:
+                if k not in x or k not in y:
+                    out.append(f"{path}/{k}: only in {'a' if k in x else 'b'}")
+                else:
+                    walk(x[k], y[k], f"{path}/{k}")
+        elif isinstance(x, list):
+            if len(x) != len(y):
+                out.append(f"{path}: {len(x)} items != {len(y)}")
+            else:
+                for i, (u, v) in enumerate(zip(x, y)):
+                    walk(u, v, f"{path}/{i}")
+        elif x != y:
+            out.append(f"{path}: {x!r} != {y!r}")
+
+    for key in ("format_version", "step", "time", "settings", "scene"):
+        walk(ha.get(key), hb.get(key), key)
+    for key in sorted(set(aa) | set(ab)):
+        if key not in aa or key not in ab:
+            out.append(f"array {key}: only in {'a' if key in aa else 'b'}")
+        elif (aa[key].dtype != ab[key].dtype or aa[key].shape != ab[key].shape
+              or aa[key].tobytes() != ab[key].tobytes()):
+            out.append(f"array {key}: differs")
+    return out
+
+
+__all__ = ["FORMAT_NAME", "FORMAT_VERSION", "Encoder", "Decoder", "allow", "allowed_classes",
+           "class_tag", "decode_restart", "load_restart", "read_header", "read_restart",
+           "restart_differences", "simulation_settings", "write_restart"]

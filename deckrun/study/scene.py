@@ -30,6 +30,22 @@ _NORMS = {"quad": "Quad", "maxm": "Maxm", "qm16": "QM/16"}
 MAX_OVERLAP = 0.1
 
 
+def _step_stats(engine_cls, values):
+    """A StepStats (the class ``engine_cls.step`` returns) holding ``values``
+    (restart files store its attributes); a plain namespace if that class
+    cannot be found."""
+    import types
+    import typing
+
+    try:
+        cls = typing.get_type_hints(engine_cls.step).get("return")
+        stats = cls()
+    except Exception:          # annotation missing or unresolvable: the values still serve
+        return types.SimpleNamespace(**values)
+    stats.__dict__.update(values)
+    return stats
+
+
 @dataclass
 class Particle:
     """One particle as the user described it: shape "disk"|"polygon",
@@ -62,31 +78,127 @@ class Scene:
         self.configured = False
 
     # ------------------------------------------------------------ restart
+    #: attributes that are not state: the Simulation back-reference, the
+    #: engine (stored through its store and solver_state) and open outputs
+    _NOT_STATE = ("sim", "engine", "output")
+
     def __getstate__(self):
-        """Pickled state for restart files: everything but the Simulation
-        back-reference and the open output files (the (phi, P) history is
-        kept)."""
-        state = dict(self.__dict__)
-        state["sim"] = None
-        state["output"] = None
-        state["history"] = None if self.output is None else self.output.history
-        engine = state["engine"]
-        engine._cache.clear()      # work arrays only; rebuilt on the next step
-        return state
+        """The Scene as data (restart files, ``deckrun.io.restart``; also pickle).
+
+        ``{"attributes": every Scene field but sim/engine/output,
+        "engine": {"settings": the engine's SolverSettings by field,
+        "store": the BodyStore, "solver_state": engine.solver_state()},
+        "output": None or {"history": (phi, P) lists, "last_output_step",
+        "thermo_started"}}``. Nothing is copied or changed: the values are
+        the live objects, which the restart writer stores.
+        """
+        import dataclasses
+
+        engine = self.engine
+        out = self.output
+        return {
+            "attributes": {k: v for k, v in self.__dict__.items() if k not in self._NOT_STATE},
+            "engine": {"settings": {f.name: getattr(engine.settings, f.name)
+                                    for f in dataclasses.fields(engine.settings)},
+                       "store": engine.store,
+                       "solver_state": engine.solver_state(),
+                       # the last step's stats: the next thermo row's dt and NLGS columns
+                       "last_stats": None if engine.last_stats is None
+                       else dict(vars(engine.last_stats))},
+            "output": None if out is None else {
+                "history": out.history, "last_output_step": out._last_output_step,
+                "thermo_started": out._thermo_started},
+        }
 
     def __setstate__(self, state):
-        self.__dict__.update(state)
+        """Rebuild from :meth:`__getstate__`'s dict: a new Engine with the
+        stored settings (fields this version does not know are ignored),
+        body store and solver state. ``attach`` then binds the Simulation."""
+        import dataclasses
 
-    def attach(self, sim):
-        """Bind a restored Scene to its Simulation and reopen its outputs
-        (thermo.csv is appended to)."""
+        from deckrun.solver.engine import Engine
+
+        self.__dict__.update(state["attributes"])
+        self.sim = None
+        self.output = None
+        saved = state["engine"]
+        engine = Engine()
+        known = {f.name for f in dataclasses.fields(engine.settings)}
+        engine.configure(**{k: v for k, v in saved["settings"].items() if k in known})
+        engine.store = saved["store"]
+        engine.load_solver_state(saved["solver_state"])
+        stats = saved.get("last_stats")
+        if stats is not None:
+            engine.last_stats = _step_stats(type(engine), stats)
+        self.engine = engine
+        self._restored_output = state.get("output")
+
+    def attach(self, sim, resume=None):
+        """Bind a restored Scene to its Simulation and reopen its outputs.
+
+        ``read_restart`` (``resume`` None): thermo.csv is appended to, after
+        dropping its rows later than the restart's step; dump series (.pvd)
+        and scalar compute CSVs of the restored settings continue, cut back
+        to the restart's time and step. ``deckrun --resume`` (``resume``:
+        the checkpoint's position, see ``deckrun.io.checkpoint``): the
+        append-only CSVs are cut back to their exact size at the checkpoint
+        and the output state (last output step, thermo started) is the
+        checkpoint's, so the continued run writes what the uninterrupted
+        one would have.
+        """
+        import os
+
+        from deckrun.analysis.registry import compute_kind
+        from deckrun.io.csv_output import ComputeCSV, ThermoCSV, read_csv
+        from deckrun.io.pvd import PvdSeries
+
         self.sim = sim
-        history = self.__dict__.pop("history", None)
-        if self.ref is not None:
-            self.output = RunOutput(sim, self.engine, self.ref, stream=sim.stdout)
-            self.output._thermo_started = True
-            if history:
-                self.output.history = history
+        saved = self.__dict__.pop("_restored_output", None)
+        if self.ref is None:
+            return
+        out = RunOutput(sim, self.engine, self.ref, stream=sim.stdout)
+        self.output = out
+        step, t = self.engine.step_count, self.engine.time
+        outdir = Path(sim.output_dir)
+        if saved:
+            out.history = saved["history"]
+        if resume is not None:
+            for rel, size in (resume.get("file_sizes") or {}).items():
+                path = outdir / rel
+                if path.exists() and path.stat().st_size > size:
+                    os.truncate(path, size)
+            out._thermo_started = bool(saved and saved["thermo_started"])
+            out._last_output_step = None if not saved else saved["last_output_step"]
+        else:
+            out._thermo_started = True
+            thermo = outdir / "thermo.csv"
+            if thermo.exists() and thermo.stat().st_size > 0:
+                header, _ = read_csv(thermo)
+                if header and "step" in header:
+                    ThermoCSV(thermo, header, resume=True, after_step=step).close()
+        for spec in sim.dumps:
+            stem = Path(spec.path)
+            pvd = stem.with_suffix(".pvd")
+            if pvd.exists():
+                try:
+                    series = PvdSeries(pvd, resume=True)
+                except ValueError:
+                    continue                       # not a series: the run rewrites it
+                series.truncate(t)
+                out.series[stem] = series
+        for spec in sim.computes.values():
+            opts = getattr(spec, "options", None)
+            if opts is None:            # ComputeSpec with a bins field
+                opts = {"bins": spec.bins} if spec.bins and spec.style in (
+                    "force_pdf", "particle_stress") else {}
+            kind = compute_kind(spec.style, **opts)
+            path = Path(spec.path) if spec.path is not None else outdir / spec.id
+            if path.suffix == ".csv":
+                path = path.with_suffix("")
+            if kind == "scalar" and (path.parent / f"{path.name}.csv").exists():
+                out.compute_files[spec.id] = ComputeCSV(
+                    path.parent, path.name, kind, resume=True,
+                    after_step=None if resume is not None else step)
 
     # ------------------------------------------------------------ settings
     def material(self, name):
@@ -373,6 +485,8 @@ class Scene:
                         break
                 else:
                     progress.update(done, {})
+                if getattr(self.sim, "checkpoint", None) is not None:   # restart every N, Ctrl-C
+                    self.sim.checkpoint.after_step(self, done, total)
             else:
                 if condition is not None and (deadline is None or time.perf_counter() <= deadline):
                     progress.clear()

@@ -1,0 +1,7 @@
+"""``python -m deckrun``: the ``deckrun`` command (deckrun.cli)."""
+
+import sys
+
+from deckrun.cli import main
+
+sys.exit(main())
