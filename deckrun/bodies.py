@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from deckrun.contact.snapshot import DISK, POLYLINE, GeometrySnapshot
+from deckrun.geometry.polygon import polygon_geometry
 
 RIGID = 0
 SOFT = 1
@@ -43,17 +44,10 @@ def rotation(angle):
 
 def polygon_area_centroid_inertia(vertices):
     """Area (m^2), centroid (2,) (m) and polar second moment about the
-    centroid (m^4) of a simple ccw polygon ``vertices (k, 2)``."""
-    x, y = vertices[:, 0], vertices[:, 1]
-    xn, yn = np.roll(x, -1), np.roll(y, -1)
-    cross = x * yn - xn * y
-    area = 0.5 * cross.sum()
-    cx = ((x + xn) * cross).sum() / (6.0 * area)
-    cy = ((y + yn) * cross).sum() / (6.0 * area)
-    # polar moment about the origin, then shift to the centroid
-    jo = ((x * x + x * xn + xn * xn + y * y + y * yn + yn * yn) * cross).sum() / 12.0
-    j = jo - area * (cx * cx + cy * cy)
-    return area, np.array([cx, cy]), j
+    centroid (m^4) of a simple ccw polygon ``vertices (k, 2)``
+    (:func:`deckrun.geometry.polygon.polygon_geometry`)."""
+    g = polygon_geometry(vertices)
+    return float(g.area), g.centroid, float(g.polar_moment)
 
 
 @dataclass
@@ -413,24 +407,17 @@ class BodyStore:
                 area[g] = np.pi * r.radius[i] ** 2
                 per[g] = 2 * np.pi * r.radius[i]
             else:
-                v = r.body_vertices(i)
-                area[g] = polygon_area_centroid_inertia(v)[0]
-                per[g] = np.linalg.norm(np.roll(v, -1, 0) - v, axis=1).sum()
+                shape = polygon_geometry(r.body_vertices(i))
+                area[g] = shape.area
+                per[g] = shape.perimeter
         for grp in self.groups:
             if len(grp) == 0:
                 continue
-            xb = grp.positions()[:, grp.boundary, :]
-            x, y = xb[..., 0], xb[..., 1]
-            xn, yn = np.roll(x, -1, 1), np.roll(y, -1, 1)
-            cr = x * yn - xn * y
-            a = 0.5 * cr.sum(1)
-            cx = ((x + xn) * cr).sum(1) / (6 * a)
-            cy = ((y + yn) * cr).sum(1) / (6 * a)
-            p = np.hypot(xn - x, yn - y).sum(1)
+            shape = polygon_geometry(grp.positions()[:, grp.boundary, :])
             m = grp.mass
             vm = (m[..., None] * grp.v).sum(1) / m.sum(1)[:, None]
-            cen[grp.ids] = np.stack([cx, cy], 1)
-            area[grp.ids] = a
-            per[grp.ids] = p
+            cen[grp.ids] = shape.centroid
+            area[grp.ids] = shape.area
+            per[grp.ids] = shape.perimeter
             vel[grp.ids] = vm
         return ParticleSummary(cen, area, per, vel, self.kind.copy())

@@ -16,7 +16,7 @@ from deckrun.analysis.distributions import (
     pdf_table)
 from deckrun.analysis.geometry import (
     assembly_centre, circularities, circularity, jamming_branch_lengths, local_strain,
-    polygon_properties, rearrangement, regular_polygon_circularity)
+    rearrangement, regular_polygon_circularity)
 from deckrun.analysis.network import (
     ForceNetwork, connectivity, contact_pairs, coordination, force_bearing,
     force_network)

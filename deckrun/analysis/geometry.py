@@ -1,4 +1,8 @@
-"""Particle shape and motion statistics: circularity, rearrangement, local strain."""
+"""Particle shape and motion statistics: circularity, rearrangement, local strain.
+
+Areas and perimeters come with the snapshot (computed by
+:func:`deckrun.geometry.polygon.polygon_geometry`, the one polygon routine).
+"""
 
 from __future__ import annotations
 
@@ -6,38 +10,7 @@ import numpy as np
 
 from deckrun.analysis.network import ForceNetwork
 from deckrun.analysis.snapshot import Snapshot
-
-
-def polygon_properties(points: np.ndarray):
-    """Area, perimeter and area centroid of a closed polygon (shoelace formula).
-
-    Parameters
-    ----------
-    points : ndarray(shape=[k, 2])  vertices in order (m), the loop closes itself
-
-    Returns
-    -------
-    area : float (m^2, positive for a counter-clockwise loop),
-    perimeter : float (m), centroid : ndarray(shape=[2]) (m)
-    """
-    p = np.asarray(points, dtype=np.float64)
-    q = np.roll(p, -1, axis=0)
-    cross = p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1]
-    area = 0.5 * cross.sum()
-    centroid = ((p + q) * cross[:, None]).sum(axis=0) / (6.0 * area)
-    perimeter = np.linalg.norm(q - p, axis=1).sum()
-    return float(area), float(perimeter), centroid
-
-
-def regular_polygon_circularity(n_sides: int) -> float:
-    """Circularity 4 pi V / a^2 of a regular n-gon: pi / (n tan(pi / n)).
-
-    Pentagon 0.864806; a disk (n_sides = 0) is 1. Also the circularity of a
-    disk polygonised with n boundary edges.
-    """
-    if n_sides == 0:
-        return 1.0
-    return float(np.pi / (n_sides * np.tan(np.pi / n_sides)))
+from deckrun.geometry.shapes import regular_polygon_circularity  # noqa: F401  (re-exported)
 
 
 def circularities(snapshot: Snapshot) -> np.ndarray:

@@ -1,4 +1,5 @@
-"""Particle shapes (disk, regular n-gon) and random polydisperse packings.
+"""Particle shapes (disk, regular n-gon), polygon area/perimeter/centroid
+(``polygon``, the one routine of the code) and random polydisperse packings.
 
 Shapes are sized by circumdiameter; see ``shapes``. ``random_packing``
 places particles without overlap in a box; ``read_packing_csv`` /
@@ -8,8 +9,8 @@ places particles without overlap in a box; ``read_packing_csv`` /
 from .packing import Packing, polydisperse_diameters, random_packing
 from .packing_csv import (format_packing_csv, parse_packing_csv, read_packing_csv,
                           write_packing_csv)
-from .shapes import (circularity, check_shape, disk_boundary, polygon_area,
-                     polygon_perimeter, regular_polygon_circularity,
+from .polygon import PolygonGeometry, polygon_area, polygon_geometry, polygon_perimeter
+from .shapes import (circularity, check_shape, disk_boundary, regular_polygon_circularity,
                      regular_polygon_vertices, rotation_matrix, shape_area,
                      shape_circularity, shape_factor, shape_perimeter)
 
@@ -18,6 +19,7 @@ __all__ = [
     "read_packing_csv", "parse_packing_csv", "write_packing_csv", "format_packing_csv",
     "check_shape", "regular_polygon_vertices", "disk_boundary", "shape_area",
     "shape_perimeter", "shape_factor", "shape_circularity",
-    "regular_polygon_circularity", "polygon_area", "polygon_perimeter",
+    "regular_polygon_circularity", "PolygonGeometry", "polygon_geometry", "polygon_area",
+    "polygon_perimeter",
     "circularity", "rotation_matrix",
 ]

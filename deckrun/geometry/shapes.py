@@ -15,6 +15,8 @@ import math
 
 import numpy as np
 
+from .polygon import polygon_geometry
+
 SHAPES = ("disk", "polygon")
 
 
@@ -123,24 +125,6 @@ def shape_circularity(shape: str, n_sides: int = 0) -> float:
     return regular_polygon_circularity(n_sides)
 
 
-def polygon_area(points) -> float:
-    """Signed area (shoelace) of a closed polyline, positive when the points
-    run counter-clockwise. ``points``: ndarray(shape=[k, 2]); the closing
-    edge from the last point back to the first is implied."""
-    p = np.asarray(points, dtype=float)
-    # shift to the mean point first: a small particle far from the origin
-    # (1 mm at 2 cm) would otherwise lose ~8 digits to cancellation
-    p = p - p.mean(axis=0)
-    x, y = p[:, 0], p[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
-
-
-def polygon_perimeter(points) -> float:
-    """Length of a closed polyline ``points`` ndarray(shape=[k, 2])."""
-    p = np.asarray(points, dtype=float)
-    return float(np.linalg.norm(np.roll(p, -1, axis=0) - p, axis=1).sum())
-
-
 def circularity(points) -> float:
     """Circularity 4 pi A / a^2 of a closed polyline (dimensionless).
 
@@ -148,9 +132,8 @@ def circularity(points) -> float:
     example its deformed boundary nodes in loop order). A is the absolute
     enclosed area, a the perimeter. 1 for a circle.
     """
-    area = abs(polygon_area(points))
-    per = polygon_perimeter(points)
-    return 4.0 * math.pi * area / (per * per)
+    g = polygon_geometry(points)
+    return float(4.0 * math.pi * abs(g.area) / (g.perimeter * g.perimeter))
 
 
 def rotation_matrix(angle: float) -> np.ndarray:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..geometry.polygon import polygon_area, polygon_perimeter
 from .reference import ReferenceMesh
 
 # 3-point rule, exact for the degree-2 Jacobian determinant of a P2 triangle
@@ -101,8 +102,7 @@ def boundary_points(mesh: ReferenceMesh, nodes=None) -> np.ndarray:
 def boundary_length(mesh: ReferenceMesh, nodes=None) -> float:
     """Length of the closed polyline through all boundary nodes (length);
     for T6 this includes the mid-side nodes."""
-    p = boundary_points(mesh, nodes)
-    return float(np.linalg.norm(np.roll(p, -1, axis=0) - p, axis=1).sum())
+    return float(polygon_perimeter(boundary_points(mesh, nodes)))
 
 
 def boundary_segment_normals(points) -> np.ndarray:
@@ -195,7 +195,5 @@ def check_mesh(mesh: ReferenceMesh) -> None:
     areas = element_areas(mesh)
     if not np.all(areas > 0):
         raise ValueError(f"{mesh!r}: {np.sum(areas <= 0)} element(s) with non-positive area")
-    p = boundary_points(mesh)
-    signed = 0.5 * np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1])
-    if not signed > 0:
+    if not polygon_area(boundary_points(mesh)) > 0:
         raise ValueError(f"{mesh!r}: boundary loop is not counter-clockwise")

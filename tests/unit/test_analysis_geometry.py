@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from deckrun.analysis import (Snapshot, circularity, examples, force_network,
-                              jamming_branch_lengths, local_strain, polygon_properties,
-                              rearrangement, regular_polygon_circularity)
+                              jamming_branch_lengths, local_strain, rearrangement,
+                              regular_polygon_circularity)
+from deckrun.geometry import polygon_geometry
 
 
 def _regular_polygon(n, d, angle=0.0, centre=(0.0, 0.0)):
@@ -14,7 +15,8 @@ def _regular_polygon(n, d, angle=0.0, centre=(0.0, 0.0)):
 
 
 def test_regular_pentagon_circularity():
-    area, perimeter, centroid = polygon_properties(_regular_polygon(5, 1e-3, 0.3, (2.0, 1.0)))
+    g = polygon_geometry(_regular_polygon(5, 1e-3, 0.3, (2.0, 1.0)))
+    area, perimeter, centroid = g.area, g.perimeter, g.centroid
     np.testing.assert_allclose(centroid, [2.0, 1.0])
     snap = Snapshot(centre=[centroid], area=[area], perimeter=[perimeter], box=[0, 3, 0, 3])
     assert circularity(snap) == pytest.approx(0.864806, abs=5e-7)
@@ -23,7 +25,8 @@ def test_regular_pentagon_circularity():
 
 
 def test_polygonised_disk_circularity():
-    area, perimeter, _ = polygon_properties(_regular_polygon(40, 1.0))
+    g = polygon_geometry(_regular_polygon(40, 1.0))
+    area, perimeter = g.area, g.perimeter
     assert 4 * np.pi * area / perimeter ** 2 == pytest.approx(regular_polygon_circularity(40))
 
 
