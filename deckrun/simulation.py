@@ -112,13 +112,15 @@ class DumpSpec:
 
 @dataclass
 class ComputeSpec:
-    """A compute: id, style, every N steps, CSV path (or None), histogram bins."""
+    """A compute: id, style, every N steps, CSV path (or None), and the
+    style's options (name -> value, as declared by the style in
+    ``deckrun.analysis.registry``)."""
 
     id: str
     style: str
     every: int
     path: Path | None
-    bins: int
+    options: dict = field(default_factory=dict)
 
 
 @dataclass
@@ -204,9 +206,11 @@ class Simulation:
         """Write a VTK series of ``kind`` (particles|contacts|walls) every N steps to ``path``."""
         self.dumps.append(DumpSpec(kind, every, Path(path)))
 
-    def add_compute(self, id: str, style: str, every: int, path: Path | None, bins: int) -> None:
-        """Register compute ``id`` of ``style``, written to CSV ``path`` every N steps."""
-        self.computes[id] = ComputeSpec(id, style, every, path, bins)
+    def add_compute(self, id: str, style: str, every: int, path: Path | None,
+                    options: Mapping | None = None) -> None:
+        """Register compute ``id`` of ``style``, written to CSV ``path`` every N
+        steps, evaluated with the style's ``options`` (defaults for the rest)."""
+        self.computes[id] = ComputeSpec(id, style, every, path, dict(options or {}))
 
     # ------------------------------------------------------------ engine
 

@@ -18,7 +18,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import optimize
 
 
 def shape_factor(n_sides: int) -> float:
@@ -155,6 +154,8 @@ def fit_coordination(phi, z, phi_jam: float, z_jam: float | None = None,
     With a fixed, (xi, Z_0) are linear least squares; with a free the fit is
     nonlinear, started from a = 0.5. Samples below phi_0 are ignored.
     """
+    from scipy import optimize    # deferred: keeps `import deckrun.analysis` light
+
     phi = np.asarray(phi, dtype=np.float64)
     z = np.asarray(z, dtype=np.float64)
     keep = np.isfinite(phi) & np.isfinite(z) & (phi >= phi_jam)
@@ -213,6 +214,8 @@ def fit_phi_max(phi, p_over_e, phi_jam: float, n_sides: int, z_jam: float = 4.0,
     a bounded trust-region least-squares solve (scipy.optimize.least_squares)
     refines it to round-off. Samples below phi_0 are ignored.
     """
+    from scipy import optimize    # deferred: keeps `import deckrun.analysis` light
+
     phi = np.asarray(phi, dtype=np.float64)
     target = np.asarray(p_over_e, dtype=np.float64)
     keep = np.isfinite(phi) & np.isfinite(target) & (phi >= phi_jam)

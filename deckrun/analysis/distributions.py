@@ -50,7 +50,8 @@ def pdf_table(values: np.ndarray, bins: int = 20, scale: str = "linear",
                                  log: equal ratios on [lo, hi] (default [min, max] of
                                  the positive samples)
     value_range : (lo, hi)       bin range; samples outside it are counted in
-                                 ``n_samples`` but in no bin
+                                 ``n_samples`` but in no bin; a None end takes
+                                 its default
     """
     values = np.asarray(values, dtype=np.float64).ravel()
     if scale not in ("linear", "log"):
@@ -60,17 +61,19 @@ def pdf_table(values: np.ndarray, bins: int = 20, scale: str = "linear",
         raise ValueError(f"pdf needs at least one bin, got {bins}")
     n = values.size
     sample = values[values > 0] if scale == "log" else values
-    if value_range is None:
-        if sample.size == 0:
-            lo, hi = (1.0, 10.0) if scale == "log" else (0.0, 1.0)
-        elif scale == "log":
-            lo, hi = float(sample.min()), float(sample.max())
-        else:
-            lo, hi = min(0.0, float(sample.min())), float(sample.max())
-        if hi <= lo:
-            hi = lo * 1.0001 + (0 if scale == "log" else 1e-12) if lo != 0 else 1.0
+    if sample.size == 0:
+        lo, hi = (1.0, 10.0) if scale == "log" else (0.0, 1.0)
+    elif scale == "log":
+        lo, hi = float(sample.min()), float(sample.max())
     else:
-        lo, hi = map(float, value_range)
+        lo, hi = min(0.0, float(sample.min())), float(sample.max())
+    given_lo, given_hi = (None, None) if value_range is None else value_range
+    if given_lo is None and given_hi is None and hi <= lo:
+        hi = lo * 1.0001 + (0 if scale == "log" else 1e-12) if lo != 0 else 1.0
+    lo = lo if given_lo is None else float(given_lo)
+    hi = hi if given_hi is None else float(given_hi)
+    if not hi > lo:
+        raise ValueError(f"pdf bin range needs lo < hi, got [{lo:g}, {hi:g}]")
     if scale == "log":
         if lo <= 0:
             raise ValueError("log-spaced bins need a positive lower bound")

@@ -8,12 +8,21 @@ network, particle moments) returning ``(header, rows)``. A style is
 depends on the ``output`` option. Thermo keywords are functions of the same
 context and a dict of solver statistics.
 
+A style declares its options (:class:`StyleOption`: name, type, default,
+bounds or choices, units, doc); the declaration is the one source of the
+defaults (the function's parameters have none), of the ``compute``
+command's keywords for that style (their parsing, ``--check`` and
+``docs/commands.md``), and of the names :func:`compute_table` accepts.
 Registering a new style touches only the module that defines it::
 
-    @compute_style("my_stat", kind="scalar")
-    def _my_stat(ctx, scale=1.0):
+    @compute_style("my_stat", kind="scalar", options=[
+        StyleOption("scale", float, 1.0, "factor applied to the time", gt=0)])
+    def _my_stat(ctx, scale):
         '''Doc line shown in the command docs.'''
         return ("my_value",), [(scale * ctx.snapshot.time,)]
+
+Arguments the run supplies rather than the deck (``bulk_modulus``'s
+recorded history) are declared as ``supplied``.
 """
 
 from __future__ import annotations
@@ -75,23 +84,70 @@ class AnalysisContext:
 
 
 @dataclass(frozen=True)
+class StyleOption:
+    """One option of a compute style, and the deck keyword that sets it.
+
+    Attributes
+    ----------
+    name : str           keyword and parameter name
+    type : type          int, float, str or bool
+    default : object     value when not given (None: "not given", see doc)
+    doc : str            what it does (one line, for docs/commands.md)
+    units : str          SI units of the value ("" when dimensionless)
+    choices : tuple      the allowed words of a str option
+    min : int | float    smallest allowed value (inclusive), or None
+    gt : float           exclusive lower bound of a float, or None
+    """
+
+    name: str
+    type: type
+    default: object
+    doc: str
+    units: str = ""
+    choices: tuple = ()
+    min: float | None = None
+    gt: float | None = None
+
+    def __post_init__(self):
+        if self.type not in (int, float, str, bool):
+            raise TypeError(f"option {self.name}: type must be int, float, str or bool")
+        if self.choices and self.type is not str:
+            raise TypeError(f"option {self.name}: only str options have choices")
+        if self.choices and self.default not in self.choices:
+            raise ValueError(f"option {self.name}: default {self.default!r} is not a choice")
+
+
+@dataclass(frozen=True)
 class ComputeStyle:
     """A registered compute style.
 
     Attributes: name; function (ctx, **options) -> (header, rows); kind
     ("scalar" | "table", or a callable of the options returning one);
-    options (name -> default, from the function's signature); doc.
+    options (name -> :class:`StyleOption`, in declaration order); supplied
+    (names of arguments the run supplies, not the deck); doc.
     """
 
     name: str
     function: Callable
     kind: str | Callable
     options: Mapping
+    supplied: tuple
     doc: str
+
+    @property
+    def defaults(self) -> dict:
+        """Option name -> default value."""
+        return {name: opt.default for name, opt in self.options.items()}
+
+    @property
+    def summary(self) -> str:
+        """The first paragraph of the style's doc, on one line."""
+        return " ".join(self.doc.split("\n\n", 1)[0].split())
 
     def kind_for(self, **options) -> str:
         """ "scalar" or "table" for these options."""
-        return self.kind(**{**self.options, **options}) if callable(self.kind) else self.kind
+        values = {**self.defaults, **{k: v for k, v in options.items() if k in self.options}}
+        return self.kind(**values) if callable(self.kind) else self.kind
 
 
 @dataclass(frozen=True)
@@ -107,13 +163,26 @@ COMPUTE_STYLES: dict[str, ComputeStyle] = {}
 THERMO_KEYWORDS: dict[str, ThermoKeyword] = {}
 
 
-def compute_style(name: str, kind="scalar"):
-    """Decorator registering a compute style under ``name``."""
+def compute_style(name: str, kind="scalar", options=(), supplied=()):
+    """Decorator registering a compute style under ``name``.
+
+    ``options``: its :class:`StyleOption` declarations; ``supplied``: names
+    of the arguments the run supplies. The function's parameters after the
+    context must be exactly these names, without defaults.
+    """
+    declared = {opt.name: opt for opt in options}
+
     def register(function):
         params = list(inspect.signature(function).parameters.values())[1:]
-        options = {p.name: p.default for p in params}
+        names = [p.name for p in params]
+        if sorted(names) != sorted([*declared, *supplied]):
+            raise TypeError(f"compute style {name!r}: parameters {names} differ from the "
+                            f"declared options {list(declared)} and supplied {list(supplied)}")
+        if any(p.default is not inspect.Parameter.empty for p in params):
+            raise TypeError(f"compute style {name!r}: defaults belong in the StyleOption "
+                            f"declarations, not in the function")
         doc = inspect.getdoc(function) or ""
-        COMPUTE_STYLES[name] = ComputeStyle(name, function, kind, options, doc)
+        COMPUTE_STYLES[name] = ComputeStyle(name, function, kind, declared, tuple(supplied), doc)
         return function
     return register
 
@@ -141,11 +210,13 @@ def get_compute_style(name: str) -> ComputeStyle:
 
 
 def check_compute_options(style: str, options: Mapping) -> None:
-    """Raise DeckError when ``options`` holds a name the style does not take."""
+    """Raise DeckError when ``options`` holds a name the style does not take
+    (its declared options and supplied arguments)."""
     entry = get_compute_style(style)
+    known = [*entry.options, *entry.supplied]
     for key in options:
-        if key not in entry.options:
-            raise _unknown(f"option of compute {style}:", key, entry.options)
+        if key not in known:
+            raise _unknown(f"option of compute {style}:", key, known)
 
 
 def check_thermo_keywords(keywords) -> None:
@@ -162,7 +233,8 @@ def compute_kind(style: str, **options) -> str:
 
 
 def compute_table(style: str, snapshot: Snapshot | AnalysisContext, **options):
-    """Evaluate compute ``style`` on a snapshot.
+    """Evaluate compute ``style`` on a snapshot; options not given take
+    their declared defaults.
 
     Returns
     -------
@@ -172,8 +244,9 @@ def compute_table(style: str, snapshot: Snapshot | AnalysisContext, **options):
     entry = get_compute_style(style)
     check_compute_options(style, options)
     ctx = snapshot if isinstance(snapshot, AnalysisContext) else AnalysisContext(snapshot)
+    values = {**entry.defaults, **{name: None for name in entry.supplied}, **options}
     try:
-        header, rows = entry.function(ctx, **options)
+        header, rows = entry.function(ctx, **values)
     except ValueError as err:        # a bad option value (bins, scale, range ...)
         raise DeckError(f"compute {style}: {err}") from err
     return tuple(header), [tuple(_plain(v) for v in r) for r in rows]
@@ -346,35 +419,58 @@ def _c_coordination(ctx):
     return keys, [tuple(c[k] for k in keys)]
 
 
-@compute_style("connectivity", kind="table")
-def _c_connectivity(ctx, c_max=None):
+@compute_style("connectivity", kind="table", options=[
+    StyleOption("c_max", int, None, "largest contact number c in the table (default: the "
+                "largest found)", min=0)])
+def _c_connectivity(ctx, c_max):
     """P_c: fraction of non-rattlers with c contacts (particle and wall pairs)."""
     c, count, p_c = network.connectivity(ctx.network, c_max)
     return ("c", "count", "P_c"), list(zip(c.tolist(), count.tolist(), p_c.tolist()))
 
 
-@compute_style("force_pdf", kind="table")
-def _c_force_pdf(ctx, bins=20, scale="linear", lo=None, hi=None, include_walls=False):
+def _histogram_options(variable: str):
+    """bins, scale, lo, hi of a PDF of ``variable`` (a normalised quantity)."""
+    return [
+        StyleOption("bins", int, 50, "number of histogram bins", min=1),
+        StyleOption("scale", str, "linear", "bin spacing: equal widths (linear) or equal "
+                    "ratios (log)", choices=("linear", "log")),
+        StyleOption("lo", float, None, f"lower edge of the bins, in units of {variable} "
+                    "(default: min(0, smallest value), linear; the smallest positive value, log)"),
+        StyleOption("hi", float, None, f"upper edge of the bins, in units of {variable} "
+                    "(default: the largest value); values outside [lo, hi] count in the "
+                    "normalisation but in no bin"),
+    ]
+
+
+@compute_style("force_pdf", kind="table", options=[
+    *_histogram_options("<f_n>"),
+    StyleOption("include_walls", bool, False, "also count particle-wall pairs")])
+def _c_force_pdf(ctx, bins, scale, lo, hi, include_walls):
     """PDF of f_n/<f_n> over force-bearing pairs; bins linear or log-spaced."""
     table = distributions.normal_force_pdf(ctx.network, bins, scale, _range(lo, hi),
                                            include_walls)
     return distributions.PDF_HEADER, table.rows()
 
 
-@compute_style("gamma")
-def _c_gamma(ctx, include_walls=False):
+@compute_style("gamma", options=[
+    StyleOption("include_walls", bool, False, "also count particle-wall pairs")])
+def _c_gamma(ctx, include_walls):
     """Participation number <f>^2/<f^2> and the number N_c of pairs it runs over."""
     f = distributions.pair_normal_forces(ctx.network, include_walls)
     return ("gamma", "N_c"), [(distributions.participation_number(f), int(f.size))]
 
 
-def _particle_stress_kind(output="pdf", **_):
+def _particle_stress_kind(output, **_):
     return "scalar" if output == "summary" else "table"
 
 
-@compute_style("particle_stress", kind=_particle_stress_kind)
-def _c_particle_stress(ctx, output="pdf", bins=20, scale="linear", lo=None, hi=None,
-                       include_rattlers=False):
+@compute_style("particle_stress", kind=_particle_stress_kind, options=[
+    StyleOption("output", str, "pdf", "pdf: PDF table of P_i/<P_i> per output step; summary: "
+                "mean and SD/<P_i>, one row per step; particles: every particle's stress",
+                choices=("pdf", "summary", "particles")),
+    *_histogram_options("<P_i>"),
+    StyleOption("include_rattlers", bool, False, "also count the rattlers")])
+def _c_particle_stress(ctx, output, bins, scale, lo, hi, include_rattlers):
     """Particle stresses P_i = tr(M^i/V_i)/2: PDF of P_i/<P_i> (output pdf),
     mean and SD/<P_i> (output summary) or every particle (output particles).
     Rattlers are left out unless include_rattlers."""
@@ -409,12 +505,16 @@ def _c_circularity(ctx):
     return ("R", "R_min", "R_max"), [(float(r.mean()), float(r.min()), float(r.max()))]
 
 
-def _rearrangement_kind(output="particles", **_):
+def _rearrangement_kind(output, **_):
     return "scalar" if output == "summary" else "table"
 
 
-@compute_style("rearrangement", kind=_rearrangement_kind)
-def _c_rearrangement(ctx, output="particles", centre="box"):
+@compute_style("rearrangement", kind=_rearrangement_kind, options=[
+    StyleOption("output", str, "particles", "particles: theta_i of every particle per output "
+                "step; summary: the mean, one row per step", choices=("particles", "summary")),
+    StyleOption("centre", str, "box", "the assembly centre x_c: the box centre, or the mean "
+                "of the particle centroids", choices=("box", "mean"))])
+def _c_rearrangement(ctx, output, centre):
     """Rearrangement theta_i = |angle(v_i, x_c - x_i)|/pi per particle (output
     particles; NaN for particles at rest) or its mean (output summary)."""
     theta, mean = geometry.rearrangement(ctx.snapshot, centre)
@@ -436,11 +536,16 @@ def _c_local_strain(ctx):
     return ("eps_l", "eps", "n_pairs"), [(eps_l, eps, n)]
 
 
-@compute_style("bulk_modulus", kind="table")
-def _c_bulk_modulus(ctx, history=None, window=7, order=2):
-    """Bulk modulus K = phi dP/dphi from the recorded history, a mapping with
-    equal-length sequences 'phi' and 'P' (Pa) up to and including this step
-    (the snapshot itself only supplies E). Columns phi, P, K (Pa), KE = K/E."""
+@compute_style("bulk_modulus", kind="table", supplied=("history",), options=[
+    StyleOption("window", int, 7, "recorded samples per local fit (>= order + 1)", min=2),
+    StyleOption("order", int, 2, "polynomial degree of the local fit of P(ln phi)", min=1)])
+def _c_bulk_modulus(ctx, history, window, order):
+    """Bulk modulus K = phi dP/dphi from the (phi, P) recorded at every output
+    step so far: columns phi, P, K (Pa), KE = K/E.
+
+    ``history`` (supplied by the run): a mapping with equal-length sequences
+    'phi' and 'P' (Pa) up to and including this step (the snapshot itself
+    only supplies E)."""
     if history is None:
         raise DeckError("compute bulk_modulus needs the recorded (phi, P) history")
     phi, p = history["phi"], history["P"]

@@ -20,8 +20,11 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-#: Names of the four box walls, in wall-index order (body index -1 - w).
-WALL_NAMES = ("left", "right", "bottom", "top")
+from deckrun.contact.snapshot import BOX_WALLS
+
+#: Names of the four box walls, in wall-index order (body index -1 - w):
+#: :data:`deckrun.contact.snapshot.BOX_WALLS`, the one box-wall order.
+WALL_NAMES = BOX_WALLS
 
 #: ``contact_status`` codes.
 STATUS_OPEN, STATUS_STICK, STATUS_SLIP = 0, 1, 2

@@ -64,15 +64,43 @@ def _schema_section(schema: Schema, out: list[str]) -> None:
             out.append(f"| `{k.name}` | {_cell(values)} | {default} | {units} | {_cell(k.doc)}{group} |")
 
 
+def _common_keywords(schemas) -> list:
+    """The leading keywords every schema declares identically."""
+    common = []
+    for k in schemas[0].keywords:
+        n = len(common)
+        if all(len(s.keywords) > n and s.keywords[n] == k for s in schemas):
+            common.append(k)
+        else:
+            break
+    return common
+
+
 def command_page(cls: type[Command]) -> str:
     """Markdown page of one command."""
     out = [f"## {cls.name}", "", cls.summary(), "", "**Syntax**", "", "```"]
     out += cls.syntax()
     out += ["```"]
-    if cls.subcommands:
+    if cls.subcommands and cls.subcommand_after:
+        # STYLE after the leading arguments (compute ID STYLE): what every
+        # sub-command shares once, then each one's own keywords
+        schemas = list(cls.subcommands.values())
+        common = _common_keywords(schemas)
+        out += ["", f"*Every {cls.subcommand_word}*"]
+        _schema_section(Schema(schemas[0].positional, common), out)
         for sub, schema in cls.subcommands.items():
-            title = f"`{cls.name} {sub}`" if sub != cls.default_subcommand else f"`{cls.name}` (no sub-command word)"
-            out += ["", f"*{title}*"]
+            lead = " ".join(p.metavar for p in schema.positional[:cls.subcommand_after])
+            doc = (cls.subcommand_docs or {}).get(sub)
+            out += ["", f"*`{cls.name} {lead} {sub}`*" + (f": {doc}" if doc else "")]
+            _schema_section(Schema((), schema.keywords[len(common):]), out)
+    elif cls.subcommands:
+        for sub, schema in cls.subcommands.items():
+            if sub != cls.default_subcommand:
+                title = f"`{cls.name} {sub}`"
+            else:
+                title = f"`{cls.name}` (no sub-command word)"
+            doc = (cls.subcommand_docs or {}).get(sub)
+            out += ["", f"*{title}*" + (f": {doc}" if doc else "")]
             _schema_section(schema, out)
     elif cls.schema is not None:
         _schema_section(cls.schema, out)

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
+from deckrun.analysis.registry import COMPUTE_STYLES as _STYLES
+from deckrun.analysis.registry import StyleOption
 from deckrun.simulation import DEFAULT_THERMO_COLUMNS, THERMO_DESCRIPTIONS, THERMO_KEYWORDS
 from .registry import Command, command
-from .schema import Choice, Int, Keyword, Param, PathArg, Schema, Str
-
-COMPUTE_STYLES = ("phi", "pressure", "stress", "coordination", "connectivity", "force_pdf", "gamma",
-                  "particle_stress", "circularity", "rearrangement", "local_strain", "bulk_modulus")
+from .schema import Bool, Choice, Float, Int, Keyword, Param, PathArg, Schema, Str
 
 
 def _thermo_doc() -> str:
@@ -66,24 +65,53 @@ class Dump(Command):
                          path=ctx.resolve_output(args.file if args.file is not None else args.kind))
 
 
-@command("compute")
-class Compute(Command):
-    """Compute a statistic every N steps and write it to CSV (distributions as bin tables)."""
+def _option_keyword(option: StyleOption) -> Keyword:
+    """The ``compute`` keyword of a style option (type, bounds, default, doc)."""
+    if option.type is bool:
+        value = Bool()
+    elif option.type is int:
+        value = Int(min=None if option.min is None else int(option.min))
+    elif option.type is float:
+        value = Float(ge=option.min, gt=option.gt)
+    elif option.choices:
+        value = Choice(option.choices)
+    else:
+        value = Str()
+    return Keyword(option.name, value, default=option.default, units=option.units,
+                   doc=option.doc)
 
-    schema = Schema(
-        positional=[
-            Param("id", Str(identifier=True), doc="name of this compute"),
-            Param("style", Choice(COMPUTE_STYLES), doc="what is computed"),
-        ],
+
+def _style_schema(style) -> Schema:
+    """``compute ID STYLE`` schema: every, file, then the style's own options."""
+    return Schema(
+        positional=[Param("id", Str(identifier=True), doc="name of this compute")],
         keywords=[
             Keyword("every", Int(min=1), default=1000, doc="interval in steps"),
-            Keyword("file", PathArg("output"), default=None, doc="CSV file (default: ID.csv)"),
-            Keyword("bins", Int(min=1), default=50, doc="histogram bins (distributions)"),
-        ])
-    example = "compute fpdf force_pdf every 5000 file out/force_pdf.csv bins 40"
+            Keyword("file", PathArg("output"), default=None,
+                    doc="CSV file (default: ID.csv; a table style writes ID_000123.csv "
+                        "per output step)"),
+            *(_option_keyword(o) for o in style.options.values())])
+
+
+@command("compute")
+class Compute(Command):
+    """Compute a statistic every N steps and write it to CSV (distributions as bin tables).
+
+    The keywords after `every` and `file` are the style's own options
+    (declared with the style in `deckrun.analysis.registry`); a style
+    accepts only its own. A scalar style appends one row per output step to
+    `ID.csv` (columns `step, time`, then the style's); a table style
+    (distributions, per-particle lists) writes `ID_000123.csv` at each
+    output step.
+    """
+
+    subcommands = {name: _style_schema(style) for name, style in _STYLES.items()}
+    subcommand_after = 1
+    subcommand_word = "style"
+    subcommand_docs = {name: style.summary for name, style in _STYLES.items()}
+    example = "compute fpdf force_pdf every 5000 file out/force_pdf.csv bins 40 scale log"
     lammps = "compute + fix ave/time / fix ave/histo"
     lmgc90 = "postpro commands"
-    issue = 5
     category = "output"
 
     def check(self, args, ctx):
@@ -91,7 +119,9 @@ class Compute(Command):
 
     def run(self, args, ctx):
         path = ctx.resolve_output(args.file if args.file is not None else f"{args.id}.csv")
-        ctx.sim.add_compute(id=args.id, style=args.style, every=args.every, path=path, bins=args.bins)
+        options = {name: args[name] for name in _STYLES[args.subcommand].options}
+        ctx.sim.add_compute(id=args.id, style=args.subcommand, every=args.every, path=path,
+                            options=options)
 
 
 @command("write_restart")

@@ -25,7 +25,11 @@ automatically; no other file changes)::
 Sub-commands: set ``subcommands = {"create": Schema(...), "read": Schema(...)}``
 instead of ``schema``; ``args.subcommand`` says which was used.
 ``default_subcommand`` names the one used when the first word is not a
-sub-command name (``run N`` vs ``run until ...``).
+sub-command name (``run N`` vs ``run until ...``). ``subcommand_after = k``
+puts the sub-command word after the first k positional arguments (``compute
+ID STYLE ...``: k = 1, every sub-command schema starting with those k);
+``subcommand_word`` names it in messages, ``subcommand_docs`` gives each a
+line for the docs.
 
 ``check(args, ctx)`` runs for every command, also under ``--check``
 (semantic checks, e.g. "undefined material"); ``run(args, ctx)`` runs only
@@ -60,6 +64,12 @@ class Command:
     schema: ClassVar[Schema | None] = None
     subcommands: ClassVar[dict[str, Schema] | None] = None
     default_subcommand: ClassVar[str | None] = None
+    #: positional arguments before the sub-command word (0: it comes first)
+    subcommand_after: ClassVar[int] = 0
+    #: what the sub-command word is called in messages ("style" for compute)
+    subcommand_word: ClassVar[str] = "sub-command"
+    #: one line of docs per sub-command (docs/commands.md)
+    subcommand_docs: ClassVar[dict[str, str] | None] = None
     #: steers the deck (variable, include, jump, ...): runs under --check too
     control: ClassVar[bool] = False
     example: ClassVar[str] = ""
@@ -85,6 +95,9 @@ class Command:
     def syntax(cls) -> list[str]:
         """Synopsis lines, one per sub-command."""
         if cls.subcommands:
+            if cls.subcommand_after:
+                return [s.syntax(cls.name, word=sub, at=cls.subcommand_after)
+                        for sub, s in cls.subcommands.items()]
             return [s.syntax(cls.name if sub == cls.default_subcommand else f"{cls.name} {sub}")
                     for sub, s in cls.subcommands.items()]
         return [(cls.schema or Schema()).syntax(cls.name)]
@@ -95,17 +108,19 @@ class Command:
         tokens = list(expanded.args[1:])
         if self.subcommands:
             names = list(self.subcommands)
-            first = tokens[0] if tokens else None
+            k = self.subcommand_after
+            word = self.subcommand_word
+            first = tokens[k] if len(tokens) > k else None
             if first is not None and not first.quoted and first.key is None and first.text in self.subcommands:
                 sub = first.text
-                tokens = tokens[1:]
+                tokens = tokens[:k] + tokens[k + 1:]
             elif self.default_subcommand is not None:
                 sub = self.default_subcommand
             elif first is None:
-                raise expanded.error(f"missing sub-command for '{self.name}': expected "
+                raise expanded.error(f"missing {word} for '{self.name}': expected "
                                      f"{' or '.join(names)}", None)
             else:
-                raise expanded.error(f"unknown sub-command '{first.text}' for '{self.name}'", first,
+                raise expanded.error(f"unknown {word} '{first.text}' for '{self.name}'", first,
                                      closest(first.text, names))
             args = Args(self.name, sub, expanded)
             return self.subcommands[sub].parse(tokens, expanded, self.name, args)

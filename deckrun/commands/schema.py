@@ -385,11 +385,16 @@ class Schema:
                 return k
         return None
 
-    def syntax(self, prefix: str) -> str:
-        """One-line synopsis, e.g. ``particles create N shape S diameter D [spread MIN MAX]``."""
+    def syntax(self, prefix: str, word: str | None = None, at: int = 0) -> str:
+        """One-line synopsis, e.g. ``particles create N shape S diameter D [spread MIN MAX]``;
+        ``word`` (a sub-command) is written after the first ``at`` positionals."""
         parts = [prefix]
-        for p in self.positional:
+        for k, p in enumerate(self.positional):
+            if word is not None and k == at:
+                parts.append(word)
             parts.append(_param_syntax(p))
+        if word is not None and at >= len(self.positional):
+            parts.append(word)
         for k in self.keywords:
             text = " ".join([k.name] + [_param_syntax(p, keyword=True) for p in k.params])
             parts.append(text if k.required else f"[{text}]")

@@ -17,10 +17,10 @@ from deckrun.contact.detection import detect_contacts
 from deckrun.contact.narrow_phase import narrow_phase, narrow_phase_reference
 from deckrun.contact.pairs import (PairForces, PairTable, group_pairs, orient_contacts, pair_forces,
                                    pair_forces_of)
-from deckrun.contact.snapshot import DISK, POLYLINE, GeometrySnapshot, box_walls
+from deckrun.contact.snapshot import BOX_WALLS, DISK, POLYLINE, GeometrySnapshot, box_walls
 
 __all__ = [
-    "CandidatePairs", "ContactSet", "DISK", "GeometrySnapshot", "POLYLINE", "PairForces",
+    "BOX_WALLS", "CandidatePairs", "ContactSet", "DISK", "GeometrySnapshot", "POLYLINE", "PairForces",
     "PairTable", "bounding_boxes", "box_walls", "broad_phase", "broad_phase_reference",
     "detect_contacts", "group_pairs", "narrow_phase", "narrow_phase_reference",
     "orient_contacts", "pair_forces", "pair_forces_of", "wall_code",

@@ -163,15 +163,22 @@ class GeometrySnapshot:
         return cls(kind, offsets, xy, centre, radius, walls[0], walls[1], walls[2], alert)
 
 
+#: The order of the four walls of a box, everywhere: wall ``w`` of a box is
+#: ``BOX_WALLS[w]`` (contact body ``-1 - w`` when the box walls are the
+#: only walls), matching the box tuple ``(xmin, xmax, ymin, ymax)``.
+BOX_WALLS = ("left", "right", "bottom", "top")
+
+
 def box_walls(xmin: float, ymin: float, xmax: float, ymax: float, overhang: float = 0.0):
     """The four walls of a rectangular box, normals pointing inside.
 
     Returns ``(wall_a, wall_b, wall_normal)``, each ndarray(shape=[4, 2]) in
-    m, ordered bottom, right, top, left. ``overhang`` (m) lengthens each
+    m, in the order of :data:`BOX_WALLS` (left, right, bottom, top); each
+    segment runs with the box on its left. ``overhang`` (m) lengthens each
     segment at both ends so corner nodes stay within a wall's extent.
     """
     o = overhang
-    wall_a = np.array([[xmin - o, ymin], [xmax, ymin - o], [xmax + o, ymax], [xmin, ymax + o]], float)
-    wall_b = np.array([[xmax + o, ymin], [xmax, ymax + o], [xmin - o, ymax], [xmin, ymin - o]], float)
-    wall_normal = np.array([[0.0, 1.0], [-1.0, 0.0], [0.0, -1.0], [1.0, 0.0]])
+    wall_a = np.array([[xmin, ymax + o], [xmax, ymin - o], [xmin - o, ymin], [xmax + o, ymax]], float)
+    wall_b = np.array([[xmin, ymin - o], [xmax, ymax + o], [xmax + o, ymin], [xmin - o, ymax]], float)
+    wall_normal = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
     return wall_a, wall_b, wall_normal

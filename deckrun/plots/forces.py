@@ -139,7 +139,7 @@ def particle_stress(runs, table="particle_stress", steps=None, phi=None, max_cur
     """(a) PDF of the particle stress P_i/<P_i> at several output steps (table
     files TABLE_NNNNNN.csv of 'compute ID particle_stress'), colour: phi;
     (b) its relative standard deviation SD/<P_i> vs phi, one panel per shape:
-    the ``SD_rel`` column ('compute ID particle_stress' with output summary)
+    the ``SD_rel`` column ('compute ID particle_stress output summary')
     when recorded, else estimated from the PDF tables of every step.
 
     Step selection as in force_pdf.
@@ -154,8 +154,8 @@ def particle_stress(runs, table="particle_stress", steps=None, phi=None, max_cur
             with_tables.append(run)
         except PlotDataError as err:
             if not run.has_column("SD_rel"):
-                raise PlotDataError(f"{err}; or record SD_rel ('compute ID particle_stress' "
-                                    f"with output summary)") from None
+                raise PlotDataError(f"{err}; or record SD_rel ('compute ID particle_stress "
+                                    f"output summary')") from None
     if with_tables:
         curves = _pdf_curves(with_tables, table, "particle_stress", steps, phi,
                              max_curves)

@@ -6,7 +6,7 @@ A run folder holds
   dt phi phi_initial P P_stress PE Z Z_pp gamma R theta eps eps_l nlgs_sweeps
   nlgs_error`` (phi dimensionless, P in Pa, PE = P/E dimensionless);
 * scalar compute logs ``ID.csv`` - columns ``step, time`` then the compute's
-  own (e.g. ``particle_stress`` with output summary: ``mean_P_i, SD_rel, n``);
+  own (e.g. ``compute ID particle_stress output summary``: ``mean_P_i, SD_rel, n``);
 * table compute files ``ID_000123.csv`` - one distribution per output step
   (``connectivity``: ``c, count, P_c``; ``force_pdf`` / ``particle_stress``:
   ``bin_left, bin_right, bin_centre, count, pdf``);
@@ -51,10 +51,10 @@ COLUMN_HINTS = {
     "Z": "add Z to the thermo keywords (or a 'compute ID coordination')",
     "gamma": "add gamma to the thermo keywords (or a 'compute ID gamma')",
     "R": "add R to the thermo keywords (or a 'compute ID circularity')",
-    "theta": "add theta to the thermo keywords (or 'compute ID rearrangement' with output summary)",
+    "theta": "add theta to the thermo keywords (or 'compute ID rearrangement output summary')",
     "eps_l": "add eps_l to the thermo keywords (or a 'compute ID local_strain')",
     "eps": "add eps to the thermo keywords, or give phi_jam in run.json / --phi-jam",
-    "SD_rel": "add 'compute ID particle_stress' with output summary",
+    "SD_rel": "add 'compute ID particle_stress output summary' to the deck",
 }
 
 

@@ -192,17 +192,15 @@ class RunOutput:
 
     # ---------------------------------------------------------- computes
     def compute(self, spec, ctx=None):
-        """Evaluate compute ``spec`` (ComputeSpec) and write its CSV."""
+        """Evaluate compute ``spec`` (ComputeSpec) with its options and write its CSV."""
         ctx = ctx or self.context()
-        opts = {}
-        if spec.bins and spec.style in ("force_pdf", "particle_stress"):
-            opts["bins"] = spec.bins
+        opts = dict(spec.options)         # the deck's values of the style's options
         if spec.style == "bulk_modulus":
             opts["history"] = {k: list(v) for k, v in self.history.items()}
             if len(self.history["phi"]) < 3:
                 return None
         header, rows = compute_table(spec.style, ctx, **opts)
-        kind = compute_kind(spec.style, **{k: v for k, v in opts.items() if k != "history"})
+        kind = compute_kind(spec.style, **spec.options)
         key = spec.id
         if key not in self.compute_files:
             # default file: ID.csv in the output folder (already resolved when given);

@@ -20,27 +20,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from deckrun.contact.snapshot import BOX_WALLS, box_walls
 from deckrun.errors import NumericalFailure
 
-#: box wall order, shared with :mod:`deckrun.analysis.snapshot`
-BOX_WALLS = ("left", "right", "bottom", "top")
 _INWARD = {"left": (1.0, 0.0), "right": (-1.0, 0.0), "bottom": (0.0, 1.0), "top": (0.0, -1.0)}
 
 
 def make_box(engine, box, overhang=None):
     """Add the four kinematic (fixed) walls of ``box = (xmin, xmax, ymin, ymax)``
-    (m) to ``engine`` in the order left, right, bottom, top; returns their
-    wall indices. Each wall overhangs the box by ``overhang`` (default half
-    the box side) so that the corners stay closed while the walls move."""
+    (m) to ``engine`` in the order of :data:`deckrun.contact.snapshot.BOX_WALLS`
+    (left, right, bottom, top; segments from
+    :func:`deckrun.contact.snapshot.box_walls`); returns their wall indices.
+    Each wall overhangs the box by ``overhang`` (default half the box side)
+    so that the corners stay closed while the walls move."""
     xmin, xmax, ymin, ymax = map(float, box)
     o = 0.5 * max(xmax - xmin, ymax - ymin) if overhang is None else float(overhang)
-    segments = {
-        "left": ((xmin, ymax + o), (xmin, ymin - o)),
-        "right": ((xmax, ymin - o), (xmax, ymax + o)),
-        "bottom": ((xmin - o, ymin), (xmax + o, ymin)),
-        "top": ((xmax + o, ymax), (xmin - o, ymax)),
-    }
-    return [engine.add_wall(*segments[name], normal=_INWARD[name]) for name in BOX_WALLS]
+    wall_a, wall_b, normal = box_walls(xmin, ymin, xmax, ymax, o)
+    return [engine.add_wall(a, b, normal=n) for a, b, n in zip(wall_a, wall_b, normal)]
 
 
 def box_of(engine, walls):

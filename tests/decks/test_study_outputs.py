@@ -61,8 +61,19 @@ def test_packing_read_from_csv_is_the_packing(tmp_path, packing_file):
 def test_every_compute_style_writes_its_csv(tmp_path, packing_file):
     path, _ = packing_file
     lines = [f"compute c_{s} {s} every 10" for s in COMPUTE_STYLES]
+    # the style's options reach the evaluation and the CSV
+    lines += ["compute fp7 force_pdf every 10 bins 7 scale log include_walls yes",
+              "compute ps_sum particle_stress every 10 output summary"]
     interp = run(HEADER.format(packing=path) + "\n".join(lines) + "\nrun 30\n", tmp_path)
     step = interp.sim.scene.engine.step_count
+    with open(tmp_path / f"fp7_{step:06d}.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    assert len(rows) == 7
+    ratios = [float(r["bin_right"]) / float(r["bin_left"]) for r in rows]
+    assert max(ratios) == pytest.approx(min(ratios), rel=1e-9) and ratios[0] > 1   # log bins
+    with open(tmp_path / "ps_sum.csv", newline="") as handle:
+        summary = list(csv.reader(handle))
+    assert summary[0] == ["step", "time", "mean_P_i", "SD_rel", "n"] and len(summary) >= 2
     for style in COMPUTE_STYLES:
         scalar = tmp_path / f"c_{style}.csv"
         table = tmp_path / f"c_{style}_{step:06d}.csv"

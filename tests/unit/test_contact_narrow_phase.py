@@ -87,9 +87,9 @@ def test_disk_wall_gap_and_normal():
                                         alert=0.1)
     for c in both(snap):
         got = {(int(a), int(b)): (g, n) for a, b, g, n in zip(c.body_a, c.body_b, c.gap, c.normal)}
-        assert set(got) == {(0, -1), (1, -2)}                      # bottom (wall 0), right (wall 1)
-        np.testing.assert_allclose(got[(0, -1)][0], -0.02)
-        np.testing.assert_allclose(got[(0, -1)][1], [0.0, 1.0])
+        assert set(got) == {(0, -3), (1, -2)}                      # bottom (wall 2), right (wall 1)
+        np.testing.assert_allclose(got[(0, -3)][0], -0.02)
+        np.testing.assert_allclose(got[(0, -3)][1], [0.0, 1.0])
         np.testing.assert_allclose(got[(1, -2)][0], 0.05)
         np.testing.assert_allclose(got[(1, -2)][1], [-1.0, 0.0])
         assert_sign_conventions(snap, c)
@@ -197,8 +197,8 @@ def test_deep_overlap_is_reported_and_raises_naming_the_pair():
 def test_escaped_body_behind_a_wall_is_an_overlap():
     snap = GeometrySnapshot.from_bodies([((5.0, -2.0), 0.5)], walls=box_walls(0, 0, 10, 10), alert=0.1)
     for c in both(snap):
-        assert c.nc == 0 and c.overlap_body_b.tolist() == [-1]
-        with pytest.raises(NumericalFailure, match="body 0 and wall 0"):
+        assert c.nc == 0 and c.overlap_body_b.tolist() == [-3]     # behind the bottom wall
+        with pytest.raises(NumericalFailure, match="body 0 and wall 2"):
             c.raise_if_overlapping("step 3")
 
 
@@ -269,3 +269,16 @@ def test_select_and_wall_mask():
     walls = c.select(c.on_wall)
     assert walls.nc == int(c.on_wall.sum()) > 0 and np.all(walls.body_b < 0)
     assert ContactSet.empty().nc == 0
+
+
+def test_box_walls_follow_the_one_box_order():
+    from deckrun.analysis.snapshot import WALL_NAMES
+    from deckrun.contact import BOX_WALLS
+    assert BOX_WALLS == WALL_NAMES == ("left", "right", "bottom", "top")
+    a, b, n = box_walls(0.0, 1.0, 4.0, 3.0, overhang=0.5)
+    position = {"left": a[0, 0], "right": a[1, 0], "bottom": a[2, 1], "top": a[3, 1]}
+    assert position == {"left": 0.0, "right": 4.0, "bottom": 1.0, "top": 3.0}
+    inward = np.array([[1, 0], [-1, 0], [0, 1], [0, -1]], float)
+    np.testing.assert_array_equal(n, inward)
+    t = b - a                                    # the box lies on the left of each segment
+    assert np.all(t[:, 0] * n[:, 1] - t[:, 1] * n[:, 0] > 0)

@@ -17,7 +17,7 @@ def test_two_pass_contacts_of_one_pair_are_grouped_with_orientation():
                                         walls=box_walls(-1, 0, 3, 3), alert=0.05)
     c = detect_contacts(snap)
     t = group_pairs(c.body_a, c.body_b)
-    assert list(zip(t.first.tolist(), t.second.tolist())) == [(0, -1), (0, 1), (1, -1)]
+    assert list(zip(t.first.tolist(), t.second.tolist())) == [(0, -3), (0, 1), (1, -3)]  # -3: bottom
     np.testing.assert_array_equal(np.diff(t.offsets), [2, 4, 2])
     p = 1
     members = t.contacts_of(p)

@@ -177,7 +177,7 @@ compute f force_pdf bins 20
     assert (s.tol, s.theta, s.norm, s.adaptive, s.max_sweeps) == (1e-5, 0.6, "maxm", True, 10000)
     assert sim.thermo_settings.columns == ("step", "phi", "PE")
     assert sim.timestep == 1e-6 and sim.gravity == (0.0, -9.81)
-    assert str(sim.dumps[0].path) == "out/p" and sim.computes["f"].bins == 20
+    assert str(sim.dumps[0].path) == "out/p" and sim.computes["f"].options["bins"] == 20
 
 
 def test_engine_failure_carries_the_deck_position():
