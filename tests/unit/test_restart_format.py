@@ -1,0 +1,198 @@
+"""The restart file format (deckrun.io.restart, docs/restart.md): an .npz
+that numpy loads with allow_pickle=False plus a JSON header; values round
+trip bit for bit (dtypes, NaN, sharing, read-only meshes, no
+re-normalisation); the engine's solver_state is stored whatever its keys;
+and truncated, foreign, old (pickle) or newer files give a clear DeckError."""
+
+from __future__ import annotations
+
+import io
+import json
+import pickle
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from deckrun.bodies import Wall
+from deckrun.errors import DeckError
+from deckrun.interpreter import Interpreter
+from deckrun.io.restart import (FORMAT_VERSION, HEADER_KEY, Decoder, Encoder, RestartEncodeError,
+                                load_restart, read_restart, restart_differences, write_restart)
+from deckrun.simulation import MaterialSpec, Simulation
+
+DECK = Path(__file__).resolve().parents[1] / "decks" / "checkpoint" / "in.resume"
+
+
+def roundtrip(value, output_dir=None, new_output_dir=None):
+    enc = Encoder(output_dir)
+    text = json.dumps(enc.encode(value, "v"), allow_nan=False)
+    arrays = {k: np.array(a) for k, a in enc.arrays.items()}
+    return Decoder(arrays, new_output_dir).decode(json.loads(text), "v")
+
+
+def test_values_round_trip_bit_for_bit(tmp_path):
+    shared = np.arange(6, dtype=np.int64).reshape(2, 3)
+    ro = np.linspace(0, 1, 5)
+    ro.setflags(write=False)
+    value = {
+        "f": [0.1, float("nan"), float("inf"), -0.0, 1e-300],
+        "arrays": (np.array([1.5, np.nan]), np.array([2**64 - 1], np.uint64),
+                   np.zeros((0, 2)), np.array([True, False]), np.asfortranarray(np.eye(3))),
+        "scalars": [np.float64(0.3), np.int8(-3), np.bool_(True), 7, True, None, "text"],
+        "shared": [shared, shared], "readonly": ro,
+        3: "int key", ("a", 1): frozenset({"x", "y"}),
+        "path": tmp_path / "out" / "p", "outside": Path("/elsewhere/q"),
+        "material": MaterialSpec("rubber", "neohookean", 1e6, 0.495, 1000.0),
+    }
+    back = roundtrip(value, tmp_path, tmp_path / "moved")
+    assert back["f"][0] == 0.1 and np.isnan(back["f"][1]) and back["f"][2] == float("inf")
+    assert str(back["f"][3]) == "-0.0"
+    for a, b in zip(value["arrays"], back["arrays"], strict=True):
+        assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+    assert back["arrays"][4].flags.f_contiguous
+    assert [type(x) for x in back["scalars"]] == [type(x) for x in value["scalars"]]
+    assert back["shared"][0] is back["shared"][1]           # sharing survives
+    assert not back["readonly"].flags.writeable
+    assert back[3] == "int key" and back[("a", 1)] == frozenset({"x", "y"})
+    assert back["path"] == tmp_path / "moved" / "out" / "p"   # relative to the output folder
+    assert back["outside"] == Path("/elsewhere/q")
+    assert back["material"] == value["material"]
+
+
+def test_objects_are_restored_without_init():
+    # a Wall normalises its normal in __post_init__: the stored bits must come back as they were
+    wall = Wall((0, 0), (1, 0), (0.6, 0.8))
+    wall.normal = np.array([0.6000000000000001, 0.8])
+    back = roundtrip(wall)
+    assert type(back) is Wall and back.normal.tobytes() == wall.normal.tobytes()
+
+
+def test_code_is_not_stored():
+    with pytest.raises(RestartEncodeError, match="not a type restart files hold"):
+        roundtrip({"f": lambda: 0})
+    with pytest.raises(RestartEncodeError, match="objects"):
+        roundtrip(np.array([object()], dtype=object))
+    bad = {"__object__": "os.system", "attrs": {}}
+    with pytest.raises(ValueError, match="not one restart files may hold"):
+        Decoder({}).decode(bad)
+
+
+@pytest.fixture(scope="module")
+def restart(tmp_path_factory):
+    """A restart of the checkpoint test scene after a few soft steps."""
+    folder = tmp_path_factory.mktemp("restart")
+    interp = Interpreter(output_dir=folder, stdout=io.StringIO(), variables={"steps": ["8"]})
+    interp.run_file(str(DECK))
+    interp.close()
+    interp.sim.scene.output.close()
+    return folder / "final.restart", interp.sim
+
+
+def test_a_restart_is_data(restart):
+    path, _ = restart
+    with np.load(path, allow_pickle=False) as archive:      # nothing pickled
+        arrays = {k: archive[k] for k in archive.files}
+    header = json.loads(arrays.pop(HEADER_KEY).tobytes())
+    assert header["format"] == "deckrun-restart" and header["format_version"] == FORMAT_VERSION
+    assert header["step"] == 8 and set(header) >= {"deckrun_version", "settings", "scene", "time"}
+    assert all(a.dtype != object for a in arrays.values())
+    # arrays are named after where they sit in the state
+    assert "scene/engine/store/groups/0/u" in arrays
+    assert "scene/engine/store/rigid/position" in arrays
+    assert "scene/engine/solver_state/r" in arrays
+
+
+def test_read_write_read_is_the_same_state(restart, tmp_path):
+    path, original = restart
+    sim = Simulation(output_dir=path.parent, stdout=io.StringIO())
+    read_restart(sim, path)
+    again = write_restart(sim, tmp_path / "again.restart")
+    diff = restart_differences(path, again)
+    # read_restart starts its outputs afresh (the next run prints its first row)
+    assert diff == ["scene/__dict__/output/__dict__/last_output_step: 8 != None"]
+    e0, e1 = original.scene.engine, sim.scene.engine
+    for _ in range(3):
+        e0.step()
+        e1.step()
+    for g0, g1 in zip(e0.store.groups, e1.store.groups, strict=True):
+        np.testing.assert_array_equal(g0.u, g1.u)
+        np.testing.assert_array_equal(g0.v, g1.v)
+    np.testing.assert_array_equal(e0.store.rigid.velocity, e1.store.rigid.velocity)
+
+
+def test_solver_state_is_stored_whatever_its_keys(restart, tmp_path, monkeypatch):
+    """New keys of Engine.solver_state() (nested dicts, tuples, arrays, None)
+    reach load_solver_state unchanged, without this module knowing them."""
+    path, _ = restart
+    sim = Simulation(output_dir=tmp_path, stdout=io.StringIO())
+    read_restart(sim, path)
+    engine = type(sim.scene.engine)
+    extra = {"nested": {"k": (np.arange(3.0), 2, None, True)}, "h_list": [1e-6, 2e-6],
+             "empty": {}, "flag": False}
+    real = engine.solver_state
+    monkeypatch.setattr(engine, "solver_state", lambda self: dict(real(self), extra=extra))
+    write_restart(sim, tmp_path / "extra.restart")
+    seen = {}
+    load = engine.load_solver_state
+    monkeypatch.setattr(engine, "load_solver_state",
+                        lambda self, state: (seen.update(state), load(self, state)))
+    read_restart(Simulation(output_dir=tmp_path, stdout=io.StringIO()), tmp_path / "extra.restart")
+    got = seen["extra"]
+    assert got["nested"]["k"][0].tobytes() == extra["nested"]["k"][0].tobytes()
+    assert got["nested"]["k"][1:] == (2, None, True) and isinstance(got["nested"]["k"], tuple)
+    assert got["h_list"] == [1e-6, 2e-6] and got["empty"] == {} and got["flag"] is False
+
+
+def expect_error(path, match):
+    with pytest.raises(DeckError, match=match) as info:
+        read_restart(Simulation(output_dir=Path(path).parent, stdout=io.StringIO()), path)
+    return info.value
+
+
+def test_truncated_foreign_old_and_newer_files_are_refused(restart, tmp_path):
+    path, _ = restart
+    data = path.read_bytes()
+    (tmp_path / "cut.restart").write_bytes(data[: len(data) // 2])
+    expect_error(tmp_path / "cut.restart", "damaged or truncated")
+    (tmp_path / "text.restart").write_text("units si\n")
+    expect_error(tmp_path / "text.restart", "not a deckrun restart file")
+    np.savez(tmp_path / "other.npz", x=np.arange(3))
+    expect_error(tmp_path / "other.npz", "not a deckrun restart file")
+    (tmp_path / "old.restart").write_bytes(pickle.dumps({"magic": "deckrun-restart", "format": 1}))
+    expect_error(tmp_path / "old.restart", "format 1, a pickle")
+    expect_error(tmp_path / "missing.restart", "file not found")
+    # a newer format version: the same archive with the header's version raised
+    with zipfile.ZipFile(path) as src, zipfile.ZipFile(tmp_path / "new.restart", "w") as dst:
+        for item in src.infolist():
+            blob = src.read(item)
+            if item.filename == f"{HEADER_KEY}.npy":
+                header = json.loads(np.load(io.BytesIO(blob)).tobytes())
+                header["format_version"] = FORMAT_VERSION + 1
+                buf = io.BytesIO()
+                np.save(buf, np.frombuffer(json.dumps(header).encode(), np.uint8))
+                blob = buf.getvalue()
+            dst.writestr(item, blob)
+    err = expect_error(tmp_path / "new.restart", f"format {FORMAT_VERSION + 1}")
+    assert "upgrade deckrun" in err.message
+    # a damaged member (bad CRC)
+    raw = bytearray(data)
+    k = raw.find(b"scene/engine/store/groups/0/u.npy")
+    k = raw.find(b"\x93NUMPY", k) + 200
+    raw[k] ^= 0xFF
+    (tmp_path / "crc.restart").write_bytes(bytes(raw))
+    expect_error(tmp_path / "crc.restart", "damaged")
+
+
+def test_read_restart_of_a_bad_file_is_one_line_without_traceback(tmp_path):
+    (tmp_path / "bad.restart").write_bytes(b"PK\x03\x04 not really a zip")
+    deck = tmp_path / "in.read"
+    deck.write_text("read_restart bad.restart\nrun 1\n")
+    proc = subprocess.run([sys.executable, "-m", "deckrun", str(deck), "-o", str(tmp_path)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    assert "in.read:1:1: error: read_restart:" in proc.stderr and "truncated" in proc.stderr
