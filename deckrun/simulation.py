@@ -41,6 +41,9 @@ THERMO_DESCRIPTIONS: dict[str, tuple[str, str]] = {
     "eps_l": ("mean local strain < ln(l / l_0) > over pair branch vectors", ""),
     "nlgs_sweeps": ("NLGS sweeps of the last step", ""),
     "nlgs_error": ("final NLGS convergence error of the last step", ""),
+    "newton_iters": ("Newton iterations of the last step", ""),
+    "I": ("measured inertial number: box strain rate x <d> sqrt(rho / P)", ""),
+    "ke_ratio": ("kinetic / elastic energy of the particles (<< 1: quasi-static)", ""),
 }
 THERMO_KEYWORDS: tuple[str, ...] = tuple(THERMO_DESCRIPTIONS)
 DEFAULT_THERMO_COLUMNS: tuple[str, ...] = ("step", "time", "phi", "P", "PE", "Z")
@@ -75,22 +78,43 @@ class FrictionSettings:
     particle_wall: float = 0.0
 
 
+def _setting(default, doc, **constraints):
+    """A settings field whose deck keyword is generated from it: ``doc``, the
+    bounds (gt, ge, le, min) or ``choices`` go to the command schema
+    (``deckrun.commands.settings``), so a default lives here only."""
+    return field(default=default, metadata=dict(doc=doc, **constraints))
+
+
 @dataclass
 class SolverSettings:
-    """Contact solver settings (see ``solver`` in docs/commands.md)."""
+    """Contact solver and time integration settings: the keywords of the
+    ``solver`` command, their defaults and documentation (one place)."""
 
-    name: str = "nlgs"
-    tol: float = 1e-4
-    theta: float = 0.5
-    norm: str = "quad"
-    max_sweeps: int = 10000
-    check_every: int = 10
-    relax: float = 1.0
-    newton_tol: float = 1e-4
-    newton_max: int = 20
-    detect_every: int = 1
-    alert: float = 0.05
-    adaptive: bool = True
+    name: str = _setting("nlgs", "solver", choices=("nlgs",))
+    tol: float = _setting(1e-4, "NLGS convergence tolerance", gt=0.0)
+    theta: float = _setting(0.5, "Moreau-Jean theta (dynamic integrator)", ge=0.5, le=1.0)
+    norm: str = _setting("quad", "NLGS convergence norm", choices=("quad", "maxm", "qm16"))
+    max_sweeps: int = _setting(10000, "NLGS sweep cap per contact solve (reported when hit)", min=1)
+    check_every: int = _setting(10, "check the NLGS convergence every k sweeps", min=1)
+    relax: float = _setting(1.0, "NLGS relaxation", gt=0.0, le=1.0)
+    newton_tol: float = _setting(1e-4, "Newton tolerance on the relative residual of each soft body",
+                                 gt=0.0)
+    newton_max: int = _setting(20, "Newton iterations before the step is cut", min=1)
+    detect_every: int = _setting(1, "contact detection every N steps", min=1)
+    alert: float = _setting(0.05, "contact alert distance, in mean diameters", gt=0.0)
+    adaptive: bool = _setting(True, "dynamic integrator: redo a failed step at h/sqrt2, grow back "
+                                    "by sqrt2 after 10 good steps")
+    integrator: str = _setting(
+        "auto", "time integrator: dynamic (Moreau-Jean theta), quasistatic (backward Euler at "
+                "load-increment steps), or auto: quasistatic while the walls compress at an "
+                "inertial number <= 1e-3, dynamic otherwise",
+        choices=("auto", "dynamic", "quasistatic"))
+    strain_step: float = _setting(1e-4, "quasistatic: box strain per step (relative change of the "
+                                        "box side), the load increment", gt=0.0, le=0.01)
+    qs_inertial: float = _setting(
+        1e-3, "quasistatic: inertial number at which the inertia that regularises the steps "
+              "is taken (density scaling when the loading is slower; forces, time and "
+              "displacements stay physical)", gt=0.0, le=0.1)
 
 
 @dataclass
@@ -183,12 +207,10 @@ class Simulation:
         """Coulomb coefficients between particles and between particles and walls (-)."""
         self.friction = FrictionSettings(particle_particle, particle_wall)
 
-    def set_solver(self, name: str, tol: float, theta: float, norm: str, max_sweeps: int,
-                   check_every: int, relax: float, newton_tol: float, newton_max: int,
-                   detect_every: int, alert: float, adaptive: bool) -> None:
-        """Contact solver settings (SolverSettings has the meaning of each)."""
-        self.solver_settings = SolverSettings(name, tol, theta, norm, max_sweeps, check_every, relax,
-                                              newton_tol, newton_max, detect_every, alert, adaptive)
+    def set_solver(self, **settings) -> None:
+        """Contact solver settings: keywords of :class:`SolverSettings` (which
+        has the meaning and default of each); unnamed ones take their default."""
+        self.solver_settings = SolverSettings(**settings)
 
     def set_thermo(self, every: int, columns: tuple[str, ...]) -> None:
         """Print and record the thermo columns every ``every`` steps."""

@@ -288,6 +288,11 @@ _solver_stat("dt", "Time step of the last step (s), from the solver statistics."
 _solver_stat("nlgs_sweeps", "NLGS sweeps of the last step, from the solver statistics.",
              integer=True)
 _solver_stat("nlgs_error", "Final NLGS convergence error of the last step.")
+_solver_stat("newton_iters", "Newton iterations of the last step.", integer=True)
+_solver_stat("I", "Measured inertial number of the loading, (strain rate of the box) <d> "
+                  "sqrt(rho / P), from the walls' speeds and pressure (NaN without load).")
+_solver_stat("ke_ratio", "Kinetic over elastic (strain) energy of the particles; << 1 in a "
+                         "quasi-static run.")
 
 
 @thermo_keyword("step")

@@ -3,8 +3,29 @@ timestep, gravity.  They store plain values on the Simulation."""
 
 from __future__ import annotations
 
+from dataclasses import fields
+
+from deckrun.simulation import SolverSettings
+
 from .registry import Command, command
 from .schema import Bool, Choice, Float, Int, Keyword, Param, Schema, Str
+
+_SOLVER_FIELDS = {f.name: f for f in fields(SolverSettings)}
+
+
+def _keyword(f) -> Keyword:
+    """The deck keyword of a settings field (type, bounds, default, doc from the field)."""
+    meta = dict(f.metadata)
+    doc = meta.pop("doc", "")
+    if "choices" in meta:
+        value = Choice(meta.pop("choices"))
+    elif f.type in (bool, "bool"):
+        value = Bool()
+    elif f.type in (int, "int"):
+        value = Int(**meta)
+    else:
+        value = Float(**meta)
+    return Keyword(f.name, value, default=f.default, doc=doc)
 
 MATERIAL_MODELS = ("linear", "neohookean", "rigid")
 ELEMENTS = ("T3", "T3-ANP", "T6")
@@ -114,41 +135,27 @@ class Friction(Command):
 
 @command("solver")
 class Solver(Command):
-    """Set the contact solver (NLGS) and the time integration parameters.
+    """Set the contact solver (NLGS) and the time integrator.
 
-    Nonlinear Gauss-Seidel on exact Signorini + Coulomb, with the
-    Moreau-Jean theta scheme; convergence measured by LMGC90's norms.
+    Nonlinear Gauss-Seidel on exact Signorini + Coulomb, convergence
+    measured by LMGC90's norms. ``integrator dynamic`` is the Moreau-Jean
+    theta scheme at the ``timestep`` (default: one element's shear-wave
+    transit); ``integrator quasistatic`` is backward Euler whose step moves
+    the walls by ``strain_step`` of the box side, hundreds of transit times;
+    ``auto`` (default) runs quasi-statically while ``compress`` loads at an
+    inertial number I0 <= 1e-3, dynamically otherwise (the rigid
+    preparation, impacts, free flight, fast loading).
     """
 
-    schema = Schema(
-        positional=[Param("name", Choice(("nlgs",)), doc="solver")],
-        keywords=[
-            Keyword("tol", Float(gt=0), default=1e-4, doc="NLGS convergence tolerance"),
-            Keyword("theta", Float(ge=0.5, le=1.0), default=0.5, doc="Moreau-Jean theta"),
-            Keyword("norm", Choice(("quad", "maxm", "qm16")), default="quad", doc="convergence norm"),
-            Keyword("max_sweeps", Int(min=1), default=10000, doc="sweep cap per step (reported when hit)"),
-            Keyword("check_every", Int(min=1), default=10, doc="check convergence every k sweeps"),
-            Keyword("relax", Float(gt=0, le=1.0), default=1.0, doc="NLGS relaxation"),
-            Keyword("newton_tol", Float(gt=0), default=1e-4,
-                    doc="Newton tolerance (relative residual) on the material; 1e-3 lets area "
-                        "errors of 1e-4 through at nu = 0.495 (tests/decks regression scenes)"),
-            Keyword("newton_max", Int(min=1), default=20, doc="Newton iterations before the step is cut"),
-            Keyword("detect_every", Int(min=1), default=1, doc="contact detection every N steps"),
-            Keyword("alert", Float(gt=0), default=0.05, doc="alert distance, in mean diameters"),
-            Keyword("adaptive", Bool(), default=True,
-                    doc="adaptive time step: redo a failed step at h/sqrt2, grow back by sqrt2 "
-                        "after 10 good steps (the first soft step after 'prepare jam' of 500 "
-                        "pentagons needs it)"),
-        ])
-    example = "solver nlgs tol 1e-4 theta 0.5"
+    schema = Schema(positional=[Param("name", Choice(_SOLVER_FIELDS["name"].metadata["choices"]),
+                                      doc="solver")],
+                    keywords=[_keyword(f) for f in fields(SolverSettings) if f.name != "name"])
+    example = "solver nlgs tol 1e-4 theta 0.5 integrator auto strain_step 1e-4"
     lammps = "run_style / min_style (solver choice)"
     lmgc90 = "nlgs_ExSolver('Stored_Delassus_Loops', 'Quad', tol, relax, ...), TimeEvolution theta"
 
     def run(self, args, ctx):
-        ctx.sim.set_solver(name=args.name, tol=args.tol, theta=args.theta, norm=args.norm,
-                           max_sweeps=args.max_sweeps, check_every=args.check_every, relax=args.relax,
-                           newton_tol=args.newton_tol, newton_max=args.newton_max,
-                           detect_every=args.detect_every, alert=args.alert, adaptive=args.adaptive)
+        ctx.sim.set_solver(**{f.name: getattr(args, f.name) for f in fields(SolverSettings)})
 
 
 @command("timestep")

@@ -46,7 +46,20 @@ ALERT_FRACTION = 0.5
 
 @register("quasistatic")
 class QuasiStatic(MoreauJean):
-    """Backward Euler at load-increment steps (see module docstring)."""
+    """Backward Euler at load-increment steps (see module docstring).
+
+    time_scale : s >= 1; each step of physical length h is solved over the
+        pseudo-time h / s, with every velocity (bodies, walls) s times the
+        physical one. For the residual this is the same as scaling every
+        mass by s^2: the loading runs at an effective inertial number s
+        times the physical one (``study.scene`` picks s so that it is
+        ``qs_inertial``, 1e-3 by default), where the compaction is measured
+        rate independent and the regularisation M / h^2 keeps Newton and
+        NLGS fast. Forces, displacements, time and the walls' speed stay
+        physical; only the (negligible) inertial forces are scaled.
+    """
+
+    time_scale: float = 1.0
 
     def params(self, engine) -> StepParams:
         return StepParams(theta=1.0, follower_trigger=0.0)
@@ -61,7 +74,7 @@ class QuasiStatic(MoreauJean):
         while True:
             saved = engine._save()
             try:
-                st = attempt_step(engine, h_try, retries, params)
+                st = scaled_attempt(engine, h_try, retries, params, self.time_scale)
                 if st.cap_hit and s.cap_is_failure:
                     raise NumericalFailure(
                         f"NLGS hit max_sweeps = {s.max_sweeps} (error {st.error:.3g} > tol "
@@ -103,3 +116,30 @@ def fastest_speed(store):
         v = max(v, float((np.hypot(r.velocity[:, 0], r.velocity[:, 1])
                           + np.abs(r.velocity[:, 2]) * r.radius).max()))
     return v
+
+
+def scaled_attempt(engine, h, retries, params, scale):
+    """:func:`attempt_step` over the pseudo-time h / scale with velocities
+    scaled by ``scale`` (see :class:`QuasiStatic`); the state comes back in
+    physical time and velocities, ``stats.h`` is the physical step."""
+    if scale == 1.0:
+        return attempt_step(engine, h, retries, params)
+    scale_velocities(engine.store, scale)
+    try:
+        st = attempt_step(engine, h / scale, retries, params)
+    finally:
+        scale_velocities(engine.store, 1.0 / scale)
+    engine.time += h - h / scale
+    st.h = h
+    st.time = engine.time
+    return st
+
+
+def scale_velocities(store, factor):
+    """Multiply every body's and wall's velocity by ``factor`` (in place)."""
+    for grp in store.groups:
+        if len(grp):
+            grp.v = grp.v * factor
+    store.rigid.velocity = store.rigid.velocity * factor
+    for wall in store.walls:
+        wall.velocity = wall.velocity * factor

@@ -113,11 +113,51 @@ class RunOutput:
         self._last_output_step = None
 
     # ---------------------------------------------------------- values
-    def solver_stats(self):
+    def solver_stats(self, names=("I", "ke_ratio")):
+        """Values from the last step's statistics and the state: dt,
+        nlgs_sweeps, nlgs_error, newton_iters, and (only when in ``names``:
+        they cost an energy or pressure evaluation) I and ke_ratio."""
         s = self.last_stats
+        out = {}
+        if "I" in names:
+            out["I"] = self.inertial_number()
+        if "ke_ratio" in names:
+            out["ke_ratio"] = self.energy_ratio()
         if s is None:
-            return {"dt": float("nan"), "nlgs_sweeps": 0, "nlgs_error": 0.0}
-        return {"dt": s.h, "nlgs_sweeps": s.sweeps, "nlgs_error": s.error}
+            out.update(dt=float("nan"), nlgs_sweeps=0, nlgs_error=0.0, newton_iters=0)
+        else:
+            out.update(dt=s.h, nlgs_sweeps=s.sweeps, nlgs_error=s.error,
+                       newton_iters=s.newton_iterations)
+        return out
+
+    def inertial_number(self):
+        """Measured inertial number of the box loading: eps_dot <d> sqrt(rho / P),
+        eps_dot = (inward speeds of opposite walls) / side, averaged over x and y
+        (1/s), P the wall pressure (Pa), rho the particles' mean density; NaN
+        without box walls or pressure."""
+        from deckrun.study import protocol
+
+        walls = self.ref.box_walls if self.ref is not None else None
+        if walls is None:
+            return float("nan")
+        st = self.engine.store.walls
+        box = protocol.box_of(self.engine, walls)
+        lengths = protocol.wall_lengths(box)
+        speed = np.array([st[w].velocity @ st[w].normal for w in walls])
+        rate = 0.5 * ((speed[0] + speed[1]) / lengths[2] + (speed[2] + speed[3]) / lengths[0])
+        P = float(np.mean(self.engine.wall_normal_forces()[list(walls)] / lengths))
+        if not P > 0:
+            return float("nan")
+        store = self.engine.store
+        mass = store.rigid.mass.sum() + sum(float(g.mass.sum()) for g in store.groups)
+        area = float(self.engine.particle_summary().area.sum())
+        rho = mass / area if area > 0 else float("nan")
+        return float(abs(rate) * float(np.mean(self.ref.diameter)) * np.sqrt(rho / P))
+
+    def energy_ratio(self):
+        """Kinetic over strain energy of the particles (NaN when nothing is strained)."""
+        elastic = self.engine.strain_energy()
+        return float(self.engine.kinetic_energy() / elastic) if elastic > 0 else float("nan")
 
     def context(self):
         return AnalysisContext(observe.snapshot(self.engine, self.ref))
@@ -125,7 +165,7 @@ class RunOutput:
     def values(self, names, ctx=None):
         """Thermo values by name (dict) for the current state."""
         ctx = ctx or self.context()
-        return thermo_values(ctx, list(names), self.solver_stats())
+        return thermo_values(ctx, list(names), self.solver_stats(names))
 
     # ---------------------------------------------------------- thermo
     def thermo(self, ctx=None, progress=None):
@@ -156,7 +196,7 @@ class RunOutput:
         return vals
 
     def record_history(self, ctx):
-        vals = thermo_values(ctx, ["phi", "P"], self.solver_stats())
+        vals = thermo_values(ctx, ["phi", "P"], self.solver_stats(()))
         if math.isfinite(vals["P"]):
             self.history["phi"].append(vals["phi"])
             self.history["P"].append(vals["P"])

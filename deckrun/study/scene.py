@@ -28,6 +28,10 @@ _NORMS = {"quad": "Quad", "maxm": "Maxm", "qm16": "QM/16"}
 #: extrapolated a few percent of d into a neighbour although the end-of-step
 #: gap is non-negative, so the engine's 2 % guard stops healthy runs.
 MAX_OVERLAP = 0.1
+#: ``solver integrator auto`` runs quasi-statically at and below this
+#: inertial number of the compression (the paper's regime, 1e-4; measured:
+#: the compaction is rate independent below 1e-2, docs/speed_accuracy.md)
+QUASISTATIC_I0 = 1e-3
 
 
 def _step_stats(engine_cls, values):
@@ -76,6 +80,9 @@ class Scene:
         self.ref = None
         self.output = None
         self.configured = False
+        self.jam_Z = None             # Z of the rigid jammed network (before softening)
+        self.compression_speed = None     # inward wall speed of `compress`, m/s
+        self.compression_inertial = None  # its inertial number I0 (given or implied)
 
     # ------------------------------------------------------------ restart
     #: attributes that are not state: the Simulation back-reference, the
@@ -222,13 +229,36 @@ class Scene:
                                   relax=s.relax, newton_tol=s.newton_tol,
                                   newton_max=s.newton_max, detect_every=s.detect_every,
                                   alert=alert, adaptive=s.adaptive, seed=int(self.sim.seed),
-                                  max_overlap=MAX_OVERLAP)
+                                  max_overlap=MAX_OVERLAP, integrator=self.integrator_name())
         except ValueError as err:
             raise DeckError(f"solver: {err}") from None
         f = self.sim.friction
         self.engine.set_friction(f.particle_particle, f.particle_wall)
         self.engine.set_gravity(self.sim.gravity)
         self.configured = True
+
+    def integrator_name(self):
+        """The engine integrator for the next run: the ``solver integrator``
+        setting, where ``auto`` is quasi-static while the box walls compress
+        at an inertial number <= QUASISTATIC_I0 and dynamic otherwise."""
+        choice = self.sim.solver_settings.integrator
+        if choice == "auto":
+            slow = (self.compression_inertial is not None
+                    and self.compression_inertial <= QUASISTATIC_I0)
+            choice = "quasistatic" if slow else "dynamic"
+        return "quasistatic" if choice == "quasistatic" else "moreau_jean"
+
+    def quasistatic_step(self):
+        """Step (s) that moves the box walls by ``strain_step`` of the box's
+        smaller side: ``h = strain_step L / (2 v)`` (two walls close in at v)."""
+        if not self.compression_speed or self.box_walls is None:
+            if self.sim.timestep:
+                return float(self.sim.timestep)
+            raise DeckError("solver integrator quasistatic: no loading to set the step from; "
+                            "use 'compress isotropic' first, or give a 'timestep'")
+        box = protocol.box_of(self.engine, self.box_walls)
+        side = float(min(box[1] - box[0], box[3] - box[2]))
+        return self.sim.solver_settings.strain_step * side / (2.0 * self.compression_speed)
 
     # ------------------------------------------------------------ particles
     def _add_rigid(self, p: Particle, centre, velocity=(0.0, 0.0)):
@@ -381,6 +411,8 @@ class Scene:
         self.stress = float(stress)
         rho = float(np.mean([self.sim.materials[p.material].density for p in self.particles]))
         h = self.sim.timestep or self.default_timestep(soft=False)
+        # the rigid preparation is dynamics (free flight, impacts): Moreau-Jean
+        self.engine.configure(integrator="moreau_jean")
         self.jam = protocol.jam(self.engine, self.box_walls, self.stress, h,
                                 self.mean_diameter(), rho, max_steps=max_steps, ke_tol=ke_tol)
         # Z_0 of the rigid jammed network, before the particles soften
@@ -407,7 +439,11 @@ class Scene:
             rho = float(np.mean([self.sim.materials[p.material].density for p in self.particles]))
             velocity = protocol.compression_velocity(inertial, self.jam.L0, self.mean_diameter(),
                                                      rho, self.stress)
+        elif self.jam is not None:
+            rho = float(np.mean([self.sim.materials[p.material].density for p in self.particles]))
+            inertial = velocity * self.mean_diameter() * math.sqrt(rho / self.stress) / self.jam.L0
         self.compression_speed = float(velocity)
+        self.compression_inertial = None if inertial is None else float(inertial)
         protocol.set_compression(self.engine, self.box_walls, float(velocity))
 
     # ------------------------------------------------------------ running
@@ -445,7 +481,9 @@ class Scene:
             phi_jam=None if self.jam is None else self.jam.phi0,
             Z_jam=None if self.jam is None else self.jam_Z,
             L0=None if self.jam is None else self.jam.L0,
-            stress=self.stress, compression_speed=getattr(self, "compression_speed", None),
+            stress=self.stress, compression_speed=self.compression_speed,
+            integrator=self.engine.integrator.name,
+            strain_step=self.sim.solver_settings.strain_step,
             seed=self.sim.seed, element=self.sim.mesh_settings.element,
             triangles=self.sim.mesh_settings.triangles,
             versions={"deckrun": __version__, "numpy": np.__version__, "numba": numba.__version__,
@@ -462,6 +500,11 @@ class Scene:
         (every dump series, plus ``last_good`` particles) before the error
         goes up."""
         h = self._prepare_run()
+        quasistatic = self.engine.integrator.name == "quasistatic"
+        if quasistatic:
+            I0 = self.compression_inertial
+            reg = self.sim.solver_settings.qs_inertial
+            self.engine.integrator.time_scale = max(1.0, reg / I0) if I0 else 1.0
         self.write_run_info()
         out = self.output
         total = steps if steps is not None else max_steps
@@ -474,6 +517,8 @@ class Scene:
             while done < total:
                 if deadline is not None and time.perf_counter() > deadline:
                     break
+                if quasistatic:
+                    h = self.quasistatic_step()
                 stats = self.engine.step(h)
                 done += 1
                 vals = out.after_step(stats, done, progress)
