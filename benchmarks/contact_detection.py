@@ -34,7 +34,7 @@ import numpy as np  # noqa: E402
 
 from deckrun.contact import (broad_phase, broad_phase_reference, narrow_phase,  # noqa: E402
                              narrow_phase_reference)
-from deckrun.contact.synthetic_scenes import lattice_scene  # noqa: E402
+from deckrun.testing.scenes import lattice_scene  # noqa: E402
 
 LMGC90_500_SOFT_DISKS_S = 1.52
 
@@ -56,7 +56,7 @@ def main():
 
     with tempfile.TemporaryDirectory() as cache:
         code = ("import time; from deckrun.contact import broad_phase, narrow_phase; "
-                "from deckrun.contact.synthetic_scenes import lattice_scene; "
+                "from deckrun.testing.scenes import lattice_scene; "
                 "s = lattice_scene(20, seed=0); t = time.perf_counter(); "
                 "narrow_phase(s, broad_phase(s)); print(time.perf_counter() - t)")
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)

@@ -2,7 +2,7 @@
 
 Measures (linear material, E = 1):
   1. the H1-seminorm (and L2) error on the divergence-free manufactured
-     solution of ``deckrun.fem.manufactured`` (unit square, u = 0 on the
+     solution of ``deckrun.testing.manufactured`` (unit square, u = 0 on the
      boundary, smoothly distorted + 5 % noisy meshes, cells split along
      the same diagonal (plotted) or alternating ones) for nu = 0.3, 0.495,
      0.4999, against the exact field;
@@ -31,10 +31,10 @@ import matplotlib.ticker  # noqa: E402,F401
 import numpy as np  # noqa: E402
 
 from deckrun.fem import Material  # noqa: E402
-from deckrun.fem import manufactured as ms  # noqa: E402
+from deckrun.testing import manufactured as ms  # noqa: E402
 from deckrun.fem.norms import error_norms  # noqa: E402
-from deckrun.fem.single_body import solve_static  # noqa: E402
-from deckrun.fem.test_meshes import ring_sector, unit_square  # noqa: E402
+from deckrun.fem.statics import solve_static  # noqa: E402
+from deckrun.testing.meshes import ring_sector, unit_square  # noqa: E402
 
 NUS = (0.3, 0.495, 0.4999)
 LEVELS = {"T3": (4, 8, 16, 32), "T3-ANP": (4, 8, 16, 32), "T6": (2, 4, 8, 16)}

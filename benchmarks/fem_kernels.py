@@ -2,7 +2,7 @@
 
 Measures, for 500 bodies sharing one reference mesh (the gmsh pentagon of
 ``deckrun.mesh.reference_mesh("polygon", 5, 92, ...)`` when available, else
-the 96-triangle structured disk of ``deckrun.fem.test_meshes``), neo-Hookean
+the 96-triangle structured disk of ``deckrun.testing.meshes``), neo-Hookean
 nu = 0.495, a deformed state (~1 % strain):
   1. internal force alone and force + dense tangent, per element (ns),
      for T3, T3-ANP and T6 (P2/P0; same vertex count);
@@ -45,7 +45,7 @@ def meshes():
                        np.asarray(m.boundary, np.int64))
         return "gmsh pentagon (deckrun.mesh, target 92 triangles)", out
     except Exception as exc:  # mesher not available: structured disk
-        from deckrun.fem.test_meshes import structured_disk
+        from deckrun.testing.meshes import structured_disk
         print(f"(deckrun.mesh unavailable: {exc}; using the structured disk)")
         out = {}
         for et in ("T3", "T6"):

@@ -3,13 +3,14 @@
 import numpy as np
 import pytest
 
-from deckrun.analysis import (examples, force_network, normal_force_pdf, pair_normal_forces,
+from deckrun.analysis import (force_network, normal_force_pdf, pair_normal_forces,
                               participation_number, pdf_table)
+from deckrun.testing import snapshots
 
 
 def test_gamma_equal_forces_is_one():
     assert participation_number(np.full(17, 3.2)) == pytest.approx(1.0)
-    net = force_network(examples.square_lattice())
+    net = force_network(snapshots.square_lattice())
     assert participation_number(pair_normal_forces(net)) == pytest.approx(1.0)
 
 
@@ -46,14 +47,14 @@ def test_pdf_range_excludes_outliers_from_bins_not_from_normalisation():
 
 
 def test_force_pdf_of_lattice_is_one_spike_at_one():
-    table = normal_force_pdf(force_network(examples.square_lattice()), bins=4,
+    table = normal_force_pdf(force_network(snapshots.square_lattice()), bins=4,
                              value_range=(0.0, 2.0))
     assert table.count.tolist() == [0, 0, 24, 0]
     assert table.rows()[2][:3] == (1.0, 1.5, 1.25)
 
 
 def test_force_pdf_walls_option():
-    net = force_network(examples.square_lattice(3, 3))
+    net = force_network(snapshots.square_lattice(3, 3))
     assert pair_normal_forces(net).size == 12
     assert pair_normal_forces(net, include_walls=True).size == 24
     assert normal_force_pdf(net, include_walls=True).n_samples == 24

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from deckrun.analysis import (Snapshot, circularity, examples, force_network,
-                              jamming_branch_lengths, local_strain, rearrangement,
-                              regular_polygon_circularity)
+from deckrun.analysis import (Snapshot, circularity, force_network, jamming_branch_lengths,
+                              local_strain, rearrangement, regular_polygon_circularity)
+from deckrun.testing import snapshots
 from deckrun.geometry import polygon_geometry
 
 
@@ -31,7 +31,7 @@ def test_polygonised_disk_circularity():
 
 
 def test_affine_inward_motion_has_zero_theta():
-    snap = examples.square_lattice(5, 5, strain_rate=0.3)
+    snap = snapshots.square_lattice(5, 5, strain_rate=0.3)
     theta, mean = rearrangement(snap)
     centre_particle = 12                     # sits on the box centre: no direction
     assert np.isnan(theta[centre_particle])
@@ -64,7 +64,7 @@ def test_zero_velocity_particles_are_excluded():
 
 
 def test_local_strain_uniform_shrink():
-    jam = examples.square_lattice(4, 4)
+    jam = snapshots.square_lattice(4, 4)
     now = jam.replace(centre=0.9 * jam.centre, centre_jam=jam.centre)
     eps_l, n = local_strain(now, force_network(now))
     assert n == 24
@@ -72,7 +72,7 @@ def test_local_strain_uniform_shrink():
 
 
 def test_local_strain_uses_listed_jamming_lengths():
-    jam = examples.square_lattice(2, 1)
+    jam = snapshots.square_lattice(2, 1)
     now = jam.replace(centre_jam=jam.centre, jam_pairs=[[1, 0]], jam_branch_length=[2.0])
     np.testing.assert_allclose(jamming_branch_lengths(now, [0], [1]), [2.0])
     eps_l, n = local_strain(now, force_network(now))

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from deckrun.analysis import (Snapshot, connectivity, contact_pairs, coordination, examples,
-                              force_network)
+from deckrun.analysis import Snapshot, connectivity, contact_pairs, coordination, force_network
+from deckrun.testing import snapshots
 
 
 def test_pair_force_is_vector_sum_whatever_the_orientation():
@@ -27,7 +27,7 @@ def test_pair_force_is_vector_sum_whatever_the_orientation():
 
 
 def test_wall_pairs_keep_the_particle_first():
-    snap = examples.pair_snapshot(2, [(0, -1), (1, -3), (0, 1)], [1.0, 2.0, 3.0])
+    snap = snapshots.pair_snapshot(2, [(0, -1), (1, -3), (0, 1)], [1.0, 2.0, 3.0])
     pairs = contact_pairs(snap)
     got = sorted(zip(pairs.first.tolist(), pairs.second.tolist(), pairs.f_n.tolist()))
     assert got == [(0, -1, 1.0), (0, 1, 3.0), (1, -3, 2.0)]
@@ -36,7 +36,7 @@ def test_wall_pairs_keep_the_particle_first():
 
 @pytest.mark.parametrize("nodes", [1, 3])
 def test_square_lattice_coordination(nodes):
-    net = force_network(examples.square_lattice(4, 4, nodes_per_contact=nodes))
+    net = force_network(snapshots.square_lattice(4, 4, nodes_per_contact=nodes))
     z = coordination(net)
     assert z == {"Z": 4.0, "Z_pp": 3.0, "N_p": 16, "N_pp": 24, "N_pw": 16, "n_rattlers": 0}
     # every disk has 4 contacts counting walls; the 4 interior ones only particles
@@ -50,7 +50,7 @@ def test_square_lattice_coordination(nodes):
 def test_rattler_removal_cascades():
     # a triangle 0-1-2 braced to walls, and a dangling chain 2-3-4-5
     pairs = [(0, 1), (1, 2), (2, 0), (0, -1), (1, -2), (2, 3), (3, 4), (4, 5)]
-    snap = examples.pair_snapshot(7, pairs, np.ones(len(pairs)))
+    snap = snapshots.pair_snapshot(7, pairs, np.ones(len(pairs)))
     net = force_network(snap)
     np.testing.assert_array_equal(net.rattler, [0, 0, 0, 1, 1, 1, 1])
     z = coordination(net)
@@ -62,7 +62,7 @@ def test_rattler_removal_cascades():
 
 def test_zero_force_pairs_do_not_count():
     pairs = [(0, 1), (1, 2), (2, 0), (0, 3)]
-    snap = examples.pair_snapshot(4, pairs, [1.0, 1.0, 1.0, 0.0])
+    snap = snapshots.pair_snapshot(4, pairs, [1.0, 1.0, 1.0, 0.0])
     net = force_network(snap)
     assert net.rattler.tolist() == [False, False, False, True]
     assert coordination(net)["Z"] == pytest.approx(2.0)
@@ -75,7 +75,7 @@ def test_connectivity_sums_to_one_and_gives_z():
     pairs = {tuple(sorted(rng.choice(n, 2, replace=False))) for _ in range(120)}
     pairs = sorted(pairs) + [(k, -1 - k % 4) for k in range(0, n, 5)]
     forces = rng.exponential(1.0, len(pairs)) * (rng.uniform(size=len(pairs)) > 0.1)
-    net = force_network(examples.pair_snapshot(n, pairs, forces, centre=centre))
+    net = force_network(snapshots.pair_snapshot(n, pairs, forces, centre=centre))
     c, count, p_c = connectivity(net)
     assert p_c.sum() == pytest.approx(1.0)
     assert count.sum() == net.n_nonrattlers
@@ -84,7 +84,7 @@ def test_connectivity_sums_to_one_and_gives_z():
 
 
 def test_all_rattlers_gives_nan():
-    net = force_network(examples.pair_snapshot(2, [(0, 1)], [1.0]))
+    net = force_network(snapshots.pair_snapshot(2, [(0, 1)], [1.0]))
     assert np.isnan(coordination(net)["Z"])
     c, count, p_c = connectivity(net)
     assert count.sum() == 0

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from deckrun.analysis import (COMPUTE_STYLES, THERMO_KEYWORDS, AnalysisContext, compute_kind,
-                              compute_table, examples, thermo_values)
+                              compute_table, thermo_values)
+from deckrun.testing import snapshots
 from deckrun.errors import DeckError
 
 PAPER_STYLES = ("phi pressure stress coordination connectivity force_pdf gamma "
@@ -19,7 +20,7 @@ def test_every_name_of_the_brief_is_registered():
 
 
 def test_thermo_values_of_the_lattice():
-    snap = examples.square_lattice(4, 4, diameter=0.5, force=2.0, strain_rate=0.1,
+    snap = snapshots.square_lattice(4, 4, diameter=0.5, force=2.0, strain_rate=0.1,
                                    E=10.0).replace(step=120, time=0.25)
     stats = {"dt": 1e-4, "nlgs_sweeps": 37, "nlgs_error": 3e-5}
     v = thermo_values(snap, PAPER_KEYWORDS, stats)
@@ -36,27 +37,27 @@ def test_thermo_values_of_the_lattice():
 
 
 def test_missing_solver_stats_are_nan():
-    v = thermo_values(examples.square_lattice(), ["dt", "nlgs_sweeps"])
+    v = thermo_values(snapshots.square_lattice(), ["dt", "nlgs_sweeps"])
     assert np.isnan(v["dt"]) and np.isnan(v["nlgs_sweeps"])
 
 
 def test_unknown_names_suggest_the_closest():
     with pytest.raises(DeckError) as err:
-        thermo_values(examples.square_lattice(), ["step", "gama"])
+        thermo_values(snapshots.square_lattice(), ["step", "gama"])
     assert "gamma" in err.value.hint
     with pytest.raises(DeckError) as err:
-        compute_table("coordinaton", examples.square_lattice())
+        compute_table("coordinaton", snapshots.square_lattice())
     assert "coordination" in err.value.hint
     with pytest.raises(DeckError) as err:
-        compute_table("force_pdf", examples.square_lattice(), bin=3)
+        compute_table("force_pdf", snapshots.square_lattice(), bin=3)
     assert "bins" in err.value.hint
     with pytest.raises(DeckError, match="compute force_pdf: pdf scale"):
-        compute_table("force_pdf", examples.square_lattice(), scale="lg")
+        compute_table("force_pdf", snapshots.square_lattice(), scale="lg")
 
 
 @pytest.mark.parametrize("style", PAPER_STYLES)
 def test_every_style_returns_a_table_of_plain_numbers(style):
-    snap = examples.square_lattice(3, 3, strain_rate=0.2, E=2.0)
+    snap = snapshots.square_lattice(3, 3, strain_rate=0.2, E=2.0)
     opts = {}
     if style == "bulk_modulus":
         phi = np.linspace(0.8, 0.9, 10)
@@ -79,7 +80,7 @@ def test_kinds_follow_the_output_option():
 
 
 def test_tables_agree_with_the_known_lattice_answers():
-    ctx = AnalysisContext(examples.square_lattice(4, 4, force=1.5))
+    ctx = AnalysisContext(snapshots.square_lattice(4, 4, force=1.5))
     header, rows = compute_table("connectivity", ctx)
     assert dict((c, p) for c, _, p in rows)[4] == 1.0
     header, rows = compute_table("particle_stress", ctx, output="summary")

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from deckrun.analysis import Snapshot, examples, wall_body, wall_index
+from deckrun.analysis import Snapshot, wall_body, wall_index
+from deckrun.testing import snapshots
 
 
 def test_defaults_fill_from_required_fields():
@@ -46,7 +47,7 @@ def test_body_indices_are_checked():
 def test_wall_numbering_and_replace():
     assert [wall_body(w) for w in range(4)] == [-1, -2, -3, -4]
     assert wall_index(-3) == 2
-    snap = examples.square_lattice()
+    snap = snapshots.square_lattice()
     moved = snap.replace(box=np.array([0.0, 2.0, 0.0, 8.0]))
     np.testing.assert_array_equal(moved.wall_length, [8, 8, 2, 2])
     assert snap.box[1] == 4.0

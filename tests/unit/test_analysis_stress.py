@@ -3,15 +3,15 @@
 import numpy as np
 import pytest
 
-from deckrun.analysis import (Snapshot, examples, granular_stress, packing_fraction,
-                              particle_pressures, stress_pressure, volumetric_strain,
-                              wall_pressure, wall_pressures)
+from deckrun.analysis import (Snapshot, granular_stress, packing_fraction, particle_pressures,
+                              stress_pressure, volumetric_strain, wall_pressure, wall_pressures)
+from deckrun.testing import snapshots
 
 
 @pytest.mark.parametrize("nodes", [1, 2, 3])
 def test_lattice_wall_pressure_equals_stress_pressure(nodes):
     d, f = 0.002, 3.0
-    snap = examples.square_lattice(4, 4, diameter=d, force=f, nodes_per_contact=nodes)
+    snap = snapshots.square_lattice(4, 4, diameter=d, force=f, nodes_per_contact=nodes)
     np.testing.assert_allclose(wall_pressures(snap), f / d)
     sigma = granular_stress(snap)
     np.testing.assert_allclose(sigma, (f / d) * np.eye(2), atol=1e-9 * f / d)
@@ -22,7 +22,7 @@ def test_lattice_wall_pressure_equals_stress_pressure(nodes):
 
 
 def test_rectangular_lattice_pressure():
-    snap = examples.square_lattice(6, 3, diameter=1.0, force=2.0)
+    snap = snapshots.square_lattice(6, 3, diameter=1.0, force=2.0)
     assert wall_pressure(snap) == pytest.approx(2.0)
     assert stress_pressure(granular_stress(snap)) == pytest.approx(2.0)
 
@@ -73,7 +73,7 @@ def test_stress_symmetric_for_torque_free_frictional_forces():
 
 
 def test_antisymmetric_part_is_the_net_torque():
-    snap = examples.square_lattice(2, 2, force=1.0, nodes_per_contact=1)
+    snap = snapshots.square_lattice(2, 2, force=1.0, nodes_per_contact=1)
     # add a tangential force on particle 0 at its right contact point: a torque
     point = np.array([[1.0, 0.5]])
     t = 0.25

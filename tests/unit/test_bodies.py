@@ -8,7 +8,7 @@ from deckrun.bodies import polygon_area_centroid_inertia
 from deckrun.contact.snapshot import DISK, POLYLINE
 from deckrun.fem.material import Material
 from deckrun.solver.engine import Engine
-from deckrun.solver.scenes import structured_disk_mesh
+from deckrun.testing.meshes import structured_disk
 
 MAT = Material("linear", 1e4, 0.3, 1000.0)
 
@@ -33,7 +33,7 @@ def test_polygon_mass_properties():
 
 def test_snapshot_and_summary_in_global_order():
     eng = Engine()
-    mesh = structured_disk_mesh(3)
+    mesh = structured_disk(3)
     s0 = eng.add_soft_group(mesh, MAT, "T3", [(0, 0)], 2.0, velocities=[(1.0, -2.0)])[0]
     r0 = eng.add_rigid_disk((3, 0), 0.5, 1000.0, velocity=(0.5, 0.0))
     r1 = eng.add_rigid_polygon((5, 0), 1000.0, n_sides=5, diameter=1.0, angle=0.1)
@@ -58,7 +58,7 @@ def test_snapshot_and_summary_in_global_order():
 
 def test_make_soft_keeps_index_pose_and_rigid_velocity_field():
     eng = Engine()
-    mesh = structured_disk_mesh(3)
+    mesh = structured_disk(3)
     a = eng.add_rigid_disk((0, 0), 0.5, 1000.0, velocity=(1.0, 0.5), angular_velocity=2.0)
     b = eng.add_rigid_disk((2, 0), 0.5, 1000.0)
     eng.make_soft([a], mesh, MAT, "T3")
@@ -100,7 +100,7 @@ def test_force_driven_wall_presses_a_disk_into_a_fixed_wall():
 
 def test_restart_continues_bit_for_bit():
     import copy
-    mesh = structured_disk_mesh(3)
+    mesh = structured_disk(3)
 
     def scene():
         eng = Engine(theta=0.5, tol=1e-6)

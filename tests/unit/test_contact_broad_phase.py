@@ -5,7 +5,7 @@ import pytest
 
 from deckrun.contact import GeometrySnapshot, bounding_boxes, box_walls, broad_phase, broad_phase_reference
 from deckrun.contact.broad_phase import bounding_boxes_reference
-from deckrun.contact.synthetic_scenes import lattice_scene, regular_polygon_boundary
+from deckrun.testing.scenes import lattice_scene, regular_polygon_boundary
 from deckrun.errors import NumericalFailure
 
 

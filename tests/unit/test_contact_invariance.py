@@ -5,7 +5,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from deckrun.contact import detect_contacts
-from deckrun.contact.synthetic_scenes import lattice_scene, transformed
+from deckrun.testing.scenes import lattice_scene, transformed
 
 SCENE = lattice_scene(40, spacing=0.93, disk_fraction=0.25, polydispersity=0.1, wobble=0.01, seed=11)
 BASE = detect_contacts(SCENE)

@@ -6,7 +6,7 @@ import pytest
 
 from deckrun.contact import (ContactSet, GeometrySnapshot, box_walls, broad_phase, detect_contacts,
                              narrow_phase, narrow_phase_reference)
-from deckrun.contact.synthetic_scenes import lattice_scene, permuted, regular_polygon_boundary
+from deckrun.testing.scenes import lattice_scene, permuted, regular_polygon_boundary
 from deckrun.errors import NumericalFailure
 
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from deckrun.contact import GeometrySnapshot, box_walls, detect_contacts, group_pairs, pair_forces
-from deckrun.contact.synthetic_scenes import lattice_scene
+from deckrun.testing.scenes import lattice_scene
 
 
 def square(x0, y0, side=1.0):

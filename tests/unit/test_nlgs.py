@@ -9,7 +9,7 @@ from deckrun.solver import condensation_kernels as CK
 from deckrun.solver import nlgs_kernels as NK
 from deckrun.solver.engine import Engine, _Layout
 from deckrun.solver.nlgs import ContactProblem, solve_nlgs, solve_reference
-from deckrun.solver.scenes import structured_disk_mesh
+from deckrun.testing.meshes import structured_disk
 
 
 def random_spd(rng, n, cond=10.0):
@@ -169,7 +169,7 @@ def test_contact_map_gives_relative_velocity_at_contact_points():
     force-driven walls."""
     rng = np.random.default_rng(5)
     eng = Engine()
-    mesh = structured_disk_mesh(2)
+    mesh = structured_disk(2)
     soft = eng.add_soft_group(mesh, Material("linear", 1.0, 0.3, 1.0), "T3",
                               [(0.0, 0.0), (1.0, 0.0)], 1.0)
     disk = eng.add_rigid_disk((0.0, 1.0), 0.5, 1.0)

@@ -14,7 +14,7 @@ import pytest
 
 from deckrun.fem.material import Material
 from deckrun.solver.engine import Engine
-from deckrun.solver.scenes import rectangle_mesh
+from deckrun.testing.meshes import rectangle
 
 MU = 0.5
 G0 = 9.81
@@ -30,7 +30,7 @@ def run(kind, ratio, n_steps=200, h=1e-3):
         b = eng.add_rigid_polygon(None, 1000.0, vertices=[(-0.05, 0), (0.05, 0), (0.05, 0.05),
                                                           (-0.05, 0.05)])
     else:
-        mesh = rectangle_mesh(8, 4, 0.1, 0.05)
+        mesh = rectangle(8, 4, 0.1, 0.05)
         b = eng.add_soft_group(mesh, Material("linear", 1e7, 0.3, 1000.0), "T3",
                                [(0, 0.025)], 1.0)[0]
     eng.set_gravity((G0 * np.sin(beta), -G0 * np.cos(beta)))

@@ -11,7 +11,7 @@ from deckrun.contact.detection import detect_contacts
 from deckrun.fem.assembly import internal_force_and_tangent
 from deckrun.fem.material import Material
 from deckrun.solver.engine import Engine
-from deckrun.solver.scenes import rectangle_mesh, structured_disk_mesh
+from deckrun.testing.meshes import rectangle, structured_disk
 
 LINEAR = Material("linear", 1.0, 0.3, 1.0)
 
@@ -26,7 +26,7 @@ def first_elastic_mode(eng):
 
 def free_disk(theta):
     eng = Engine(theta=theta)
-    eng.add_soft_group(structured_disk_mesh(4), LINEAR, "T3", [(0.0, 0.0)], 1.0)
+    eng.add_soft_group(structured_disk(4), LINEAR, "T3", [(0.0, 0.0)], 1.0)
     w, phi = first_elastic_mode(eng)
     eng.store.groups[0].v[0] = 1e-3 * phi
     return eng, w
@@ -66,7 +66,7 @@ def test_elastic_bar_impact():
     c = np.sqrt(E / rho)
     eng = Engine(theta=0.5, tol=1e-8, max_sweeps=5000, alert=0.01)
     eng.add_wall((0, 1), (0, -1), (1, 0))
-    eng.add_soft_group(rectangle_mesh(40, 2, L, H), Material("linear", E, 0.0, rho), "T3",
+    eng.add_soft_group(rectangle(40, 2, L, H), Material("linear", E, 0.0, rho), "T3",
                        [(L / 2, 0)], 1.0, velocities=[(-v0, 0)])
     e0 = energy(eng)
     h = 0.01
@@ -91,7 +91,7 @@ def test_elastic_bar_impact():
 def test_stack_of_three_soft_disks_on_a_wall():
     """Static stack: bottom wall force = total weight within solver tolerance,
     action-reaction to 1e-10, no interpenetration."""
-    mesh = structured_disk_mesh(4)
+    mesh = structured_disk(4)
     # linear: with h far above the period a neo-Hookean K_eff = M + (theta h)^2 K_t
     # loses definiteness (compressive prestress makes K_t's rotation mode
     # negative); quasi-static stepping needs an objective-free linear law here

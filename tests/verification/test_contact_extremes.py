@@ -12,9 +12,9 @@ import pytest
 from deckrun.errors import NumericalFailure
 from deckrun.fem.material import Material
 from deckrun.solver.engine import Engine
-from deckrun.solver.scenes import structured_disk_mesh
+from deckrun.testing.meshes import structured_disk
 
-MESH = structured_disk_mesh(4)
+MESH = structured_disk(4)
 MAT = Material("neohookean", 1e5, 0.3, 1000.0)
 H0 = 0.1 / np.sqrt(1e5 / 1000.0)
 

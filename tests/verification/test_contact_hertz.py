@@ -14,7 +14,7 @@ import pytest
 
 from deckrun.fem.material import Material
 from deckrun.solver.engine import Engine
-from deckrun.solver.scenes import graded_disk_mesh
+from deckrun.testing.meshes import graded_disk
 
 NU = 0.3
 E = 1.0
@@ -29,7 +29,7 @@ def hertz(F):
 
 @pytest.mark.parametrize("F_over_E, h_fine, fine_radius", [(1e-3, 0.003, 0.05), (1e-2, 0.006, 0.1)])
 def test_hertz_half_width_and_peak_pressure(F_over_E, h_fine, fine_radius):
-    mesh = graded_disk_mesh(h_fine=h_fine, h_coarse=0.08, fine_radius=fine_radius, grading=0.3)
+    mesh = graded_disk(h_fine=h_fine, h_coarse=0.08, fine_radius=fine_radius, grading=0.3)
     eng = Engine(theta=1.0, tol=1e-6, max_sweeps=20000, alert=0.05)
     eng.add_wall((-1, 0), (1, 0), (0, 1))
     eng.add_soft_group(mesh, Material("linear", E, NU, 1.0), "T3", [(0.0, R)], 1.0)

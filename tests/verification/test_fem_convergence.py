@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 
 from deckrun.fem import Material
-from deckrun.fem import manufactured as ms
+from deckrun.testing import manufactured as ms
 from deckrun.fem.norms import error_norms
-from deckrun.fem.single_body import solve_static
-from deckrun.fem.test_meshes import unit_square
+from deckrun.fem.statics import solve_static
+from deckrun.testing.meshes import unit_square
 
 LEVELS = {"T3": (8, 16, 32), "T3-ANP": (8, 16, 32), "T6": (4, 8, 16)}
 _cache = {}

@@ -7,8 +7,8 @@ import pytest
 from scipy.linalg import eigh
 
 from deckrun.fem import Material, internal_force_and_tangent, lumped_mass, consistent_mass
-from deckrun.fem.single_body import theta_step
-from deckrun.fem.test_meshes import unit_square
+from deckrun.testing.theta_step import theta_step
+from deckrun.testing.meshes import unit_square
 
 FORMS = [("T3", "T3"), ("T3-ANP", "T3"), ("T6", "T6")]
 

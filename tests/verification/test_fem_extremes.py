@@ -14,8 +14,9 @@ import pytest
 from deckrun.errors import NumericalFailure
 from deckrun.fem import (ElementInversion, Material, element_fields, element_jacobians,
                          internal_force_and_tangent, lumped_mass, strain_energy)
-from deckrun.fem.single_body import solve_static, theta_step
-from deckrun.fem.test_meshes import unit_square
+from deckrun.fem.statics import solve_static
+from deckrun.testing.theta_step import theta_step
+from deckrun.testing.meshes import unit_square
 
 FORMS = [("T3", "T3"), ("T3-ANP", "T3"), ("T6", "T6")]
 

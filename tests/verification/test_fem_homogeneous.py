@@ -7,8 +7,8 @@ import pytest
 from scipy.optimize import brentq
 
 from deckrun.fem import Material, element_fields
-from deckrun.fem.single_body import solve_static
-from deckrun.fem.test_meshes import unit_square
+from deckrun.fem.statics import solve_static
+from deckrun.testing.meshes import unit_square
 
 FORMS = [("T3", "T3"), ("T3-ANP", "T3"), ("T6", "T6")]
 

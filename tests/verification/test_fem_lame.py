@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from deckrun.fem import Material
-from deckrun.fem.single_body import solve_static
-from deckrun.fem.test_meshes import ring_sector
+from deckrun.fem.statics import solve_static
+from deckrun.testing.meshes import ring_sector
 
 A, B, P = 0.5, 1.0, 1e-3
 LAME_TABLE = {0.3: (9.53333e-4, 6.06667e-4), 0.495: (9.99158e-4, 5.03317e-4),

@@ -12,8 +12,8 @@ from deckrun.fem import (Material, consistent_mass, element_fields,
                          internal_force_and_tangent, lumped_mass, strain_energy)
 from deckrun.fem import reference
 from deckrun.fem.elements import formulation_data
-from deckrun.fem.single_body import solve_static
-from deckrun.fem.test_meshes import unit_square
+from deckrun.fem.statics import solve_static
+from deckrun.testing.meshes import unit_square
 
 FORMS = [("T3", "T3"), ("T3-ANP", "T3"), ("T6", "T6")]
 

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from deckrun.fem import Material
-from deckrun.fem.single_body import solve_static
-from deckrun.fem.test_meshes import unit_square
+from deckrun.fem.statics import solve_static
+from deckrun.testing.meshes import unit_square
 
 
 def top_error(form, nu, N):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from deckrun.fem import Material, element_jacobians, internal_force_and_tangent, strain_energy
-from deckrun.fem.test_meshes import unit_square
+from deckrun.testing.meshes import unit_square
 
 FORMS = [("T3", "T3"), ("T3-ANP", "T3"), ("T6", "T6")]
 

@@ -1,5 +1,10 @@
-"""One deformable body without contacts: loads, static Newton, and the
-Moreau–Jean theta step (used by the tests and by the contact solver).
+"""One deformable body without contacts: loads and static equilibrium by Newton.
+
+``solve_static`` (load increments, line search) is the static solver of the
+FEM verification tests (patch, Lamé, self-weight, convergence); the loads
+(``pressure_load``, ``body_force_load``, ``applied_force``) and
+``internal_force`` are shared with the single-body theta step of
+``deckrun.testing.theta_step``.
 
 Units: SI, per unit thickness (forces N/m, masses kg/m, pressures Pa).
 State arrays: X, u, q, v are (n, 2); dof vectors are node-major (2n,).
@@ -8,9 +13,9 @@ current positions are X + q).
 
 Failures raise :class:`deckrun.errors.NumericalFailure` (never NaN): the
 message names the body (``body`` argument, for the caller's numbering),
-the step / load increment, the element when one inverts, and what to
-change; the exception's ``state`` attribute holds the last good state
-(``u`` (n, 2) for statics, ``(q_n, v_n)`` for a theta step).
+the load increment, the element when one inverts, and what to change;
+the exception's ``state`` attribute holds the last good state (``u``
+(n, 2)).
 """
 
 from __future__ import annotations
@@ -102,8 +107,10 @@ def body_force_load(formulation: str, X: np.ndarray, elements: np.ndarray, b) ->
 
 # ---------------------------------------------------------------- helpers
 
-def _external(element_type, X, u, pressure, f_const, follower=True):
-    """Applied force (2n,) and its stiffness (2n,2n) or None at displacement u.
+def applied_force(element_type, X, u, pressure, f_const, follower=True):
+    """Applied force (2n,) N/m and its stiffness (2n, 2n) N/m^2 or None at
+    displacement ``u (n, 2)``: the pressures ``(polyline, p Pa)`` plus the
+    constant nodal force ``f_const (2n,)`` (or None).
 
     follower=False applies the pressures on the reference configuration
     (a dead load, no load stiffness): the small-strain convention.
@@ -118,7 +125,10 @@ def _external(element_type, X, u, pressure, f_const, follower=True):
     return f, K
 
 
-def _evaluate(formulation, material, X, elements, u, need_tangent=True):
+def internal_force(formulation, material, X, elements, u, need_tangent=True):
+    """Internal force (2n,) N/m and tangent (2n, 2n) N/m^2 (None unless
+    ``need_tangent``) of one body at displacement ``u (n, 2)``; a
+    non-finite force raises NumericalFailure."""
     f, K = internal_force_and_tangent(formulation, material, X[None], elements, u[None],
                                       need_tangent=need_tangent)
     if not np.all(np.isfinite(f)):
@@ -126,7 +136,7 @@ def _evaluate(formulation, material, X, elements, u, need_tangent=True):
     return f[0], (K[0] if need_tangent else None)
 
 
-def _failure(message: str, state) -> NumericalFailure:
+def failure_with_state(message: str, state) -> NumericalFailure:
     """NumericalFailure carrying ``state``: the last good (finite) state, for
     the caller to write before stopping."""
     exc = NumericalFailure(message)
@@ -134,7 +144,8 @@ def _failure(message: str, state) -> NumericalFailure:
     return exc
 
 
-def _solve(A, r):
+def solve_or_none(A, r):
+    """``A^-1 r`` (dense), or None when A is singular."""
     try:
         return np.linalg.solve(A, r)
     except np.linalg.LinAlgError:
@@ -198,7 +209,7 @@ def solve_static(formulation: str, material: Material, X, elements, *,
     u = np.zeros(ndof) if u0 is None else np.array(u0, dtype=float).ravel()
     start = u[fixed].copy()
     f_body = None if body_force is None else body_force_load(formulation, X, elements, body_force)
-    f_int, K = _evaluate(formulation, material, X, elements, u.reshape(n, 2))
+    f_int, K = internal_force(formulation, material, X, elements, u.reshape(n, 2))
     ctx = dict(formulation=formulation, material=material, X=X, elements=elements,
                element_type=fd.element_type, fixed=fixed, free=free, pressure=pressure,
                follower=follower, f_body=f_body, rtol=rtol, max_iter=max_iter, body=body)
@@ -214,12 +225,12 @@ def solve_static(formulation: str, material: Material, X, elements, *,
             continue
         cuts += 1
         if cuts > max_cuts:
-            raise _failure(
+            raise failure_with_state(
                 f"body {body}: static Newton failed at load factor {t:.4g} after {max_cuts} "
                 f"increment cuts (last converged {t_done:.4g}): {why}; use more load steps, a "
                 "finer mesh, or T3-ANP/T6 at nu -> 0.5", u.reshape(n, 2).copy())
         dt *= 0.5
-    f_ext, _ = _external(fd.element_type, X, u.reshape(n, 2), list(pressure), f_body, follower)
+    f_ext, _ = applied_force(fd.element_type, X, u.reshape(n, 2), list(pressure), f_body, follower)
     return StaticResult(u.reshape(n, 2), f_int, f_int - f_ext, total_iter)
 
 
@@ -237,7 +248,7 @@ def _newton_increment(ctx, t, target, u, f_int, K):
     r_prev = np.inf
     rnorm = np.inf
     for it in range(ctx["max_iter"]):
-        f_ext, K_ext = _external(ctx["element_type"], X, u.reshape(n, 2), press, fconst,
+        f_ext, K_ext = applied_force(ctx["element_type"], X, u.reshape(n, 2), press, fconst,
                                  ctx["follower"])
         R = f_int - f_ext
         Kt = K if K_ext is None else K - K_ext
@@ -257,9 +268,9 @@ def _newton_increment(ctx, t, target, u, f_int, K):
         du = np.zeros(ndof)
         du[fixed] = dc
         if free.size:
-            sol = _solve(Kt[np.ix_(free, free)], -(R[free] + Kt[np.ix_(free, fixed)] @ dc))
+            sol = solve_or_none(Kt[np.ix_(free, free)], -(R[free] + Kt[np.ix_(free, fixed)] @ dc))
             if sol is None or not np.all(np.isfinite(sol)):
-                raise _failure(
+                raise failure_with_state(
                     f"body {body}: singular tangent at load factor {t:.4g} (rigid-body mode "
                     "not constrained, or a mechanism); fix enough dofs to remove rigid motions",
                     u.reshape(n, 2).copy())
@@ -270,7 +281,7 @@ def _newton_increment(ctx, t, target, u, f_int, K):
         if moving:
             # the prescribed increment must be applicable as a whole
             try:
-                f_int, K = _evaluate(ctx["formulation"], ctx["material"], X, ctx["elements"],
+                f_int, K = internal_force(ctx["formulation"], ctx["material"], X, ctx["elements"],
                                      (u + du).reshape(n, 2))
             except ElementInversion as exc:
                 return (False, u, f_int, K, it + 1,
@@ -301,13 +312,13 @@ def _line_search(ctx, u, du, R, press, fconst):
     for _ in range(40):
         ut = u + alpha * du
         try:
-            f_t, K_t = _evaluate(ctx["formulation"], ctx["material"], X, ctx["elements"],
+            f_t, K_t = internal_force(ctx["formulation"], ctx["material"], X, ctx["elements"],
                                  ut.reshape(n, 2))
         except ElementInversion as exc:
             inverted = exc
             alpha *= 0.5
             continue
-        f_ext, _ = _external(ctx["element_type"], X, ut.reshape(n, 2), press, fconst,
+        f_ext, _ = applied_force(ctx["element_type"], X, ut.reshape(n, 2), press, fconst,
                              ctx["follower"])
         r = np.abs((f_t - f_ext)[free]).max()
         if best is None or r < best[0]:
@@ -320,134 +331,5 @@ def _line_search(ctx, u, du, R, press, fconst):
     return None
 
 
-# ---------------------------------------------------------------- dynamics
-
-@dataclass
-class ThetaStepResult:
-    """q (n, 2) displacements and v (n, 2) velocities at the end of the
-    step (m, m/s); iterations: Newton iterations; residual: final |R_free|_inf."""
-
-    q: np.ndarray
-    v: np.ndarray
-    iterations: int
-    residual: float
-
-
-def theta_step(formulation: str, material: Material, X, elements, mass, q_n, v_n,
-               h: float, theta: float, *, f_ext=None, pressure=(), fixed_dofs=None,
-               fixed_velocities=None, rtol: float = 1e-10, max_iter: int = 30,
-               body: int = 0, step: int | None = None) -> ThetaStepResult:
-    """One Moreau–Jean theta step of one body without contacts.
-
-    Solves R(v) = M (v - v_n) - h [(1 - theta) F_n + theta F(q(v))] = 0,
-    q(v) = q_n + h [(1 - theta) v_n + theta v], F = f_ext - f_int, by Newton
-    with K_eff = M + (theta h)^2 (K_t - K_load).
-
-    Parameters
-    ----------
-    mass : (n,) lumped nodal masses (kg/m) or (2n, 2n) consistent mass
-    q_n, v_n : (n, 2) displacement and velocity at the start of the step
-    h : time step, s;  theta : in [0.5, 1]
-    f_ext : (2n,) constant applied nodal force, N/m (e.g. body_force_load)
-    pressure : sequence of (polyline, p) follower pressures (evaluated at
-        q_n for F_n and at q(v) for the end of the step)
-    fixed_dofs, fixed_velocities : dofs with prescribed velocity (m/s)
-
-    Raises NumericalFailure if Newton fails (the message suggests a
-    smaller h) or every step length inverts an element.
-    """
-    if not (0.5 <= theta <= 1.0):
-        raise ValueError(f"theta must be in [0.5, 1] (got {theta})")
-    if not (h > 0):
-        raise ValueError(f"time step h must be > 0 (got {h})")
-    fd = formulation_data(formulation)
-    X = np.asarray(X, dtype=float)
-    elements = np.asarray(elements, dtype=np.int64)
-    n = X.shape[0]
-    ndof = 2 * n
-    mass = np.asarray(mass, dtype=float)
-    M = np.diag(np.repeat(mass, 2)) if mass.ndim == 1 else mass
-    q_n = np.asarray(q_n, dtype=float).ravel()
-    v_n = np.asarray(v_n, dtype=float).ravel()
-    fixed = np.zeros(0, dtype=np.int64) if fixed_dofs is None else np.asarray(fixed_dofs, dtype=np.int64)
-    free = np.setdiff1d(np.arange(ndof), fixed)
-    where = f"step {step}" if step is not None else "theta step"
-    start_state = (q_n.reshape(n, 2).copy(), v_n.reshape(n, 2).copy())
-
-    f_int_n, _ = _evaluate(formulation, material, X, elements, q_n.reshape(n, 2), need_tangent=False)
-    fe_n, _ = _external(fd.element_type, X, q_n.reshape(n, 2), pressure, f_ext)
-    F_n = fe_n - f_int_n
-
-    v = v_n.copy()
-    if fixed.size:
-        v[fixed] = 0.0 if fixed_velocities is None else fixed_velocities
-    q_of = lambda vv: q_n + h * ((1 - theta) * v_n + theta * vv)  # noqa: E731
-    try:
-        f_int, K = _evaluate(formulation, material, X, elements, q_of(v).reshape(n, 2))
-    except ElementInversion:
-        # the predictor v = v_n inverts an element: start instead from the
-        # velocity that keeps q(v) = q_n, which is admissible
-        v = -(1 - theta) / theta * v_n
-        if fixed.size:
-            v[fixed] = 0.0 if fixed_velocities is None else fixed_velocities
-        try:
-            f_int, K = _evaluate(formulation, material, X, elements, q_of(v).reshape(n, 2))
-        except ElementInversion as exc:
-            raise _failure(
-                f"body {body}, {where}: element {exc.element} is inverted (det F = "
-                f"{exc.J:.3g}) even with the prescribed velocities; reduce the time step h",
-                start_state) from exc
-    c = (theta * h) ** 2
-    rnorm = np.inf
-    r_prev = np.inf
-    for it in range(1, max_iter + 1):
-        fe, Ke = _external(fd.element_type, X, q_of(v).reshape(n, 2), pressure, f_ext)
-        R = M @ (v - v_n) - h * ((1 - theta) * F_n + theta * (fe - f_int))
-        scale = max(np.abs(M @ v).max(), np.abs(M @ v_n).max(),
-                    h * np.abs(f_int).max(), h * np.abs(fe).max(), 1e-300)
-        rnorm = np.abs(R[free]).max() if free.size else 0.0
-        # converged, or stagnating at the round-off floor (see solve_static)
-        if rnorm <= rtol * scale or (it > 1 and rnorm <= 1e-7 * scale and rnorm >= 0.25 * r_prev):
-            return ThetaStepResult(q_of(v).reshape(n, 2), v.reshape(n, 2), it - 1, rnorm)
-        r_prev = rnorm
-        Keff = M + c * (K if Ke is None else K - Ke)
-        dv = np.zeros(ndof)
-        sol = _solve(Keff[np.ix_(free, free)], -R[free])
-        if sol is None or not np.all(np.isfinite(sol)):
-            raise _failure(f"body {body}, {where}: singular K_eff = M + (theta h)^2 K; "
-                           "check the mass (all nodes need mass) or reduce h", start_state)
-        dv[free] = sol
-        # correction at round-off level of the velocity: converged (the
-        # residual floor can exceed rtol * scale at nu -> 0.5)
-        if it > 1 and np.abs(dv).max() <= 1e-12 * max(np.abs(v).max(), np.abs(v_n).max(), 1e-300):
-            return ThetaStepResult(q_of(v).reshape(n, 2), v.reshape(n, 2), it, rnorm)
-        # line search on dv: keep J > 0, prefer a residual decrease
-        alpha = 1.0
-        accepted = None
-        inverted = None
-        for _ in range(40):
-            vt = v + alpha * dv
-            try:
-                ft, Kt = _evaluate(formulation, material, X, elements, q_of(vt).reshape(n, 2))
-            except ElementInversion as exc:
-                inverted = exc
-                alpha *= 0.5
-                continue
-            fet, _ = _external(fd.element_type, X, q_of(vt).reshape(n, 2), pressure, f_ext)
-            Rt = M @ (vt - v_n) - h * ((1 - theta) * F_n + theta * (fet - ft))
-            rt = np.abs(Rt[free]).max()
-            if accepted is None or rt < accepted[0]:
-                accepted = (rt, vt, ft, Kt)
-            if rt <= (1 - 1e-4 * alpha) * rnorm or alpha < 1.0 / 32:
-                break
-            alpha *= 0.5
-        if accepted is None:
-            raise _failure(
-                f"body {body}, {where}: every Newton step length inverts element "
-                f"{inverted.element} (det F = {inverted.J:.3g}); reduce the time step h "
-                "(e.g. by sqrt 2) or refine the mesh", start_state)
-        _, v, f_int, K = accepted
-    raise _failure(
-        f"body {body}, {where}: theta-method Newton did not converge in {max_iter} "
-        f"iterations (residual {rnorm:.3g}); reduce the time step h (e.g. by sqrt 2)",
-        start_state)
+__all__ = ["StaticResult", "applied_force", "body_force_load", "failure_with_state",
+           "internal_force", "pressure_load", "solve_or_none", "solve_static"]

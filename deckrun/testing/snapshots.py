@@ -1,7 +1,8 @@
-"""Hand-built snapshots with known statistics, for tests and documentation.
+"""Hand-built analysis snapshots with known statistics, for tests and documentation.
 
->>> from deckrun.analysis import examples, stress
->>> snap = examples.square_lattice(4, 4, diameter=1.0, force=2.0)
+>>> from deckrun.analysis import stress
+>>> from deckrun.testing import snapshots
+>>> snap = snapshots.square_lattice(4, 4, diameter=1.0, force=2.0)
 >>> round(stress.wall_pressure(snap), 12), round(stress.stress_pressure(
 ...     stress.granular_stress(snap)), 12)
 (2.0, 2.0)

@@ -1,9 +1,10 @@
-"""Synthetic scenes for the contact tests and benchmarks (not physics input).
+"""Synthetic scenes for the contact and solver tests and benchmarks (not physics input).
 
 Regular polygons with extra nodes along their sides stand in for the
 boundary of a meshed soft particle (a 92-triangle pentagon has ~24-30
 boundary nodes); a jittered lattice at near contact stands in for a dense
-packing.
+packing (:func:`lattice_scene`, a contact ``GeometrySnapshot``);
+:func:`pentagon_lattice` places Engine particles on a lattice.
 """
 
 from __future__ import annotations
@@ -106,4 +107,20 @@ def permuted(snapshot: GeometrySnapshot, order) -> GeometrySnapshot:
                             snapshot.wall_normal, snapshot.alert)
 
 
-__all__ = ["regular_polygon_boundary", "lattice_scene", "transformed", "permuted"]
+def pentagon_lattice(n, diameter=1.0, spacing=0.86, seed=0):
+    """Centres (n, 2) and angles (n,) of pentagons on a square lattice with
+    alternating orientation, nearest neighbours ``spacing * diameter`` apart
+    (0.809 d is side-to-side contact for aligned, inverted neighbours).
+    Returns (centres, angles, box (xmin, ymin, xmax, ymax))."""
+    rng = np.random.default_rng(seed)
+    m = int(np.ceil(np.sqrt(n)))
+    a = spacing * diameter
+    ij = np.array([(i, j) for j in range(m) for i in range(m)][:n], float)
+    centres = ij * a + 0.5 * a
+    angles = np.where((ij[:, 0] + ij[:, 1]) % 2 == 0, 0.0, np.pi / 5) + rng.uniform(-0.02, 0.02, n)
+    box = (0.0, 0.0, m * a, np.ceil(n / m) * a)
+    return centres, angles, box
+
+
+__all__ = ["regular_polygon_boundary", "lattice_scene", "transformed", "permuted",
+           "pentagon_lattice"]
