@@ -45,9 +45,10 @@ from pathlib import Path
 from deckrun.errors import DeckError, DeckrunError
 from deckrun.interpreter import Interpreter
 from deckrun.io.atomic import atomic_open
+from deckrun.io.run_layout import CHECKPOINT_INDEX_FILE, THERMO_FILE
 
 #: the index of a run's checkpoints, in its output folder
-INDEX_NAME = "checkpoint.json"
+INDEX_NAME = CHECKPOINT_INDEX_FILE
 INDEX_FORMAT = "deckrun-checkpoints"
 #: default file stem (relative to the output folder)
 DEFAULT_STEM = "checkpoint"
@@ -195,7 +196,7 @@ class Checkpointer:
         scene = sim._scene
         out = None if scene is None else scene.output
         if out is not None:
-            files = [Path(sim.output_dir) / "thermo.csv"]
+            files = [Path(sim.output_dir) / THERMO_FILE]
             files += [f.scalar_path for f in out.compute_files.values() if f.kind == "scalar"]
             for f in files:
                 if f.exists():

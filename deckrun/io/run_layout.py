@@ -12,6 +12,8 @@ use and the readers (:mod:`deckrun.plots`) look for:
   ``STEM.pvd``; steps are zero-padded to :data:`STEP_DIGITS` digits;
 * ``last_good_*.vtu`` (:data:`LAST_GOOD_STEM`) -- the particles at the last
   good state, written before a numerical failure is reported;
+* ``checkpoint.json`` (:data:`CHECKPOINT_INDEX_FILE`) -- the index of the
+  run's checkpoints (``deckrun.io.checkpoint``);
 * ``log.deckrun`` (:data:`LOG_FILE`) -- the default log of the command line.
 """
 
@@ -27,6 +29,7 @@ THERMO_FILE = "thermo.csv"
 RUN_INFO_FILE = "run.json"
 LOG_FILE = "log.deckrun"
 LAST_GOOD_STEM = "last_good"
+CHECKPOINT_INDEX_FILE = "checkpoint.json"
 STEP_DIGITS = 6
 
 #: ``STEM_NNNNNN.EXT`` of a per-step file; groups ``stem``, ``step``, ``ext``.
@@ -112,6 +115,6 @@ def write_run_info(folder, values: Mapping) -> Path:
     return path
 
 
-__all__ = ["LAST_GOOD_STEM", "LOG_FILE", "RUN_INFO_FILE", "RUN_INFO_KEYS", "RunInfoKey",
+__all__ = ["CHECKPOINT_INDEX_FILE", "LAST_GOOD_STEM", "LOG_FILE", "RUN_INFO_FILE", "RUN_INFO_KEYS", "RunInfoKey",
            "STEP_DIGITS", "STEP_FILE_RE", "THERMO_FILE", "parse_step_file_name",
            "run_info_record", "scalar_file_name", "step_file_name", "write_run_info"]
