@@ -1,0 +1,457 @@
+"""Running a sweep's cases on dask.distributed, with one progress view and
+a summary table.
+
+Each case is one ``python -m deckrun DECK -var ... -o OUTROOT/CASE
+--resume`` subprocess, started by :func:`run_case` on a dask worker (one
+case per worker thread), with ``NUMBA_NUM_THREADS``, ``OMP_NUM_THREADS``,
+``OPENBLAS_NUM_THREADS`` and ``MKL_NUM_THREADS`` set to the case's thread
+count so that workers x threads does not oversubscribe the cores.
+``--resume`` makes a re-run continue a killed case from its newest
+checkpoint (and start a case without one from the beginning). A case that
+ends with exit status 0 gets ``CASE/done.json``; a re-run skips it. A
+failed case gets ``CASE/failed.json`` with its exit status and the end of
+its stderr; it does not stop the others and is tried again by a re-run.
+The case's stdout and stderr are appended to ``CASE/stdout.log`` and
+``CASE/stderr.log``.
+
+Everything the driver prints goes to its stream (stdout): one line per
+change (a case started, finished or failed) and every ``progress_every``
+seconds, with cases done, running, failed, waiting, and the ETA
+(mean duration of the cases finished in this sweep x the work left /
+the worker slots). At the end ``OUTROOT/summary.csv`` gathers one row per
+case: its variables, status, exit status, wall time, the last row of its
+``thermo.csv`` and its jamming state from ``run.json``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as _dt
+import json
+import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from deckrun.io.atomic import atomic_open
+from deckrun.io.csv_output import read_csv, write_table_csv
+from deckrun.io.run_layout import RUN_INFO_FILE, THERMO_FILE
+from deckrun.sweep.cases import Case
+
+DONE_FILE = "done.json"
+FAILED_FILE = "failed.json"
+STDOUT_FILE = "stdout.log"
+STDERR_FILE = "stderr.log"
+SUMMARY_FILE = "summary.csv"
+SWEEP_FILE = "sweep.json"
+EVENT_TOPIC = "deckrun-sweep"
+#: run.json keys copied into the summary (the jamming state and the scene)
+RUN_INFO_COLUMNS = ("phi_jam", "Z_jam", "L0", "stress", "n_particles", "shape", "mu")
+THREAD_VARIABLES = ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
+                    "MKL_NUM_THREADS")
+
+
+def _now() -> str:
+    return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+
+
+def available_cores() -> int:
+    """CPU cores this process may use (affinity mask where the OS has one)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:            # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def plan_workers(cores: int, n_cases: int, workers: int | None = None,
+                 threads: int | None = None) -> tuple[int, int]:
+    """(workers, threads per case) for a local cluster: by default one
+    worker per core (at most one per case), and the cores shared out among
+    the workers' cases (``workers x threads <= cores``)."""
+    n_cases = max(1, n_cases)
+    w = workers if workers is not None else min(cores, n_cases)
+    w = max(1, w)
+    t = threads if threads is not None else max(1, cores // w)
+    return w, max(1, t)
+
+
+def thread_environment(threads: int) -> dict[str, str]:
+    """Environment variables capping numba's and the BLAS/OpenMP thread pools."""
+    return {name: str(int(threads)) for name in THREAD_VARIABLES}
+
+
+def _die_with_parent():            # pragma: no cover - runs in the child before exec
+    """Linux: the case gets SIGTERM (checkpoint, exit) if its worker dies."""
+    try:
+        import ctypes
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)   # PR_SET_PDEATHSIG
+    except Exception:
+        pass
+
+
+def _event(spec: dict, state: str) -> None:
+    try:
+        from distributed import get_worker
+        get_worker().log_event(EVENT_TOPIC, {"sweep": spec["sweep"], "case": spec["name"],
+                                             "state": state, "time": time.time()})
+    except Exception:                 # not on a worker (tests, sequential use)
+        pass
+
+
+def _tail(path: Path, start: int, lines: int = 4) -> str:
+    try:
+        with open(path, "rb") as handle:
+            handle.seek(start)
+            text = handle.read().decode("utf-8", "replace")
+    except OSError:
+        return ""
+    kept = [line for line in text.splitlines() if line.strip()]
+    return "\n".join(kept[-lines:])
+
+
+def run_case(spec: dict) -> dict:
+    """Run one case to its end (on a dask worker, or anywhere).
+
+    spec: ``name``, ``deck`` (absolute path), ``outdir`` (absolute),
+    ``variables`` (name -> value), ``threads``, ``sweep`` (an id for the
+    progress events), optional ``python`` (interpreter; default this one)
+    and ``cwd``. Returns ``{"case", "status": "done"|"skipped"|"failed",
+    "exit_status", "wall_s", "resumed", "host", "finished", "error"}``.
+    """
+    outdir = Path(spec["outdir"])
+    done = outdir / DONE_FILE
+    if done.exists():
+        record = json.loads(done.read_text(encoding="utf-8"))
+        return dict(record, status="skipped")
+    outdir.mkdir(parents=True, exist_ok=True)
+    _event(spec, "running")
+    cmd = [spec.get("python") or sys.executable, "-m", "deckrun", str(spec["deck"])]
+    for k, v in spec["variables"].items():
+        cmd += ["-var", k, str(v)]
+    cmd += ["-o", str(outdir), "--resume"]
+    env = dict(os.environ)
+    env.update(thread_environment(spec.get("threads", 1)))
+    err_path = outdir / STDERR_FILE
+    start = err_path.stat().st_size if err_path.exists() else 0
+    t0 = time.time()
+    with open(outdir / STDOUT_FILE, "ab") as out, open(err_path, "ab") as err:
+        note = f"# deckrun sweep {_now()} on {socket.gethostname()}: {' '.join(cmd)}\n".encode()
+        out.write(note)
+        out.flush()
+        start += err.write(note)
+        err.flush()
+        proc = subprocess.Popen(cmd, stdout=out, stderr=err, env=env, cwd=spec.get("cwd"),
+                                stdin=subprocess.DEVNULL,
+                                preexec_fn=_die_with_parent if os.name == "posix" else None)
+        try:
+            status = proc.wait()
+        except BaseException:
+            proc.terminate()          # the worker is going: let the case checkpoint
+            raise
+    wall = time.time() - t0
+    tail = _tail(err_path, start, 40)
+    resumed = "deckrun: resumed from" in tail
+    record = {"case": spec["name"], "exit_status": status, "wall_s": round(wall, 3),
+              "resumed": resumed, "host": socket.gethostname(), "finished": _now(),
+              "variables": dict(spec["variables"])}
+    if status == 0:
+        record.update(status="done", error=None)
+        with atomic_open(done, "w") as handle:
+            json.dump(record, handle, indent=1)
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(outdir / FAILED_FILE)
+    else:
+        if status < 0:
+            why = f"killed by {signal.Signals(-status).name}"
+        else:
+            notes = ("# deckrun sweep", "deckrun: --resume:", "deckrun: resumed from",
+                     "deckrun: warning:")
+            lines = [line for line in tail.splitlines() if not line.startswith(notes)]
+            why = "\n".join(lines[-3:]) or f"exit status {status}"
+        record.update(status="failed", error=why)
+        with atomic_open(outdir / FAILED_FILE, "w") as handle:
+            json.dump(record, handle, indent=1)
+    _event(spec, record["status"])
+    return record
+
+
+# ---------------------------------------------------------------- the driver
+
+
+def _clock(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "--"
+    seconds = int(round(seconds))
+    h, rem = divmod(seconds, 3600)
+    m, s = divmod(rem, 60)
+    return f"{h:d}:{m:02d}:{s:02d}" if h else f"{m:d}:{s:02d}"
+
+
+@dataclass
+class SweepResult:
+    """What a sweep did: one record per case (see :func:`run_case`), by
+    case name, in case order; the summary CSV's path."""
+
+    records: dict[str, dict] = field(default_factory=dict)
+    summary: Path | None = None
+
+    @property
+    def failed(self) -> list[str]:
+        return [n for n, r in self.records.items() if r.get("status") == "failed"]
+
+
+class Progress:
+    """Counts of a sweep and their line: done (finished in this sweep or
+    before), running, failed, waiting, elapsed, ETA."""
+
+    def __init__(self, total: int, before: int, slots: int, stream):
+        self.total, self.before, self.slots, self.stream = total, before, max(1, slots), stream
+        self.t0 = time.monotonic()
+        self.durations: list[float] = []
+        self.running: dict[str, float] = {}
+        self.done = before
+        self.failed = 0
+        self._last_text = None
+        self._last_time = 0.0
+
+    def eta(self) -> float:
+        waiting = self.total - self.done - self.failed - len(self.running)
+        if not self.durations:
+            return math.nan
+        mean = sum(self.durations) / len(self.durations)
+        now = time.time()
+        work = waiting * mean + sum(max(mean - (now - t), 0.0) for t in self.running.values())
+        busy = max(1, min(self.slots, waiting + len(self.running)))
+        return work / busy
+
+    def line(self) -> str:
+        waiting = self.total - self.done - self.failed - len(self.running)
+        before = f" ({self.before} before)" if self.before else ""
+        return (f"sweep: {self.done}/{self.total} done{before}, {len(self.running)} running, "
+                f"{self.failed} failed, {waiting} waiting; elapsed "
+                f"{_clock(time.monotonic() - self.t0)}, ETA {_clock(self.eta())}")
+
+    def show(self, every: float, force: bool = False) -> None:
+        text = self.line()
+        counts = text.split(";")[0]
+        now = time.monotonic()
+        if force or counts != self._last_text or now - self._last_time >= every:
+            print(text, file=self.stream, flush=True)
+            self._last_text, self._last_time = counts, now
+
+
+def _connect(scheduler: str):
+    from distributed import Client
+    if scheduler.endswith(".json") and os.path.isfile(scheduler):
+        return Client(scheduler_file=scheduler)
+    return Client(scheduler)
+
+
+@contextlib.contextmanager
+def _cluster(client, scheduler, workers, threads, n_cases, stream):
+    """Yield (client, threads per case, worker slots) and close what was opened here."""
+    if client is not None:
+        yield client, threads or 1, max(1, sum(client.nthreads().values()))
+        return
+    if scheduler is not None:
+        c = _connect(scheduler)
+        try:
+            yield c, threads or 1, max(1, sum(c.nthreads().values()))
+        finally:
+            c.close()
+        return
+    import logging
+
+    from distributed import Client, LocalCluster
+    w, t = plan_workers(available_cores(), n_cases, workers, threads)
+    print(f"sweep: local cluster of {w} worker process(es), {t} thread(s) per case "
+          f"({available_cores()} cores)", file=stream, flush=True)
+    cluster = LocalCluster(n_workers=w, threads_per_worker=1, processes=True,
+                           dashboard_address=None, silence_logs=logging.ERROR,
+                           env=thread_environment(1))
+    c = Client(cluster)
+    try:
+        yield c, t, w
+    finally:
+        c.close()
+        cluster.close()
+
+
+def run_sweep(deck, cases: list[Case], outroot, *, client=None, scheduler: str | None = None,
+              workers: int | None = None, threads: int | None = None, stream=None,
+              progress_every: float = 30.0, poll: float = 0.25) -> SweepResult:
+    """Run ``deck`` for every case into ``OUTROOT/CASE`` (see the module doc).
+
+    client: a ``distributed.Client`` to use; scheduler: the address (or
+    scheduler JSON file) of a running cluster; neither: a LocalCluster of
+    ``workers`` processes (default: one per core, at most one per case).
+    threads: numba/BLAS threads per case (default: cores / workers on the
+    local cluster, 1 on another). Returns the :class:`SweepResult`; the
+    summary is written also when cases fail.
+    """
+    stream = stream if stream is not None else sys.stdout
+    deck = Path(deck).resolve()
+    outroot = Path(outroot).resolve()
+    outroot.mkdir(parents=True, exist_ok=True)
+    sweep_id = uuid.uuid4().hex
+    with atomic_open(outroot / SWEEP_FILE, "w") as handle:
+        json.dump({"deck": str(deck), "started": _now(),
+                   "cases": [{"name": c.name, "variables": c.variables} for c in cases]},
+                  handle, indent=1)
+    result = SweepResult()
+    todo = []
+    for case in cases:
+        done = outroot / case.name / DONE_FILE
+        if done.exists():
+            result.records[case.name] = dict(json.loads(done.read_text(encoding="utf-8")),
+                                             status="skipped")
+        else:
+            result.records[case.name] = {"case": case.name, "status": "waiting"}
+            todo.append(case)
+    before = len(cases) - len(todo)
+    print(f"sweep: {len(cases)} case(s) of {deck.name} in {outroot}: {before} finished "
+          f"before, {len(todo)} to run", file=stream, flush=True)
+    if todo:
+        with _cluster(client, scheduler, workers, threads, len(todo), stream) as (c, t, slots):
+            _drive(c, t, slots, deck, todo, outroot, sweep_id, result, before, len(cases),
+                   stream, progress_every, poll)
+    result.summary = write_summary(outroot, cases, result.records)
+    n_failed = len(result.failed)
+    print(f"sweep: finished: {len(cases) - n_failed} done, {n_failed} failed; summary in "
+          f"{result.summary}", file=stream, flush=True)
+    return result
+
+
+def _drive(client, threads, slots, deck, todo, outroot, sweep_id, result, before, total,
+           stream, progress_every, poll):
+    specs = {case.name: {"name": case.name, "deck": str(deck), "outdir": str(outroot / case.name),
+                         "variables": dict(case.variables), "threads": threads,
+                         "sweep": sweep_id, "cwd": str(deck.parent)} for case in todo}
+    futures = {client.submit(run_case, spec, key=f"deckrun-case-{name}-{sweep_id[:8]}",
+                             pure=False, retries=0): name for name, spec in specs.items()}
+    progress = Progress(total, before, slots, stream)
+    # cases finished before give the first duration estimate
+    progress.durations += [float(r["wall_s"]) for r in result.records.values()
+                           if r.get("status") == "skipped" and r.get("wall_s")]
+    progress.show(progress_every, force=True)
+    pending = set(futures)
+    while pending:
+        try:
+            events = client.get_events(EVENT_TOPIC)
+        except Exception:
+            events = ()
+        for _, msg in events:         # idempotent: the scheduler keeps a bounded log
+            if isinstance(msg, dict) and msg.get("sweep") == sweep_id and msg.get("state") == "running":
+                name = msg["case"]
+                if result.records.get(name, {}).get("status") == "waiting":
+                    progress.running[name] = float(msg.get("time", time.time()))
+                    result.records[name]["status"] = "running"
+        for fut in [f for f in pending if f.done()]:
+            pending.discard(fut)
+            name = futures[fut]
+            try:
+                record = fut.result()
+            except Exception as err:          # the worker died, the task was lost...
+                record = {"case": name, "status": "failed", "exit_status": None, "wall_s": None,
+                          "error": f"{type(err).__name__}: {err}"}
+            started = progress.running.pop(name, None)
+            result.records[name] = record
+            if record["status"] == "failed":
+                progress.failed += 1
+                first = (record.get("error") or "").strip().replace("\n", " | ")
+                print(f"sweep: case {name} failed (exit status {record.get('exit_status')}): "
+                      f"{first}", file=stream, flush=True)
+            else:
+                progress.done += 1
+                if record["status"] == "done" and record.get("wall_s") is not None:
+                    progress.durations.append(float(record["wall_s"]))
+                elif started is not None:
+                    progress.durations.append(time.time() - started)
+                how = " (resumed from its checkpoint)" if record.get("resumed") else ""
+                print(f"sweep: case {name} done in {_clock(record.get('wall_s') or 0)}{how}",
+                      file=stream, flush=True)
+        progress.show(progress_every)
+        if pending:
+            time.sleep(poll)
+
+
+# ---------------------------------------------------------------- summary
+
+
+def _last_thermo_row(folder: Path) -> dict:
+    path = folder / THERMO_FILE
+    if not path.exists():
+        return {}
+    try:
+        header, rows = read_csv(path)
+    except (OSError, ValueError):
+        return {}
+    rows = [r for r in rows if len(r) == len(header or [])]
+    return dict(zip(header, rows[-1])) if header and rows else {}
+
+
+def _run_info(folder: Path) -> dict:
+    try:
+        return json.loads((folder / RUN_INFO_FILE).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+
+
+def _record_of(folder: Path) -> dict:
+    for name in (DONE_FILE, FAILED_FILE):
+        try:
+            return json.loads((folder / name).read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            continue
+    return {}
+
+
+def write_summary(outroot, cases: list[Case], records: dict[str, dict] | None = None) -> Path:
+    """``OUTROOT/summary.csv``: one row per case -- ``case``, its variables,
+    ``status`` (done, failed, or not run), ``skipped`` (1: finished before
+    this sweep), ``exit_status``, ``wall_s`` (s), ``resumed``, the last
+    thermo row (its columns, prefixed ``final_`` where a name is also a
+    variable) and the run.json values of :data:`RUN_INFO_COLUMNS`, and
+    ``error``; written atomically."""
+    outroot = Path(outroot)
+    records = records or {}
+    var_names: list[str] = []
+    for c in cases:
+        var_names += [k for k in c.variables if k not in var_names]
+    thermo: dict[str, dict] = {}
+    thermo_cols: list[str] = []
+    for c in cases:
+        row = _last_thermo_row(outroot / c.name)
+        thermo[c.name] = row
+        thermo_cols += [k for k in row if k not in thermo_cols]
+    reserved = set(var_names) | {"case", "status", "skipped", "exit_status", "wall_s", "resumed",
+                                 "error"} | set(RUN_INFO_COLUMNS)
+    shown = {k: (f"final_{k}" if k in reserved else k) for k in thermo_cols}
+    header = (["case", *var_names, "status", "skipped", "exit_status", "wall_s", "resumed"]
+              + [shown[k] for k in thermo_cols] + list(RUN_INFO_COLUMNS) + ["error"])
+    rows = []
+    for c in cases:
+        folder = outroot / c.name
+        rec = dict(_record_of(folder))
+        rec.update(records.get(c.name) or {})
+        status = rec.get("status", "not run")
+        skipped = status == "skipped"
+        if status in ("skipped", "done"):
+            status = "done"
+        elif status in ("waiting", "running"):
+            status = "not run"
+        info = _run_info(folder)
+        row = [c.name, *[c.variables.get(k, "") for k in var_names], status, int(skipped),
+               "" if rec.get("exit_status") is None else rec["exit_status"],
+               "" if rec.get("wall_s") is None else rec["wall_s"], int(bool(rec.get("resumed")))]
+        row += [thermo[c.name].get(k, "") for k in thermo_cols]
+        row += ["" if info.get(k) is None else info[k] for k in RUN_INFO_COLUMNS]
+        row.append((rec.get("error") or "").replace("\n", " | ") if status == "failed" else "")
+        rows.append(row)
+    return write_table_csv(outroot / SUMMARY_FILE, header, rows)

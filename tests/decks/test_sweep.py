@@ -1,0 +1,151 @@
+"""deckrun sweep (issue 11): cases from -var products and table files, their
+folder names, the thread plan, command-line errors, and a small sweep on a
+LocalCluster -- a killed case resumed from its checkpoint, a failing case
+reported without stopping the others, summary.csv, and a re-run that skips
+finished cases (on an existing scheduler)."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from deckrun.errors import DeckError
+from deckrun.io.checkpoint import INDEX_NAME, read_index
+from deckrun.sweep import build_cases, plan_workers, read_table, run_sweep, thread_environment
+from deckrun.sweep.cli import main as sweep_main
+from deckrun.sweep.runner import DONE_FILE, FAILED_FILE, SUMMARY_FILE
+
+RESUME_DECK = Path(__file__).parent / "checkpoint" / "in.resume"
+
+
+def test_cases_are_the_product_named_after_what_varies():
+    cases = build_cases({"mu": ["0", "0.1"], "shape": ["disk", "pentagon"], "N": ["20"]})
+    assert [c.name for c in cases] == ["mu=0_shape=disk", "mu=0_shape=pentagon",
+                                       "mu=0.1_shape=disk", "mu=0.1_shape=pentagon"]
+    assert cases[1].variables == {"mu": "0", "shape": "pentagon", "N": "20"}
+    assert cases[1].var_args() == ["-var", "mu", "0", "-var", "shape", "pentagon", "-var", "N", "20"]
+    assert [c.name for c in build_cases({"N": ["20"]})] == ["N=20"]
+    assert [c.name for c in build_cases({"path": ["a/b c"]})] == ["path=a_b_c"]
+
+
+@pytest.mark.parametrize("text", ["mu shape\n0 disk\n# a comment\n\n0.4 pentagon\n",
+                                  "mu,shape\n0,disk\n0.4,pentagon\n",
+                                  "mu\tshape\n0\tdisk\n0.4\tpentagon\n"])
+def test_tables_in_blank_csv_and_tsv_form(tmp_path, text):
+    path = tmp_path / "cases.txt"
+    path.write_text(text)
+    header, rows = read_table(path)
+    assert header == ["mu", "shape"] and rows == [["0", "disk"], ["0.4", "pentagon"]]
+    cases = build_cases({"N": ["20", "100"]}, (header, rows))
+    assert [c.name for c in cases] == ["mu=0_shape=disk_N=20", "mu=0_shape=disk_N=100",
+                                       "mu=0.4_shape=pentagon_N=20", "mu=0.4_shape=pentagon_N=100"]
+
+
+def test_table_and_variable_mistakes(tmp_path):
+    bad = tmp_path / "bad.txt"
+    bad.write_text("mu shape\n0 disk\n0.4\n")
+    with pytest.raises(DeckError, match=r"bad.txt:3: 1 values for 2 variables"):
+        read_table(bad)
+    bad.write_text("mu 2x\n0 1\n")
+    with pytest.raises(DeckError, match="not a variable name"):
+        read_table(bad)
+    with pytest.raises(DeckError, match="not found"):
+        read_table(tmp_path / "none.txt")
+    bad.write_text("mu\n0\n")
+    with pytest.raises(DeckError, match="both in the table and with -var"):
+        build_cases({"mu": ["1"]}, read_table(bad))
+
+
+def test_workers_times_threads_fit_the_cores():
+    assert plan_workers(cores=2, n_cases=4) == (2, 1)
+    assert plan_workers(cores=16, n_cases=3) == (3, 5)
+    assert plan_workers(cores=16, n_cases=40, workers=4) == (4, 4)
+    assert plan_workers(cores=2, n_cases=1) == (1, 2)
+    assert thread_environment(3)["NUMBA_NUM_THREADS"] == "3"
+    assert thread_environment(3)["OPENBLAS_NUM_THREADS"] == "3"
+
+
+def test_command_line_mistakes_exit_2(tmp_path, capsys):
+    assert sweep_main([str(RESUME_DECK)]) == 2
+    assert "nothing to sweep" in capsys.readouterr().err
+    assert sweep_main([str(tmp_path / "none"), "-var", "a", "1"]) == 2
+    assert "deck file not found" in capsys.readouterr().err
+    # each case's deck is validated first: a bad value names its case
+    assert sweep_main([str(RESUME_DECK), "-var", "steps", "5", "-1", "-o", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "case steps=-1" in err and "Traceback" not in err
+    assert not (tmp_path / SUMMARY_FILE).exists()
+
+
+def kill_after_checkpoint(deck: Path, outdir: Path, variables: dict, min_step: int):
+    args = [sys.executable, "-m", "deckrun", str(deck), "-o", str(outdir)]
+    for k, v in variables.items():
+        args += ["-var", k, v]
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 180
+    try:
+        while not ((outdir / INDEX_NAME).exists() and read_index(outdir)[-1]["step"] >= min_step):
+            assert proc.poll() is None, "the case ended before it was killed"
+            assert time.monotonic() < deadline
+            time.sleep(0.002)
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+
+
+@pytest.mark.slow
+def test_a_small_sweep_on_a_local_cluster(tmp_path):
+    deck = tmp_path / "in.sweep"
+    deck.write_text(RESUME_DECK.read_text()
+                    .replace("compress   isotropic velocity 0.3",
+                             "variable   v index 0.3\ncompress   isotropic velocity ${v}")
+                    .replace("restart    every ${every}", "restart    every 5"))
+    table = tmp_path / "cases.csv"
+    table.write_text("v,steps\n0.3,10\n0.3,20\n3.0,20\n")     # v = 3 m/s: overlap, exit 3
+    out = tmp_path / "runs"
+    kill_after_checkpoint(deck, out / "v=0.3_steps=20", {"v": "0.3", "steps": "20"}, 10)
+
+    proc = subprocess.run([sys.executable, "-m", "deckrun", "sweep", str(deck), "--table",
+                           str(table), "-o", str(out), "--workers", "2", "--progress-every", "2"],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 3, proc.stdout + proc.stderr      # one case failed
+    text = proc.stdout
+    assert "Traceback" not in text + proc.stderr
+    assert "local cluster of 2 worker" in text
+    assert "case v=0.3_steps=10 done" in text
+    assert "case v=0.3_steps=20 done" in text and "(resumed from its checkpoint)" in text
+    assert "case v=3.0_steps=20 failed (exit status 3)" in text and "overlap" in text
+    assert "3/3" not in text and "2/3 done" in text and "ETA" in text and "running" in text
+    for name in ("v=0.3_steps=10", "v=0.3_steps=20", "v=3.0_steps=20"):
+        assert (out / name / "run.json").exists()
+    assert (out / "v=0.3_steps=10" / DONE_FILE).exists()
+    assert (out / "v=3.0_steps=20" / FAILED_FILE).exists()
+    with open(out / SUMMARY_FILE, newline="") as handle:
+        rows = {r["case"]: r for r in csv.DictReader(handle)}
+    assert list(rows) == ["v=0.3_steps=10", "v=0.3_steps=20", "v=3.0_steps=20"]
+    assert [rows[n]["status"] for n in rows] == ["done", "done", "failed"]
+    assert rows["v=0.3_steps=10"]["step"] == "10" and rows["v=0.3_steps=20"]["step"] == "20"
+    assert rows["v=0.3_steps=20"]["resumed"] == "1"
+    assert rows["v=0.3_steps=10"]["n_particles"] == "8" and "phi_jam" in rows["v=0.3_steps=10"]
+    assert float(rows["v=0.3_steps=20"]["phi"]) > float(rows["v=0.3_steps=10"]["phi"])
+    assert "overlap" in rows["v=3.0_steps=20"]["error"]
+
+    # a re-run on an existing scheduler skips the finished cases, retries the failed one
+    from distributed import LocalCluster
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                      dashboard_address=None) as cluster:
+        stream = io.StringIO()
+        result = run_sweep(deck, build_cases({}, read_table(table)), out,
+                           scheduler=cluster.scheduler_address, stream=stream, progress_every=60)
+    assert "2 finished before, 1 to run" in stream.getvalue()
+    assert [r["status"] for r in result.records.values()] == ["skipped", "skipped", "failed"]
+    assert result.records["v=3.0_steps=20"]["resumed"]          # from its step-5 checkpoint
+    assert json.loads((out / "sweep.json").read_text())["cases"][0]["name"] == "v=0.3_steps=10"
