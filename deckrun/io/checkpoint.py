@@ -235,7 +235,9 @@ class Checkpointer:
         dropped, self.entries = entries[:-self.keep], entries[-self.keep:]
         self._write_index(outdir)
         keep = {os.path.abspath(e["file"]) for e in self.entries}
-        for f in [e["file"] for e in dropped] + stale:
+        # also the leftovers of a run killed between its index and its clean-up
+        leftovers = list(path.parent.glob(f"{glob_escape(self.stem.name)}_{'[0-9]' * 9}.restart"))
+        for f in [e["file"] for e in dropped] + stale + leftovers:
             if os.path.abspath(f) not in keep:
                 try:
                     os.unlink(f)
@@ -262,6 +264,12 @@ class Checkpointer:
                         if e["step"] <= step and Path(e["file"]).exists()]
         self.last_step = step
         self._index_claimed = True
+
+
+def glob_escape(text: str) -> str:
+    """``text`` with the glob wildcards escaped."""
+    import glob
+    return glob.escape(text)
 
 
 def _safe_index(outdir) -> list[dict]:
@@ -491,7 +499,9 @@ class CheckpointInterpreter(Interpreter):
         info = r.info
         pos = info.get("position")
         here = {"file": line.pos.file, "line": line.pos.line, "col": line.pos.col}
-        if pos is not None and pos != here:
+        # the deck may be named another way on the command line (relative / absolute)
+        if pos is not None and (os.path.basename(pos["file"]), pos["line"], pos["col"]) != (
+                os.path.basename(here["file"]), here["line"], here["col"]):
             raise DeckError(f"--resume: the deck reached '{name}' at {line.pos} where the "
                             f"checkpointed run was at {pos['file']}:{pos['line']}:{pos['col']}; "
                             f"it is not the deck that wrote {r.path}")

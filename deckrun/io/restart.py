@@ -141,7 +141,7 @@ class Encoder:
         self.arrays: dict[str, np.ndarray] = {}
         self._memo: dict[int, str] = {}
         self._alive: list = []
-        self.output_dir = Path(output_dir).resolve() if output_dir is not None else None
+        self.output_dir = Path(os.path.abspath(output_dir)) if output_dir is not None else None
         self._allowed = allowed_classes()
 
     def _array_key(self, path: str) -> str:

@@ -332,7 +332,7 @@ def _drive(client, threads, slots, deck, todo, outroot, sweep_id, result, before
            stream, progress_every, poll):
     specs = {case.name: {"name": case.name, "deck": str(deck), "outdir": str(outroot / case.name),
                          "variables": dict(case.variables), "threads": threads,
-                         "sweep": sweep_id, "cwd": str(deck.parent)} for case in todo}
+                         "sweep": sweep_id, "cwd": os.getcwd()} for case in todo}
     futures = {client.submit(run_case, spec, key=f"deckrun-case-{name}-{sweep_id[:8]}",
                              pure=False, retries=0): name for name, spec in specs.items()}
     progress = Progress(total, before, slots, stream)

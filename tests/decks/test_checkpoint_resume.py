@@ -116,11 +116,13 @@ def test_sigkill_then_resume_is_bit_for_bit(tmp_path, uninterrupted):
     assert not (tmp_path / "final.restart").exists()       # killed mid-way
     entries = read_index(tmp_path)
     assert 1 <= len(entries) <= 2 and all(Path(e["file"]).exists() for e in entries)
-    assert sorted(p.name for p in (tmp_path / "ck").iterdir()) == \
-        sorted(Path(e["file"]).name for e in entries)      # the newest two, nothing else
     proc = deckrun(DECK, "-o", tmp_path, "--resume")
     assert proc.returncode == 0, proc.stderr
     assert "resumed from" in proc.stderr
+    entries = read_index(tmp_path)
+    assert [e["step"] for e in entries] == [50, 60]        # the newest two, nothing else
+    assert sorted(p.name for p in (tmp_path / "ck").iterdir()) == \
+        sorted(Path(e["file"]).name for e in entries)
     assert_same_state(tmp_path / "final.restart", uninterrupted / "final.restart")
     assert_same_outputs(tmp_path, uninterrupted)
 
