@@ -140,6 +140,8 @@ def _main(argv: list[str] | None) -> int:
                                    variables=variables)
         if not args.check:
             handlers = _install_stop_handlers(interp.sim.checkpoint)
+            if os.environ.get("DECKRUN_WATCH_PARENT") == "1":
+                _watch_parent(interp.sim.checkpoint)
         status = interp.run_file(args.deck)
         if args.check:
             print(f"{args.deck}: ok", file=out)
@@ -191,6 +193,29 @@ def _plan_resume(outdir: Path, sha: str, variables: dict, given: bool):
         variables = {k: list(v) for k, v in (resume.info.get("variables") or {}).items()}
     check_resume(resume, sha, variables)
     return resume, variables
+
+
+def _watch_parent(checkpointer, period: float = 1.0) -> None:
+    """Stop at the next safe point, with a checkpoint, once the parent
+    process is gone (``DECKRUN_WATCH_PARENT=1``: set by ``deckrun sweep`` for
+    its cases, so that a case whose dask worker dies does not run on alone)."""
+    import threading
+    import time
+
+    if checkpointer is None:
+        return
+    parent = os.getppid()
+
+    def watch():
+        while checkpointer.pending_signal is None:
+            time.sleep(period)
+            if os.getppid() != parent:
+                print("deckrun: the parent process is gone: writing a checkpoint, then stopping",
+                      file=sys.stderr)
+                checkpointer.request_stop(signal.SIGTERM)
+                return
+
+    threading.Thread(target=watch, name="deckrun-watch-parent", daemon=True).start()
 
 
 def _install_stop_handlers(checkpointer) -> dict:

@@ -8,7 +8,9 @@ case per worker thread), with ``NUMBA_NUM_THREADS``, ``OMP_NUM_THREADS``,
 count so that workers x threads does not oversubscribe the cores.
 ``--resume`` makes a re-run continue a killed case from its newest
 checkpoint (and start a case without one from the beginning). A case that
-ends with exit status 0 gets ``CASE/done.json``; a re-run skips it. A
+ends with exit status 0 gets ``CASE/done.json``; a re-run skips it. With
+``DECKRUN_WATCH_PARENT=1`` in its environment deckrun stops with a
+checkpoint (as on SIGTERM) when its worker process dies. A
 failed case gets ``CASE/failed.json`` with its exit status and the end of
 its stderr; it does not stop the others and is tried again by a re-run.
 The case's stdout and stderr are appended to ``CASE/stdout.log`` and
@@ -53,6 +55,8 @@ SWEEP_FILE = "sweep.json"
 EVENT_TOPIC = "deckrun-sweep"
 #: run.json keys copied into the summary (the jamming state and the scene)
 RUN_INFO_COLUMNS = ("phi_jam", "Z_jam", "L0", "stress", "n_particles", "shape", "mu")
+#: set in a case's environment: deckrun then stops with a checkpoint when its parent dies
+WATCH_PARENT_VARIABLE = "DECKRUN_WATCH_PARENT"
 THREAD_VARIABLES = ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
                     "MKL_NUM_THREADS")
 
@@ -84,15 +88,6 @@ def plan_workers(cores: int, n_cases: int, workers: int | None = None,
 def thread_environment(threads: int) -> dict[str, str]:
     """Environment variables capping numba's and the BLAS/OpenMP thread pools."""
     return {name: str(int(threads)) for name in THREAD_VARIABLES}
-
-
-def _die_with_parent():            # pragma: no cover - runs in the child before exec
-    """Linux: the case gets SIGTERM (checkpoint, exit) if its worker dies."""
-    try:
-        import ctypes
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)   # PR_SET_PDEATHSIG
-    except Exception:
-        pass
 
 
 def _event(spec: dict, state: str) -> None:
@@ -137,6 +132,7 @@ def run_case(spec: dict) -> dict:
     cmd += ["-o", str(outdir), "--resume"]
     env = dict(os.environ)
     env.update(thread_environment(spec.get("threads", 1)))
+    env[WATCH_PARENT_VARIABLE] = "1"        # the case stops (with a checkpoint) if its worker dies
     err_path = outdir / STDERR_FILE
     start = err_path.stat().st_size if err_path.exists() else 0
     t0 = time.time()
@@ -147,8 +143,7 @@ def run_case(spec: dict) -> dict:
         start += err.write(note)
         err.flush()
         proc = subprocess.Popen(cmd, stdout=out, stderr=err, env=env, cwd=spec.get("cwd"),
-                                stdin=subprocess.DEVNULL,
-                                preexec_fn=_die_with_parent if os.name == "posix" else None)
+                                stdin=subprocess.DEVNULL)
         try:
             status = proc.wait()
         except BaseException:

@@ -205,3 +205,41 @@ def test_resume_refuses_another_deck(tmp_path):
     with pytest.raises(DeckError, match="not the deck that wrote"):
         run_loop(tmp_path, resume=resume)
     assert os.path.exists(resume.path)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/status") as handle:
+            return "\nState:\tZ" not in handle.read()
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_a_case_whose_parent_dies_stops_with_a_checkpoint(tmp_path):
+    """deckrun sweep runs its cases with DECKRUN_WATCH_PARENT=1: when the
+    worker dies, the case writes a checkpoint and stops (it does not run on
+    alone, and a re-run resumes it)."""
+    script = ("import os, subprocess, sys\n"
+              f"p = subprocess.Popen([sys.executable, '-m', 'deckrun', {str(DECK)!r}, '-o', "
+              f"{str(tmp_path)!r}, '-var', 'steps', '1000000'], stdout=subprocess.DEVNULL, "
+              "stderr=subprocess.DEVNULL, env=dict(os.environ, DECKRUN_WATCH_PARENT='1'))\n"
+              "print(p.pid, flush=True)\np.wait()\n")
+    parent = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    child = int(parent.stdout.readline())
+    try:
+        deadline = time.monotonic() + 120
+        while not ((tmp_path / INDEX_NAME).exists() and read_index(tmp_path)[-1]["step"] >= 10):
+            assert time.monotonic() < deadline and _alive(child)
+            time.sleep(0.01)
+        parent.kill()
+        parent.wait()
+        while _alive(child):
+            assert time.monotonic() < deadline, "the case ran on without its parent"
+            time.sleep(0.05)
+        newest = read_index(tmp_path)[-1]
+        assert newest["reason"] == "SIGTERM" and Path(newest["file"]).exists()
+    finally:
+        if _alive(child):
+            os.kill(child, signal.SIGKILL)
