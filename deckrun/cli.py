@@ -27,8 +27,10 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="deckrun",
         description="Run a deckrun input deck (soft-particle assemblies: FEM + contact dynamics).",
-        epilog="Also: 'deckrun help COMMAND' shows one command's page.  Exit status: 0 ok, "
-               "2 deck or command-line error, 3 run-time failure or not implemented yet.")
+        epilog="Also: 'deckrun help COMMAND' shows one command's page; 'deckrun sweep DECK -var "
+               "NAME V1 V2 ...' runs a deck over many cases (docs/sweep.md).  Exit status: 0 ok, "
+               "2 deck or command-line error, 3 run-time failure or not implemented yet, "
+               "130/143 stopped by SIGINT/SIGTERM after writing a checkpoint (--resume continues).")
     p.add_argument("deck", nargs="?", help="the deck file to run")
     p.add_argument("-var", "--var", nargs="+", action="append", default=[], metavar="NAME VALUE",
                    help="set index variable NAME to VALUE (several values: a list); wins over the deck")
