@@ -140,6 +140,35 @@ class Scene:
         self.engine = engine
         self._restored_output = state.get("output")
 
+    def _share_restored_meshes(self):
+        """Give each restored soft group the process's own reference mesh
+        when it holds the same arrays (particles added later join their
+        group, as in the run that wrote the restart: groups are matched by
+        mesh identity). Only meshes already in memory or in the disk cache
+        are looked up; no mesh is generated here."""
+        from deckrun.mesh import cache
+
+        m = self.sim.mesh_settings
+        for grp in self.engine.store.groups:
+            mesh = grp.mesh
+            shape = "disk" if mesh.shape == "disk" else "polygon"
+            args = (shape, mesh.n_sides or 5, m.triangles, mesh.element_type)
+            try:
+                key = cache.mesh_key(*args, min_angle=m.min_angle)
+                if key not in cache._memory and not (cache.cache_dir() / f"{key}.npz").exists():
+                    continue
+                own = cache.reference_mesh(*args, min_angle=m.min_angle)
+            except Exception:          # another mesh layout: keep the restored arrays
+                continue
+            if own is not mesh and own.element_type == mesh.element_type and all(
+                    np.array_equal(getattr(own, a), getattr(mesh, a))
+                    for a in ("nodes", "elements", "boundary", "corners")):
+                old = {id(v): k for k, v in vars(mesh).items()}
+                for name, value in list(vars(grp).items()):
+                    if id(value) in old and value is getattr(mesh, old[id(value)]):
+                        setattr(grp, name, getattr(own, old[id(value)]))   # shared arrays stay shared
+                grp.mesh = own
+
     def attach(self, sim, resume=None):
         """Bind a restored Scene to its Simulation and reopen its outputs.
 
@@ -161,6 +190,7 @@ class Scene:
 
         self.sim = sim
         saved = self.__dict__.pop("_restored_output", None)
+        self._share_restored_meshes()
         if self.ref is None:
             return
         out = RunOutput(sim, self.engine, self.ref, stream=sim.stdout)

@@ -196,3 +196,19 @@ def test_read_restart_of_a_bad_file_is_one_line_without_traceback(tmp_path):
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     assert "in.read:1:1: error: read_restart:" in proc.stderr and "truncated" in proc.stderr
+
+
+def test_restored_groups_share_the_process_mesh(restart, tmp_path):
+    """A particle added after read_restart joins its group (groups are matched
+    by mesh identity), as in the run that wrote the restart."""
+    path, original = restart
+    sim = Simulation(output_dir=tmp_path, stdout=io.StringIO())
+    read_restart(sim, path)
+    scene = sim.scene
+    for grp in scene.engine.store.groups:
+        gid = int(grp.ids[0])
+        assert grp.mesh is scene.mesh_for(scene.particles[gid])
+        assert grp.elements is grp.mesh.elements or not np.shares_memory(grp.elements, grp.mesh.elements)
+    groups = len(scene.engine.store.groups)
+    sim.add_particle("disk", None, 0.01, 0.01, 1e-3, 0.0, "rubber", False, (0.0, 0.0))
+    assert len(scene.engine.store.groups) == groups
