@@ -366,12 +366,17 @@ def reassemble_tangents(engine, ss: StepState, stats):
         if len(grp) and c.needs_K:
             t0 = time.perf_counter()
             w = c.which
+            c2 = (ss.theta * ss.h) ** 2
             if w.size == len(grp):
                 f_k, _ = internal_forces(engine, grp, c.u_k, True, c)
                 c.f_k = f_k
                 c.which = None
+                if c.follow is not None:
+                    c.follow.update(c.K, grp.X + c.u_k, grp.mass, c2)
             elif w.size:
                 c.K_sub = tangent_subset(engine, grp, w, c.u_k[w])
+                if c.follow is not None:
+                    c.follow.update(c.K_sub, grp.X[w] + c.u_k[w], grp.mass[w], c2, which=w)
             stats.t_fem += time.perf_counter() - t0
 
 

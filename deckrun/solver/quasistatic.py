@@ -15,7 +15,7 @@ in steps, not resolved in time).
 
 What makes the large step hold is the load-stiffness correction of
 :mod:`deckrun.solver.rotation_stabilisation`, applied here to every body
-whose rotational stiffness is negative (trigger 0), so that K_eff stays
+whose rotational stiffness is negative (``TRIGGER``), so that K_eff stays
 positive definite at any step, and Newton stays quadratic.
 
 Step control (``advance``): the step starts at the one asked for, is cut
@@ -38,6 +38,9 @@ from deckrun.errors import NumericalFailure
 from deckrun.solver.integrator import register
 from deckrun.solver.moreau_jean import MoreauJean, StepParams, attempt_step
 
+#: correct a body's rotation once it would lose 0.1 % of its inertia (any
+#: compressed body at these steps; round-off of an unloaded one stays out)
+TRIGGER = -1e-3
 #: Newton iterations of a step that lets the next one grow
 EASY_NEWTON = 4
 #: the fastest body may travel at most this fraction of the alert distance per step
@@ -62,7 +65,7 @@ class QuasiStatic(MoreauJean):
     time_scale: float = 1.0
 
     def params(self, engine) -> StepParams:
-        return StepParams(theta=1.0, follower_trigger=0.0)
+        return StepParams(theta=1.0, follower_trigger=TRIGGER)
 
     def advance(self, engine, h):
         s = engine.settings

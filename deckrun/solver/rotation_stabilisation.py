@@ -21,7 +21,7 @@ adds, for the duration of one step, the missing load stiffness along the
 rigid rotation,
 
     g(u) = kappa (w . (u - u_n)) w,    w = M r,
-    kappa = -(1 + margin) r^T K_t r / (r^T M r)^2   (frozen at the step's start),
+    kappa = -(1 + margin) r^T K_t r / (r^T M r)^2   (from the latest tangent),
 
 to the internal force and ``kappa w w^T`` to the tangent: the residual and
 the Newton matrix stay consistent (quadratic Newton), the rotation is left
@@ -68,13 +68,29 @@ class FollowerRotation:
     """
 
     def __init__(self, K, x, mass, c2, trigger=0.0, margin=MARGIN):
+        self.trigger = trigger
+        self.margin = margin
+        self.w = np.zeros((x.shape[0], 2 * x.shape[1]))
+        self.kappa = np.zeros(x.shape[0])
+        self.active = np.zeros(0, np.int64)
+        self.update(K, x, mass, c2)
+
+    def update(self, K, x, mass, c2, which=None):
+        """Recompute the correction from new tangents: of every body, or of
+        the members ``which`` (K, x, mass then hold only them). Called when
+        Newton assembles a new tangent, so that a body that becomes loaded
+        within the step (a step from rest) is corrected too."""
         r = rotation_modes(x, mass)
-        self.w = np.repeat(mass, 2, axis=1) * r
-        rMr = np.einsum("bi,bi->b", r, self.w)
+        w = np.repeat(mass, 2, axis=1) * r
+        rMr = np.einsum("bi,bi->b", r, w)
         rKr = np.einsum("bi,bij,bj->b", r, K, r)
-        need = (rKr < 0.0) & (c2 * rKr < trigger * rMr)
-        self.kappa = np.where(need, -(1.0 + margin) * rKr / rMr ** 2, 0.0)
-        self.active = np.flatnonzero(need)
+        need = (rKr < 0.0) & (c2 * rKr < self.trigger * rMr)
+        kappa = np.where(need, -(1.0 + self.margin) * rKr / rMr ** 2, 0.0)
+        if which is None:
+            self.w, self.kappa = w, kappa
+        else:
+            self.w[which], self.kappa[which] = w, kappa
+        self.active = np.flatnonzero(self.kappa > 0)
 
     def __bool__(self):
         return self.active.size > 0

@@ -1,0 +1,143 @@
+"""Quasi-static integrator: closed forms and extremes (issue 9).
+
+* A soft square between two frictionless walls, squeezed quasi-statically
+  to a stretch of 0.9 (and 0.85): homogeneous plane-strain uniaxial
+  compression with free lateral faces, REFERENCE.md §D (compressible
+  neo-Hookean): nominal stress P_11 = mu (l1^2 - l2^2) / l1 with
+  mu (l2^2 - 1) + lambda ln(l1 l2) = 0. Exact for any element on this
+  homogeneous state; the tolerance (0.5 %) covers the end-of-step gap
+  (Signorini holds at the end of the step to the NLGS tolerance) and the
+  nodal contact treatment at the square's corners.
+  The square touches only the two walls: nothing holds it sideways, its
+  lateral translation is a zero-stiffness mode that only the inertial
+  regularisation keeps regular (a rattler-like mode).
+* nu = 0.4999 (near-incompressible) and mu = 10 at the walls: it converges.
+* The load-stiffness correction: a compressed body's tangent is negative
+  along its rigid rotation, K_eff at a step 1000x the wave transit is not
+  positive definite without the correction and is with it; the correction
+  is a pure torque (zero on translations).
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from deckrun.fem.assembly import internal_force_and_tangent
+from deckrun.fem.material import Material
+from deckrun.mesh.cache import reference_mesh
+from deckrun.solver.engine import Engine
+from deckrun.solver.rotation_stabilisation import FollowerRotation, rotation_modes
+
+E = 1.0e6
+RHO = 1000.0
+
+
+def uniaxial_nominal_stress(l1, nu):
+    """P_11 / E of plane-strain uniaxial compression, lateral faces free."""
+    mu = E / (2 * (1 + nu))
+    lam = E * nu / ((1 + nu) * (1 - 2 * nu))
+    lo, hi = 1.0, 2.0          # mu (l2^2 - 1) + lam ln(l1 l2) is increasing in l2
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if mu * (mid ** 2 - 1) + lam * math.log(l1 * mid) > 0:
+            hi = mid
+        else:
+            lo = mid
+    l2 = 0.5 * (lo + hi)
+    return mu * (l1 ** 2 - l2 ** 2) / l1 / E
+
+
+def squeezed_square(nu, stretch, mu_wall=0.0, steps=60):
+    """A square (side a) between a fixed bottom wall and a top wall moving
+    down quasi-statically until the height is ``stretch * a``. Returns
+    (top wall force per side length / E, engine)."""
+    d = 1.0e-3                                   # circumdiameter
+    a = d / math.sqrt(2.0)                       # side
+    mesh = reference_mesh("polygon", 4, n_elements=92)
+    eng = Engine(integrator="quasistatic", tol=1e-6, newton_tol=1e-6, max_sweeps=20000)
+    # corners at pi/2 + k pi/2: turn by pi/4 to put faces on the walls
+    eng.add_soft_group(mesh, Material("neohookean", E, nu, RHO), "T3-ANP", [(0.0, 0.0)], d,
+                       angles=[math.pi / 4])
+    half = 0.5 * a
+    eng.add_wall((-d, -half), (d, -half), (0, 1))
+    top = eng.add_wall((d, half), (-d, half), (0, -1))
+    eng.set_friction(particle_particle=0.0, particle_wall=mu_wall)
+    speed = 1.0e-3                                # m/s; any: the integrator is rate free
+    travel = (1.0 - stretch) * a
+    h = travel / steps / speed
+    eng.set_wall_velocity(top, (0.0, -speed))
+    t_end = travel / speed
+    taken = 0
+    while eng.time < t_end * (1 - 1e-12):
+        eng.step(min(h, t_end - eng.time))
+        taken += 1
+    # the load increments held, up to a few cuts of the step control
+    assert taken <= 2 * steps
+    force = eng.wall_normal_forces()[top]
+    return force / a / E, eng
+
+
+@pytest.mark.parametrize("stretch", [0.9, 0.85])
+def test_square_uniaxial_closed_form(stretch):
+    # stretches where |sigma_11| < G: at 0.8 (|sigma_11| = 0.30 E ~ G =
+    # 0.33 E) the square's dead-load tangent is negative along its sway
+    # (simple shear between the frictionless walls) as well as along its
+    # rotation; the step control then cuts the step (~390 steps instead of
+    # 60) and the state found is no longer the homogeneous one (0.7 % low)
+    p11, eng = squeezed_square(0.495, stretch)
+    # the closed form against REFERENCE.md §D's table at 0.9
+    assert uniaxial_nominal_stress(0.9, 0.495) == pytest.approx(-0.15566, abs=2e-5)
+    assert -p11 == pytest.approx(uniaxial_nominal_stress(stretch, 0.495), rel=5e-3)
+    # equilibrium: both walls carry the same force
+    F = eng.wall_normal_forces()
+    assert F[0] == pytest.approx(F[1], rel=1e-4)
+    assert np.all(np.isfinite(eng.soft_positions(0)))
+
+
+def test_square_near_incompressible_and_high_wall_friction():
+    # nu = 0.4999: the T3-ANP element does not lock; mu = 10 at the walls
+    # (the faces stick: the state is no longer homogeneous, only its
+    # convergence and a stiffer response than the frictionless one are asserted)
+    p_free, _ = squeezed_square(0.4999, 0.9)
+    assert abs(p_free) == pytest.approx(abs(uniaxial_nominal_stress(0.9, 0.4999)), rel=5e-3)
+    p_stick, eng = squeezed_square(0.4999, 0.9, mu_wall=10.0)
+    assert abs(p_stick) > abs(p_free)
+    assert np.all(np.isfinite(eng.soft_positions(0)))
+
+
+def compressed_disk_tangent(strain=0.002):
+    """Tangent, positions and masses of a disk under equibiaxial compression
+    (strain 0.002: P / E ~ 0.13 at nu = 0.495)."""
+    mesh = reference_mesh("disk", 0, n_elements=92)
+    eng = Engine()
+    eng.add_soft_group(mesh, Material("neohookean", E, 0.495, RHO), "T3-ANP", [(0.0, 0.0)], 1e-3)
+    grp = eng.store.groups[0]
+    u = -strain * grp.X                           # homogeneous compression about the centre
+    _, K = internal_force_and_tangent(grp.formulation, grp.material, grp.X, grp.elements, u,
+                                      need_tangent=True)
+    return K, grp.X + u, grp.mass
+
+
+def test_rotation_stiffness_negative_and_corrected():
+    K, x, mass = compressed_disk_tangent()
+    r = rotation_modes(x, mass)
+    assert np.einsum("bi,bij,bj->b", r, K, r)[0] < 0     # dead loads: a turning body loses stiffness
+    M = np.repeat(mass, 2, axis=1)
+    h = 1e3 * 4.55e-6                                     # a thousand wave transits
+    keff = np.diag(M[0]) + h ** 2 * K[0]
+    assert np.linalg.eigvalsh(keff)[0] < 0
+    follow = FollowerRotation(K, x, mass, h ** 2, trigger=-1e-3)
+    K2 = K.copy()
+    follow.add_tangent(K2)
+    assert np.linalg.eigvalsh(np.diag(M[0]) + h ** 2 * K2[0])[0] > 0
+    # a pure torque: no force for a translation, a restoring one for a rotation
+    t = np.tile([1.0, -2.0], x.shape[1])[None, :]
+    assert np.abs(follow.force(t)).max() <= 1e-12 * np.abs(follow.force(r)).max()
+    assert np.einsum("bi,bi->b", r, follow.force(r))[0] > 0
+
+
+def test_correction_off_for_an_unloaded_body():
+    K, x, mass = compressed_disk_tangent(strain=0.0)
+    follow = FollowerRotation(K, x, mass, (1e3 * 4.55e-6) ** 2, trigger=-1e-3)
+    assert not follow
