@@ -86,6 +86,9 @@ RUN_INFO_KEYS: dict[str, RunInfoKey] = {
     "L0": RunInfoKey(_NUM, "m", "box size at jamming"),
     "stress": RunInfoKey(_NUM, "Pa", "stress S of the jamming preparation"),
     "compression_speed": RunInfoKey(_NUM, "m/s", "wall speed of the compression"),
+    "integrator": RunInfoKey((str,), "", 'time integrator of the run: "moreau_jean" or '
+                                         '"quasistatic"'),
+    "strain_step": RunInfoKey(_NUM, "", "quasi-static load increment: box strain per step"),
     "seed": RunInfoKey((int,), "", "seed of every random choice"),
     "element": RunInfoKey((str,), "", "element formulation of the soft particles"),
     "triangles": RunInfoKey((int,), "", "target triangles per particle mesh"),
