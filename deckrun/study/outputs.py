@@ -44,12 +44,26 @@ class Progress:
         f = steps_done / self.max_steps if self.max_steps else 0.0
         if self.name is not None and self.name in values:
             v = values[self.name]
-            if self.start_value is None and math.isfinite(v):
+            if math.isfinite(v) and (self.start_value is None or v < self.start_value):
+                # the lowest value seen: P/E first relaxes when the particles soften
                 self.start_value = v
             if self.start_value is not None and math.isfinite(v) and self.target != self.start_value:
-                f = max(f, (v - self.start_value) / (self.target - self.start_value))
+                f = max(f, self._condition_fraction(v))
         self.fraction = min(max(f, 0.0), 1.0)
         return self.fraction
+
+    def _condition_fraction(self, v):
+        """Fraction of the way from the start value to the target. A positive
+        quantity that must grow by more than a decade (P/E from jamming)
+        grows about exponentially at first and slower later; the square of
+        its log-fraction tracks the fraction of the steps of a compaction to
+        within ~0.1 (measured on 16 pentagons, jamming to P/E = 0.1: 0.17,
+        0.32, 0.52, 0.68, 0.83 at 7, 20, 40, 60, 80 % of the steps), where
+        the linear fraction is 0.02 at 7 % (an ETA 50x too long)."""
+        v0, target = self.start_value, self.target
+        if v0 > 0 and v > 0 and target / v0 > 10.0:
+            return (math.log(max(v, v0) / v0) / math.log(target / v0)) ** 2
+        return (v - v0) / (target - v0)
 
     def eta(self):
         elapsed = time.perf_counter() - self.t0

@@ -105,7 +105,9 @@ def jam(engine, walls, stress, h, mean_diameter, density, max_steps=200000,
     Left and bottom walls are fixed, right and top walls force-driven
     (:func:`set_confining_force`) with a mass of one row of particles
     (rho L <d>), which moves them across a loose box in a few
-    ``<d> sqrt(rho/S)``. ``on_step(stats)`` is called after each step.
+    ``<d> sqrt(rho/S)``. ``on_step(k, stats, kinetic, inertial)`` is called
+    after each step k with its StepStats, the scaled kinetic energy and the
+    walls' inertial number (the quantities of the jamming criterion).
     ``inertial_tol`` defaults to the paper's quasi-static bound I < 1e-4
     (a force-driven wall keeps a creep of order the NLGS tolerance times
     the per-step velocity increment S h / (rho <d>), so a much tighter bound
@@ -149,11 +151,11 @@ def _jam(engine, walls, stress, h, mean_diameter, density, max_steps, ke_tol,
         side = math.sqrt((box[1] - box[0]) * (box[3] - box[2]))
         set_confining_force(engine, walls, stress, wall_mass=density * side * mean_diameter)
         stats = engine.step(h)
-        if on_step is not None:
-            on_step(stats)
         kinetic = translational_kinetic_energy(engine) / scale
         wall_speed = max(abs(engine.store.walls[w].normal_speed) for w in walls)
         inertial = wall_speed / side * t_inertial
+        if on_step is not None:
+            on_step(k, stats, kinetic, inertial)
         calm = calm + 1 if (kinetic < ke_tol and inertial < inertial_tol) else 0
         if calm >= settle_steps:
             break

@@ -64,6 +64,40 @@ class Particle:
     rigid: bool
 
 
+class JamProgress:
+    """Progress of ``prepare jam`` on stderr: the step, the scaled kinetic
+    energy and the walls' inertial number against their thresholds, every
+    second on a terminal (one line redrawn in place), every 10 s to a file
+    or pipe (a line each time)."""
+
+    def __init__(self, stream, ke_tol, inertial_tol):
+        import sys
+
+        self.stream = stream if stream is not None else sys.stderr
+        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.ke_tol, self.inertial_tol = ke_tol, inertial_tol
+        self.every_s = 1.0 if self.tty else 10.0
+        self.t0 = self.t_last = time.perf_counter()
+        self.drawn = False
+
+    def __call__(self, k, stats, kinetic, inertial):
+        now = time.perf_counter()
+        if now - self.t_last < self.every_s:
+            return
+        self.t_last = now
+        line = (f"prepare jam: step {k}, {now - self.t0:.0f} s, kinetic {kinetic:.2e} "
+                f"(jammed below {self.ke_tol:g}), wall I {inertial:.2e} (below "
+                f"{self.inertial_tol:g}), NLGS sweeps {stats.sweeps}")
+        self.stream.write(("\r" + line.ljust(110)) if self.tty else line + "\n")
+        self.stream.flush()
+        self.drawn = True
+
+    def close(self):
+        if self.drawn and self.tty:
+            self.stream.write("\r" + " " * 110 + "\r")
+            self.stream.flush()
+
+
 class Scene:
     """Engine, particles and outputs of one run (see module docstring)."""
 
@@ -443,8 +477,13 @@ class Scene:
         h = self.sim.timestep or self.default_timestep(soft=False)
         # the rigid preparation is dynamics (free flight, impacts): Moreau-Jean
         self.engine.configure(integrator="moreau_jean")
-        self.jam = protocol.jam(self.engine, self.box_walls, self.stress, h,
-                                self.mean_diameter(), rho, max_steps=max_steps, ke_tol=ke_tol)
+        report = JamProgress(None, ke_tol, 1e-4)
+        try:
+            self.jam = protocol.jam(self.engine, self.box_walls, self.stress, h,
+                                    self.mean_diameter(), rho, max_steps=max_steps, ke_tol=ke_tol,
+                                    on_step=report)
+        finally:
+            report.close()
         # Z_0 of the rigid jammed network, before the particles soften
         self.make_reference()
         self.jam_Z = self.output.values(["Z"])["Z"]
