@@ -16,8 +16,7 @@
 * :mod:`deckrun.solver.nlgs_kernels`, :mod:`deckrun.solver.condensation_kernels`
   -- the numba kernels (contact map, local Delassus, sweep; K_eff Cholesky
   and boundary compliance G_b);
-* :mod:`deckrun.solver.scenes` -- small meshes and scenes for tests and
-  benchmarks.
+(small meshes and scenes for tests and benchmarks: :mod:`deckrun.testing`).
 """
 
 from deckrun.solver.engine import Engine

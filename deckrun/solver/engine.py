@@ -26,7 +26,9 @@ from deckrun.solver import nlgs_kernels as NK
 from deckrun.solver.integrator import make_integrator
 from deckrun.solver.layout import DofLayout, _Layout  # noqa: F401  (_Layout: old name)
 from deckrun.solver.nlgs import ContactProblem
-from deckrun.solver.records import STATUS_NAMES, ContactForces, PairForces, StepStats  # noqa: F401
+from deckrun.contact.pairs import PairForces, pair_forces_of
+from deckrun.contact.snapshot import box_walls
+from deckrun.solver.records import STATUS_NAMES, ContactForces, StepStats  # noqa: F401
 from deckrun.solver.settings import SolverSettings
 
 
@@ -162,12 +164,13 @@ class Engine:
         return len(self.store.walls) - 1
 
     def add_box(self, xmin, ymin, xmax, ymax, overhang=None):
-        """Four kinematic walls (bottom, right, top, left); returns their indices."""
+        """Four kinematic walls in the order of
+        :data:`deckrun.contact.snapshot.BOX_WALLS` (left, right, bottom, top);
+        returns their indices. ``overhang`` (m, default half the larger side)
+        keeps the corners closed while the walls move."""
         o = 0.5 * max(xmax - xmin, ymax - ymin) if overhang is None else overhang
-        return [self.add_wall((xmin - o, ymin), (xmax + o, ymin), (0, 1)),
-                self.add_wall((xmax, ymin - o), (xmax, ymax + o), (-1, 0)),
-                self.add_wall((xmax + o, ymax), (xmin - o, ymax), (0, -1)),
-                self.add_wall((xmin, ymax + o), (xmin, ymin - o), (1, 0))]
+        wa, wb, wn = box_walls(xmin, ymin, xmax, ymax, o)
+        return [self.add_wall(a, b, n) for a, b, n in zip(wa, wb, wn)]
 
     def set_wall_velocity(self, w, velocity):
         """Prescribe a kinematic wall's velocity (2,), m/s."""
@@ -307,35 +310,10 @@ class Engine:
                              self._status.copy())
 
     def pair_forces(self) -> PairForces:
-        """Forces per particle pair (and particle-wall pair): sums of nodal forces."""
-        cf = self.contact_forces()
-        a, b = cf.body_a, cf.body_b
-        swap = (b >= 0) & (b < a)
-        first = np.where(swap, b, a)
-        second = np.where(swap, a, b)
-        sign = np.where(swap, -1.0, 1.0)
-        key = np.stack([first, second], 1)
-        if key.shape[0] == 0:
-            uniq = np.zeros((0, 2), np.int64)
-            inv = np.zeros(0, np.int64)
-        else:
-            uniq, inv = np.unique(key, axis=0, return_inverse=True)
-            inv = inv.ravel()
-        npair = uniq.shape[0]
-        force = np.zeros((npair, 2))
-        np.add.at(force, inv, sign[:, None] * cf.force)
-        fn = np.zeros(npair)
-        ft = np.zeros(npair)
-        np.add.at(fn, inv, cf.f_n)
-        np.add.at(ft, inv, cf.f_t)
-        gap = np.full(npair, np.inf)
-        np.minimum.at(gap, inv, cf.gap_end)
-        nn = np.bincount(inv, minlength=npair)
-        active = cf.status > 0
-        na = np.bincount(inv, weights=active.astype(float), minlength=npair).astype(np.int64)
-        ns = np.bincount(inv, weights=(cf.status == 2).astype(float), minlength=npair)
-        status = np.where(na == 0, 0, np.where(ns > 0, 2, 1)).astype(np.int8)
-        return PairForces(uniq[:, 0].copy(), uniq[:, 1].copy(), force, fn, ft, gap, nn, na, status)
+        """Forces per particle pair (and particle-wall pair), from the nodal
+        contacts of the last step (:func:`deckrun.contact.pairs.pair_forces`:
+        the one definition the dumps and the analysis share)."""
+        return pair_forces_of(self.contact_forces())
 
     def body_contact_forces(self):
         """Net contact force on every particle, (nbody, 2) N/m, from the
@@ -469,8 +447,9 @@ class Engine:
                 raise NumericalFailure(
                     f"body {int(contacts.body_a[k])} and {other} overlap by {-contacts.gap[k]:.4g} m "
                     f"({depth[k]:.3g} of the diameter > max_overlap = {self.settings.max_overlap:g}) "
-                    f"at {where}; separate the particles, or set recovery_speed for a gentle "
-                    "separation (and raise max_overlap)")
+                    f"at {where} (detection configuration q_n + (1 - theta) h v_n); reduce h "
+                    "if the bodies were carried into each other by a long step, else separate "
+                    "the particles")
         return contacts
 
     def _diameters(self):

@@ -10,6 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from deckrun.contact.pairs import PairForces  # noqa: F401  (defined once, with the analysis)
+
 #: contact status codes of :attr:`ContactForces.status`
 STATUS_NAMES = ("open", "stick", "slip")
 
@@ -82,28 +84,4 @@ class ContactForces:
     f_t: np.ndarray
     gap: np.ndarray
     gap_end: np.ndarray
-    status: np.ndarray
-
-
-@dataclass
-class PairForces:
-    """Per interacting pair: ``first`` (particle, the smaller index of two
-    particles), ``second`` (the other particle or a wall code -1-w);
-    force (np, 2) N/m: total force on ``first`` from ``second`` (the sum of
-    the pair's nodal forces); f_n, f_t (np,) N/m: sums of the nodal normal
-    and tangential components, each in its contact's frame turned so that
-    the normal points towards ``first`` (t = (-n_y, n_x) of that normal) --
-    i.e. the components of the force on ``first``; gap (np,) m:
-    the smallest end-of-step nodal gap; n_nodes (np,) nodal contacts,
-    n_active (np,) load-bearing; status (np,) int8: 0 open (no load),
-    2 slip (any active node slips), 1 stick otherwise."""
-
-    first: np.ndarray
-    second: np.ndarray
-    force: np.ndarray
-    f_n: np.ndarray
-    f_t: np.ndarray
-    gap: np.ndarray
-    n_nodes: np.ndarray
-    n_active: np.ndarray
     status: np.ndarray

@@ -285,8 +285,12 @@ def test_time_step_100x_too_large_stops_cleanly(tmp_path):
     scene = (HERE / "three_disks_box.deck").read_text().splitlines()
     run_line = next(i for i, ln in enumerate(scene, 1) if ln.startswith("run"))
     assert f"three_disks_box.deck:{run_line}:" in line, line
-    # names the failure and what to do
-    assert "error:" in line and "not positive definite" in line and "reduce h" in line
+    # names the failure and what to do: at 100 h0 (theta 0.5, 1 s steps) the
+    # falling disks are carried 0.13 d into the floor at the detection
+    # configuration (before the load-stiffness correction of
+    # solver/rotation_stabilisation.py the step failed earlier, on K_eff)
+    assert "error:" in line and "reduce h" in line
+    assert "overlap" in line or "not positive definite" in line
     assert "last good state written to" in line
     good = sorted(tmp_path.glob("last_good_*.vtu"))
     assert good, list(tmp_path.iterdir())

@@ -1,5 +1,5 @@
 """Extremes (issue 4 item 7): mu = 0 and mu = 10, steps 100x smaller and
-larger than the default, overlapping particles, a particle with no
+100x / 10000x larger than the default, overlapping particles, a particle with no
 contact, two particles only.  Each converges or stops with a named error.
 
 Scene: three soft neo-Hookean disks (d = 1 m, E = 1e5 Pa, rho = 1000) in a
@@ -57,17 +57,29 @@ def test_step_100x_smaller_converges():
     assert np.all(np.isfinite(eng.soft_positions(2)))
 
 
-def test_step_100x_larger_stops_with_named_error_or_adapts():
+def test_step_100x_larger_converges_to_the_resting_stack():
+    # the load-stiffness correction (solver/rotation_stabilisation.py) keeps
+    # K_eff definite: one step of 100 h0 (1 s) from rest drops the disks
+    # onto the floor and converges (before it, this step failed on K_eff)
+    eng = three_disks(0.3)
+    st = eng.step(H0 * 100)
+    assert st.converged and not st.cap_hit
+    centres = np.array([eng.soft_positions(i).mean(0) for i in range(3)])
+    assert np.all(centres[:2, 1] < 0.5) and centres[2, 1] < 1.4      # fell and rests
+    assert eng.contact_forces().gap_end.min() > -1e-3
+
+
+def test_step_10000x_larger_stops_with_named_error_or_adapts():
     eng = three_disks(0.3)
     before = eng.soft_positions(0).copy()
     with pytest.raises(NumericalFailure, match=r"body \d+.*reduce h"):
-        eng.step(H0 * 100)
+        eng.step(H0 * 1e4)
     # the failed step left the last good state untouched
     np.testing.assert_array_equal(eng.soft_positions(0), before)
     assert eng.step_count == 0
     eng.configure(adaptive=True)
-    st = eng.step(H0 * 100)
-    assert st.h < H0 * 100 and st.converged
+    st = eng.step(H0 * 1e4)
+    assert st.h < H0 * 1e4 and st.converged
     assert np.all(np.isfinite(eng.soft_positions(2)))
 
 
@@ -147,13 +159,13 @@ def test_fast_approach_beyond_alert_is_redetected():
 
 
 def test_adaptive_step_cuts_then_grows_back():
-    eng = three_disks(0.3, adaptive=True, grow_after=2)
-    first = eng.step(H0 * 100)
-    assert first.retries > 0 and first.h < H0 * 100
-    later = [eng.step(H0 * 100) for _ in range(6)]
+    eng = three_disks(0.3, adaptive=True, grow_after=2, max_overlap=0.1)
+    first = eng.step(H0 * 1e4)
+    assert first.retries > 0 and first.h < H0 * 1e4
+    later = [eng.step(H0 * 1e4) for _ in range(6)]
     # after grow_after good steps the step is tried sqrt(2) larger again
     assert any(s.h > first.h * 1.01 for s in later) or any(s.retries > 0 for s in later)
-    assert all(s.h <= H0 * 100 for s in later)
+    assert all(s.h <= H0 * 1e4 for s in later)
 
 
 def test_warm_start_reduces_sweeps_in_a_steady_state():
