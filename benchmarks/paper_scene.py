@@ -1,6 +1,7 @@
 """The paper's scene: N soft pentagons (92 T3-ANP elements each), mu = 0.4,
 jammed rigid under S = 1e-4 E, then compressed at I0 = 1e-4 towards
-P/E = 0.3, for as long as a wall-clock budget allows.
+P/E = 0.3 (quasi-statically: ``solver integrator auto``), for as long as a
+wall-clock budget allows.
 
 Prints the rigid preparation time, then the soft stage: steps, wall time,
 time per step split into detection / FEM / condensation (K_eff, Cholesky,
@@ -102,6 +103,13 @@ def main():
     engine_total = sum(s.t_total for s in stats)
     other = (wall - engine_total) / max(steps, 1)
     sweeps = statistics.median(s.sweeps for s in stats) if stats else 0
+    newton = statistics.median(s.newton_iterations for s in stats) if stats else 0
+    retries = sum(s.retries for s in stats)
+    print(f"integrator {engine.integrator.name}: median step {statistics.median(s.h for s in stats):.3g} s, "
+          f"{retries} step cuts, Newton iterations per step (median) {newton}, "
+          f"total engine time {engine_total:.1f} s (detection {sum(s.t_detection for s in stats):.1f}, "
+          f"FEM {sum(s.t_fem for s in stats):.1f}, condensation {sum(s.t_condensation for s in stats):.1f}, "
+          f"NLGS {sum(s.t_nlgs for s in stats):.1f})")
     print(f"soft stage: {steps} steps in {wall:.1f} s ({'reached' if pe >= args.target else 'budget hit at'} "
           f"P/E = {pe:.4g}); time per step (median, s): detection {med['t_detection']:.4f}, "
           f"FEM {med['t_fem']:.4f}, G_b/condensation {med['t_condensation']:.4f}, "
