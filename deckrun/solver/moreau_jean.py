@@ -152,15 +152,9 @@ class MoreauJean:
         h_min = s.h_min if s.h_min is not None else h_max * 1e-3
         retries = 0
         while True:
-            saved = engine._save()
             try:
-                st = attempt_step(engine, h_try, retries, params)
-                if st.cap_hit and s.cap_is_failure:
-                    raise NumericalFailure(
-                        f"NLGS hit max_sweeps = {s.max_sweeps} (error {st.error:.3g} > tol "
-                        f"{s.tol:g}) at step {engine.step_count}")
+                st = try_step(engine, h_try, retries, params, attempt_step)
             except NumericalFailure as err:
-                engine._restore(saved)
                 h_next = h_try / math.sqrt(2.0)
                 if h_next < h_min:
                     raise NumericalFailure(
@@ -179,6 +173,24 @@ class MoreauJean:
 
 
 # ---------------------------------------------------------------- one attempt
+def try_step(engine, h, retries, params, attempt):
+    """``attempt(engine, h, retries, params)`` with the state saved first: a
+    failure -- or an NLGS sweep-cap hit when ``cap_is_failure`` -- restores
+    the state of the last good step and raises NumericalFailure."""
+    s = engine.settings
+    saved = engine._save()
+    try:
+        st = attempt(engine, h, retries, params)
+        if st.cap_hit and s.cap_is_failure:
+            raise NumericalFailure(
+                f"NLGS hit max_sweeps = {s.max_sweeps} (error {st.error:.3g} > tol "
+                f"{s.tol:g}) at step {engine.step_count}")
+        return st
+    except NumericalFailure:
+        engine._restore(saved)
+        raise
+
+
 def attempt_step(engine, h, retries, params: StepParams) -> StepStats:
     """One try at a step of h seconds; raises NumericalFailure (the caller
     restores the state) when Newton, a factorisation or the state fails."""

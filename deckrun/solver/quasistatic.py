@@ -39,7 +39,7 @@ import numpy as np
 
 from deckrun.errors import NumericalFailure
 from deckrun.solver.integrator import register
-from deckrun.solver.moreau_jean import MoreauJean, StepParams, attempt_step
+from deckrun.solver.moreau_jean import MoreauJean, StepParams, attempt_step, try_step
 
 #: correct a body's rotation once it would lose 0.1 % of its inertia (any
 #: compressed body at these steps; round-off of an unloaded one stays out)
@@ -77,16 +77,13 @@ class QuasiStatic(MoreauJean):
         h_try = h_max if engine.h_current is None else min(engine.h_current, h_max)
         h_min = s.h_min if s.h_min is not None else h_max * 1e-4
         retries = 0
+        def attempt(engine, h, retries, params):
+            return scaled_attempt(engine, h, retries, params, self.time_scale)
+
         while True:
-            saved = engine._save()
             try:
-                st = scaled_attempt(engine, h_try, retries, params, self.time_scale)
-                if st.cap_hit and s.cap_is_failure:
-                    raise NumericalFailure(
-                        f"NLGS hit max_sweeps = {s.max_sweeps} (error {st.error:.3g} > tol "
-                        f"{s.tol:g}) at step {engine.step_count}")
+                st = try_step(engine, h_try, retries, params, attempt)
             except NumericalFailure as err:
-                engine._restore(saved)
                 if h_try / 2.0 < h_min:
                     raise NumericalFailure(
                         f"{err} -- and the quasi-static step reached h_min = {h_min:.3g} s; "
