@@ -140,17 +140,27 @@ class Interpreter:
     def execute_line(self, line: Line, physical) -> None:
         """Substitute, validate and execute one parsed line."""
         self._lines_run += 1
+        parsed = self.parse_line(line, physical)
+        if parsed is None:
+            return
+        cmd, args, _ = parsed
+        if cmd.control or not self.check_mode:
+            self.run_command(cmd, args, line)
+
+    def parse_line(self, line: Line, physical, echo: bool = True):
+        """Expand and validate one line: (command, args, name), or None for
+        an empty one; echoes and logs it when ``echo``."""
         # the commands quoted in an ``if`` are substituted when they run, not before
         raw_from = 2 if line.words[0].raw == "if" else None
         exp = expand(line, self.variables, physical, self._quantity, THERMO_KEYWORDS, raw_from)
         if not exp.args:
-            return
+            return None
         name_tok = exp.args[0]
         name = name_tok.text if name_tok.key is None else f"{name_tok.key}="
         cls = lookup(name) if not name_tok.quoted else None
         if cls is None:
             raise exp.error(f"unknown command '{name}'", name_tok, closest(name, command_names()))
-        if self.echo or self._log is not None:
+        if echo and (self.echo or self._log is not None):
             text = " ".join(f'"{a.text}"' if a.quoted else a.text for a in exp.args)
             if self.echo:
                 print(text, file=self.stdout)
@@ -159,20 +169,23 @@ class Interpreter:
         cmd = cls()
         args = cmd.parse(exp)
         cmd.check(args, self)
-        if cmd.control or not self.check_mode:
-            try:
-                cmd.run(args, self)
-            except DeckError as exc:
-                # a mistake only the engine can see (e.g. walls before particles):
-                # point at the command that made it
-                if exc.line is None:
-                    exc.file, exc.line, exc.col = line.pos.file, line.pos.line, line.pos.col
-                raise
-            except DeckrunError as exc:
-                # run-time failure: remember which line, for a one-line message
-                if getattr(exc, "deck_pos", None) is None:
-                    exc.deck_pos = line.pos
-                raise
+        return cmd, args, name
+
+    def run_command(self, cmd, args, line: Line) -> None:
+        """Run a parsed command; errors get the position of ``line``."""
+        try:
+            cmd.run(args, self)
+        except DeckError as exc:
+            # a mistake only the engine can see (e.g. walls before particles):
+            # point at the command that made it
+            if exc.line is None:
+                exc.file, exc.line, exc.col = line.pos.file, line.pos.line, line.pos.col
+            raise
+        except DeckrunError as exc:
+            # run-time failure: remember which line, for a one-line message
+            if getattr(exc, "deck_pos", None) is None:
+                exc.deck_pos = line.pos
+            raise
 
     # ------------------------------------------------------------ services for commands
 

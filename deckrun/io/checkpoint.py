@@ -42,7 +42,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from deckrun.errors import DeckError, DeckrunError
+from deckrun.errors import DeckError
 from deckrun.interpreter import Interpreter
 from deckrun.io.atomic import atomic_open
 from deckrun.io.run_layout import CHECKPOINT_INDEX_FILE, THERMO_FILE
@@ -420,34 +420,15 @@ class CheckpointInterpreter(Interpreter):
 
     # ------------------------------------------------------------ one line
     def execute_line(self, line, physical) -> None:
-        from deckrun.commands.registry import command_names, lookup
-        from deckrun.deck.expand import expand
-        from deckrun.deck.expression import closest
-        from deckrun.simulation import THERMO_KEYWORDS
-
         self._lines_run += 1
         ordinal = self._lines_run
         self.current_line = line
         target = self._resume.info["ordinal"] if self._replaying else None
         replay = target is not None and ordinal <= target
-        raw_from = 2 if line.words[0].raw == "if" else None
-        exp = expand(line, self.variables, physical, self._quantity, THERMO_KEYWORDS, raw_from)
-        if not exp.args:
+        parsed = self.parse_line(line, physical, echo=not replay)
+        if parsed is None:
             return
-        name_tok = exp.args[0]
-        name = name_tok.text if name_tok.key is None else f"{name_tok.key}="
-        cls = lookup(name) if not name_tok.quoted else None
-        if cls is None:
-            raise exp.error(f"unknown command '{name}'", name_tok, closest(name, command_names()))
-        if not replay and (self.echo or self._log is not None):
-            text = " ".join(f'"{a.text}"' if a.quoted else a.text for a in exp.args)
-            if self.echo:
-                print(text, file=self.stdout)
-            if self._log is not None:
-                self._log.write(text + "\n")
-        cmd = cls()
-        args = cmd.parse(exp)
-        cmd.check(args, self)
+        cmd, args, name = parsed
         if self.check_mode and not cmd.control:
             return
         resumed_run = False
@@ -470,15 +451,7 @@ class CheckpointInterpreter(Interpreter):
         if engine:
             self._engine_depth += 1
         try:
-            cmd.run(args, self)
-        except DeckError as exc:
-            if exc.line is None:
-                exc.file, exc.line, exc.col = line.pos.file, line.pos.line, line.pos.col
-            raise
-        except DeckrunError as exc:
-            if getattr(exc, "deck_pos", None) is None:
-                exc.deck_pos = line.pos
-            raise
+            self.run_command(cmd, args, line)
         finally:
             if engine:
                 self._engine_depth -= 1

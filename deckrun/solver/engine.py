@@ -20,11 +20,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from deckrun.bodies import RIGID, SOFT, BodyStore, Wall, rotation
+from deckrun.bodies import RIGID, SOFT, BodyStore, Wall
 from deckrun.errors import NumericalFailure
 from deckrun.solver import nlgs_kernels as NK
 from deckrun.solver.integrator import make_integrator
-from deckrun.solver.layout import DofLayout, _Layout  # noqa: F401  (_Layout: old name)
+from deckrun.solver.layout import _Layout  # noqa: F401  (tests import the layout from here)
 from deckrun.solver.nlgs import ContactProblem
 from deckrun.contact.pairs import PairForces, pair_forces_of
 from deckrun.contact.snapshot import box_walls
