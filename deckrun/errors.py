@@ -2,7 +2,7 @@
 
 The command line maps these to exit statuses (README, "Exit status"):
 ``DeckError`` -> 2 (a user mistake in the deck or on the command line),
-``NumericalFailure`` and ``NotImplementedYet`` -> 3 (a run-time failure).
+``NumericalFailure`` -> 3 (a run-time failure).
 Anything else is a bug in deckrun and is allowed to show a traceback.
 """
 
@@ -49,11 +49,5 @@ class NumericalFailure(DeckrunError):
     """The numerics could not continue (Newton or NLGS failed, inverted element,
     non-finite state). The message says which body/element/step and what to change;
     the caller writes the last good state before exiting with status 3."""
-
-    exit_status = EXIT_RUNTIME_ERROR
-
-
-class NotImplementedYet(DeckrunError):
-    """A valid command whose engine is not built yet (exit status 3)."""
 
     exit_status = EXIT_RUNTIME_ERROR

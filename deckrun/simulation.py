@@ -5,7 +5,7 @@ Settings (units, seed, materials, mesh, friction, solver, thermo, timestep,
 gravity, dumps, computes) are plain dataclass attributes, set by the
 ``set_*``/``add_*`` methods and read by the engine.  Engine operations
 (creating particles and walls, preparing, compressing, running, restarts)
-raise ``NotImplementedYet`` until their issue lands.  Nothing here parses
+are delegated to the Scene (``deckrun.study.scene``).  Nothing here parses
 deck text: arguments arrive typed and validated.
 
 Units are SI throughout (2D plane strain: forces per unit thickness, N/m;

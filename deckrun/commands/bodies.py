@@ -53,7 +53,6 @@ class Particles(Command):
                "particles read packing.csv material rubber")
     lammps = "create_atoms random / read_data"
     lmgc90 = "deposit2D / readBodies"
-    issue = 5
     category = "bodies"
 
     def check(self, args, ctx):
@@ -96,7 +95,6 @@ class Particle(Command):
     example = "particle add shape disk x 0 y 0.5e-3 diameter 1e-3 material rubber soft"
     lammps = "create_atoms single"
     lmgc90 = "rigidDisk / buildMeshedAvatar + translate"
-    issue = 4
     category = "bodies"
 
     def check(self, args, ctx):
@@ -117,7 +115,6 @@ class Walls(Command):
     example = "walls box"
     lammps = "fix wall/gran ... xplane/yplane"
     lmgc90 = "rigidJonc x4 (or rigidPolygon walls)"
-    issue = 4
     category = "bodies"
 
     def run(self, args, ctx):
@@ -141,7 +138,6 @@ class Wall(Command):
     example = "wall add -1e-3 0 1e-3 0\nwall add -1e-3 2e-3 1e-3 2e-3 force -10"
     lammps = "fix wall/gran (with wiggle / fix move)"
     lmgc90 = "rigidJonc + imposeDrivenDof / imposed force"
-    issue = 4
     category = "bodies"
 
     def run(self, args, ctx):

@@ -132,7 +132,6 @@ class WriteRestart(Command):
     example = "write_restart out/jammed.restart"
     lammps = "write_restart"
     lmgc90 = "WriteLastDof / WriteLastVlocRloc"
-    issue = 5
     category = "output"
 
     def run(self, args, ctx):
@@ -147,7 +146,6 @@ class ReadRestart(Command):
     example = "read_restart jammed.restart"
     lammps = "read_restart"
     lmgc90 = "ReadIniDof / ReadIniVlocRloc"
-    issue = 5
     category = "output"
 
     def check(self, args, ctx):

@@ -28,7 +28,6 @@ class Prepare(Command):
     example = "prepare jam stress $(1.0e-4*v_E)"
     lammps = "fix deform / fix press/berendsen + minimize"
     lmgc90 = "a rigid pre-compaction scene, then replacing bodies by meshes"
-    issue = 5
     category = "protocol"
 
     def run(self, args, ctx):
@@ -53,7 +52,6 @@ class Compress(Command):
     example = "compress isotropic inertial 1.0e-4"
     lammps = "fix deform ... erate / vel"
     lmgc90 = "imposeDrivenDof on the walls"
-    issue = 5
     category = "protocol"
 
     def run(self, args, ctx):
@@ -80,7 +78,6 @@ class Run(Command):
     example = "run 1000\nrun until PE >= 0.3 max_steps 500000"
     lammps = "run N (and fix halt for conditions)"
     lmgc90 = "the time loop of command.py"
-    issue = 5
     category = "protocol"
 
     def run(self, args, ctx):

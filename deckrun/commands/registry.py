@@ -17,7 +17,6 @@ automatically; no other file changes)::
         example = "gravity 0 -9.81"
         lammps = "fix gravity"
         lmgc90 = "bulk_behav.gravity"
-        issue = 4
 
         def run(self, args, ctx):
             ctx.sim.set_gravity(gx=args.gx, gy=args.gy)
@@ -75,8 +74,6 @@ class Command:
     example: ClassVar[str] = ""
     lammps: ClassVar[str] = ""
     lmgc90: ClassVar[str] = ""
-    #: issue that implements the engine behind the command (docs only)
-    issue: ClassVar[int | None] = None
     #: docs order
     category: ClassVar[str] = "setup"
 
