@@ -109,8 +109,11 @@ class SolverSettings:
                 "load-increment steps), or auto: quasistatic while the walls compress at an "
                 "inertial number <= 1e-3, dynamic otherwise",
         choices=("auto", "dynamic", "quasistatic"))
-    strain_step: float = _setting(1e-4, "quasistatic: box strain per step (relative change of the "
-                                        "box side), the load increment", gt=0.0, le=0.01)
+    strain_step: float | None = _setting(
+        None, "quasistatic: box strain per step (relative change of the box side), the load "
+              "increment; default 1e-4, or 3e-5 when the particle friction is above 0.4 "
+              "(measured: frictional pentagons at mu = 0.8 need it for |dphi| <= 0.002, "
+              "docs/speed_accuracy.md)", gt=0.0, le=0.01)
     qs_inertial: float = _setting(
         1e-3, "quasistatic: inertial number at which the inertia that regularises the steps "
               "is taken (density scaling when the loading is slower; forces, time and "

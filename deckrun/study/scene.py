@@ -32,6 +32,12 @@ MAX_OVERLAP = 0.1
 #: inertial number of the compression (the paper's regime, 1e-4; measured:
 #: the compaction is rate independent below 1e-2, docs/speed_accuracy.md)
 QUASISTATIC_I0 = 1e-3
+#: default quasi-static load increments (box strain per step), measured on
+#: 16 pentagons against dynamic references (docs/speed_accuracy.md): 1e-4
+#: keeps |dphi| <= 0.001 at mu <= 0.4; at mu = 0.8 it lands 0.006 dense, 3e-5
+#: within the +-0.0015 spread of the dynamic references
+DEFAULT_STRAIN_STEP = 1e-4
+FRICTIONAL_STRAIN_STEP = 3e-5
 
 
 def _step_stats(engine_cls, values):
@@ -322,7 +328,17 @@ class Scene:
                             "use 'compress isotropic' first, or give a 'timestep'")
         box = protocol.box_of(self.engine, self.box_walls)
         side = float(min(box[1] - box[0], box[3] - box[2]))
-        return self.sim.solver_settings.strain_step * side / (2.0 * self.compression_speed)
+        return self.strain_step() * side / (2.0 * self.compression_speed)
+
+    def strain_step(self):
+        """The quasi-static load increment: ``solver strain_step``, else
+        DEFAULT_STRAIN_STEP, or FRICTIONAL_STRAIN_STEP above a particle
+        friction of 0.4."""
+        given = self.sim.solver_settings.strain_step
+        if given is not None:
+            return float(given)
+        frictional = self.sim.friction.particle_particle > 0.4
+        return FRICTIONAL_STRAIN_STEP if frictional else DEFAULT_STRAIN_STEP
 
     # ------------------------------------------------------------ particles
     def _add_rigid(self, p: Particle, centre, velocity=(0.0, 0.0)):
@@ -552,7 +568,7 @@ class Scene:
             L0=None if self.jam is None else self.jam.L0,
             stress=self.stress, compression_speed=self.compression_speed,
             integrator=self.engine.integrator.name,
-            strain_step=self.sim.solver_settings.strain_step,
+            strain_step=self.strain_step() if self.engine.integrator.name == "quasistatic" else None,
             seed=self.sim.seed, element=self.sim.mesh_settings.element,
             triangles=self.sim.mesh_settings.triangles,
             versions={"deckrun": __version__, "numpy": np.__version__, "numba": numba.__version__,
