@@ -19,6 +19,9 @@ from scipy.optimize import brentq
 
 from regression_runs import COMPARED, DECKS, HERE, run_deck, summary
 
+#: whole deck scenes (seconds to tens of seconds each): `pytest -m "not slow"` skips them
+pytestmark = pytest.mark.slow
+
 REFERENCE = json.loads((HERE / "reference.json").read_text())
 
 # Runs are deterministic (seeded placement and NLGS order, no threaded

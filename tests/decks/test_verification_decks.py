@@ -33,6 +33,9 @@ import pytest
 from deckrun.interpreter import Interpreter
 from deckrun.solver.engine import Engine
 
+#: whole deck scenes (seconds to tens of seconds each): `pytest -m "not slow"` skips them
+pytestmark = pytest.mark.slow
+
 HERE = Path(__file__).parent / "verification"
 
 MU = 0.5          # incline_block.deck: particle-wall mu
