@@ -248,6 +248,9 @@ class Scene:
             out._last_output_step = None if not saved else saved["last_output_step"]
         else:
             out._thermo_started = True
+            # the restart's step had its output written (thermo.csv keeps its
+            # row, the history its entry): the next run does not repeat it
+            out._last_output_step = None if not saved else saved["last_output_step"]
             thermo = outdir / "thermo.csv"
             if thermo.exists() and thermo.stat().st_size > 0:
                 header, _ = read_csv(thermo)

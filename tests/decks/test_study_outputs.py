@@ -11,6 +11,8 @@ import json
 import numpy as np
 import pytest
 
+from deckrun.io.restart import restart_differences
+
 from deckrun.analysis.registry import COMPUTE_STYLES
 from deckrun.geometry import random_packing, write_packing_csv
 from deckrun.interpreter import Interpreter
@@ -91,12 +93,17 @@ def test_restart_continues_bit_for_bit(tmp_path, packing_file):
     path, _ = packing_file
     (tmp_path / "a").mkdir()
     (tmp_path / "b").mkdir()
-    a = run(HEADER.format(packing=path) + "run 10\nwrite_restart state.bin\nrun 15\n", tmp_path / "a")
-    b = run(f"read_restart {tmp_path / 'a' / 'state.bin'}\nrun 15\n", tmp_path / "b")
+    a = run(HEADER.format(packing=path) + "run 10\nwrite_restart state.bin\nrun 15\n"
+            "write_restart final.bin\n", tmp_path / "a")
+    b = run(f"read_restart {tmp_path / 'a' / 'state.bin'}\nrun 15\nwrite_restart final.bin\n",
+            tmp_path / "b")
     ea, eb = a.sim.scene.engine, b.sim.scene.engine
     assert ea.step_count == eb.step_count and ea.time == eb.time
-    for ga, gb in zip(ea.store.groups, eb.store.groups):
-        assert np.array_equal(ga.u, gb.u) and np.array_equal(ga.v, gb.v)
+    # the whole state, bit for bit: every body (rigid and soft), wall,
+    # contact reaction, counter and setting (not just the soft groups that
+    # happen to exist on both sides)
+    assert len(ea.store.groups) == len(eb.store.groups) and ea.store.nbody == eb.store.nbody
+    assert restart_differences(tmp_path / "a" / "final.bin", tmp_path / "b" / "final.bin") == []
 
 
 def test_progress_follows_the_until_quantity():

@@ -112,8 +112,9 @@ def test_read_write_read_is_the_same_state(restart, tmp_path):
     read_restart(sim, path)
     again = write_restart(sim, tmp_path / "again.restart")
     diff = restart_differences(path, again)
-    # read_restart starts its outputs afresh (the next run prints its first row)
-    assert diff == ["scene/__dict__/output/__dict__/last_output_step: 8 != None"]
+    # the output state too: the restart's step was written once, and a run
+    # after read_restart does not record it again (thermo row, (phi, P) history)
+    assert diff == []
     e0, e1 = original.scene.engine, sim.scene.engine
     for _ in range(3):
         e0.step()
