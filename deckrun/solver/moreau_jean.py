@@ -47,12 +47,15 @@ from deckrun.solver.rotation_stabilisation import FollowerRotation
 
 @dataclass
 class StepParams:
-    """What distinguishes one integrator's step from another's: theta, and
-    the rotation trigger of :class:`FollowerRotation` (0: correct every
-    body whose rotational stiffness is negative)."""
+    """What distinguishes one integrator's step from another's: theta, the
+    rotation trigger of :class:`FollowerRotation` (0: correct every body
+    whose rotational stiffness is negative), and ``raise_inertia``: a body
+    whose K_eff is still indefinite gets INERTIA_RAISE x its mass for the
+    step (in its residual and K_eff alike) instead of failing the step."""
 
     theta: float
     follower_trigger: float = -0.5
+    raise_inertia: bool = False
 
 
 @dataclass
@@ -87,6 +90,7 @@ class GroupWork:
     needs_factor: bool = False
     needs_K: bool = False
     follow: FollowerRotation | None = None
+    mass_scale: np.ndarray | None = None   # (B,) inertia factor of each body in this step
 
     @classmethod
     def new(cls, grp):
@@ -301,7 +305,7 @@ def newton(engine, ss: StepState, r, params: StepParams, stats):
         if k == s.newton_max:
             break
         reassemble_tangents(engine, ss, stats)
-        condense(engine, ss, stats)
+        condense(engine, ss, params, stats)
         r, move = contact_solve(engine, ss, r, stats)
         if move > alert and stats.redetections < 3:
             alert = 2.0 * move
@@ -346,7 +350,8 @@ def residuals(engine, ss: StepState, k, params, stats):
         if k == 0:
             c.follow = None if linear else FollowerRotation(
                 K_k, grp.X + u_k, grp.mass, (th * h) ** 2, trigger=params.follower_trigger)
-        M2 = np.repeat(grp.mass, 2, axis=1)
+            c.mass_scale = np.ones(len(grp))
+        M2 = np.repeat(grp.mass * c.mass_scale[:, None], 2, axis=1)
         dv = (ss.v_k[gi] - grp.v).reshape(len(grp), -1)
         R = M2 * dv - h * ((1 - th) * (ss.fext[gi] - grp.f_int) + th * (ss.fext[gi] - f_k))
         if c.follow:
@@ -392,7 +397,40 @@ def reassemble_tangents(engine, ss: StepState, stats):
             stats.t_fem += time.perf_counter() - t0
 
 
-def condense(engine, ss: StepState, stats):
+#: a body whose K_eff stays indefinite gets this factor on its inertia, up to
+#: INERTIA_RAISES times (1e6 in all), before the step fails
+INERTIA_RAISE = 10.0
+INERTIA_RAISES = 6
+
+
+def factor_keff(grp, K, which, scale, c2, perm, A, G, info, stats, raise_inertia, work=None):
+    """K_eff = M + c2 K of the group members ``which`` (K, A, G, info hold
+    only them), Cholesky and boundary compliance. With ``raise_inertia`` a
+    member whose K_eff is not positive definite (a mode its dead loads
+    destabilise beyond the rotation, e.g. a sway at |sigma| ~ G) has its
+    inertia ``scale`` raised and is refactored: only the inertial forces of
+    that body change (its residual uses the same scale), which quasi-static
+    loading leaves negligible. Else, or when that does not help, raises
+    NumericalFailure naming the body."""
+    CK.build_keff(K, grp.mass[which] * scale[which, None], c2, perm, A)
+    CK.factor_boundary_compliance(A, 2 * grp.nb, G, info, work=work)
+    for _ in range(INERTIA_RAISES if raise_inertia else 0):
+        bad = np.flatnonzero(info >= 0)
+        if not bad.size:
+            break
+        scale[which[bad]] *= INERTIA_RAISE
+        A_bad = np.empty((bad.size,) + A.shape[1:])
+        G_bad = np.empty((bad.size,) + G.shape[1:])
+        info_bad = np.empty(bad.size, np.int64)
+        CK.build_keff(np.ascontiguousarray(K[bad]), grp.mass[which[bad]] * scale[which[bad], None],
+                      c2, perm, A_bad)
+        CK.factor_boundary_compliance(A_bad, 2 * grp.nb, G_bad, info_bad)
+        A[bad], G[bad], info[bad] = A_bad, G_bad, info_bad
+        stats.inertia_raised += bad.size
+    check_factor(grp, info, which, stats)
+
+
+def condense(engine, ss: StepState, params: StepParams, stats):
     """Factorise K_eff where needed, fill the boundary compliances G_b and
     the free velocities of every soft group."""
     h, th = ss.h, ss.theta
@@ -407,10 +445,9 @@ def condense(engine, ss: StepState, stats):
         if c.needs_factor and w is None:
             if c.follow:
                 c.follow.add_tangent(c.K)
-            CK.build_keff(c.K, grp.mass, (th * h) ** 2, c.perm, c.A)
             G = lay.group_G(gi, grp)
-            CK.factor_boundary_compliance(c.A, 2 * grp.nb, G, c.info, work=c.T)
-            check_factor(grp, c.info, np.arange(B), stats)
+            factor_keff(grp, c.K, np.arange(B), c.mass_scale, (th * h) ** 2, c.perm, c.A, G,
+                        c.info, stats, params.raise_inertia, work=c.T)
             c.G = G.copy()
             c.h_linear = (h, th) if grp.material.kind == "linear" else None
             stats.bodies_factored += B
@@ -418,11 +455,10 @@ def condense(engine, ss: StepState, stats):
             if c.follow:
                 c.follow.add_tangent(c.K_sub, w)
             A_sub = np.empty((w.size,) + c.A.shape[1:])
-            CK.build_keff(c.K_sub, grp.mass[w], (th * h) ** 2, c.perm, A_sub)
             G_sub = np.empty((w.size,) + c.G.shape[1:])
             info = np.empty(w.size, np.int64)
-            CK.factor_boundary_compliance(A_sub, 2 * grp.nb, G_sub, info)
-            check_factor(grp, info, w, stats)
+            factor_keff(grp, c.K_sub, w, c.mass_scale, (th * h) ** 2, c.perm, A_sub, G_sub, info,
+                        stats, params.raise_inertia)
             c.A[w] = A_sub
             c.G[w] = G_sub
             lay.group_G(gi, grp)[...] = c.G

@@ -68,7 +68,7 @@ class QuasiStatic(MoreauJean):
     time_scale: float = 1.0
 
     def params(self, engine) -> StepParams:
-        return StepParams(theta=1.0, follower_trigger=TRIGGER)
+        return StepParams(theta=1.0, follower_trigger=TRIGGER, raise_inertia=True)
 
     def advance(self, engine, h):
         s = engine.settings

@@ -31,7 +31,8 @@ class StepStats:
     0 when mu = 0); bodies_factored (soft-body K_eff factorisations, summed
     over Newton iterations: bodies already converged keep theirs);
     newton_restarts (1 when Newton was restarted from q_n after its start
-    from q_n + h v_n failed); timings in s: t_detection, t_fem (internal forces and
+    from q_n + h v_n failed); inertia_raised (quasi-static: times a body's
+    inertia was raised for the step to keep its K_eff definite); timings in s: t_detection, t_fem (internal forces and
     tangents), t_condensation (K_eff, Cholesky, G_b, free velocities),
     t_nlgs, t_total.
     """
@@ -55,6 +56,7 @@ class StepStats:
     tangential_updates: int = 0
     bodies_factored: int = 0
     newton_restarts: int = 0
+    inertia_raised: int = 0
     t_detection: float = 0.0
     t_fem: float = 0.0
     t_condensation: float = 0.0

@@ -1,7 +1,7 @@
 """Quasi-static integrator: closed forms and extremes (issue 9).
 
 * A soft square between two frictionless walls, squeezed quasi-statically
-  to a stretch of 0.9 (and 0.85): homogeneous plane-strain uniaxial
+  to a stretch of 0.9, 0.85 and 0.8: homogeneous plane-strain uniaxial
   compression with free lateral faces, REFERENCE.md §D (compressible
   neo-Hookean): nominal stress P_11 = mu (l1^2 - l2^2) / l1 with
   mu (l2^2 - 1) + lambda ln(l1 l2) = 0. Exact for any element on this
@@ -78,20 +78,24 @@ def squeezed_square(nu, stretch, mu_wall=0.0, steps=60):
     return force / a / E, eng
 
 
-@pytest.mark.parametrize("stretch", [0.9, 0.85])
-def test_square_uniaxial_closed_form(stretch):
-    # stretches where |sigma_11| < G: at 0.8 (|sigma_11| = 0.30 E ~ G =
-    # 0.33 E) the square's dead-load tangent is negative along its sway
-    # (simple shear between the frictionless walls) as well as along its
-    # rotation; the step control then cuts the step (~390 steps instead of
-    # 60) and the state found is no longer the homogeneous one (0.7 % low)
+@pytest.mark.parametrize("stretch, balance", [(0.9, 1e-4), (0.85, 1e-4), (0.8, 5e-3)])
+def test_square_uniaxial_closed_form(stretch, balance):
+    # at 0.8 (|sigma_11| = 0.30 E ~ G = 0.33 E) the square's dead-load
+    # tangent is negative along its sway (simple shear between the
+    # frictionless walls) as well as its rotation: the quasi-static
+    # integrator raises that body's inertia for the step (StepStats
+    # .inertia_raised) instead of cutting the step; without it the step was
+    # cut to ~390 steps and the square swayed (0.7 % low). The raised
+    # inertia (x 1e2 - 1e4 in the last steps) carries a little force: the two
+    # walls then balance to 0.33 % (measured), not 1e-4. (At 0.7 the stress
+    # is 3.7 % high: the sway is not held there; not asserted.)
     p11, eng = squeezed_square(0.495, stretch)
     # the closed form against REFERENCE.md §D's table at 0.9
     assert uniaxial_nominal_stress(0.9, 0.495) == pytest.approx(-0.15566, abs=2e-5)
     assert -p11 == pytest.approx(uniaxial_nominal_stress(stretch, 0.495), rel=5e-3)
     # equilibrium: both walls carry the same force
     F = eng.wall_normal_forces()
-    assert F[0] == pytest.approx(F[1], rel=1e-4)
+    assert F[0] == pytest.approx(F[1], rel=balance)
     assert np.all(np.isfinite(eng.soft_positions(0)))
 
 
