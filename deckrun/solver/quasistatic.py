@@ -16,10 +16,11 @@ in steps, not resolved in time).
 What makes the large step hold is the load-stiffness correction of
 :mod:`deckrun.solver.rotation_stabilisation`, applied here to every body
 whose rotational stiffness is negative (``TRIGGER``): K_eff stays
-positive definite at load-increment steps and Newton quadratic. (A body
+positive definite at load-increment steps and Newton quadratic. A body
 that its dead loads leave free to sway, beyond |sigma| ~ G, is negative
-along that shear too; the step control then cuts the step until M / h^2
-holds it.)
+along that shear too: its inertia is raised for the step
+(``StepParams.raise_inertia``, :func:`deckrun.solver.moreau_jean.factor_keff`)
+rather than the step cut for every body.
 
 Step control (``advance``): the step starts at the one asked for, is cut
 by 2 on a failure (Newton, a factorisation, an NLGS sweep cap, an overlap)
