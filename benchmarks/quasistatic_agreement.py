@@ -1,0 +1,134 @@
+"""Quasi-static against dynamic compaction: the agreement table of
+docs/speed_accuracy.md ("The quasi-static integrator").
+
+Runs one small scene (N soft particles, T3-ANP 92, jammed rigid, then
+compressed to P/E = target) twice per case -- ``solver integrator
+quasistatic`` at the paper's I0 = 1e-4, and ``integrator dynamic theta 1``
+at 10 h0 and a faster I0 (the reference) -- and prints phi, Z, Gamma and
+P_stress/P of both at the P/E marks (phi and Gamma interpolated between
+thermo rows, Z and the stress ratio of the first row past the mark), with
+the steps and wall time of each run.
+
+    python benchmarks/quasistatic_agreement.py                    # 4 cases, N = 16
+    python benchmarks/quasistatic_agreement.py --shape "polygon 5" --mu 0.8 \\
+        --ref-inertial 1e-3 --strain-step 3e-5
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+DECK = """variable   N      index 16
+variable   mu     index 0.4
+variable   shape  index "polygon 5"
+variable   seed   index 11
+variable   I0     index 1.0e-4
+variable   integ  index quasistatic
+variable   hx     index 0
+variable   target index 0.1
+variable   ss     index 1e-4
+variable   E      equal 1.0e6
+units      si
+seed       ${seed}
+material   rubber neohookean E ${E} nu 0.495 density 1000
+particles  create ${N} shape ${shape} diameter 1.0e-3 spread 0.8 1.2 material rubber
+mesh       triangles 92 element T3-ANP
+friction   particle-particle ${mu} particle-wall 0.0
+walls      box
+solver     nlgs tol 1e-4 theta 0.5
+prepare    jam stress $(1.0e-4*v_E)
+solver     nlgs tol 1e-4 theta 1.0 integrator ${integ} strain_step ${ss}
+if "${hx} > 0" then "timestep $(v_hx*4.55e-6)"
+compress   isotropic inertial ${I0}
+thermo     1 step time dt phi P P_stress PE Z gamma
+run        until PE >= ${target}
+"""
+MARKS = (1e-3, 1e-2, 5e-2, 1e-1, 3e-1)
+
+
+def run_case(folder: Path, **variables) -> tuple[dict, float, int]:
+    """Run the scene with ``variables``; returns (thermo columns, wall s, soft steps)."""
+    deck = folder / "case.deck"
+    deck.write_text(DECK)
+    args = [sys.executable, "-m", "deckrun", str(deck), "-o", str(folder)]
+    for name, value in variables.items():
+        args += ["-var", name, str(value)]
+    t0 = time.perf_counter()
+    subprocess.run(args, check=True, stdout=subprocess.DEVNULL)
+    wall = time.perf_counter() - t0
+    with open(folder / "thermo.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    cols = {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+    return cols, wall, int(cols["step"][-1] - cols["step"][0])
+
+
+def at_mark(cols, mark):
+    """Values at the first crossing of P/E = mark after the softening transient."""
+    pe = cols["PE"]
+    hits = np.flatnonzero(pe >= mark)
+    hits = hits[hits > 5]
+    if not hits.size:
+        return None
+    i = hits[0]
+    j = i - 1
+    w = (mark - pe[j]) / (pe[i] - pe[j]) if pe[i] != pe[j] else 1.0
+    out = {k: cols[k][j] + w * (cols[k][i] - cols[k][j]) for k in ("phi", "gamma")}
+    out["Z"] = cols["Z"][i]
+    out["ratio"] = cols["P_stress"][i] / cols["P"][i]
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=16)
+    ap.add_argument("--seed", type=int, default=11)
+    ap.add_argument("--shape", action="append", help='"polygon 5" or disk (repeatable)')
+    ap.add_argument("--mu", type=float, action="append", help="friction (repeatable)")
+    ap.add_argument("--target", type=float, default=0.1)
+    ap.add_argument("--strain-step", type=float, default=1e-4)
+    ap.add_argument("--ref-inertial", type=float, default=1e-2)
+    ap.add_argument("--out", default=None)
+    args = ap.parse_args()
+    shapes = args.shape or ["polygon 5", "disk"]
+    mus = args.mu or [0.0, 0.8]
+    root = Path(args.out or tempfile.mkdtemp(prefix="qs_agreement_"))
+    print(f"N = {args.n}, seed {args.seed}; QS: I0 = 1e-4, strain_step {args.strain_step:g}; "
+          f"reference: dynamic theta 1, 10 h0, I0 = {args.ref_inertial:g}; runs in {root}")
+    print("| case | P/E | phi QS | phi dyn | dphi | Z QS | Z dyn | Gamma QS | Gamma dyn | "
+          "P_stress/P QS |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    costs = []
+    for shape in shapes:
+        for mu in mus:
+            tag = f"{shape.split()[0]}_mu{mu:g}"
+            common = dict(N=args.n, seed=args.seed, shape=shape, mu=mu, target=args.target)
+            (root / f"qs_{tag}").mkdir(parents=True, exist_ok=True)
+            (root / f"dyn_{tag}").mkdir(parents=True, exist_ok=True)
+            qs, t_qs, n_qs = run_case(root / f"qs_{tag}", integ="quasistatic", I0=1e-4,
+                                      ss=args.strain_step, **common)
+            dyn, t_dyn, n_dyn = run_case(root / f"dyn_{tag}", integ="dynamic",
+                                         I0=args.ref_inertial, hx=10, **common)
+            costs.append((tag, n_qs, t_qs, n_dyn, t_dyn))
+            for mark in MARKS:
+                a, b = at_mark(qs, mark), at_mark(dyn, mark)
+                if a is None or b is None:
+                    continue
+                print(f"| {shape} mu {mu:g} | {mark:g} | {a['phi']:.4f} | {b['phi']:.4f} | "
+                      f"{a['phi'] - b['phi']:+.4f} | {a['Z']:.3f} | {b['Z']:.3f} | "
+                      f"{a['gamma']:.3f} | {b['gamma']:.3f} | {a['ratio']:.4f} |")
+    print("\ncost (steps from jamming to the target, wall s including the preparation):")
+    for tag, n_qs, t_qs, n_dyn, t_dyn in costs:
+        print(f"  {tag}: quasi-static {n_qs} steps {t_qs:.0f} s; dynamic reference "
+              f"{n_dyn} steps {t_dyn:.0f} s")
+
+
+if __name__ == "__main__":
+    main()
