@@ -83,7 +83,7 @@ class FollowerRotation:
         r = rotation_modes(x, mass)
         w = np.repeat(mass, 2, axis=1) * r
         rMr = np.einsum("bi,bi->b", r, w)
-        rKr = np.einsum("bi,bij,bj->b", r, K, r)
+        rKr = np.einsum("bi,bi->b", r, np.matmul(K, r[..., None])[..., 0])   # batched mat-vec
         need = (rKr < 0.0) & (c2 * rKr < self.trigger * rMr)
         kappa = np.where(need, -(1.0 + self.margin) * rKr / rMr ** 2, 0.0)
         if which is None:
@@ -102,7 +102,8 @@ class FollowerRotation:
     def add_tangent(self, K, which=None):
         """``K += kappa w w^T`` in place; K (B, 2n, 2n), or the members
         ``which`` of the group when K holds only them."""
-        idx = self.active if which is None else np.flatnonzero(self.kappa[which] > 0)
-        for j in idx:
-            b = j if which is None else which[j]
-            K[j] += self.kappa[b] * np.outer(self.w[b], self.w[b])
+        kappa = self.kappa if which is None else self.kappa[which]
+        w = self.w if which is None else self.w[which]
+        idx = np.flatnonzero(kappa > 0)
+        if idx.size:
+            K[idx] += kappa[idx, None, None] * w[idx, :, None] * w[idx, None, :]
