@@ -16,6 +16,8 @@ import numpy as np
 from ..errors import EXIT_DECK_ERROR, DeckrunError
 
 ELEMENT_TYPES = ("T3", "T6")
+#: "mesh": a grain read from a file (``deckrun.mesh.user_shape``)
+SHAPES = ("disk", "polygon", "mesh")
 NODES_PER_ELEMENT = {"T3": 3, "T6": 6}
 
 
@@ -40,7 +42,7 @@ def normalise_element_type(element_type: str) -> str:
 
 @dataclass(frozen=True, eq=False)
 class ReferenceMesh:
-    """A triangle mesh of a unit-circumdiameter disk or regular n-gon.
+    """A triangle mesh of a unit-circumdiameter disk, regular n-gon or user shape.
 
     Attributes
     ----------
@@ -56,9 +58,13 @@ class ReferenceMesh:
         (polygon) or at the node on the +x axis (disk), and the boundary
         nodes are numbered first: ``boundary == arange(nb)``.
     corners : ndarray(shape=[k], int64) the polygon's corner nodes in ccw
-        order, corner j at polar angle pi/2 + 2 pi j / k (empty for disks)
-    shape : ``"disk"`` or ``"polygon"``
-    n_sides : number of sides (0 for a disk)
+        order, corner j at polar angle pi/2 + 2 pi j / k (empty for disks;
+        for a user shape the boundary nodes where the boundary turns by more
+        than ``user_shape.CORNER_TURN``)
+    shape : ``"disk"``, ``"polygon"`` or ``"mesh"`` (read from a file by
+        ``deckrun.mesh.user_shape``: diameter = twice the circumradius about
+        the area centroid)
+    n_sides : number of sides (0 for a disk or a user shape)
 
     Arrays are read-only: one mesh is shared by every particle.
     """
@@ -88,10 +94,10 @@ class ReferenceMesh:
         for name, idx in (("elements", elements), ("boundary", boundary), ("corners", corners)):
             if idx.size and (idx.min() < 0 or idx.max() >= n):
                 raise MeshError(f"{name} refer to nodes outside 0..{n - 1}")
-        if self.shape not in ("disk", "polygon"):
-            raise MeshError(f"shape must be disk or polygon, got {self.shape!r}")
+        if self.shape not in SHAPES:
+            raise MeshError(f"shape must be disk, polygon or mesh, got {self.shape!r}")
         n_sides = int(self.n_sides)
-        if (self.shape == "disk") != (n_sides == 0) or (n_sides != 0 and n_sides < 3):
+        if (self.shape == "polygon") != (n_sides != 0) or (n_sides != 0 and n_sides < 3):
             raise MeshError(f"n_sides {n_sides} does not fit shape {self.shape}")
         for arr in (nodes, elements, boundary, corners):
             arr.setflags(write=False)
@@ -122,6 +128,6 @@ class ReferenceMesh:
         return self.elements[:, :3]
 
     def __repr__(self) -> str:
-        kind = "disk" if self.shape == "disk" else f"{self.n_sides}-gon"
+        kind = f"{self.n_sides}-gon" if self.shape == "polygon" else self.shape
         return (f"ReferenceMesh({kind}, {self.element_type}, {self.n_elements} elements, "
                 f"{self.n_nodes} nodes, {self.n_boundary} boundary nodes)")
