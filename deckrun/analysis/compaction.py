@@ -188,11 +188,21 @@ def fit_coordination(phi, z, phi_jam: float, z_jam: float | None = None,
     return CoordinationFit(float(xi), float(a), float(z0), float(phi_jam), rms)
 
 
+#: a fitted phi_max this close to an end of its interval (in units of the
+#: interval's width) counts as at the bound: the geometric scan starts 1e-9
+#: above max(phi), so an optimum inside the interval lies farther than that
+BOUND_TOLERANCE = 1e-9
+
+
 @dataclass(frozen=True)
 class CompactionFit:
     """phi_max fitted to a (phi, P/E) series with the model of :func:`pressure_model`.
 
-    Attributes: phi_max, phi_jam, n_sides, z_jam, xi, exponent, rms (residual of P/E).
+    Attributes: phi_max, phi_jam, n_sides, z_jam, xi, exponent, rms (residual of P/E);
+    phi_max_lower, phi_max_upper: the interval searched; at_bound: None when phi_max
+    lies inside it, else "upper" or "lower" -- the least-squares optimum was not
+    found, the data show no asymptote the model can follow (a plot must not
+    draw such a fit as if it described the run).
     """
 
     phi_max: float
@@ -202,6 +212,14 @@ class CompactionFit:
     xi: float
     exponent: float
     rms: float
+    phi_max_lower: float = float("nan")
+    phi_max_upper: float = float("nan")
+    at_bound: str | None = None
+
+    @property
+    def failed(self) -> bool:
+        """True when phi_max ended at a bound of its search interval."""
+        return self.at_bound is not None
 
 
 def fit_phi_max(phi, p_over_e, phi_jam: float, n_sides: int, z_jam: float = 4.0,
@@ -213,6 +231,11 @@ def fit_phi_max(phi, p_over_e, phi_jam: float, n_sides: int, z_jam: float = 4.0,
     a scan on a geometric grid of phi_max - max(phi) locates the basin, then
     a bounded trust-region least-squares solve (scipy.optimize.least_squares)
     refines it to round-off. Samples below phi_0 are ignored.
+
+    A phi_max within 1e-9 of the interval's width from either end is
+    reported in ``at_bound`` ("upper": the data rise too slowly for any
+    asymptote below the bound, e.g. P/E below (Z_0/4) P_sd; "lower": the
+    model diverges at the last sample); the fit then failed.
     """
     from scipy import optimize    # deferred: keeps `import deckrun.analysis` light
 
@@ -242,5 +265,8 @@ def fit_phi_max(phi, p_over_e, phi_jam: float, n_sides: int, z_jam: float = 4.0,
     res = optimize.least_squares(residual, x0=[grid[k]], bounds=([lower], [phi_max_upper]),
                                  xtol=1e-15, ftol=1e-15, gtol=1e-15)
     best = float(res.x[0]) if cost(res.x[0]) <= costs[k] else float(grid[k])
+    tol = BOUND_TOLERANCE * span
+    at_bound = "upper" if best >= phi_max_upper - tol else "lower" if best <= top + tol else None
     return CompactionFit(best, float(phi_jam), int(n_sides), float(z_jam), float(xi),
-                         float(exponent), float(np.sqrt(cost(best))))
+                         float(exponent), float(np.sqrt(cost(best))), top,
+                         float(phi_max_upper), at_bound)

@@ -1,36 +1,63 @@
-"""``python -m deckrun.plots FIGURE RUN_DIR [RUN_DIR ...] -o out.png [options]``.
+"""``python -m deckrun.plots FIGURE RUN_DIR [RUN_DIR ...] -o out.png [options]``,
+``python -m deckrun.plots all RUN_DIR [RUN_DIR ...] -o FOLDER`` (every figure
+the data allow, the others skipped with the reason) and
+``python -m deckrun.plots report RUN_DIR|SWEEP_DIR [-o page.html]`` (one HTML
+page per run; a sweep's index page, :mod:`deckrun.plots.report`).
 
 Exit status: 0 written; 2 a missing file/column/metadata or a bad argument
-(the message names what is missing; no traceback).
+(the message names what is missing; no traceback), or a figure skipped for
+want of a jamming reference (nothing written; ``all`` and ``report`` skip
+such figures and exit 0). Warnings (a model fit that failed and is drawn
+as failed) go to stderr.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 
 from deckrun.errors import EXIT_DECK_ERROR, EXIT_OK
 from deckrun.plots import FIGURES, PlotDataError, plot_figure
 from deckrun.plots.registry import figure_names
+from deckrun.plots.run_data import MissingJammingReference, PlotWarning
+
+PROG = "python -m deckrun.plots"
+#: pseudo-figures of the command line
+ALL, REPORT = "all", "report"
 
 # CLI option -> run.json key; each takes one value (all runs) or one per run folder
 META_OPTIONS = {"n_sides": ("--n-sides", int), "mu": ("--mu", float), "E": ("--E", float),
                 "phi_jam": ("--phi-jam", float), "Z_jam": ("--z-jam", float)}
 
 
+def _listing_line(name: str) -> str:
+    spec = FIGURES[name]
+    needs = f" [needs a jamming reference: {', '.join(spec.jamming)}]" if spec.jamming else ""
+    return f"{name:<16} {spec.paper:<12} {spec.summary}{needs}"
+
+
 def _parser() -> argparse.ArgumentParser:
-    listing = "\n".join(f"  {name:<16} {FIGURES[name].paper:<8} {FIGURES[name].summary}"
-                        for name in figure_names())
+    listing = "\n".join(f"  {_listing_line(name)}" for name in figure_names())
     p = argparse.ArgumentParser(
-        prog="python -m deckrun.plots", allow_abbrev=False,
+        prog=PROG, allow_abbrev=False,
         formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Draw one of the paper's figures from deckrun output folders "
-                    "(thermo.csv, compute CSVs, run.json), overlaying the runs.",
-        epilog=f"figures:\n{listing}\n\nexit status: 0 ok, 2 missing data or bad arguments")
-    p.add_argument("figure", nargs="?", help="figure name (see below)")
+                    "(thermo.csv, compute CSVs, run.json), overlaying the runs; 'all': every "
+                    "figure the data allow; 'report': one HTML page per run folder (or the "
+                    "index page of a sweep folder and its cases' pages).",
+        epilog=f"figures:\n{listing}\n  {ALL:<16} {'':<12} every figure above the data allow "
+               f"(-o FOLDER, default figures/)\n  {REPORT:<16} {'':<12} RUN_DIR or SWEEP_DIR -> "
+               f"report.html / index.html (-o HTML)\n\nexit status: 0 ok, 2 missing data "
+               f"(or no jamming reference for the figure) or bad arguments")
+    p.add_argument("figure", nargs="?", help="figure name (see below), 'all' or 'report'")
     p.add_argument("run_dirs", nargs="*", metavar="RUN_DIR", help="run output folders")
-    p.add_argument("-o", "--output", metavar="PNG", help="PNG to write (default FIGURE.png)")
-    p.add_argument("--dpi", type=int, default=150, help="PNG resolution (default 150)")
+    p.add_argument("-o", "--output", metavar="PATH",
+                   help="PNG to write (default FIGURE.png); all: the folder (default figures); "
+                        "report: the HTML page (default RUN_DIR/report.html, "
+                        "SWEEP_DIR/index.html)")
+    p.add_argument("--dpi", type=int, default=None,
+                   help="PNG resolution (default 150; report: 100)")
     p.add_argument("--label", nargs="+", metavar="LABEL", help="legend label, one per run folder")
     for key, (flag, kind) in META_OPTIONS.items():
         p.add_argument(flag, dest=key, nargs="+", type=kind, metavar="VALUE",
@@ -69,29 +96,82 @@ def _meta(args, n_runs: int) -> list[dict]:
     return metas
 
 
+def _print_warnings(caught) -> None:
+    """PlotWarnings as 'python -m deckrun.plots: warning: ...'; others as Python shows them."""
+    for item in caught:
+        if issubclass(item.category, PlotWarning):
+            print(f"{PROG}: warning: {item.message}", file=sys.stderr)
+        else:
+            warnings.showwarning(item.message, item.category, item.filename, item.lineno)
+
+
+def _all(args) -> int:
+    """Every figure the runs allow into a folder; the skipped ones said on stderr."""
+    from deckrun.plots import load_runs
+    from deckrun.plots.gallery import draw_every_figure
+
+    folder = args.output or "figures"
+    runs = load_runs(args.run_dirs, args.label, _meta(args, len(args.run_dirs)))
+    outcomes = draw_every_figure(runs, folder, dpi=args.dpi or 150)
+    for o in outcomes:
+        for text in o.warnings:
+            print(f"{PROG}: warning: {text}", file=sys.stderr)
+        if o.drawn:
+            print(o.path)
+        else:
+            why = "needs a jamming reference" if o.needs_jamming else "missing data"
+            print(f"{PROG}: skipped {o.name} ({why}): {o.skipped}", file=sys.stderr)
+    drawn = sum(o.drawn for o in outcomes)
+    print(f"{PROG}: {drawn} figure(s) written to {folder}, {len(outcomes) - drawn} skipped",
+          file=sys.stderr)
+    return EXIT_OK
+
+
+def _report(args) -> int:
+    from deckrun.plots.report import REPORT_DPI, write_report
+
+    if len(args.run_dirs) != 1:
+        raise PlotDataError("report takes one RUN_DIR or SWEEP_DIR")
+    path = write_report(args.run_dirs[0], args.output, dpi=args.dpi or REPORT_DPI,
+                        stream=sys.stdout)
+    print(path)
+    return EXIT_OK
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     parser = _parser()
     args = parser.parse_intermixed_args(argv)
     if args.list:
         for name in figure_names():
-            print(f"{name:<16} {FIGURES[name].paper:<8} {FIGURES[name].summary}")
+            print(_listing_line(name))
         return EXIT_OK
     if not args.figure or not args.run_dirs:
         parser.print_usage(sys.stderr)
-        print("python -m deckrun.plots: error: give a FIGURE and at least one RUN_DIR",
+        print(f"{PROG}: error: give a FIGURE (or all, report) and at least one RUN_DIR",
               file=sys.stderr)
         return EXIT_DECK_ERROR
     options = {k: getattr(args, k) for k in ("table", "steps", "phi", "max_curves", "window",
                                              "eps_max", "c_values", "field", "dump", "index",
                                              "chains")}
     output = args.output or f"{args.figure}.png"
-    try:
-        plot_figure(args.figure, args.run_dirs, output, labels=args.label,
-                    meta=_meta(args, len(args.run_dirs)), dpi=args.dpi, **options)
-    except PlotDataError as err:
-        print(f"python -m deckrun.plots: error: {err}", file=sys.stderr)
-        return EXIT_DECK_ERROR
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", PlotWarning)
+        try:
+            if args.figure == ALL:
+                return _all(args)
+            if args.figure == REPORT:
+                return _report(args)
+            plot_figure(args.figure, args.run_dirs, output, labels=args.label,
+                        meta=_meta(args, len(args.run_dirs)), dpi=args.dpi or 150, **options)
+        except MissingJammingReference as err:
+            print(f"{PROG}: skipped {args.figure}, nothing written: {err}", file=sys.stderr)
+            return EXIT_DECK_ERROR
+        except PlotDataError as err:
+            print(f"{PROG}: error: {err}", file=sys.stderr)
+            return EXIT_DECK_ERROR
+        finally:
+            _print_warnings(caught)
     print(output)
     return EXIT_OK
 

@@ -88,7 +88,7 @@ def circularity(runs):
 
 
 @figure("local_strain", paper="Fig. 13",
-        summary="eps_v vs |eps_l| with the line |eps_l| = eps_v/4")
+        summary="eps_v vs |eps_l| with the line |eps_l| = eps_v/4", jamming=("phi_0",))
 def local_strain(runs, eps_max=None):
     """Volumetric strain eps_v = ln(phi/phi_0) vs local strain |eps_l|,
     eps_l = <ln(l/l_0)> over force-bearing pairs (negative in compression),

@@ -6,17 +6,24 @@ Both overlay the corrected compaction model of REFERENCE.md §A
 is fitted to the run's Z(phi) with the exponent 0.5 when Z is recorded
 (otherwise Z_0 = 4, xi = 5.1, the paper's values); phi_0 is the run's
 ``phi_jam``; c(n_s) needs ``n_sides``.
+
+A fit whose phi_max ends at a bound of its search (at the upper bound: the
+data rise too slowly for any asymptote, as on a run without a jamming
+stage; at the lower bound: the model diverges at the last sample) is not
+drawn: a PlotWarning says so, the legend and a red note in the panel say
+"fit failed", and only the data (and, in phi_pe, P_sd) are drawn.
 """
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
 from deckrun.analysis import compaction
 from deckrun.plots.registry import figure
-from deckrun.plots.run_data import PlotDataError, RunData
+from deckrun.plots.run_data import PlotDataError, PlotWarning, RunData
 from deckrun.plots.style import (MARKER, finite, group_by_shape, legend, new_figure, positive,
                                  proxy, run_color)
 
@@ -65,7 +72,31 @@ def run_compaction(run: RunData, figure_name: str) -> RunCompaction:
                                      phi_max_upper=phi_max_bound(phi))
     except ValueError as err:
         raise PlotDataError(f"run folder '{run.folder}': cannot fit phi_max ({err})") from None
-    return RunCompaction(phi, pe, fit, xi_fitted)
+    comp = RunCompaction(phi, pe, fit, xi_fitted)
+    if fit.failed:
+        warnings.warn(PlotWarning(
+            f"{figure_name}: run folder '{run.folder}': {fit_failure(comp)} -- the compaction "
+            f"model does not describe this run (drawn as failed, no model curve)"), stacklevel=2)
+    return comp
+
+
+def fit_failure(comp: RunCompaction) -> str:
+    """'fit failed: phi_max at bound 1.5' (upper) or '... at bound max(phi) = 0.86' (lower)."""
+    fit = comp.fit
+    if fit.at_bound == "upper":
+        return f"fit failed: phi_max at bound {fit.phi_max_upper:g}"
+    return f"fit failed: phi_max at bound max(phi) = {fit.phi_max_lower:.4g}"
+
+
+def mark_failed_fits(ax, failures, corner: str = "upper left") -> None:
+    """A red note in a corner of the panel ("upper left" or "lower right") listing
+    the runs whose fit failed ([(label, text)])."""
+    if failures:
+        x, y, ha, va = (0.03, 0.97, "left", "top") if corner == "upper left" else \
+            (0.97, 0.03, "right", "bottom")
+        ax.text(x, y, "\n".join(f"{label}: {text}" for label, text in failures),
+                transform=ax.transAxes, ha=ha, va=va, fontsize="small", color="tab:red",
+                bbox=dict(facecolor="white", edgecolor="tab:red", alpha=0.85))
 
 
 def phi_max_bound(phi) -> float:
@@ -74,12 +105,11 @@ def phi_max_bound(phi) -> float:
 
 
 def phi_max_label(comp: RunCompaction) -> str:
-    """'phi_max = 0.9749', flagged when the fit ran into its upper bound (no asymptote
-    in the data: the model does not describe the run)."""
-    text = f"$\\phi_{{max}}$ = {comp.fit.phi_max:.4f}"
-    if comp.fit.phi_max >= phi_max_bound(comp.phi) * (1 - 1e-9):
-        text += " (at the fit bound)"
-    return text
+    """'phi_max = 0.9749', or the failure ('fit failed: phi_max at bound 1.5')
+    when the fit ended at a bound (no asymptote in the data)."""
+    if comp.fit.failed:
+        return fit_failure(comp).replace("phi_max", "$\\phi_{max}$")
+    return f"$\\phi_{{max}}$ = {comp.fit.phi_max:.4f}"
 
 
 def model_phi_grid(fit: compaction.CompactionFit, n: int = 400) -> np.ndarray:
@@ -89,7 +119,8 @@ def model_phi_grid(fit: compaction.CompactionFit, n: int = 400) -> np.ndarray:
 
 
 @figure("phi_pe", paper="Fig. 2",
-        summary="phi vs P/E, lin and log, with Eq. Pgsd (dashed) and fitted Eq. Pglobal (solid)")
+        summary="phi vs P/E, lin and log, with Eq. Pgsd (dashed) and fitted Eq. Pglobal (solid)",
+        jamming=("phi_0", "Z_0"))
 def phi_pe(runs):
     """Packing fraction phi vs reduced pressure P/E, lin-lin and log-lin.
 
@@ -101,6 +132,7 @@ def phi_pe(runs):
     fig, axes = new_figure(len(groups), 2)
     for row, (title, members) in enumerate(groups):
         ax_lin, ax_log = axes[row]
+        failures = []
         for k, run in members:
             c = run_color(k)
             comp = run_compaction(run, "phi_pe")
@@ -108,10 +140,14 @@ def phi_pe(runs):
             label = f"{run.label}: {phi_max_label(comp)}"
             if not comp.xi_fitted:
                 label += f", $\\xi$ = {XI_PAPER} assumed"
-            grid = model_phi_grid(fit)
-            p_model = compaction.pressure_model(grid, fit.phi_jam, fit.phi_max, fit.n_sides,
-                                                fit.z_jam, fit.xi, fit.exponent)
             limit = 1.05 * float(np.nanmax(comp.pe))
+            if fit.failed:
+                failures.append((run.label, phi_max_label(comp)))
+                grid = p_model = np.empty(0)
+            else:
+                grid = model_phi_grid(fit)
+                p_model = compaction.pressure_model(grid, fit.phi_jam, fit.phi_max, fit.n_sides,
+                                                    fit.z_jam, fit.xi, fit.exponent)
             keep = np.isfinite(p_model) & (p_model <= limit)
             sd_grid = np.linspace(fit.phi_jam, float(comp.phi.max()), 200)
             p_sd = compaction.pressure_small_deformation(sd_grid, fit.phi_jam, fit.n_sides)
@@ -122,8 +158,10 @@ def phi_pe(runs):
             for ax, log in ((ax_lin, False), (ax_log, True)):
                 x, y = positive(comp.pe, comp.phi) if log else (comp.pe, comp.phi)
                 ax.plot(x, y, color=c, label=label, **MARKER)
-                for px, py, ls, lw in ((p_model[keep], grid[keep], "-", 1.4),
-                                       (p_sd[keep_sd], sd_grid[keep_sd], "--", 1.0)):
+                curves = [(p_sd[keep_sd], sd_grid[keep_sd], "--", 1.0)]
+                if not fit.failed:
+                    curves.insert(0, (p_model[keep], grid[keep], "-", 1.4))
+                for px, py, ls, lw in curves:
                     if log:
                         px, py = positive(px, py)
                         px, py = px[px >= floor], py[px >= floor]
@@ -133,6 +171,7 @@ def phi_pe(runs):
             ax.set_ylabel(r"$\phi$")
             ax.set_title(f"{title}, {scale}", fontsize="medium")
         ax_log.set_xscale("log")
+        mark_failed_fits(ax_log, failures)
         ax_lin.set_xlim(left=0.0)
         ax_lin.ticklabel_format(axis="x", style="sci", scilimits=(-2, 3))
         handles, _ = ax_lin.get_legend_handles_labels()
@@ -144,7 +183,8 @@ def phi_pe(runs):
 
 
 @figure("bulk_modulus", paper="Fig. 3",
-        summary="K/E vs phi from the (phi, P/E) series, with Eq. Kglobal")
+        summary="K/E vs phi from the (phi, P/E) series, with Eq. Kglobal",
+        jamming=("phi_0", "Z_0"))
 def bulk_modulus(runs, window=7):
     """Bulk modulus K/E = phi d(P/E)/dphi vs phi, with the model (corrected Eq. Kglobal).
 
@@ -157,6 +197,7 @@ def bulk_modulus(runs, window=7):
     fig, axes = new_figure(1, len(groups))
     for col, (title, members) in enumerate(groups):
         ax = axes[0, col]
+        failures = []
         for k, run in members:
             c = run_color(k)
             comp = run_compaction(run, "bulk_modulus")
@@ -164,6 +205,9 @@ def bulk_modulus(runs, window=7):
             phi_u, _, k_e = compaction.bulk_modulus(comp.phi, comp.pe, window=int(window))
             x, y = positive(phi_u, k_e)
             ax.plot(x, y, color=c, label=f"{run.label}: {phi_max_label(comp)}", **MARKER)
+            if fit.failed:
+                failures.append((run.label, phi_max_label(comp)))
+                continue
             grid = np.linspace(fit.phi_jam, float(comp.phi.max()), 300)
             k_model = compaction.bulk_modulus_model(grid, fit.phi_jam, fit.phi_max, fit.n_sides,
                                                     fit.z_jam, fit.xi, fit.exponent)
@@ -174,5 +218,6 @@ def bulk_modulus(runs, window=7):
         ax.set_title(title, fontsize="medium")
         handles, _ = ax.get_legend_handles_labels()
         legend(ax, handles + [proxy("model, Eq. Kglobal")], loc="upper left")
+        mark_failed_fits(ax, failures, corner="lower right")
     fig.suptitle("Fig. 3: bulk modulus vs packing fraction", fontsize="medium")
     return fig

@@ -16,7 +16,8 @@ EXPONENT = 0.5
 
 
 @figure("coordination", paper="Fig. 7",
-        summary="Z - Z_0 vs phi - phi_0, log-log, with xi (phi - phi_0)^0.5")
+        summary="Z - Z_0 vs phi - phi_0, log-log, with xi (phi - phi_0)^0.5",
+        jamming=("phi_0", "Z_0"))
 def coordination(runs):
     """Reduced coordination Z - Z_0 vs phi - phi_0, log-log, with the power law
     xi (phi - phi_0)^0.5 for the paper's xi = 5.1 (black) and for xi fitted

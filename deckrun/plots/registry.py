@@ -13,14 +13,16 @@ import re
 from dataclasses import dataclass
 from typing import Callable, Mapping
 
-from deckrun.plots.run_data import PlotDataError, RunData, load_runs
+from deckrun.plots.run_data import MissingJammingReference, PlotDataError, RunData, load_runs
 from deckrun.plots.style import DPI, save_png
 
 
 @dataclass(frozen=True)
 class FigureSpec:
     """A registered figure: name, function, paper (which paper figure), summary
-    (one line), options (name -> default, from the signature), doc."""
+    (one line), options (name -> default, from the signature), doc, jamming
+    (the jammed-state values it measures from, e.g. ("phi_0", "Z_0"); empty
+    when it needs none)."""
 
     name: str
     function: Callable
@@ -28,21 +30,42 @@ class FigureSpec:
     summary: str
     options: Mapping
     doc: str
+    jamming: tuple = ()
 
 
 FIGURES: dict[str, FigureSpec] = {}
 
 
-def figure(name: str, paper: str, summary: str):
+def figure(name: str, paper: str, summary: str, jamming: tuple = ()):
     """Decorator registering a figure function under ``name`` (``paper``: e.g.
-    "Fig. 2"; ``summary``: one line for listings)."""
+    "Fig. 2"; ``summary``: one line for listings; ``jamming``: the jammed-state
+    values the figure needs, which a run without a jamming reference lacks)."""
     def register(function):
         params = list(inspect.signature(function).parameters.values())[1:]
         FIGURES[name] = FigureSpec(name, function, paper, summary,
                                    {p.name: p.default for p in params},
-                                   inspect.getdoc(function) or "")
+                                   inspect.getdoc(function) or "", tuple(jamming))
         return function
     return register
+
+
+def jamming_figures() -> list[str]:
+    """Names of the figures that need a jamming reference, in paper order."""
+    return [name for name in figure_names() if FIGURES[name].jamming]
+
+
+def check_jamming_reference(name: str, runs: list[RunData]) -> None:
+    """MissingJammingReference naming figure ``name`` and the first run without
+    a jamming reference, when the figure needs one; nothing otherwise."""
+    spec = get_figure(name)
+    if not spec.jamming:
+        return
+    for run in runs:
+        if not run.has_jamming_reference:
+            err = run.missing_jamming_reference(", ".join(spec.jamming))
+            raise MissingJammingReference(
+                f"figure {name} needs a jamming reference: {err}; figures that need one: "
+                f"{', '.join(jamming_figures())}")
 
 
 def figure_names() -> list[str]:
@@ -66,7 +89,9 @@ def build_figure(name: str, runs: list[RunData], **options):
     """The matplotlib Figure of figure ``name`` for loaded runs (nothing written).
 
     Options that are None are dropped; an option the figure does not take
-    raises PlotDataError.
+    raises PlotDataError; a figure that needs a jamming reference raises
+    MissingJammingReference (a PlotDataError) for a run without one, before
+    anything is drawn.
     """
     spec = get_figure(name)
     options = {k: v for k, v in options.items() if v is not None}
@@ -74,6 +99,7 @@ def build_figure(name: str, runs: list[RunData], **options):
         if key not in spec.options:
             takes = ", ".join(spec.options) or "none"
             raise PlotDataError(f"figure {name} does not take option '{key}' (it takes: {takes})")
+    check_jamming_reference(name, runs)
     return spec.function(runs, **options)
 
 

@@ -64,6 +64,18 @@ class PlotDataError(DeckrunError):
     exit_status = EXIT_DECK_ERROR
 
 
+class MissingJammingReference(PlotDataError):
+    """A figure needs the jammed state (phi_0, Z_0) and the run folder has none:
+    run.json has no ``phi_jam`` (the run had no ``prepare jam``) and thermo.csv
+    no finite ``eps``. The figure is skipped rather than drawn against a
+    guessed reference (the first recorded phi of a run that never jammed)."""
+
+
+class PlotWarning(UserWarning):
+    """A figure was drawn but part of it failed (e.g. a model fit that ended at
+    its parameter bound and is drawn as failed); the CLI prints these on stderr."""
+
+
 @dataclass(frozen=True)
 class CsvTable:
     """A CSV file read as float columns.
@@ -225,25 +237,49 @@ class RunData:
             return "disks"
         return {3: "triangles", 4: "squares", 5: "pentagons", 6: "hexagons"}.get(n, f"{n}-gons")
 
+    def _phi_jam_from_eps(self) -> float | None:
+        """phi / exp(eps) (median over the rows), when thermo logs both and eps is
+        finite somewhere (a run without a jammed state logs eps = NaN)."""
+        if self._find("eps") is None or self._find("phi") is None:
+            return None
+        phi, eps = self.series("phi", "eps")
+        ok = np.isfinite(phi) & np.isfinite(eps)
+        return float(np.median(phi[ok] / np.exp(eps[ok]))) if ok.any() else None
+
+    @property
+    def has_jamming_reference(self) -> bool:
+        """True when phi_0 is known: run.json / --phi-jam ``phi_jam``, or a finite
+        ``eps`` column (eps = ln(phi/phi_0) of the run's own jammed state)."""
+        return "phi_jam" in self.meta or self._phi_jam_from_eps() is not None
+
+    def missing_jamming_reference(self, what: str = "the jammed state") -> MissingJammingReference:
+        """The error of a figure that needs ``what`` from a run without a reference."""
+        return MissingJammingReference(
+            f"run folder '{self.folder}' has no jamming reference ({what}): {META_FILE} has "
+            f"no phi_jam / Z_jam (the run had no 'prepare jam' stage) and {THERMO_FILE} no "
+            f"finite eps; pass --phi-jam PHI_0 (and --z-jam Z_0) if you know them")
+
     @property
     def phi_jam(self) -> float:
         """phi_0: run.json / --phi-jam; else phi / exp(eps) from thermo.csv (exact
-        when both are logged); else the first recorded phi (the run starts jammed)."""
+        when both are logged). MissingJammingReference otherwise: the first recorded
+        phi is no jammed state when the run had no jamming stage."""
         if "phi_jam" in self.meta:
             return float(self.meta["phi_jam"])
-        if self._find("eps") is not None and self._find("phi") is not None:
-            phi, eps = self.series("phi", "eps")
-            ok = np.isfinite(phi) & np.isfinite(eps)
-            if ok.any():
-                return float(np.median(phi[ok] / np.exp(eps[ok])))
-        _, phi = self.column("phi")
-        return float(phi[np.isfinite(phi)][0])
+        derived = self._phi_jam_from_eps()
+        if derived is None:
+            raise self.missing_jamming_reference("phi_0")
+        return derived
 
     @property
     def z_jam(self) -> float:
-        """Z_0: run.json / --z-jam, else Z at the first recorded step (the jammed state)."""
+        """Z_0: run.json / --z-jam, else Z at the first recorded step (the jammed
+        state: only when the run has a jamming reference, see
+        :attr:`has_jamming_reference`; MissingJammingReference otherwise)."""
         if "Z_jam" in self.meta:
             return float(self.meta["Z_jam"])
+        if not self.has_jamming_reference:
+            raise self.missing_jamming_reference("Z_0")
         _, z = self.column("Z")
         finite = z[np.isfinite(z)]
         if finite.size == 0:
