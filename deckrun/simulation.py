@@ -175,6 +175,8 @@ class Simulation:
     seed: int = 0
     materials: dict[str, MaterialSpec] = field(default_factory=dict)
     mesh_settings: MeshSettings = field(default_factory=MeshSettings)
+    #: grain shapes read by ``mesh read`` (name -> deckrun.mesh.user_shape.UserShape)
+    user_shapes: dict = field(default_factory=dict)
     friction: FrictionSettings = field(default_factory=FrictionSettings)
     solver_settings: SolverSettings = field(default_factory=SolverSettings)
     thermo_settings: ThermoSettings = field(default_factory=ThermoSettings)
@@ -205,6 +207,27 @@ class Simulation:
     def set_mesh(self, triangles: int, element: str, min_angle: float) -> None:
         """Reference mesh: target triangles per particle, element T3|T3-ANP|T6, min angle (deg)."""
         self.mesh_settings = MeshSettings(triangles, element, min_angle)
+
+    def read_mesh(self, path: Path, name: str | None = None):
+        """Read a grain shape from a 2D triangle mesh file (any format meshio
+        reads), validate and normalise it (``deckrun.mesh.user_shape``) and
+        define it as ``name`` (default: the file's stem) for ``shape="mesh"``.
+        Returns the ``UserShape``; ``MeshError`` names what is wrong."""
+        from deckrun.mesh.user_shape import read_user_shape
+
+        shape = read_user_shape(path, name)
+        self.add_user_shape(shape)
+        return shape
+
+    def add_user_shape(self, shape) -> None:
+        """Define a ``UserShape`` under its name. Defining a name again with
+        another shape is an error (particles of the old one may exist)."""
+        old = self.user_shapes.get(shape.name)
+        if old is not None and old.digest != shape.digest:
+            raise DeckError(f"mesh read: the shape name '{shape.name}' is defined already "
+                            f"(from '{old.source}'); give this mesh another name")
+        if old is None:
+            self.user_shapes[shape.name] = shape
 
     def set_friction(self, particle_particle: float, particle_wall: float) -> None:
         """Coulomb coefficients between particles and between particles and walls (-)."""
@@ -249,8 +272,9 @@ class Simulation:
 
     def create_particles(self, count: int, shape: str, sides: int | None, diameter: float,
                          spread: tuple[float, float], material: str,
-                         phi_init: float | None) -> None:
-        """Place ``count`` particles (disk, or regular polygon with ``sides``)
+                         phi_init: float | None, mesh: str | None = None) -> None:
+        """Place ``count`` particles (disk, regular polygon with ``sides``, or
+        ``mesh``: the user shape named ``mesh``, see ``read_mesh``)
         of mean diameter ``diameter`` (m), diameters uniform in
         [spread[0], spread[1]] * diameter, randomly in a square box at packing
         fraction ``phi_init`` (None: 0.5, loosened in steps of 0.05 down to
@@ -264,19 +288,32 @@ class Simulation:
         # without phi_init, start at 0.5 and loosen until the placement
         # succeeds (a few particles in a small box cannot reach 0.5)
         targets = [phi_init] if phi_init is not None else [0.5, 0.45, 0.4, 0.35, 0.3, 0.25, 0.2]
+        unit_area = None
+        if shape == "mesh":
+            # circumcircles are placed: a user shape's area, not a disk's, sets phi
+            unit_area = self.user_shape(mesh).area
         for k, phi in enumerate(targets):
             rng = np.random.default_rng(self.seed)
             try:
-                packing = random_packing(count, shape=shape, n_sides=sides or 0,
+                packing = random_packing(count, shape="disk" if shape == "mesh" else shape,
+                                         n_sides=sides or 0,
                                          mean_diameter=diameter, spread=tuple(spread),
-                                         phi_target=phi, rng=rng)
+                                         phi_target=phi, rng=rng, unit_area=unit_area)
                 break
             except (ValueError, RuntimeError) as err:
                 if k == len(targets) - 1:
                     raise DeckError(f"particles create: could not place {count} particles "
                                     f"at packing fraction {phi:g} ({err}); give a lower "
                                     f"phi_init") from None
-        self.scene.add_packing(packing, material)
+        self.scene.add_packing(packing, material, mesh=mesh if shape == "mesh" else None)
+
+    def user_shape(self, name: str):
+        """The ``UserShape`` defined as ``name`` (DeckError when undefined)."""
+        try:
+            return self.user_shapes[name]
+        except KeyError:
+            raise DeckError(f"undefined mesh shape '{name}' (read it first with "
+                            f"'mesh read FILE name {name}')") from None
 
     def read_particles(self, path: Path, material: str) -> None:
         """Read a packing (CSV of x, y, diameter, angle, shape per particle,
@@ -287,10 +324,14 @@ class Simulation:
 
     def add_particle(self, shape: str, sides: int | None, x: float, y: float, diameter: float,
                      angle: float, material: str, rigid: bool | None,
-                     velocity: tuple[float, float]) -> None:
+                     velocity: tuple[float, float], mesh: str | None = None) -> None:
         """Add one particle at (x, y) m, circumdiameter m, angle rad, velocity m/s;
-        rigid None: rigid when the material is ``rigid``."""
-        self.scene.add_particle(shape, sides, x, y, diameter, angle, material, rigid, velocity)
+        rigid None: rigid when the material is ``rigid``; shape ``"mesh"``:
+        the user shape named ``mesh`` (x, y its area centroid)."""
+        if shape == "mesh":
+            self.user_shape(mesh)
+        self.scene.add_particle(shape, sides, x, y, diameter, angle, material, rigid, velocity,
+                                mesh=mesh if shape == "mesh" else None)
 
     def add_box_walls(self) -> None:
         """Four frictionless walls around the particles' box (left, right, bottom, top)."""

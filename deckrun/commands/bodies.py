@@ -7,7 +7,22 @@ from deckrun.deck.expression import closest
 from .registry import Command, command
 from .schema import Choice, Float, Int, Keyword, Param, PathArg, Schema, Str
 
-SHAPE = Choice({"disk": [], "polygon": [Param("sides", Int(min=3), metavar="K", doc="number of sides")]})
+SHAPE = Choice({"disk": [],
+                "polygon": [Param("sides", Int(min=3), metavar="K", doc="number of sides")],
+                "mesh": [Param("mesh", Str(identifier=True), metavar="NAME",
+                               doc="a shape read by 'mesh read'")]})
+SHAPE_DOC = "disk, regular polygon of K sides, or the shape NAME read by 'mesh read'"
+
+
+def check_mesh_shape(args, ctx) -> None:
+    """DeckError when ``shape mesh NAME`` names no shape read by ``mesh read``
+    (skipped after read_restart, which may define shapes)."""
+    if args.shape != "mesh" or ctx.defined.get("restart"):
+        return
+    known = ctx.defined.get("mesh", set())
+    if args.mesh not in known:
+        raise args.error("shape", f"undefined mesh shape '{args.mesh}' (read it first with "
+                         f"'mesh read FILE name {args.mesh}')", closest(args.mesh, known))
 
 
 def check_material(args, ctx, name: str = "material") -> None:
@@ -28,7 +43,10 @@ class Particles(Command):
 
     ``create`` places N particles of mean diameter D, diameters uniform in
     [MIN, MAX] * D, random orientations, without overlap, in a square box at
-    packing fraction ``phi_init``.  ``read`` takes a CSV with columns x, y,
+    packing fraction ``phi_init``.  ``shape mesh NAME`` places copies of a
+    grain read by ``mesh read`` (its diameter is twice its circumradius
+    about its area centroid; the placement keeps those circumcircles apart,
+    and phi_init counts the grain's own area).  ``read`` takes a CSV with columns x, y,
     diameter, angle, shape per particle and the box, e.g. a packing made by
     LMGC90 or YADE.
     """
@@ -37,7 +55,7 @@ class Particles(Command):
         "create": Schema(
             positional=[Param("count", Int(min=1), metavar="N", doc="number of particles")],
             keywords=[
-                Keyword("shape", SHAPE, required=True, doc="disk, or regular polygon of K sides"),
+                Keyword("shape", SHAPE, required=True, doc=SHAPE_DOC),
                 Keyword("diameter", Float(gt=0), required=True, units="m", doc="mean circumdiameter <d>"),
                 Keyword("spread", [Param("min", Float(gt=0)), Param("max", Float(gt=0))],
                         default=(1.0, 1.0), doc="diameter range relative to D (the paper: 0.8 1.2)"),
@@ -50,6 +68,8 @@ class Particles(Command):
             keywords=[Keyword("material", Str(identifier=True), required=True, doc="material name")]),
     }
     example = ("particles create 500 shape polygon 5 diameter 1.0e-3 spread 0.8 1.2 material rubber\n"
+               "mesh read L.msh\n"
+               "particles create 100 shape mesh L diameter 1.0e-3 material rubber\n"
                "particles read packing.csv material rubber")
     lammps = "create_atoms random / read_data"
     lmgc90 = "deposit2D / readBodies"
@@ -57,6 +77,8 @@ class Particles(Command):
 
     def check(self, args, ctx):
         check_material(args, ctx)
+        if args.subcommand == "create":
+            check_mesh_shape(args, ctx)
         if args.subcommand == "create" and args.spread[0] > args.spread[1]:
             raise args.error("spread", f"value out of range for 'spread' of 'particles': "
                              f"min {args.spread[0]:g} is larger than max {args.spread[1]:g}")
@@ -65,7 +87,8 @@ class Particles(Command):
         if args.subcommand == "create":
             ctx.sim.create_particles(count=args.count, shape=args.shape, sides=args.sides,
                                      diameter=args.diameter, spread=args.spread,
-                                     material=args.material, phi_init=args.phi_init)
+                                     material=args.material, phi_init=args.phi_init,
+                                     mesh=args.mesh)
         else:
             ctx.sim.read_particles(path=ctx.resolve_input(args.file, args, "file"), material=args.material)
 
@@ -80,8 +103,8 @@ class Particle(Command):
 
     subcommands = {
         "add": Schema(keywords=[
-            Keyword("shape", SHAPE, required=True, doc="disk, or regular polygon of K sides"),
-            Keyword("x", Float(), required=True, units="m", doc="centre x"),
+            Keyword("shape", SHAPE, required=True, doc=SHAPE_DOC),
+            Keyword("x", Float(), required=True, units="m", doc="centre x (a mesh shape: its area centroid)"),
             Keyword("y", Float(), required=True, units="m", doc="centre y"),
             Keyword("diameter", Float(gt=0), required=True, units="m", doc="circumdiameter"),
             Keyword("angle", Float(), default=0.0, units="rad", doc="orientation"),
@@ -99,12 +122,13 @@ class Particle(Command):
 
     def check(self, args, ctx):
         check_material(args, ctx)
+        check_mesh_shape(args, ctx)
 
     def run(self, args, ctx):
         rigid = True if args.rigid else False if args.soft else None
         ctx.sim.add_particle(shape=args.shape, sides=args.sides, x=args.x, y=args.y,
                              diameter=args.diameter, angle=args.angle, material=args.material,
-                             rigid=rigid, velocity=args.velocity)
+                             rigid=rigid, velocity=args.velocity, mesh=args.mesh)
 
 
 @command("walls")

@@ -4,11 +4,12 @@ timestep, gravity.  They store plain values on the Simulation."""
 from __future__ import annotations
 
 from dataclasses import fields
+from pathlib import Path
 
 from deckrun.simulation import SolverSettings
 
 from .registry import Command, command
-from .schema import Bool, Choice, Float, Int, Keyword, Param, Schema, Str
+from .schema import Bool, Choice, ConversionError, Float, Int, Keyword, Param, PathArg, Schema, Str
 
 _SOLVER_FIELDS = {f.name: f for f in fields(SolverSettings)}
 
@@ -95,26 +96,86 @@ class Material(Command):
 
 @command("mesh")
 class Mesh(Command):
-    """Set the reference mesh of soft particles: triangle count, element, minimum angle.
+    """Set the reference mesh of soft particles, or read a grain shape from a mesh file.
 
-    One reference mesh per shape is made with gmsh and shared (scaled and
-    rotated) by every particle of that shape.  ``T3-ANP`` (default) averages
-    the volumetric term at the nodes and does not lock at nu near 0.5; ``T3``
-    is the plain linear triangle the paper used; ``T6`` is quadratic with
-    mean dilatation.
+    Without a sub-command word: the triangle count, element and minimum
+    angle of the meshes made for disks and polygons.  One reference mesh
+    per shape is made with gmsh and shared (scaled and rotated) by every
+    particle of that shape.  ``T3-ANP`` (default) averages the volumetric
+    term at the nodes and does not lock at nu near 0.5; ``T3`` is the plain
+    linear triangle the paper used; ``T6`` is quadratic with mean dilatation.
+
+    ``mesh read FILE [name NAME]`` reads a grain from any 2D triangle mesh
+    meshio reads (gmsh ``.msh``, ``.vtu``, ``.vtk``, ...), concave or
+    irregular, and defines it as the shape ``NAME`` (default: the file name
+    without its extension) for ``particles create ... shape mesh NAME`` and
+    ``particle add shape mesh NAME``.  The file's triangles are the
+    particle's T3 mesh as they are (``triangles`` and ``min_angle`` do not
+    apply); ``element T6`` adds a mid-side node on every edge, and
+    ``T3-ANP`` uses the T3 mesh.  Diameter: a particle's ``diameter`` is
+    twice its circumradius about its area centroid (the farthest node from
+    the centroid is at d/2: for a regular polygon its circumdiameter); the
+    particle's position is its area centroid, so the file's units and
+    origin do not matter.  Validation, each an error naming the node or
+    element (numbered from 0 in the file's order): a third coordinate must
+    be 0; ``vertex`` and ``line`` cells are ignored, other cells than
+    triangles refused; every node used by a triangle; no coincident nodes
+    (within 1e-9 of the mesh size); no degenerate elements; all elements
+    counter-clockwise, or all clockwise (then reversed, with a note), never
+    mixed (an inverted mesh); at most two elements per edge, on opposite
+    sides; the boundary one closed loop (holes and separate parts are
+    refused).  The file is read when the line runs (``--check`` checks
+    the name only, as for ``particles read``).
     """
 
-    schema = Schema(keywords=[
-        Keyword("triangles", Int(min=1), default=92, doc="target number of triangles per particle (±10%)"),
-        Keyword("element", Choice(ELEMENTS), default="T3-ANP", doc="element formulation"),
-        Keyword("min_angle", Float(gt=0, lt=60), default=20.0, units="deg", doc="smallest angle allowed"),
-    ])
-    example = "mesh triangles 92 element T3-ANP"
+    default_subcommand = "settings"
+    subcommands = {
+        "settings": Schema(keywords=[
+            Keyword("triangles", Int(min=1), default=92,
+                    doc="target number of triangles per particle (±10%)"),
+            Keyword("element", Choice(ELEMENTS), default="T3-ANP", doc="element formulation"),
+            Keyword("min_angle", Float(gt=0, lt=60), default=20.0, units="deg",
+                    doc="smallest angle allowed"),
+        ]),
+        "read": Schema(
+            positional=[Param("file", PathArg("input"), doc="2D triangle mesh of one grain")],
+            keywords=[Keyword("name", Str(identifier=True), default=None,
+                              doc="shape name (default: the file name without extension)")]),
+    }
+    subcommand_docs = {"settings": "meshes made for disks and polygons",
+                       "read": "a grain shape from a mesh file"}
+    example = "mesh triangles 92 element T3-ANP\nmesh read grains/L.msh name L"
     lammps = "none (LAMMPS has no FEM particles)"
     lmgc90 = "buildMesh2D / lecture of a gmsh mesh, model T3xxx"
 
+    def check(self, args, ctx):
+        if args.subcommand != "read":
+            return
+        name = args.name or Path(args.file).stem
+        try:
+            Str(identifier=True).convert(name)
+        except ConversionError:
+            raise args.error("file", f"the file name '{name}' is not a shape name; give one "
+                             f"with 'name NAME'") from None
+        ctx.defined.setdefault("mesh", set()).add(name)
+
     def run(self, args, ctx):
-        ctx.sim.set_mesh(triangles=args.triangles, element=args.element, min_angle=args.min_angle)
+        if args.subcommand != "read":
+            ctx.sim.set_mesh(triangles=args.triangles, element=args.element,
+                             min_angle=args.min_angle)
+            return
+        from deckrun.mesh.reference import MeshError
+        from deckrun.mesh.user_shape import read_user_shape
+
+        path = ctx.resolve_input(args.file, args, "file")
+        try:
+            shape = read_user_shape(path, args.name or Path(args.file).stem, label=args.file)
+        except MeshError as exc:
+            raise args.error("file", str(exc)) from None
+        ctx.sim.add_user_shape(shape)
+        if shape.reoriented:
+            print(f"mesh read: every element of '{args.file}' was clockwise; their node "
+                  f"order was reversed", file=ctx.stdout)
 
 
 @command("friction")

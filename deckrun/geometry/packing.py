@@ -154,7 +154,7 @@ def polydisperse_diameters(n: int, mean_diameter: float, spread=(0.8, 1.2),
 def random_packing(n: int, shape: str = "polygon", n_sides: int = 5,
                    mean_diameter: float = 1.0, spread=(0.8, 1.2),
                    phi_target: float = 0.5, rng=None, aspect: float = 1.0,
-                   origin=(0.0, 0.0)) -> Packing:
+                   origin=(0.0, 0.0), unit_area: float | None = None) -> Packing:
     """Place ``n`` polydisperse particles at random, without overlap, in a box.
 
     Parameters
@@ -170,6 +170,9 @@ def random_packing(n: int, shape: str = "polygon", n_sides: int = 5,
     rng : numpy ``Generator``, an int seed, or None (fresh entropy)
     aspect : box height / width
     origin : (xmin, ymin) of the box (length)
+    unit_area : area of a particle of circumdiameter 1 (dimensionless), for
+        a shape other than ``shape`` (a grain read from a mesh file, placed
+        by its circumcircle); None: that of ``shape``/``n_sides``
 
     Returns
     -------
@@ -191,15 +194,22 @@ def random_packing(n: int, shape: str = "polygon", n_sides: int = 5,
     diameters = polydisperse_diameters(n, mean_diameter, spread, rng)
     angles = rng.uniform(0.0, 2.0 * math.pi, size=n)
 
-    total_area = float(np.sum(shape_area(shape, n_sides, diameters)))
+    if unit_area is None:
+        total_area = float(np.sum(shape_area(shape, n_sides, diameters)))
+    elif 0.0 < unit_area <= 0.25 * math.pi:
+        total_area = float(unit_area * np.sum(diameters ** 2))
+    else:
+        raise ValueError(f"unit_area must be in (0, pi/4], got {unit_area}")
     width = math.sqrt(total_area / (phi_target * aspect))
     height = aspect * width
     coverage = float(np.sum(0.25 * math.pi * diameters ** 2)) / (width * height)
     if coverage > MAX_CIRCUMCIRCLE_FRACTION:
+        label = ("this shape" if unit_area is not None else
+                 f"{shape}{'' if shape == 'disk' else f' ({n_sides} sides)'}")
         limit = MAX_CIRCUMCIRCLE_FRACTION * phi_target / coverage
         raise ValueError(
-            f"phi_target {phi_target} is too dense for random placement of {shape}"
-            f"{'' if shape == 'disk' else f' ({n_sides} sides)'}: circumcircles would "
+            f"phi_target {phi_target} is too dense for random placement of "
+            f"{label}: circumcircles would "
             f"cover {coverage:.2f} of the box; use phi_target <= {limit:.3f} and let "
             f"the jamming compaction densify")
     if width < diameters.max() or height < diameters.max():

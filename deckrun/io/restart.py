@@ -80,6 +80,7 @@ _DEFAULT_CLASSES = (
     ("deckrun.study.observe", ("Reference",)),
     ("deckrun.bodies", ("BodyStore", "RigidBodies", "SoftGroup", "Wall")),
     ("deckrun.mesh.reference", ("ReferenceMesh",)),
+    ("deckrun.mesh.user_shape", ("UserShape",)),
     ("deckrun.fem.material", ("Material",)),
 )
 _defaults_loaded = False
@@ -102,7 +103,7 @@ def allowed_classes() -> dict[str, type]:
     of ``deckrun.simulation`` (the settings), the Scene's ``Particle``, the
     protocol's ``JamResult``, the analysis ``Reference``, the body store
     (``BodyStore``, ``RigidBodies``, ``SoftGroup``, ``Wall``), ``ReferenceMesh``,
-    the FEM ``Material``, and whatever :func:`allow` added."""
+    the ``UserShape`` of ``mesh read``, the FEM ``Material``, and whatever :func:`allow` added."""
     global _defaults_loaded
     if not _defaults_loaded:
         import importlib

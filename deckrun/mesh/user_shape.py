@@ -48,6 +48,7 @@ or reflex; they are descriptive (no solver code depends on them).
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import hashlib
 import io
 import math
@@ -126,17 +127,17 @@ class UserShape:
 
 # ---------------------------------------------------------------- reading
 
-def read_mesh_file(path) -> tuple[np.ndarray, list[tuple[str, np.ndarray]]]:
+def read_mesh_file(path, label: str | None = None) -> tuple[np.ndarray, list[tuple[str, np.ndarray]]]:
     """Points and cell blocks of a mesh file, read with meshio.
 
     Returns (points ndarray(shape=[n, 2 or 3]), [(cell type, ndarray(shape=
-    [k, nodes per cell]))...]). Raises ``MeshError`` (never a traceback or
+    [k, nodes per cell]))...]); ``label`` names the file in messages. Raises ``MeshError`` (never a traceback or
     meshio's own exit) for a missing, unreadable or unknown file.
     """
     import meshio
 
     path = Path(path)
-    label = os.fspath(path)
+    label = os.fspath(path) if label is None else str(label)
     if not path.is_file():
         raise MeshError(f"mesh file not found: '{label}'")
     chatter = io.StringIO()
@@ -407,14 +408,16 @@ def make_user_shape(nodes, triangles, name: str, source: str = "<array>") -> Use
                      reoriented=reoriented, digest=digest)
 
 
-def read_user_shape(path, name: str | None = None) -> UserShape:
+def read_user_shape(path, name: str | None = None, label: str | None = None) -> UserShape:
     """Read, validate and normalise the grain mesh in ``path`` (any 2D
-    triangle mesh meshio reads). ``name`` defaults to the file's stem.
-    Raises ``MeshError`` naming the file and what is wrong."""
-    label = os.fspath(path)
-    points, blocks = read_mesh_file(path)
+    triangle mesh meshio reads). ``name`` defaults to the file's stem;
+    ``label`` (default: ``path``) names the file in messages. Raises
+    ``MeshError`` naming the file and what is wrong."""
+    label = os.fspath(path) if label is None else str(label)
+    points, blocks = read_mesh_file(path, label)
     nodes, tri = triangles_of(points, blocks, label)
-    return make_user_shape(nodes, tri, name or Path(path).stem, label)
+    shape = make_user_shape(nodes, tri, name or Path(path).stem, label)
+    return dataclasses.replace(shape, source=os.fspath(path))
 
 
 # ---------------------------------------------------------------- reference meshes

@@ -58,9 +58,10 @@ def _step_stats(engine_cls, values):
 
 @dataclass
 class Particle:
-    """One particle as the user described it: shape "disk"|"polygon",
-    n_sides (0 for disks), circumdiameter (m), angle (rad), material name,
-    rigid (stays rigid for the whole run)."""
+    """One particle as the user described it: shape "disk"|"polygon"|"mesh",
+    n_sides (0 for disks and meshes), circumdiameter (m), angle (rad),
+    material name, rigid (stays rigid for the whole run), mesh (the user
+    shape's name for shape "mesh", see ``Simulation.read_mesh``)."""
 
     shape: str
     n_sides: int
@@ -68,6 +69,7 @@ class Particle:
     angle: float
     material: str
     rigid: bool
+    mesh: str = ""
 
 
 class JamProgress:
@@ -191,6 +193,8 @@ class Scene:
         m = self.sim.mesh_settings
         for grp in self.engine.store.groups:
             mesh = grp.mesh
+            if mesh.shape == "mesh":      # user shapes: rebuilt from sim.user_shapes
+                continue
             shape = "disk" if mesh.shape == "disk" else "polygon"
             args = (shape, mesh.n_sides or 5, m.triangles, mesh.element_type)
             try:
@@ -348,6 +352,12 @@ class Scene:
         rho = self.sim.materials[p.material].density
         if p.shape == "disk":
             gid = self.engine.add_rigid_disk(centre, 0.5 * p.diameter, rho, velocity=velocity)
+        elif p.shape == "mesh":
+            # the grain's outline in its own frame at angle p.angle, so that
+            # make_soft places the mesh (centroid, circumdiameter, angle) on it
+            outline = p.diameter * self.sim.user_shape(p.mesh).boundary_points
+            gid = self.engine.store.add_rigid("polygon", centre, p.angle, rho, vertices=outline,
+                                              velocity=(velocity[0], velocity[1], 0.0))
         else:
             gid = self.engine.add_rigid_polygon(centre, rho, n_sides=p.n_sides,
                                                 diameter=p.diameter, angle=p.angle,
@@ -364,17 +374,20 @@ class Scene:
             self.box = np.concatenate([np.minimum(self.box[[0, 2]], b[[0, 2]]),
                                        np.maximum(self.box[[1, 3]], b[[1, 3]])])[[0, 2, 1, 3]]
 
-    def add_packing(self, packing, material):
+    def add_packing(self, packing, material, mesh=None):
         """Add every particle of a geometry.Packing as a rigid body (they
-        become soft when the run needs them soft)."""
+        become soft when the run needs them soft); ``mesh``: every particle
+        is the user shape of that name (the packing placed its circumcircles)."""
         self.material(material)        # fails early on an unknown material
         rigid = self.sim.materials[material].model == "rigid"
         for c, d, a, ns in zip(packing.centres, packing.diameters, packing.angles, packing.n_sides):
-            shape = "disk" if ns == 0 else "polygon"
-            self._add_rigid(Particle(shape, int(ns), float(d), float(a), material, rigid), c)
+            shape = "mesh" if mesh else "disk" if ns == 0 else "polygon"
+            self._add_rigid(Particle(shape, int(ns), float(d), float(a), material, rigid,
+                                     mesh or ""), c)
         self._grow_box(packing.box)
 
-    def add_particle(self, shape, n_sides, x, y, diameter, angle, material, rigid, velocity):
+    def add_particle(self, shape, n_sides, x, y, diameter, angle, material, rigid, velocity,
+                     mesh=None):
         """One particle at (x, y); soft ones are meshed right away."""
         self.material(material)
         model_rigid = self.sim.materials[material].model == "rigid"
@@ -382,7 +395,8 @@ class Scene:
         if not rigid and model_rigid:
             raise DeckError(f"particle add: material '{material}' is rigid; give a "
                             f"linear or neohookean material for a soft particle")
-        p = Particle(shape, int(n_sides or 0), float(diameter), float(angle), material, rigid)
+        p = Particle(shape, int(n_sides or 0), float(diameter), float(angle), material, rigid,
+                     mesh or "")
         gid = self._add_rigid(p, (x, y), velocity)
         r = 0.5 * p.diameter          # `walls box` then encloses every particle added so far
         self._grow_box((x - r, x + r, y - r, y + r))
@@ -395,6 +409,9 @@ class Scene:
 
         m = self.sim.mesh_settings
         element = "T6" if m.element == "T6" else "T3"
+        if p.shape == "mesh":
+            from deckrun.mesh.user_shape import user_reference_mesh
+            return user_reference_mesh(self.sim.user_shape(p.mesh), element)
         return reference_mesh("disk" if p.shape == "disk" else "polygon", p.n_sides or 5,
                               n_elements=m.triangles, element_type=element, min_angle=m.min_angle)
 
@@ -403,8 +420,8 @@ class Scene:
         groups = {}
         for gid in ids:
             p = self.particles[gid]
-            groups.setdefault((p.shape, p.n_sides, p.material), []).append(gid)
-        for (shape, n_sides, material), members in groups.items():
+            groups.setdefault((p.shape, p.n_sides, p.mesh, p.material), []).append(gid)
+        for (shape, n_sides, _, material), members in groups.items():
             mesh = self.mesh_for(self.particles[members[0]])
             self.engine.make_soft(members, mesh, self.material(material),
                                   self.sim.mesh_settings.element)
