@@ -46,6 +46,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="seconds between progress lines when nothing changes (default 30)")
     p.add_argument("--no-check", action="store_true",
                    help="do not validate each case's deck (--check) before running")
+    p.add_argument("--no-report", dest="report", action="store_false",
+                   help="write no HTML pages (default: CASE/report.html as each case ends, "
+                        "OUTROOT/index.html at the end)")
     return p
 
 
@@ -92,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         result = run_sweep(args.deck, cases, Path(args.output), scheduler=args.scheduler,
                            workers=args.workers, threads=args.threads, stream=sys.stdout,
-                           progress_every=args.progress_every)
+                           progress_every=args.progress_every, report=args.report)
     except KeyboardInterrupt:
         print("deckrun sweep: interrupted; the running cases write checkpoints as they stop; "
               "run the same command again to continue", file=sys.stderr)

@@ -22,7 +22,11 @@ seconds, with cases done, running, failed, waiting, and the ETA
 (mean duration of the cases finished in this sweep x the work left /
 the worker slots). At the end ``OUTROOT/summary.csv`` gathers one row per
 case: its variables, status, exit status, wall time, the last row of its
-``thermo.csv`` and its jamming state from ``run.json``.
+``thermo.csv`` and its jamming state from ``run.json``. Each case that
+ends writes ``CASE/report.html`` (its metadata, thermo curves and the
+figures its data allow) and the sweep ``OUTROOT/index.html``, the summary
+as a table linking the cases (:mod:`deckrun.plots.report`; ``report=False``
+/ ``--no-report`` leaves them out).
 """
 
 from __future__ import annotations
@@ -161,6 +165,8 @@ def run_case(spec: dict) -> dict:
             json.dump(record, handle, indent=1)
         with contextlib.suppress(FileNotFoundError):
             os.unlink(outdir / FAILED_FILE)
+        if spec.get("report", True):
+            write_case_report(outdir, err_path)
     else:
         if status < 0:
             why = f"killed by {signal.Signals(-status).name}"
@@ -172,8 +178,33 @@ def run_case(spec: dict) -> dict:
         record.update(status="failed", error=why)
         with atomic_open(outdir / FAILED_FILE, "w") as handle:
             json.dump(record, handle, indent=1)
+        if spec.get("report", True) and (outdir / THERMO_FILE).exists():
+            write_case_report(outdir, err_path)       # what it recorded before it failed
     _event(spec, record["status"])
     return record
+
+
+def write_case_report(outdir: Path, err_path: Path) -> None:
+    """``CASE/report.html`` (deckrun.plots.report); a report that cannot be
+    written is noted in the case's stderr.log, never a failure of the case."""
+    try:
+        from deckrun.plots.report import write_run_report
+        write_run_report(outdir)
+    except Exception as exc:           # the run's results matter more than its page
+        with open(err_path, "a", encoding="utf-8") as err:
+            err.write(f"# deckrun sweep: report.html not written: {type(exc).__name__}: {exc}\n")
+
+
+def write_index(outroot: Path, stream) -> Path | None:
+    """``OUTROOT/index.html`` (the summary table, each case linked to its
+    report; deckrun.plots.report); None, said on ``stream``, when it fails."""
+    try:
+        from deckrun.plots.report import write_sweep_index
+        return write_sweep_index(outroot)
+    except Exception as exc:
+        print(f"sweep: index.html not written: {type(exc).__name__}: {exc}", file=stream,
+              flush=True)
+        return None
 
 
 # ---------------------------------------------------------------- the driver
@@ -191,10 +222,12 @@ def _clock(seconds: float) -> str:
 @dataclass
 class SweepResult:
     """What a sweep did: one record per case (see :func:`run_case`), by
-    case name, in case order; the summary CSV's path."""
+    case name, in case order; the summary CSV's path; the index page's path
+    (None when no pages were written)."""
 
     records: dict[str, dict] = field(default_factory=dict)
     summary: Path | None = None
+    index: Path | None = None
 
     @property
     def failed(self) -> list[str]:
@@ -280,15 +313,18 @@ def _cluster(client, scheduler, workers, threads, n_cases, stream):
 
 def run_sweep(deck, cases: list[Case], outroot, *, client=None, scheduler: str | None = None,
               workers: int | None = None, threads: int | None = None, stream=None,
-              progress_every: float = 30.0, poll: float = 0.25) -> SweepResult:
+              progress_every: float = 30.0, poll: float = 0.25,
+              report: bool = True) -> SweepResult:
     """Run ``deck`` for every case into ``OUTROOT/CASE`` (see the module doc).
 
     client: a ``distributed.Client`` to use; scheduler: the address (or
     scheduler JSON file) of a running cluster; neither: a LocalCluster of
     ``workers`` processes (default: one per core, at most one per case).
     threads: numba/BLAS threads per case (default: cores / workers on the
-    local cluster, 1 on another). Returns the :class:`SweepResult`; the
-    summary is written also when cases fail.
+    local cluster, 1 on another). report: each case writes ``CASE/report.html``
+    as it ends and the sweep ``OUTROOT/index.html`` at its end
+    (deckrun.plots.report). Returns the :class:`SweepResult`; the summary is
+    written also when cases fail.
     """
     stream = stream if stream is not None else sys.stdout
     deck = Path(deck).resolve()
@@ -315,19 +351,23 @@ def run_sweep(deck, cases: list[Case], outroot, *, client=None, scheduler: str |
     if todo:
         with _cluster(client, scheduler, workers, threads, len(todo), stream) as (c, t, slots):
             _drive(c, t, slots, deck, todo, outroot, sweep_id, result, before, len(cases),
-                   stream, progress_every, poll)
+                   stream, progress_every, poll, report)
     result.summary = write_summary(outroot, cases, result.records)
+    if report:
+        result.index = write_index(outroot, stream)
     n_failed = len(result.failed)
+    pages = f", pages in {result.index}" if result.index is not None else ""
     print(f"sweep: finished: {len(cases) - n_failed} done, {n_failed} failed; summary in "
-          f"{result.summary}", file=stream, flush=True)
+          f"{result.summary}{pages}", file=stream, flush=True)
     return result
 
 
 def _drive(client, threads, slots, deck, todo, outroot, sweep_id, result, before, total,
-           stream, progress_every, poll):
+           stream, progress_every, poll, report):
     specs = {case.name: {"name": case.name, "deck": str(deck), "outdir": str(outroot / case.name),
                          "variables": dict(case.variables), "threads": threads,
-                         "sweep": sweep_id, "cwd": os.getcwd()} for case in todo}
+                         "sweep": sweep_id, "cwd": os.getcwd(), "report": report}
+             for case in todo}
     futures = {client.submit(run_case, spec, key=f"deckrun-case-{name}-{sweep_id[:8]}",
                              pure=False, retries=0): name for name, spec in specs.items()}
     progress = Progress(total, before, slots, stream)
@@ -412,8 +452,9 @@ def write_summary(outroot, cases: list[Case], records: dict[str, dict] | None = 
     ``status`` (done, failed, or not run), ``skipped`` (1: finished before
     this sweep), ``exit_status``, ``wall_s`` (s), ``resumed``, the last
     thermo row (its columns, prefixed ``final_`` where a name is also a
-    variable) and the run.json values of :data:`RUN_INFO_COLUMNS`, and
-    ``error``; written atomically."""
+    variable) and the run.json values of :data:`RUN_INFO_COLUMNS` (prefixed
+    ``run_`` where a name is also a variable), and ``error``; written
+    atomically."""
     outroot = Path(outroot)
     records = records or {}
     var_names: list[str] = []
@@ -428,8 +469,11 @@ def write_summary(outroot, cases: list[Case], records: dict[str, dict] | None = 
     reserved = set(var_names) | {"case", "status", "skipped", "exit_status", "wall_s", "resumed",
                                  "error"} | set(RUN_INFO_COLUMNS)
     shown = {k: (f"final_{k}" if k in reserved else k) for k in thermo_cols}
+    # a run.json value under a variable's name (shape, mu) is the run's own
+    # reading of it ("polygon" for -var shape pentagon): kept, as run_NAME
+    info_shown = [f"run_{k}" if k in var_names else k for k in RUN_INFO_COLUMNS]
     header = (["case", *var_names, "status", "skipped", "exit_status", "wall_s", "resumed"]
-              + [shown[k] for k in thermo_cols] + list(RUN_INFO_COLUMNS) + ["error"])
+              + [shown[k] for k in thermo_cols] + info_shown + ["error"])
     rows = []
     for c in cases:
         folder = outroot / c.name
