@@ -21,7 +21,7 @@ def check_mesh_shape(args, ctx) -> None:
         return
     known = ctx.defined.get("mesh", set())
     if args.mesh not in known:
-        raise args.error("shape", f"undefined mesh shape '{args.mesh}' (read it first with "
+        raise args.error("mesh", f"undefined mesh shape '{args.mesh}' (read it first with "
                          f"'mesh read FILE name {args.mesh}')", closest(args.mesh, known))
 
 

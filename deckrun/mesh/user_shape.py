@@ -138,6 +138,8 @@ def read_mesh_file(path, label: str | None = None) -> tuple[np.ndarray, list[tup
 
     path = Path(path)
     label = os.fspath(path) if label is None else str(label)
+    if path.is_dir():
+        raise MeshError(f"'{label}' is a folder, not a mesh file")
     if not path.is_file():
         raise MeshError(f"mesh file not found: '{label}'")
     chatter = io.StringIO()
@@ -147,8 +149,13 @@ def read_mesh_file(path, label: str | None = None) -> tuple[np.ndarray, list[tup
         with contextlib.redirect_stdout(chatter), contextlib.redirect_stderr(chatter):
             mesh = meshio.read(path)
     except SystemExit:
-        lines = [ln.strip() for ln in chatter.getvalue().splitlines() if ln.strip()]
-        reason = lines[-1].removeprefix("Error: ") if lines else "no reader accepted it"
+        # meshio's own last words are wrapped to the terminal width: say it here
+        text = chatter.getvalue()
+        said = [ln.strip() for ln in text[:text.find("Error:")].splitlines() if ln.strip()]
+        formats = meshio.extension_to_filetypes.get(path.suffix.lower(), ["its format"])
+        reason = f"not readable as {' or '.join(formats)}"
+        if said:
+            reason += f" ({'; '.join(said)})"
         raise MeshError(f"cannot read mesh file '{label}': {reason}") from None
     except meshio.ReadError as exc:
         raise MeshError(f"cannot read mesh file '{label}': {exc}") from None
