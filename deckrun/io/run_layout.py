@@ -74,7 +74,8 @@ RUN_INFO_KEYS: dict[str, RunInfoKey] = {
     "variables": RunInfoKey((dict,), "", "the -var values given on the command line"),
     "label": RunInfoKey((str,), "", "legend label of the run (default: the folder name, "
                                     "with mu when known)"),
-    "shape": RunInfoKey((str,), "", '"disk", "polygon" or "mixed"'),
+    "shape": RunInfoKey((str,), "", '"disk", "polygon", "mesh" (a shape read by mesh read) '
+                                    'or "mixed"'),
     "n_sides": RunInfoKey((int,), "", "sides of the polygons, 0 for disks (the shape factor "
                                       "c(n_s) of the models)"),
     "n_particles": RunInfoKey((int,), "", "number of particles"),
