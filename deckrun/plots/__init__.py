@@ -39,14 +39,24 @@ options --label --n-sides --mu --E --phi-jam --z-jam override them):
 
 Unknown keys are ignored. A missing file, column or key raises
 ``PlotDataError`` (exit status 2 from the command line) naming the folder,
-the file and the column.
+the file and the column; a figure measured from the jammed state
+(``FigureSpec.jamming``) raises ``MissingJammingReference`` for a run with
+no phi_jam (and no finite eps) instead of guessing phi_0. A compaction fit
+that ends at its phi_max bound is drawn as failed, with a ``PlotWarning``.
+
+``python -m deckrun.plots all RUN_DIR ... -o FOLDER`` draws every figure
+the data allow (:mod:`deckrun.plots.gallery`); ``python -m deckrun.plots
+report RUN_DIR|SWEEP_DIR`` writes one HTML page per run and a sweep's
+index page (:mod:`deckrun.plots.report`).
 """
 
 # importing the topic modules registers their figures, in the paper's order
 from deckrun.plots import macroscopic, geometry, network, forces, snapshot  # noqa: F401, I001
 from deckrun.plots.registry import (FIGURES, FigureSpec, build_figure, figure_names, get_figure,
                                     plot_figure)
-from deckrun.plots.run_data import META_KEYS, PlotDataError, RunData, load_runs
+from deckrun.plots.run_data import (META_KEYS, MissingJammingReference, PlotDataError,
+                                    PlotWarning, RunData, load_runs)
 
-__all__ = ["FIGURES", "FigureSpec", "META_KEYS", "PlotDataError", "RunData", "build_figure",
-           "figure_names", "get_figure", "load_runs", "plot_figure"]
+__all__ = ["FIGURES", "FigureSpec", "META_KEYS", "MissingJammingReference", "PlotDataError",
+           "PlotWarning", "RunData", "build_figure", "figure_names", "get_figure", "load_runs",
+           "plot_figure"]

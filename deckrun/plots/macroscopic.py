@@ -175,8 +175,9 @@ def phi_pe(runs):
         ax_lin.set_xlim(left=0.0)
         ax_lin.ticklabel_format(axis="x", style="sci", scilimits=(-2, 3))
         handles, _ = ax_lin.get_legend_handles_labels()
-        handles += [proxy("model, Eq. Pglobal (fitted $\\phi_{max}$)"),
-                    proxy("small deformation, Eq. Pgsd", ls="--")]
+        if len(failures) < len(members):          # some model curve is drawn
+            handles.append(proxy("model, Eq. Pglobal (fitted $\\phi_{max}$)"))
+        handles.append(proxy("small deformation, Eq. Pgsd", ls="--"))
         legend(ax_lin, handles, loc="lower right")
     fig.suptitle(r"Fig. 2: packing fraction vs reduced pressure", fontsize="medium")
     return fig
@@ -217,7 +218,9 @@ def bulk_modulus(runs, window=7):
         ax.set_ylabel(r"$K/E$")
         ax.set_title(title, fontsize="medium")
         handles, _ = ax.get_legend_handles_labels()
-        legend(ax, handles + [proxy("model, Eq. Kglobal")], loc="upper left")
+        if len(failures) < len(members):
+            handles.append(proxy("model, Eq. Kglobal"))
+        legend(ax, handles, loc="upper left")
         mark_failed_fits(ax, failures, corner="lower right")
     fig.suptitle("Fig. 3: bulk modulus vs packing fraction", fontsize="medium")
     return fig

@@ -210,12 +210,25 @@ def thermo_section(folder: Path, dpi: int = REPORT_DPI) -> list[str]:
     return out
 
 
+def short_label(run: RunData) -> str:
+    """A legend label for a run alone on its page: "pentagons, mu = 0.4" (a
+    sweep case's folder name, with every variable in it, would not fit)."""
+    parts = [run.shape_name] if run.n_sides is not None else []
+    if run.mu is not None:
+        parts.append(f"$\\mu$ = {run.mu:g}")
+    if parts:
+        return ", ".join(parts)
+    name = run.folder.resolve().name
+    return name if len(name) <= 30 else name[:27] + "..."
+
+
 def figures_sections(folder: Path, dpi: int = REPORT_DPI, names=None) -> tuple[list[str], list]:
     """The drawn figures (embedded PNGs, with their warnings) and the table of
     the skipped ones; returns (html lines, outcomes). ``names``: the figures
     to try (default: every registered one)."""
     try:
         runs = [RunData(folder)]
+        runs[0].meta.setdefault("label", short_label(runs[0]))
     except PlotDataError as err:
         return [f"<h2 id=\"figures\">Figures</h2><p class=\"warning\">{_e(err)}</p>"], []
     outcomes = draw_every_figure(runs, names=names)

@@ -1,0 +1,2 @@
+# disks; included by in.study
+variable   particle_shape string disk
