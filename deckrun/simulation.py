@@ -96,7 +96,8 @@ class SolverSettings:
     norm: str = _setting("quad", "NLGS convergence norm", choices=("quad", "maxm", "qm16"))
     max_sweeps: int = _setting(10000, "NLGS sweep cap per contact solve (reported when hit)", min=1)
     check_every: int = _setting(10, "check the NLGS convergence every k sweeps", min=1)
-    relax: float = _setting(1.0, "NLGS relaxation", gt=0.0, le=1.0)
+    relax: float = _setting(1.0, "NLGS relaxation omega: < 1 under-, > 1 over-relaxed "
+                            "(projected back onto the friction cone)", gt=0.0, le=1.9)
     newton_tol: float = _setting(1e-4, "Newton tolerance on the relative residual of each soft body",
                                  gt=0.0)
     newton_max: int = _setting(20, "Newton iterations before the step is cut", min=1)
@@ -344,11 +345,13 @@ class Simulation:
         particles are on its left, seen from (x1, y1) towards (x2, y2)."""
         self.scene.add_wall(x1, y1, x2, y2, velocity, force)
 
-    def prepare_jam(self, stress: float, max_steps: int, ke_tol: float) -> None:
+    def prepare_jam(self, stress: float, max_steps: int, ke_tol: float,
+                    step: float | None = None) -> None:
         """Rigid isotropic compaction under wall stress ``stress`` (Pa) to the
         jammed state (kinetic energy per particle / (stress d^2) < ke_tol),
-        then the particles become soft; records L0 and phi_0."""
-        jam = self.scene.prepare_jam(stress, max_steps, ke_tol)
+        then the particles become soft; records L0 and phi_0. ``step``: the
+        rigid step as a fraction of <d> sqrt(rho/S) (None: the default)."""
+        jam = self.scene.prepare_jam(stress, max_steps, ke_tol, step)
         print(f"jammed after {jam.steps} rigid steps: phi_0 = {jam.phi0:.4f}, "
               f"L0 = {jam.L0:.6g} m", file=self.stdout)
 

@@ -24,6 +24,10 @@ class Prepare(Command):
             Keyword("ke_tol", Float(gt=0), default=1e-6,
                     doc="jammed when the translational kinetic energy / (N S <d>^2) stays below "
                         "this (and the walls' inertial number below 1e-4) for 20 steps"),
+            Keyword("step", Float(gt=0, le=1), default=None,
+                    doc="rigid step as a fraction of the confinement time <d> sqrt(rho/S) "
+                        "(default 0.02; benchmarks/rigid_prep.py measures the others); "
+                        "a 'timestep' command overrides it"),
         ])
     example = "prepare jam stress $(1.0e-4*v_E)"
     lammps = "fix deform / fix press/berendsen + minimize"
@@ -31,7 +35,8 @@ class Prepare(Command):
     category = "protocol"
 
     def run(self, args, ctx):
-        ctx.sim.prepare_jam(stress=args.stress, max_steps=args.max_steps, ke_tol=args.ke_tol)
+        ctx.sim.prepare_jam(stress=args.stress, max_steps=args.max_steps, ke_tol=args.ke_tol,
+                            step=args.step)
 
 
 @command("compress")

@@ -78,6 +78,8 @@ class Engine:
         self.cap_hits = 0
         self.h_current = None
         self._good_steps = 0
+        #: NLGS sweeps per solve of the recent accepted quasi-static steps (its sweep cap)
+        self.sweeps_typical = None
         self._rng = np.array([((int(self.settings.seed) * 0x9E3779B97F4A7C15) | 1)
                               % (1 << 64)], np.uint64)
         self._contacts = None
@@ -356,7 +358,8 @@ class Engine:
             "body_a", "body_b", "node_a", "seg_b", "xi_b", "point", "normal", "gap")}
         return dict(time=self.time, step_count=self.step_count, cap_hits=self.cap_hits,
                     h_current=self.h_current, h_request=self._h_request,
-                    good_steps=self._good_steps, rng=self._rng.copy(), contacts=contacts,
+                    good_steps=self._good_steps, sweeps_typical=self.sweeps_typical,
+                    rng=self._rng.copy(), contacts=contacts,
                     r=self._r.copy(), status=self._status.copy(), gap_end=self._gap_end.copy(),
                     keys=self._keys.copy(), h_last=self._h_last, mu=(self.mu_pp, self.mu_pw),
                     gravity=self.store.gravity.copy())
@@ -372,6 +375,7 @@ class Engine:
         if state["h_request"] is not None:
             self._h_request = state["h_request"]
         self._good_steps = state["good_steps"]
+        self.sweeps_typical = state.get("sweeps_typical")   # absent in older restarts
         self._rng = np.array(state["rng"], np.uint64)
         cs = state["contacts"]
         self._contacts = None if cs is None else ContactSet(**cs)

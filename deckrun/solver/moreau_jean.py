@@ -45,17 +45,24 @@ from deckrun.solver.records import StepStats
 from deckrun.solver.rotation_stabilisation import FollowerRotation
 
 
+class SweepCapHit(NumericalFailure):
+    """An NLGS solve reached its sweep cap in a step that fails on it."""
+
+
 @dataclass
 class StepParams:
     """What distinguishes one integrator's step from another's: theta, the
     rotation trigger of :class:`FollowerRotation` (0: correct every body
     whose rotational stiffness is negative), and ``raise_inertia``: a body
     whose K_eff is still indefinite gets INERTIA_RAISE x its mass for the
-    step (in its residual and K_eff alike) instead of failing the step."""
+    step (in its residual and K_eff alike) instead of failing the step;
+    ``max_sweeps`` caps each NLGS solve below the settings' cap."""
 
     theta: float
     follower_trigger: float = -0.5
     raise_inertia: bool = False
+    #: NLGS sweep cap per solve (None: the settings' max_sweeps)
+    max_sweeps: int | None = None
 
 
 @dataclass
@@ -218,6 +225,8 @@ def attempt_step(engine, h, retries, params: StepParams) -> StepStats:
             r = r_warm.copy() if r_warm.shape[0] == ss.prob.nc else np.zeros((ss.prob.nc, 2))
             r = newton(engine, ss, r, params, stats)
             break
+        except SweepCapHit:
+            raise       # a smaller step, not a restart from q_n, is the cure
         except NumericalFailure:
             if attempt == 1 or not soft:
                 raise
@@ -306,10 +315,10 @@ def newton(engine, ss: StepState, r, params: StepParams, stats):
             break
         reassemble_tangents(engine, ss, stats)
         condense(engine, ss, params, stats)
-        r, move = contact_solve(engine, ss, r, stats)
+        r, move = contact_solve(engine, ss, r, stats, params.max_sweeps)
         if move > alert and stats.redetections < 3:
             alert = 2.0 * move
-            r = redetect(engine, ss, r, alert, stats)
+            r = redetect(engine, ss, r, alert, stats, params.max_sweeps)
         if not st.groups or all(len(gr) == 0 for gr in st.groups):
             newton_ok = True
             stats.newton_iterations = k + 1
@@ -351,9 +360,15 @@ def residuals(engine, ss: StepState, k, params, stats):
             c.follow = None if linear else FollowerRotation(
                 K_k, grp.X + u_k, grp.mass, (th * h) ** 2, trigger=params.follower_trigger)
             c.mass_scale = np.ones(len(grp))
-        M2 = np.repeat(grp.mass * c.mass_scale[:, None], 2, axis=1)
-        dv = (ss.v_k[gi] - grp.v).reshape(len(grp), -1)
-        R = M2 * dv - h * ((1 - th) * (ss.fext[gi] - grp.f_int) + th * (ss.fext[gi] - f_k))
+        M1 = np.repeat(grp.mass, 2, axis=1)
+        M2 = M1 * c.mass_scale[:, None]
+        # the raised part of the inertia (mass_scale > 1) has no memory of
+        # the last step's velocity: a viscous regulariser, not a mass that
+        # would carry an unstable mode's velocity from step to step
+        v_k = ss.v_k[gi].reshape(len(grp), -1)
+        v_n = grp.v.reshape(len(grp), -1)
+        R = M1 * (v_k - v_n) + (M2 - M1) * v_k \
+            - h * ((1 - th) * (ss.fext[gi] - grp.f_int) + th * (ss.fext[gi] - f_k))
         if c.follow:
             R += h * th * c.follow.force((u_k - grp.u).reshape(len(grp), -1))
         c.R = R
@@ -409,8 +424,9 @@ def factor_keff(grp, K, which, scale, c2, perm, A, G, info, stats, raise_inertia
     member whose K_eff is not positive definite (a mode its dead loads
     destabilise beyond the rotation, e.g. a sway at |sigma| ~ G) has its
     inertia ``scale`` raised and is refactored: only the inertial forces of
-    that body change (its residual uses the same scale), which quasi-static
-    loading leaves negligible. Else, or when that does not help, raises
+    that body change (its residual uses the same scale, the raised part as
+    a viscous term without the last step's velocity, see
+    :func:`residuals`), which quasi-static loading leaves negligible. Else, or when that does not help, raises
     NumericalFailure naming the body."""
     CK.build_keff(K, grp.mass[which] * scale[which, None], c2, perm, A)
     CK.factor_boundary_compliance(A, 2 * grp.nb, G, info, work=work)
@@ -477,18 +493,23 @@ def condense(engine, ss: StepState, params: StepParams, stats):
         stats.t_condensation += time.perf_counter() - t0
 
 
-def contact_solve(engine, ss: StepState, r, stats):
-    """NLGS on the current problem, then the soft bodies' velocities
+def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None):
+    """NLGS on the current problem (at most ``max_sweeps``, default the
+    settings' cap), then the soft bodies' velocities
     ``v = v_free + K_eff^-1 H^T r`` (ss.v_k, ss.P_full updated).
-    Returns (r, largest theta h |v| over the bodies, m)."""
+    Returns (r, largest theta h |v| over the bodies, m). With a
+    ``max_sweeps`` of its own (the quasi-static integrator's), a cap hit
+    under ``cap_is_failure`` raises SweepCapHit at once: the step will be
+    refused anyway, and the remaining Newton iterations would be wasted."""
     s = engine.settings
+    cap = s.max_sweeps if max_sweeps is None else min(max_sweeps, s.max_sweeps)
     st = engine.store
     lay, prob = ss.lay, ss.prob
     h, th = ss.h, ss.theta
     t0 = time.perf_counter()
     prob.G = lay.G
     prob.vfree = lay.vfree
-    out = solve_nlgs(prob, r, tol=s.tol, norm=s.norm, max_sweeps=s.max_sweeps,
+    out = solve_nlgs(prob, r, tol=s.tol, norm=s.norm, max_sweeps=cap,
                      check_every=s.check_every, relax=s.relax, scramble=s.scramble,
                      rng_state=engine._rng)
     stats.t_nlgs += time.perf_counter() - t0
@@ -500,6 +521,10 @@ def contact_solve(engine, ss: StepState, r, stats):
     stats.tangential_updates += out.tangential_updates
     if not out.converged:
         stats.cap_hit = True
+        if max_sweeps is not None and s.cap_is_failure:
+            raise SweepCapHit(
+                f"NLGS hit max_sweeps = {cap} (error {out.error:.3g} > tol {s.tol:g}) at step "
+                f"{stats.step}")
     t0 = time.perf_counter()
     p = np.zeros_like(lay.vfree)
     if prob.nc:
@@ -532,7 +557,7 @@ def contact_solve(engine, ss: StepState, r, stats):
     return r, move
 
 
-def redetect(engine, ss: StepState, r, alert, stats):
+def redetect(engine, ss: StepState, r, alert, stats, max_sweeps=None):
     """A pair farther than alert at q_m could close within the step: detect
     again at q_m with the larger ``alert``, carry the reactions of the
     contacts found again, and re-solve."""
@@ -550,7 +575,7 @@ def redetect(engine, ss: StepState, r, alert, stats):
     ss.prob = engine._build_problem(ss.lay, contacts, ss.rp_m, ss.h, engine.mu_pp, engine.mu_pw)
     stats.redetections += 1
     stats.t_detection += time.perf_counter() - t0
-    r, _ = contact_solve(engine, ss, r_new, stats)
+    r, _ = contact_solve(engine, ss, r_new, stats, max_sweeps)
     return r
 
 

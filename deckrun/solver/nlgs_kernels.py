@@ -328,6 +328,10 @@ def nlgs_sweep_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
             if relax != 1.0:
                 rn = relax * rn + (1.0 - relax) * rn0
                 rt = relax * rt + (1.0 - relax) * rt0
+                if relax > 1.0:
+                    # over-relaxation can leave the cone: project back
+                    rn = max(rn, 0.0)
+                    rt = min(max(rt, -mu[c] * rn), mu[c] * rn)
             drn = rn - rn0
             drt = rt - rt0
             if drn != 0.0 or drt != 0.0:
@@ -347,7 +351,7 @@ def nlgs_sweep_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
                 rn = -ufn / wnn
                 st = SLIP
             if relax != 1.0:
-                rn = relax * rn + (1.0 - relax) * rn0
+                rn = max(relax * rn + (1.0 - relax) * rn0, 0.0)
             drn = rn - rn0
             if drn != 0.0:
                 apply_impulse(c, drn, 0.0, sb, ld, cn, ct, nd, dof_off, g_off, G, vc, False)

@@ -20,11 +20,18 @@ positive definite at load-increment steps and Newton quadratic. A body
 that its dead loads leave free to sway, beyond |sigma| ~ G, is negative
 along that shear too: its inertia is raised for the step
 (``StepParams.raise_inertia``, :func:`deckrun.solver.moreau_jean.factor_keff`)
-rather than the step cut for every body.
+rather than the step cut for every body. The raised part has no memory of
+the last step's velocity (a viscous regulariser, ``(s - 1) M v / h``): as
+a mass it carried the unstable sway from step to step, and from P/E ~ 0.2
+on (N = 100 pentagons, mu = 0.4) node speeds of 40-5000 x the wall speed
+held the step at 2-10 % of the load increment by the alert bound; without
+the memory the same stretch runs at the full increment but for a few
+rearrangements (P/E 0.2 -> 0.29 in 145 steps).
 
 Step control (``advance``): the step starts at the one asked for, is cut
-by 2 on a failure (Newton, a factorisation, an NLGS sweep cap, an overlap)
-down to ``h_min``; it grows by sqrt 2 after a step that was easy (at most
+by 2 on a failure (Newton, a factorisation, an NLGS solve reaching
+``sweep_cap`` sweeps -- failed at once, not after the remaining Newton
+iterations --, an overlap) down to ``h_min``; it grows by sqrt 2 after a step that was easy (at most
 ``EASY_NEWTON`` Newton iterations and a final NLGS solve under a quarter of
 ``max_sweeps``), shrinks by sqrt 2 after a hard one (more than half of
 ``newton_max``), and is kept below the step at which the fastest node would
@@ -49,6 +56,15 @@ TRIGGER = -1e-3
 EASY_NEWTON = 4
 #: the fastest body may travel at most this fraction of the alert distance per step
 ALERT_FRACTION = 0.5
+#: an NLGS solve that needs SWEEP_CAP_FACTOR x the typical sweeps per solve
+#: of the recent steps (at least SWEEP_CAP_MIN; at most the settings'
+#: max_sweeps) is not ground through: the step is cut. Measured at N = 100
+#: pentagons, P/E 0.2: solves take 20-100 sweeps; a step too large for a
+#: rearrangement ran into max_sweeps = 10^4 and cost 48 s before the cut
+SWEEP_CAP_FACTOR = 10.0
+SWEEP_CAP_MIN = 500
+#: weight of the last step in the running typical sweeps per solve
+SWEEP_MEMORY = 0.2
 
 
 @register("quasistatic")
@@ -69,7 +85,24 @@ class QuasiStatic(MoreauJean):
     time_scale: float = 1.0
 
     def params(self, engine) -> StepParams:
-        return StepParams(theta=1.0, follower_trigger=TRIGGER, raise_inertia=True)
+        return StepParams(theta=1.0, follower_trigger=TRIGGER, raise_inertia=True,
+                          max_sweeps=self.sweep_cap(engine))
+
+    @staticmethod
+    def sweep_cap(engine):
+        """Sweeps per NLGS solve beyond which this step is cut (see SWEEP_CAP_FACTOR)."""
+        s = engine.settings
+        if engine.sweeps_typical is None:
+            return s.max_sweeps
+        return int(min(s.max_sweeps, max(SWEEP_CAP_MIN, SWEEP_CAP_FACTOR * engine.sweeps_typical)))
+
+    @staticmethod
+    def record_sweeps(engine, st):
+        """Fold an accepted step's sweeps per solve into engine.sweeps_typical."""
+        per_solve = st.sweeps / max(st.newton_iterations + st.redetections, 1)
+        typ = engine.sweeps_typical
+        engine.sweeps_typical = per_solve if typ is None else \
+            (1 - SWEEP_MEMORY) * typ + SWEEP_MEMORY * per_solve
 
     def advance(self, engine, h):
         s = engine.settings
@@ -93,6 +126,7 @@ class QuasiStatic(MoreauJean):
                 retries += 1
                 continue
             engine.h_current = self._next_step(engine, st, h_try, h_max)
+            self.record_sweeps(engine, st)
             return st
 
     def _next_step(self, engine, st, h, h_max):

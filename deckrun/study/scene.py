@@ -38,6 +38,8 @@ QUASISTATIC_I0 = 1e-3
 #: within the +-0.0015 spread of the dynamic references
 DEFAULT_STRAIN_STEP = 1e-4
 FRICTIONAL_STRAIN_STEP = 3e-5
+#: rigid preparation step, as a fraction of the confinement time <d> sqrt(rho/S)
+RIGID_STEP_FRACTION = 0.02
 
 
 def _step_stats(engine_cls, values):
@@ -477,10 +479,11 @@ class Scene:
         self.output = RunOutput(self.sim, self.engine, self.ref, stream=self.sim.stdout)
 
     # ------------------------------------------------------------ protocol
-    def default_timestep(self, soft):
+    def default_timestep(self, soft, rigid_fraction=None):
         """Default step (s) when the deck sets none.
 
-        Rigid stage: a fiftieth of the confinement time <d> sqrt(rho/S).
+        Rigid stage: ``rigid_fraction`` (default RIGID_STEP_FRACTION) of the
+        confinement time <d> sqrt(rho/S).
         Soft stage: the shear-wave transit time of one element of the
         smallest particle, d_min / (sqrt(n_e) c_s), c_s = sqrt(mu/rho).
         Measured on the regression scenes (16 soft disks, nu = 0.495,
@@ -501,16 +504,17 @@ class Scene:
             # default step fails after ~2200 steps with T6, half of it runs)
             return float(h / 2 if self.sim.mesh_settings.element == "T6" else h)
         stress = self.stress or 1.0
-        return float(0.02 * d.mean() * math.sqrt(rho / stress))
+        fraction = RIGID_STEP_FRACTION if rigid_fraction is None else rigid_fraction
+        return float(fraction * d.mean() * math.sqrt(rho / stress))
 
-    def prepare_jam(self, stress, max_steps, ke_tol):
+    def prepare_jam(self, stress, max_steps, ke_tol, step=None):
         if self.box_walls is None:
             raise DeckError("prepare jam: needs the box walls ('walls box') first")
         if not self.configured:
             self.configure()
         self.stress = float(stress)
         rho = float(np.mean([self.sim.materials[p.material].density for p in self.particles]))
-        h = self.sim.timestep or self.default_timestep(soft=False)
+        h = self.sim.timestep or self.default_timestep(soft=False, rigid_fraction=step)
         # the rigid preparation is dynamics (free flight, impacts): Moreau-Jean
         self.engine.configure(integrator="moreau_jean")
         report = JamProgress(None, ke_tol, 1e-4)

@@ -104,6 +104,23 @@ def test_nlgs_matches_dense_reference(mu):
         assert out.tangential_updates == 0 and np.all(out.r[:, 1] == 0.0)
 
 
+@pytest.mark.parametrize("relax", [0.7, 1.3, 1.6])
+@pytest.mark.parametrize("mu", [0.0, 0.4])
+def test_relaxed_nlgs_converges_to_the_same_solution(mu, relax):
+    # over-relaxation (omega > 1) pushes impulses outside the friction cone
+    # before they are projected back: the fixed point must be the
+    # Signorini-Coulomb solution all the same
+    rng = np.random.default_rng(7)
+    prob, H, Gd, uf = random_problem(rng, mu=mu)
+    W = H @ Gd @ H.T
+    r_ref = solve_reference(W, uf, prob.gap_rate, prob.mu, tol=1e-13)
+    out = solve_nlgs(prob, tol=1e-12, max_sweeps=40000, check_every=1, relax=relax)
+    assert out.converged
+    assert np.all(out.r[:, 0] >= 0.0)
+    assert np.all(np.abs(out.r[:, 1]) <= mu * out.r[:, 0] * (1 + 1e-12) + 1e-300)
+    np.testing.assert_allclose(out.r, r_ref, atol=1e-7 * np.abs(r_ref).max())
+
+
 def test_warm_start_and_cap_reporting():
     rng = np.random.default_rng(3)
     prob, *_ = random_problem(rng)

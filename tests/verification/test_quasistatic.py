@@ -1,7 +1,7 @@
 """Quasi-static integrator: closed forms and extremes (issue 9).
 
 * A soft square between two frictionless walls, squeezed quasi-statically
-  to a stretch of 0.9, 0.85 and 0.8: homogeneous plane-strain uniaxial
+  to a stretch of 0.9, 0.85, 0.8 and 0.7 (|sigma_11| up to 0.5 E): homogeneous plane-strain uniaxial
   compression with free lateral faces, REFERENCE.md §D (compressible
   neo-Hookean): nominal stress P_11 = mu (l1^2 - l2^2) / l1 with
   mu (l2^2 - 1) + lambda ln(l1 l2) = 0. Exact for any element on this
@@ -73,23 +73,26 @@ def squeezed_square(nu, stretch, mu_wall=0.0, steps=60):
         eng.step(min(h, t_end - eng.time))
         taken += 1
     # the load increments held, up to a few cuts of the step control
-    assert taken <= 2 * steps
+    assert taken <= 2 * steps, taken
     force = eng.wall_normal_forces()[top]
     return force / a / E, eng
 
 
-@pytest.mark.parametrize("stretch, balance", [(0.9, 1e-4), (0.85, 1e-4), (0.8, 5e-3)])
-def test_square_uniaxial_closed_form(stretch, balance):
-    # at 0.8 (|sigma_11| = 0.30 E ~ G = 0.33 E) the square's dead-load
+@pytest.mark.parametrize("stretch, steps, balance", [
+    (0.9, 60, 1e-4), (0.85, 60, 1e-4), (0.8, 240, 1e-3), (0.7, 480, 5e-3)])
+def test_square_uniaxial_closed_form(stretch, steps, balance):
+    # from 0.8 on (|sigma_11| = 0.30 E ~ G = 0.33 E) the square's dead-load
     # tangent is negative along its sway (simple shear between the
     # frictionless walls) as well as its rotation: the quasi-static
     # integrator raises that body's inertia for the step (StepStats
-    # .inertia_raised) instead of cutting the step; without it the step was
-    # cut to ~390 steps and the square swayed (0.7 % low). The raised
-    # inertia (x 1e2 - 1e4 in the last steps) carries a little force: the two
-    # walls then balance to 0.33 % (measured), not 1e-4. (At 0.7 the stress
-    # is 3.7 % high: the sway is not held there; not asserted.)
-    p11, eng = squeezed_square(0.495, stretch)
+    # .inertia_raised) instead of cutting the step. The raised part acts as
+    # a viscous regulariser, whose force is of the order of the negative
+    # stiffness times the displacement of one step: the error is first
+    # order in the load step (test below), so these stretches take finer
+    # steps. Measured: 0.8 / 240 steps -0.03 % (walls balance to 2e-4),
+    # 0.7 / 480 steps +0.19 % (2.5e-3). At 0.6 (|sigma_11| ~ 0.8 E) the sway
+    # is not held: 7.8 % high at 240 steps; not asserted.
+    p11, eng = squeezed_square(0.495, stretch, steps=steps)
     # the closed form against REFERENCE.md §D's table at 0.9
     assert uniaxial_nominal_stress(0.9, 0.495) == pytest.approx(-0.15566, abs=2e-5)
     assert -p11 == pytest.approx(uniaxial_nominal_stress(stretch, 0.495), rel=5e-3)
@@ -97,6 +100,22 @@ def test_square_uniaxial_closed_form(stretch, balance):
     F = eng.wall_normal_forces()
     assert F[0] == pytest.approx(F[1], rel=balance)
     assert np.all(np.isfinite(eng.soft_positions(0)))
+
+
+def test_raised_inertia_error_is_first_order_in_the_load_step():
+    # the square at 0.8 in 60 and 120 load steps: the raised inertia's
+    # viscous force makes the wall stress high by an amount proportional to
+    # the step (measured +0.65 % and +0.31 %; the walls balance to 1.5 %
+    # and 0.33 %)
+    exact = -uniaxial_nominal_stress(0.8, 0.495)
+    errors, imbalance = [], []
+    for steps in (60, 120):
+        p11, eng = squeezed_square(0.495, 0.8, steps=steps)
+        errors.append(p11 / exact - 1.0)
+        F = eng.wall_normal_forces()
+        imbalance.append(abs(F[0] / F[1] - 1.0))
+    assert 0.0 < errors[1] < 0.7 * errors[0] < 0.01
+    assert imbalance[1] < 0.5 * imbalance[0]
 
 
 def test_square_near_incompressible_and_high_wall_friction():
