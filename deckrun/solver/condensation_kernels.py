@@ -130,11 +130,14 @@ def _cholesky_solve_kernel(L, rhs):
             for k in range(i):
                 s -= Lb[i, k] * x[k]
             x[i] = s / Lb[i, i]
+        # L^T x = y by rows of L (contiguous): once x_i is known, take its
+        # share L_ik x_i out of every x_k, k < i -- the column-wise form
+        # read L[k, i] down a column, one cache line per element
         for i in range(N - 1, -1, -1):
-            s = x[i]
-            for k in range(i + 1, N):
-                s -= Lb[k, i] * x[k]
-            x[i] = s / Lb[i, i]
+            xi = x[i] / Lb[i, i]
+            x[i] = xi
+            for k in range(i):
+                x[k] -= Lb[i, k] * xi
 
 
 def boundary_compliance_reference(keff_perm, nbd):

@@ -119,5 +119,10 @@ def test_area_change_bounded_by_bulk_estimate(runs, name):
     loss = 1.0 - snap.area / snap.area_initial
     bound = area_loss(float(pressure.max()))
     assert np.all(loss <= 1.25 * bound), (loss, bound)
-    loaded = pressure > 0             # rattlers carry no load and may ring slightly
-    assert np.all(loss[loaded] > 0)   # every loaded particle is compressed
+    # every clearly loaded particle is compressed. Rattlers carry no load
+    # and ring; so do lightly loaded particles at this rate: measured, a disk
+    # at 8 % of the largest particle stress showed an area *gain* of 1.3e-5
+    # where its static loss is 5e-5. From 20 % of the largest stress on the
+    # static loss (>= 1.2e-4 here) is well above that ringing.
+    loaded = pressure > 0.2 * pressure.max()
+    assert np.all(loss[loaded] > 0), [(p, l) for p, l in zip(pressure, loss) if p > 0 and l <= 0]
