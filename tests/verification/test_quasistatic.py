@@ -118,6 +118,45 @@ def test_raised_inertia_error_is_first_order_in_the_load_step():
     assert imbalance[1] < 0.5 * imbalance[0]
 
 
+def test_two_stacked_squares():
+    # two particles: identical squares stacked between frictionless walls,
+    # squeezed to 0.9 of the stack's height. A frictionless interface lets
+    # the stack slide apart (measured: the squares' 0.6 % offset grows until
+    # they part at 0.2 of the travel -- the stack is unstable, not a
+    # solver failure); with mu = 10 between them the interface sticks, the
+    # stack holds and converges and the walls balance; the sticking
+    # interface holds back the faces' lateral expansion (the state is no longer
+    # homogeneous). At NLGS tol 1e-4 the force is only good to a few per
+    # cent (a single square at tol 1e-4: +2.6 %, measured), so the stack is
+    # held to the free closed form within 5 %.
+    d = 1.0e-3
+    a = d / math.sqrt(2.0)
+    mesh = reference_mesh("polygon", 4, n_elements=92)
+    # NLGS tol 1e-4 (the deck default): the two flat faces touch node-to-
+    # segment both ways, a redundant contact set on which NLGS stalls near
+    # 2e-5 (measured), so 1e-6 is never reached
+    eng = Engine(integrator="quasistatic", tol=1e-4, newton_tol=1e-6, max_sweeps=20000)
+    eng.add_soft_group(mesh, Material("neohookean", E, 0.495, RHO), "T3-ANP",
+                       [(0.0, -0.5 * a), (0.0, 0.5 * a)], d, angles=[math.pi / 4] * 2)
+    eng.add_wall((-d, -a), (d, -a), (0, 1))
+    top = eng.add_wall((d, a), (-d, a), (0, -1))
+    eng.set_friction(particle_particle=10.0, particle_wall=0.0)
+    speed, steps = 1.0e-3, 60
+    travel = 0.1 * 2 * a
+    eng.set_wall_velocity(top, (0.0, -speed))
+    t_end = travel / speed
+    while eng.time < t_end * (1 - 1e-12):
+        eng.step(min(travel / steps / speed, t_end - eng.time))
+    F = eng.wall_normal_forces()
+    free = -uniaxial_nominal_stress(0.9, 0.495)
+    assert F[top] / a / E == pytest.approx(free, rel=0.05)      # measured -2.1 %
+    assert F[0] == pytest.approx(F[1], rel=5e-3)               # measured 0.2 % at tol 1e-4
+    centres = [eng.soft_positions(body).mean(0) for body in (0, 1)]
+    assert abs(centres[0][0] - centres[1][0]) < 0.01 * a
+    for body in (0, 1):
+        assert np.all(np.isfinite(eng.soft_positions(body)))
+
+
 def test_square_near_incompressible_and_high_wall_friction():
     # nu = 0.4999: the T3-ANP element does not lock; mu = 10 at the walls
     # (the faces stick: the state is no longer homogeneous, only its
