@@ -63,6 +63,10 @@ ALERT_FRACTION = 0.5
 #: rearrangement ran into max_sweeps = 10^4 and cost 48 s before the cut
 SWEEP_CAP_FACTOR = 10.0
 SWEEP_CAP_MIN = 500
+#: the cap grows by this factor with each retry of a step (measured: a
+#: fixed cap of 10x failed one N = 100 step at P/E 0.21 down to h_min, the
+#: contact state needing ~1200-2000 sweeps at every step size)
+SWEEP_CAP_GROWTH = 4.0
 #: weight of the last step in the running typical sweeps per solve
 SWEEP_MEMORY = 0.2
 
@@ -84,17 +88,21 @@ class QuasiStatic(MoreauJean):
 
     time_scale: float = 1.0
 
-    def params(self, engine) -> StepParams:
+    def params(self, engine, retries=0) -> StepParams:
         return StepParams(theta=1.0, follower_trigger=TRIGGER, raise_inertia=True,
-                          max_sweeps=self.sweep_cap(engine))
+                          max_sweeps=self.sweep_cap(engine, retries))
 
     @staticmethod
-    def sweep_cap(engine):
-        """Sweeps per NLGS solve beyond which this step is cut (see SWEEP_CAP_FACTOR)."""
+    def sweep_cap(engine, retries=0):
+        """Sweeps per NLGS solve beyond which this attempt is cut (see
+        SWEEP_CAP_FACTOR), SWEEP_CAP_GROWTH x larger with every retry of the
+        step: a contact state that needs many sweeps at any step reaches
+        max_sweeps after a few cheap cuts instead of failing down to h_min."""
         s = engine.settings
         if engine.sweeps_typical is None:
             return s.max_sweeps
-        return int(min(s.max_sweeps, max(SWEEP_CAP_MIN, SWEEP_CAP_FACTOR * engine.sweeps_typical)))
+        cap = max(SWEEP_CAP_MIN, SWEEP_CAP_FACTOR * engine.sweeps_typical) * SWEEP_CAP_GROWTH ** retries
+        return int(min(s.max_sweeps, cap))
 
     @staticmethod
     def record_sweeps(engine, st):
@@ -106,7 +114,6 @@ class QuasiStatic(MoreauJean):
 
     def advance(self, engine, h):
         s = engine.settings
-        params = self.params(engine)
         h_max = float(h)
         h_try = h_max if engine.h_current is None else min(engine.h_current, h_max)
         h_min = s.h_min if s.h_min is not None else h_max * 1e-4
@@ -115,6 +122,7 @@ class QuasiStatic(MoreauJean):
             return scaled_attempt(engine, h, retries, params, self.time_scale)
 
         while True:
+            params = self.params(engine, retries)
             try:
                 st = try_step(engine, h_try, retries, params, attempt)
             except NumericalFailure as err:
