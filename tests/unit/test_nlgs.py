@@ -83,12 +83,16 @@ def random_problem(rng, n_bodies=6, nd=6, nc=14, mu=0.4):
     return prob, H, Gd, uf
 
 
+def problem_with_reference(mu, seed=7):
+    """A random problem, its dense H, G, W and the dense reference solution."""
+    prob, H, Gd, uf = random_problem(np.random.default_rng(seed), mu=mu)
+    W = H @ Gd @ H.T
+    return prob, H, Gd, W, solve_reference(W, uf, prob.gap_rate, prob.mu, tol=1e-13)
+
+
 @pytest.mark.parametrize("mu", [0.0, 0.4, 5.0])
 def test_nlgs_matches_dense_reference(mu):
-    rng = np.random.default_rng(7)
-    prob, H, Gd, uf = random_problem(rng, mu=mu)
-    W = H @ Gd @ H.T
-    r_ref = solve_reference(W, uf, prob.gap_rate, prob.mu, tol=1e-13)
+    prob, H, Gd, W, r_ref = problem_with_reference(mu)
     out = solve_nlgs(prob, tol=1e-12, max_sweeps=20000, check_every=1, scramble=True)
     assert out.converged
     np.testing.assert_allclose(out.r, r_ref, atol=1e-7 * np.abs(r_ref).max())
@@ -110,10 +114,7 @@ def test_relaxed_nlgs_converges_to_the_same_solution(mu, relax):
     # over-relaxation (omega > 1) pushes impulses outside the friction cone
     # before they are projected back: the fixed point must be the
     # Signorini-Coulomb solution all the same
-    rng = np.random.default_rng(7)
-    prob, H, Gd, uf = random_problem(rng, mu=mu)
-    W = H @ Gd @ H.T
-    r_ref = solve_reference(W, uf, prob.gap_rate, prob.mu, tol=1e-13)
+    prob, *_, r_ref = problem_with_reference(mu)
     out = solve_nlgs(prob, tol=1e-12, max_sweeps=40000, check_every=1, relax=relax)
     assert out.converged
     assert np.all(out.r[:, 0] >= 0.0)
