@@ -426,8 +426,8 @@ def factor_keff(grp, K, which, scale, c2, perm, A, G, info, stats, raise_inertia
     inertia ``scale`` raised and is refactored: only the inertial forces of
     that body change (its residual uses the same scale, the raised part as
     a viscous term without the last step's velocity, see
-    :func:`residuals`), which quasi-static loading leaves negligible. Else, or when that does not help, raises
-    NumericalFailure naming the body."""
+    :func:`residuals`), which quasi-static loading leaves negligible. Else,
+    or when that does not help, raises NumericalFailure naming the body."""
     CK.build_keff(K, grp.mass[which] * scale[which, None], c2, perm, A)
     CK.factor_boundary_compliance(A, 2 * grp.nb, G, info, work=work)
     for _ in range(INERTIA_RAISES if raise_inertia else 0):

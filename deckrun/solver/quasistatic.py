@@ -31,9 +31,9 @@ rearrangements (P/E 0.2 -> 0.29 in 145 steps).
 Step control (``advance``): the step starts at the one asked for, is cut
 by 2 on a failure (Newton, a factorisation, an NLGS solve reaching
 ``sweep_cap`` sweeps -- failed at once, not after the remaining Newton
-iterations --, an overlap) down to ``h_min``; it grows by sqrt 2 after a step that was easy (at most
-``EASY_NEWTON`` Newton iterations and a final NLGS solve under a quarter of
-``max_sweeps``), shrinks by sqrt 2 after a hard one (more than half of
+iterations --, an overlap) down to ``h_min``; it grows by sqrt 2 after a
+step that was easy (at most ``EASY_NEWTON`` Newton iterations and a final
+NLGS solve under a quarter of ``max_sweeps``), shrinks by sqrt 2 after a hard one (more than half of
 ``newton_max``), and is kept below the step at which the fastest node would
 travel ``ALERT_FRACTION`` of the alert distance -- never above the step
 asked for. ``theta`` and ``adaptive`` of the settings are not used.
