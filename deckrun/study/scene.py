@@ -485,7 +485,9 @@ class Scene:
         Rigid stage: ``rigid_fraction`` (default RIGID_STEP_FRACTION) of the
         confinement time <d> sqrt(rho/S).
         Soft stage: the shear-wave transit time of one element of the
-        smallest particle, d_min / (sqrt(n_e) c_s), c_s = sqrt(mu/rho).
+        particle with the smallest ones, min_p d_p / (sqrt(n_e,p) c_s),
+        c_s = sqrt(mu/rho), n_e,p the elements of p's mesh (``mesh
+        triangles``, or a user shape's own count).
         Measured on the regression scenes (16 soft disks, nu = 0.495,
         I = 1e-2): with theta = 0.5, four times this step lets undamped
         high-frequency modes grow (node speeds 450 x the wall speed) until
@@ -499,7 +501,11 @@ class Scene:
             nu = next((self.sim.materials[p.material].nu for p in self.particles
                        if self.sim.materials[p.material].model != "rigid"), 0.3)
             c_s = math.sqrt(E / (2 * (1 + nu)) / rho)
-            h = d.min() / (math.sqrt(self.sim.mesh_settings.triangles) * c_s)
+            # elements per particle: the mesh setting, or a user shape's own count
+            n_e = np.array([len(self.sim.user_shape(p.mesh).triangles) if p.shape == "mesh"
+                            else self.sim.mesh_settings.triangles for p in self.particles]
+                           or [self.sim.mesh_settings.triangles])
+            h = min(d[n_e == n].min() / (math.sqrt(n) * c_s) for n in np.unique(n_e))
             # T6: mid-side nodes halve the node spacing (measured: the T3-ANP
             # default step fails after ~2200 steps with T6, half of it runs)
             return float(h / 2 if self.sim.mesh_settings.element == "T6" else h)

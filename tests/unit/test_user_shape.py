@@ -304,6 +304,21 @@ def test_particle_add_places_the_mesh(grains):
                                rtol=0, atol=1e-15)
 
 
+def test_default_step_follows_the_file_elements(grains):
+    # the soft step is one element's shear-wave transit: for a user shape its
+    # own element count sets the element size, not 'mesh triangles'
+    from deckrun.simulation import Simulation
+
+    sim = Simulation(output_dir=grains, stdout=io.StringIO())
+    sim.add_material("gel", "neohookean", 1e6, 0.3, 1000.0)
+    shape = sim.read_mesh(grains / "L.msh", "L")
+    sim.add_particle("mesh", None, 0.0, 0.0, 2e-3, 0.0, "gel", False, (0.0, 0.0), mesh="L")
+    c_s = math.sqrt(1e6 / (2 * 1.3) / 1000.0)
+    expected = 2e-3 / (math.sqrt(len(shape.triangles)) * c_s)
+    assert len(shape.triangles) != sim.mesh_settings.triangles
+    assert sim.scene.default_timestep(soft=True) == pytest.approx(expected, rel=1e-12)
+
+
 @pytest.mark.parametrize("element", ["T3-ANP", pytest.param("T6", marks=pytest.mark.slow)])
 def test_concave_grains_compress(grains, tmp_path, element):
     """Four L-shaped grains: jammed rigid, softened, compressed a few steps;
