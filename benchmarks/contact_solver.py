@@ -62,7 +62,9 @@ def build(n, gap=0.002, warmup=20, seed=0):
     centres, angles, box = pentagon_strips(n, d, gap)
     rng = np.random.default_rng(seed)
     angles = angles + rng.uniform(-0.01, 0.01, n)
-    eng = Engine(theta=0.5, tol=1e-4, max_sweeps=1000, check_every=10, alert=0.05 * d)
+    # fixed step and sweep cap: the figure is the cost of one step as it comes
+    eng = Engine(theta=0.5, tol=1e-4, max_sweeps=1000, check_every=10, alert=0.05 * d,
+                 adaptive=False)
     eng.add_box(*box)
     eng.set_friction(0.4, 0.0)
     centre = 0.5 * (np.array(box[:2]) + np.array(box[2:]))

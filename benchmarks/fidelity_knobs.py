@@ -79,7 +79,7 @@ seed       {seed}
 variable   E equal 1.0e6
 material   rubber {model} E ${{E}} nu 0.495 density 1000
 particles  create {n} shape polygon 5 diameter 1.0e-3 spread 0.8 1.2 material rubber
-mesh       triangles {tri} element {element}
+mesh       triangles {tri} formulation {element}
 friction   particle-particle {mu} particle-wall 0.0
 walls      box
 solver     nlgs tol 1e-4 theta 0.5

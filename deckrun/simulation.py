@@ -2,11 +2,13 @@
 needs — also the Python API (``deckrun.simulation.Simulation``).
 
 Settings (units, seed, materials, mesh, friction, solver, thermo, timestep,
-gravity, dumps, computes) are plain dataclass attributes, set by the
-``set_*``/``add_*`` methods and read by the engine.  Engine operations
-(creating particles and walls, preparing, compressing, running, restarts)
-are delegated to the Scene (``deckrun.study.scene``).  Nothing here parses
-deck text: arguments arrive typed and validated.
+gravity, dumps, computes) are the dataclass fields of
+:class:`deckrun.settings.RunSettings`, set by the ``set_*``/``add_*``
+methods.  Engine operations (creating particles and walls, preparing,
+compressing, running, restarts) are delegated to the Scene
+(``deckrun.run.scene``), which is built from those settings and knows
+nothing of the Simulation.  Nothing here parses deck text: arguments arrive
+typed and validated.
 
 Units are SI throughout (2D plane strain: forces per unit thickness, N/m;
 stresses Pa; density kg/m^3).
@@ -16,177 +18,23 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Mapping
+from typing import Mapping
 
 from deckrun.errors import DeckError
-
-#: thermo keywords, in their canonical order: the allowed columns of
-#: ``thermo`` and of thermo.csv, and the names usable in ``run until``
-#: conditions and equal-style variables.  name -> (description, units)
-THERMO_DESCRIPTIONS: dict[str, tuple[str, str]] = {
-    "step": ("time step number since the first step of the deck (the rigid preparation's steps included)", ""),
-    "time": ("physical time", "s"),
-    "dt": ("current time step h", "s"),
-    "phi": ("packing fraction: current particle area / box area", ""),
-    "phi_initial": ("packing fraction with the particles' initial (undeformed) areas", ""),
-    "P": ("pressure from the wall forces", "Pa"),
-    "P_stress": ("pressure tr(sigma)/2 from the granular stress tensor", "Pa"),
-    "PE": ("reduced pressure P / E", ""),
-    "Z": ("coordination (2 N_pp + N_pw) / N_p over non-rattlers", ""),
-    "Z_pp": ("particle-particle coordination 2 N_pp / N_p", ""),
-    "gamma": ("participation number Gamma = <f>^2 / <f^2> of the normal forces", ""),
-    "R": ("mean circularity < 4 pi V_i / a_i^2 >", ""),
-    "theta": ("mean rearrangement angle / pi (0 affine, 0.5 random)", ""),
-    "eps": ("volumetric strain ln(phi / phi_0)", ""),
-    "eps_l": ("mean local strain < ln(l / l_0) > over pair branch vectors", ""),
-    "nlgs_sweeps": ("NLGS sweeps of the last step", ""),
-    "nlgs_error": ("final NLGS convergence error of the last step", ""),
-    "newton_iters": ("Newton iterations of the last step", ""),
-    "I": ("measured inertial number: box strain rate x <d> sqrt(rho / P)", ""),
-    "ke_ratio": ("kinetic / elastic energy of the particles (<< 1: quasi-static)", ""),
-}
-THERMO_KEYWORDS: tuple[str, ...] = tuple(THERMO_DESCRIPTIONS)
-DEFAULT_THERMO_COLUMNS: tuple[str, ...] = ("step", "time", "phi", "P", "PE", "Z")
-
-@dataclass
-class MaterialSpec:
-    """A named material: model ``linear``/``neohookean``/``rigid``, Young's
-    modulus E (Pa), Poisson ratio nu (-), density (kg/m^3)."""
-
-    name: str
-    model: str
-    E: float
-    nu: float
-    density: float
+# the settings dataclasses live in deckrun.settings; the names stay importable here
+from deckrun.settings import (  # noqa: F401
+    DEFAULT_THERMO_COLUMNS, THERMO_DESCRIPTIONS, THERMO_KEYWORDS, ComputeSpec, Condition,
+    DumpSpec, FrictionSettings, MaterialSpec, MeshSettings, RunSettings, SolverSettings,
+    ThermoSettings)
 
 
 @dataclass
-class MeshSettings:
-    """Reference-mesh settings: target triangle count per particle, element
-    formulation (T3, T3-ANP, T6), minimum angle (degrees)."""
-
-    triangles: int = 92
-    element: str = "T3-ANP"
-    min_angle: float = 20.0
-
-
-@dataclass
-class FrictionSettings:
-    """Coulomb friction coefficients (-)."""
-
-    particle_particle: float = 0.0
-    particle_wall: float = 0.0
-
-
-def _setting(default, doc, **constraints):
-    """A settings field whose deck keyword is generated from it: ``doc``, the
-    bounds (gt, ge, le, min) or ``choices`` go to the command schema
-    (``deckrun.commands.settings``), so a default lives here only."""
-    return field(default=default, metadata=dict(doc=doc, **constraints))
-
-
-@dataclass
-class SolverSettings:
-    """Contact solver and time integration settings: the keywords of the
-    ``solver`` command, their defaults and documentation (one place)."""
-
-    name: str = _setting("nlgs", "solver", choices=("nlgs",))
-    tol: float = _setting(1e-4, "NLGS convergence tolerance", gt=0.0)
-    theta: float = _setting(0.5, "Moreau-Jean theta (dynamic integrator)", ge=0.5, le=1.0)
-    norm: str = _setting("quad", "NLGS convergence norm", choices=("quad", "maxm", "qm16"))
-    max_sweeps: int = _setting(10000, "NLGS sweep cap per contact solve (reported when hit)", min=1)
-    check_every: int = _setting(10, "check the NLGS convergence every k sweeps", min=1)
-    relax: float = _setting(1.0, "NLGS relaxation omega: < 1 under-, > 1 over-relaxed "
-                            "(projected back onto the friction cone)", gt=0.0, le=1.9)
-    newton_tol: float = _setting(1e-4, "Newton tolerance on the relative residual of each soft body",
-                                 gt=0.0)
-    newton_max: int = _setting(20, "Newton iterations before the step is cut", min=1)
-    detect_every: int = _setting(1, "contact detection every N steps", min=1)
-    alert: float = _setting(0.05, "contact alert distance, in mean diameters", gt=0.0)
-    adaptive: bool = _setting(True, "dynamic integrator: redo a failed step at h/sqrt2, grow back "
-                                    "by sqrt2 after 10 good steps")
-    integrator: str = _setting(
-        "auto", "time integrator: dynamic (Moreau-Jean theta), quasistatic (backward Euler at "
-                "load-increment steps), or auto: quasistatic while the walls compress at an "
-                "inertial number <= 1e-3, dynamic otherwise",
-        choices=("auto", "dynamic", "quasistatic"))
-    strain_step: float | None = _setting(
-        None, "quasistatic: box strain per step (relative change of the box side), the load "
-              "increment; default 1e-4, or 3e-5 when the particle friction is above 0.4 "
-              "(measured: frictional pentagons at mu = 0.8 need it for |dphi| <= 0.002, "
-              "docs/speed_accuracy.md)", gt=0.0, le=0.01)
-    qs_inertial: float = _setting(
-        1e-3, "quasistatic: inertial number at which the inertia that regularises the steps "
-              "is taken (density scaling when the loading is slower; forces, time and "
-              "displacements stay physical)", gt=0.0, le=0.1)
-
-
-@dataclass
-class ThermoSettings:
-    """Thermo output: every ``every`` steps, these columns (THERMO_KEYWORDS)."""
-
-    every: int = 100
-    columns: tuple[str, ...] = DEFAULT_THERMO_COLUMNS
-
-
-@dataclass
-class DumpSpec:
-    """A VTK dump series: kind particles/contacts/walls, every N steps, path stem."""
-
-    kind: str
-    every: int
-    path: Path
-
-
-@dataclass
-class ComputeSpec:
-    """A compute: id, style, every N steps, CSV path (or None), and the
-    style's options (name -> value, as declared by the style in
-    ``deckrun.analysis.registry``)."""
-
-    id: str
-    style: str
-    every: int
-    path: Path | None
-    options: dict = field(default_factory=dict)
-
-
-@dataclass
-class Condition:
-    """A ``run until`` condition: ``holds(thermo)`` is True when the run stops.
-
-    text: the condition as written; names: thermo keywords it reads;
-    holds: callable(mapping of thermo keyword -> float) -> bool.
+class Simulation(RunSettings):
+    """State and operations of one run: the settings (the fields of
+    :class:`~deckrun.settings.RunSettings`, set by the ``set_*``/``add_*``
+    methods) and the Scene built from them on first use.
     """
 
-    text: str
-    names: frozenset[str]
-    holds: Callable[[Mapping[str, float]], bool]
-
-
-@dataclass
-class Simulation:
-    """State and operations of one run.
-
-    output_dir: folder for every relative output path, thermo.csv and the log.
-    """
-
-    output_dir: Path = field(default_factory=lambda: Path("."))
-    units: str = "si"
-    seed: int = 0
-    materials: dict[str, MaterialSpec] = field(default_factory=dict)
-    mesh_settings: MeshSettings = field(default_factory=MeshSettings)
-    #: grain shapes read by ``mesh read`` (name -> deckrun.mesh.user_shape.UserShape)
-    user_shapes: dict = field(default_factory=dict)
-    friction: FrictionSettings = field(default_factory=FrictionSettings)
-    solver_settings: SolverSettings = field(default_factory=SolverSettings)
-    thermo_settings: ThermoSettings = field(default_factory=ThermoSettings)
-    timestep: float | None = None          # s; None: chosen by the engine from the stiffest body
-    gravity: tuple[float, float] = (0.0, 0.0)   # m/s^2
-    dumps: list[DumpSpec] = field(default_factory=list)
-    computes: dict[str, ComputeSpec] = field(default_factory=dict)
-    stdout: object = field(default=None, repr=False)   # thermo table stream (None: sys.stdout)
-    run_info: dict = field(default_factory=dict)   # deck path, sha256, -var values (run.json)
     _scene: object = field(default=None, repr=False)
     #: periodic / on-signal checkpoints (deckrun.io.checkpoint.Checkpointer), None: none
     checkpoint: object = field(default=None, repr=False)
@@ -205,9 +53,10 @@ class Simulation:
         """Define (or redefine) material ``name``: E in Pa, nu in [0, 0.5), density in kg/m^3."""
         self.materials[name] = MaterialSpec(name, model, E, nu, density)
 
-    def set_mesh(self, triangles: int, element: str, min_angle: float) -> None:
-        """Reference mesh: target triangles per particle, element T3|T3-ANP|T6, min angle (deg)."""
-        self.mesh_settings = MeshSettings(triangles, element, min_angle)
+    def set_mesh(self, triangles: int, formulation: str, min_angle: float) -> None:
+        """Reference mesh: target triangles per particle, element formulation
+        T3|T3-ANP|T6, min angle (deg)."""
+        self.mesh_settings = MeshSettings(triangles, formulation, min_angle)
 
     def read_mesh(self, path: Path, name: str | None = None):
         """Read a grain shape from a 2D triangle mesh file (any format meshio
@@ -265,11 +114,28 @@ class Simulation:
 
     @property
     def scene(self):
-        """The engine side (:class:`deckrun.study.scene.Scene`), created on first use."""
+        """The engine side (:class:`deckrun.run.scene.Scene`), created on first use."""
         if self._scene is None:
-            from deckrun.study.scene import Scene
-            self._scene = Scene(self)
+            from deckrun.run.scene import Scene
+            self.adopt_scene(Scene(self))
         return self._scene
+
+    @property
+    def current_scene(self):
+        """The Scene if one exists (None before the first engine operation)."""
+        return self._scene
+
+    def adopt_scene(self, scene) -> None:
+        """Make ``scene`` (built from this Simulation's settings, or restored
+        from a restart; None: none) the one this Simulation runs, with the
+        checkpoints called after each of its steps."""
+        self._scene = scene
+        if scene is not None:
+            scene.after_step = self._after_step
+
+    def _after_step(self, scene, done: int, total) -> None:
+        if self.checkpoint is not None:        # restart every N, Ctrl-C
+            self.checkpoint.after_step(scene, done, total)
 
     def create_particles(self, count: int, shape: str, sides: int | None, diameter: float,
                          spread: tuple[float, float], material: str,
@@ -307,14 +173,6 @@ class Simulation:
                                     f"at packing fraction {phi:g} ({err}); give a lower "
                                     f"phi_init") from None
         self.scene.add_packing(packing, material, mesh=mesh if shape == "mesh" else None)
-
-    def user_shape(self, name: str):
-        """The ``UserShape`` defined as ``name`` (DeckError when undefined)."""
-        try:
-            return self.user_shapes[name]
-        except KeyError:
-            raise DeckError(f"undefined mesh shape '{name}' (read it first with "
-                            f"'mesh read FILE name {name}')") from None
 
     def read_particles(self, path: Path, material: str) -> None:
         """Read a packing (CSV of x, y, diameter, angle, shape per particle,

@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass, field
-from typing import Any, Iterable, Sequence
+from typing import Any, Iterable, Mapping, Sequence
 
 from deckrun.deck.expand import Arg, Expanded
 from deckrun.deck.expression import ExpressionError, closest, compile_expression
@@ -378,6 +378,8 @@ class Schema:
 
     positional: Sequence[Param] = ()
     keywords: Sequence[Keyword] = ()
+    #: old keyword -> its new name: an old deck gets an error naming the new one
+    renamed: Mapping[str, str] = field(default_factory=dict)
 
     def keyword(self, name: str) -> Keyword | None:
         for k in self.keywords:
@@ -437,6 +439,9 @@ class Schema:
                 if tok.key is None and (tok.quoted or _looks_numeric(tok.text)):
                     raise expanded.error(f"unexpected argument '{tok.text}' for '{label}': expected a keyword "
                                          f"({', '.join(kwmap)})", tok)
+                if name in self.renamed:
+                    raise expanded.error(f"keyword '{name}' of '{label}' is now called "
+                                         f"'{self.renamed[name]}'", tok)
                 raise expanded.error(f"unknown keyword '{name}' for '{label}'", tok,
                                      closest(name, kwmap))
             if name in seen:

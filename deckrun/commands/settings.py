@@ -1,12 +1,15 @@
 """Settings commands: units, seed, material, mesh, friction, solver,
-timestep, gravity.  They store plain values on the Simulation."""
+timestep, gravity.  They store plain values on the Simulation (the
+dataclasses of ``deckrun.settings``, whose defaults the keywords take)."""
 
 from __future__ import annotations
 
 from dataclasses import fields
 from pathlib import Path
 
-from deckrun.simulation import SolverSettings
+from deckrun.fem.elements import FORMULATIONS
+from deckrun.fem.material import MODELS
+from deckrun.settings import MeshSettings, SolverSettings
 
 from .registry import Command, command
 from .schema import Bool, Choice, ConversionError, Float, Int, Keyword, Param, PathArg, Schema, Str
@@ -28,8 +31,7 @@ def _keyword(f) -> Keyword:
         value = Float(**meta)
     return Keyword(f.name, value, default=f.default, doc=doc)
 
-MATERIAL_MODELS = ("linear", "neohookean", "rigid")
-ELEMENTS = ("T3", "T3-ANP", "T6")
+_MESH_DEFAULTS = MeshSettings()
 
 
 @command("units")
@@ -75,7 +77,7 @@ class Material(Command):
     schema = Schema(
         positional=[
             Param("name", Str(identifier=True), doc="material name, used by particles/particle"),
-            Param("model", Choice(MATERIAL_MODELS), doc="constitutive model"),
+            Param("model", Choice(MODELS), doc="constitutive model"),
         ],
         keywords=[
             Keyword("E", Float(gt=0), required=True, units="Pa", doc="Young's modulus"),
@@ -98,8 +100,8 @@ class Material(Command):
 class Mesh(Command):
     """Set the reference mesh of soft particles, or read a grain shape from a mesh file.
 
-    Without a sub-command word: the triangle count, element and minimum
-    angle of the meshes made for disks and polygons.  One reference mesh
+    Without a sub-command word: the triangle count, element formulation
+    and minimum angle of the meshes made for disks and polygons.  One reference mesh
     per shape is made with gmsh and shared (scaled and rotated) by every
     particle of that shape.  ``T3-ANP`` (default) averages the volumetric
     term at the nodes and does not lock at nu near 0.5; ``T3`` is the plain
@@ -111,7 +113,7 @@ class Mesh(Command):
     without its extension) for ``particles create ... shape mesh NAME`` and
     ``particle add shape mesh NAME``.  The file's triangles are the
     particle's T3 mesh as they are (``triangles`` and ``min_angle`` do not
-    apply); ``element T6`` adds a mid-side node on every edge, and
+    apply); ``formulation T6`` adds a mid-side node on every edge, and
     ``T3-ANP`` uses the T3 mesh.  Diameter: a particle's ``diameter`` is
     twice its circumradius about its area centroid (the farthest node from
     the centroid is at d/2: for a regular polygon its circumdiameter); the
@@ -131,12 +133,13 @@ class Mesh(Command):
     default_subcommand = "settings"
     subcommands = {
         "settings": Schema(keywords=[
-            Keyword("triangles", Int(min=1), default=92,
+            Keyword("triangles", Int(min=1), default=_MESH_DEFAULTS.triangles,
                     doc="target number of triangles per particle (±10%)"),
-            Keyword("element", Choice(ELEMENTS), default="T3-ANP", doc="element formulation"),
-            Keyword("min_angle", Float(gt=0, lt=60), default=20.0, units="deg",
-                    doc="smallest angle allowed"),
-        ]),
+            Keyword("formulation", Choice(FORMULATIONS), default=_MESH_DEFAULTS.formulation,
+                    doc="element formulation: T3, T3-ANP (nodal-averaged volume) or T6"),
+            Keyword("min_angle", Float(gt=0, lt=60), default=_MESH_DEFAULTS.min_angle,
+                    units="deg", doc="smallest angle allowed"),
+        ], renamed={"element": "formulation"}),
         "read": Schema(
             positional=[Param("file", PathArg("input"), doc="2D triangle mesh of one grain")],
             keywords=[Keyword("name", Str(identifier=True), default=None,
@@ -144,7 +147,7 @@ class Mesh(Command):
     }
     subcommand_docs = {"settings": "meshes made for disks and polygons",
                        "read": "a grain shape from a mesh file"}
-    example = "mesh triangles 92 element T3-ANP\nmesh read grains/L.msh name L"
+    example = "mesh triangles 92 formulation T3-ANP\nmesh read grains/L.msh name L"
     lammps = "none (LAMMPS has no FEM particles)"
     lmgc90 = "buildMesh2D / lecture of a gmsh mesh, model T3xxx"
 
@@ -161,7 +164,7 @@ class Mesh(Command):
 
     def run(self, args, ctx):
         if args.subcommand != "read":
-            ctx.sim.set_mesh(triangles=args.triangles, element=args.element,
+            ctx.sim.set_mesh(triangles=args.triangles, formulation=args.formulation,
                              min_angle=args.min_angle)
             return
         from deckrun.mesh.reference import MeshError

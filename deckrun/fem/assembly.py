@@ -126,7 +126,7 @@ def node_patches(elements: np.ndarray, n: int):
 
 
 def _law_code(material: Material) -> int:
-    if material.kind == "rigid":
+    if material.model == "rigid":
         raise ValueError("a rigid material has no internal force; use the rigid-body dofs")
     return material.code
 
@@ -295,7 +295,7 @@ def element_fields(formulation: str, material: Material, X, elements, u) -> dict
     detF = np.linalg.det(F)                                # (B, m, q)
     wq = fd.w * jX
     Ve = wq.sum(axis=2)
-    neo = material.kind == "neohookean"
+    neo = material.model == "neohookean"
     if neo:
         bad = np.argwhere(detF <= 0)
         if bad.size:
@@ -312,7 +312,7 @@ def element_fields(formulation: str, material: Material, X, elements, u) -> dict
     s_mu = np.einsum("bmq,bmqij->bmij", wq, s_mu) / Ve[..., None, None]
     if fd.volume_mode == 0:
         Jg = ve / Ve
-        _, dU, _ = reference._U(material.kind, lam, Jg)
+        _, dU, _ = reference._U(material.model, lam, Jg)
         p_vol = dU
     else:
         vn = np.zeros((B, n))
@@ -320,7 +320,7 @@ def element_fields(formulation: str, material: Material, X, elements, u) -> dict
         for c in range(k):
             np.add.at(vn, (slice(None), elements[:, c]), ve / k)
             np.add.at(Vn, (slice(None), elements[:, c]), Ve / k)
-        _, dUn, _ = reference._U(material.kind, lam, vn / Vn)
+        _, dUn, _ = reference._U(material.model, lam, vn / Vn)
         p_vol = dUn[:, elements].mean(axis=2)
     sigma = np.zeros((B, m, 3, 3))
     sigma[..., :2, :2] = s_mu

@@ -23,10 +23,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-KINDS = ("linear", "neohookean", "rigid")
+MODELS = ("linear", "neohookean", "rigid")
 
 # integer codes the numba kernels use for the law
-KIND_CODE = {"linear": 0, "neohookean": 1}
+MODEL_CODE = {"linear": 0, "neohookean": 1}
 
 
 @dataclass(frozen=True)
@@ -35,7 +35,7 @@ class Material:
 
     Parameters
     ----------
-    kind : str
+    model : str
         ``"linear"``, ``"neohookean"`` or ``"rigid"``.
     E : float
         Young's modulus, Pa (> 0).
@@ -46,15 +46,15 @@ class Material:
         Mass density, kg/m^3 (> 0); masses are per unit thickness (kg/m).
     """
 
-    kind: str
+    model: str
     E: float
     nu: float
     density: float
 
     def __post_init__(self):
-        if self.kind not in KINDS:
+        if self.model not in MODELS:
             raise ValueError(
-                f"material kind {self.kind!r} is not one of {', '.join(KINDS)}")
+                f"material model {self.model!r} is not one of {', '.join(MODELS)}")
         if not (self.E > 0.0):
             raise ValueError(f"Young's modulus E must be > 0 (got {self.E!r})")
         if not (0.0 <= self.nu < 0.5):
@@ -77,6 +77,6 @@ class Material:
     @property
     def code(self) -> int:
         """Integer law code for the kernels (0 linear, 1 neo-Hookean)."""
-        if self.kind == "rigid":
+        if self.model == "rigid":
             raise ValueError("a rigid material has no strain energy or internal force")
-        return KIND_CODE[self.kind]
+        return MODEL_CODE[self.model]

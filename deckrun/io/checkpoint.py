@@ -166,9 +166,9 @@ class Checkpointer:
         if self.pending_signal is not None:
             signum = self.pending_signal
             path = self.write("after", ordinal, 0, _signame(signum), line=line)
-            scene = self.sim._scene
+            scene = self.sim.current_scene
             raise Interrupted(signum, path, None if scene is None else scene.engine.step_count)
-        scene = self.sim._scene
+        scene = self.sim.current_scene
         if not self.every or scene is None:
             return
         step = int(scene.engine.step_count)
@@ -193,7 +193,7 @@ class Checkpointer:
                                          "col": line.pos.col}
         quantities = getattr(interp, "quantity_log", None)
         sizes = {}
-        scene = sim._scene
+        scene = sim.current_scene
         out = None if scene is None else scene.output
         if out is not None:
             files = [Path(sim.output_dir) / THERMO_FILE]
@@ -217,7 +217,7 @@ class Checkpointer:
         from deckrun.io.restart import write_restart
 
         sim = self.sim
-        scene = sim._scene
+        scene = sim.current_scene
         step = 0 if scene is None else int(scene.engine.step_count)
         time = 0.0 if scene is None else float(scene.engine.time)
         path = Path(f"{self.stem}_{step:09d}.restart")
@@ -457,7 +457,7 @@ class CheckpointInterpreter(Interpreter):
                 self._engine_depth -= 1
             if resumed_run:
                 self.sim.checkpoint.offset = None
-                scene = self.sim._scene
+                scene = self.sim.current_scene
                 if scene is not None:
                     scene.__dict__.pop("run", None)
         if engine and self.sim.checkpoint is not None:
@@ -491,7 +491,7 @@ class CheckpointInterpreter(Interpreter):
         step = r.step
         if ck is not None:
             ck.restore(info, step)
-        scene = self.sim._scene
+        scene = self.sim.current_scene
         print(f"deckrun: resumed from {r.describe()}", file=sys.stderr)
         if info.get("phase") != "run":
             return

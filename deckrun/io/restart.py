@@ -60,8 +60,8 @@ FORMAT_VERSION = 2
 OLDEST_READABLE = 2
 #: archive member holding the JSON header (uint8)
 HEADER_KEY = "header"
-#: Simulation fields that are run-time plumbing, not settings
-RUNTIME_FIELDS = frozenset({"_scene", "output_dir", "stdout", "checkpoint"})
+#: RunSettings fields that are run-time plumbing, not settings
+RUNTIME_FIELDS = frozenset({"output_dir", "stdout"})
 
 _PICKLE_MAGIC = b"\x80"
 _ZIP_MAGIC = b"PK\x03\x04"
@@ -75,14 +75,28 @@ class RestartEncodeError(DeckError):
 
 _ALLOWED: dict[str, type] = {}
 _DEFAULT_CLASSES = (
-    ("deckrun.study.scene", ("Particle",)),
-    ("deckrun.study.protocol", ("JamResult",)),
-    ("deckrun.study.observe", ("Reference",)),
-    ("deckrun.bodies", ("BodyStore", "RigidBodies", "SoftGroup", "Wall")),
+    ("deckrun.run.scene", ("Particle",)),
+    ("deckrun.run.protocol", ("JamResult",)),
+    ("deckrun.run.observe", ("Reference",)),
+    ("deckrun.solver.bodies", ("BodyStore", "RigidBodies", "SoftGroup", "Wall")),
     ("deckrun.mesh.reference", ("ReferenceMesh",)),
     ("deckrun.mesh.user_shape", ("UserShape",)),
     ("deckrun.fem.material", ("Material",)),
 )
+#: old module -> new module of the restart classes that moved (deckrun 0.2
+#: layout, issue 8): restarts written before still read
+_MOVED_MODULES = {
+    "deckrun.simulation": "deckrun.settings",
+    "deckrun.study.scene": "deckrun.run.scene",
+    "deckrun.study.protocol": "deckrun.run.protocol",
+    "deckrun.study.observe": "deckrun.run.observe",
+    "deckrun.bodies": "deckrun.solver.bodies",
+}
+#: class -> {old attribute: new} for attributes renamed since format 2 began
+_RENAMED_ATTRIBUTES = {
+    "Material": {"kind": "model"},          # one word with MaterialSpec.model
+    "MeshSettings": {"element": "formulation"},
+}
 _defaults_loaded = False
 
 
@@ -100,7 +114,7 @@ def allow(cls: type) -> type:
 
 def allowed_classes() -> dict[str, type]:
     """Tag -> class of every class a restart file may hold: the dataclasses
-    of ``deckrun.simulation`` (the settings), the Scene's ``Particle``, the
+    of ``deckrun.settings`` (the settings), the Scene's ``Particle``, the
     protocol's ``JamResult``, the analysis ``Reference``, the body store
     (``BodyStore``, ``RigidBodies``, ``SoftGroup``, ``Wall``), ``ReferenceMesh``,
     the ``UserShape`` of ``mesh read``, the FEM ``Material``, and whatever :func:`allow` added."""
@@ -108,16 +122,22 @@ def allowed_classes() -> dict[str, type]:
     if not _defaults_loaded:
         import importlib
 
-        import deckrun.simulation as simulation
-        for value in vars(simulation).values():
+        import deckrun.settings as settings
+        for value in vars(settings).values():
             if (isinstance(value, type) and dataclasses.is_dataclass(value)
-                    and value.__module__ == simulation.__name__ and value is not simulation.Simulation):
+                    and value.__module__ == settings.__name__
+                    and value not in (settings.RunSettings, settings.EngineSettings)):
                 _ALLOWED.setdefault(class_tag(value), value)
         for module_name, names in _DEFAULT_CLASSES:
             module = importlib.import_module(module_name)
             for name in names:
                 cls = getattr(module, name)
                 _ALLOWED.setdefault(class_tag(cls), cls)
+        # tags of restarts written before these classes moved (same fields)
+        for old_module, new_module in _MOVED_MODULES.items():
+            for tag, cls in list(_ALLOWED.items()):
+                if cls.__module__ == new_module:
+                    _ALLOWED.setdefault(old_module + tag[len(new_module):], cls)
         _defaults_loaded = True
     return _ALLOWED
 
@@ -294,6 +314,9 @@ class Decoder:
             obj = cls.__new__(cls)
             self._refs[path] = obj
             attrs = {k: self.decode(x, f"{path}/{k}") for k, x in v.get("attrs", {}).items()}
+            for old, new in _RENAMED_ATTRIBUTES.get(cls.__qualname__, {}).items():
+                if old in attrs and new not in attrs:
+                    attrs[new] = attrs.pop(old)
             if hasattr(obj, "__dict__"):
                 obj.__dict__.update(attrs)
             else:
@@ -307,8 +330,12 @@ class Decoder:
 
 
 def simulation_settings(sim) -> dict:
-    """The Simulation's settings by field name (run-time plumbing left out)."""
-    return {f.name: getattr(sim, f.name) for f in fields(sim) if f.name not in RUNTIME_FIELDS}
+    """The run's settings (the RunSettings fields of ``sim``) by field name,
+    run-time plumbing left out."""
+    from deckrun.settings import RunSettings
+
+    return {f.name: getattr(sim, f.name) for f in fields(RunSettings)
+            if f.name not in RUNTIME_FIELDS}
 
 
 def write_restart(sim, path, checkpoint: dict | None = None) -> Path:
@@ -323,7 +350,7 @@ def write_restart(sim, path, checkpoint: dict | None = None) -> Path:
 
     path = Path(path)
     enc = Encoder(sim.output_dir)
-    scene = sim._scene
+    scene = sim.current_scene
     engine = getattr(scene, "engine", None)
     header = {
         "format": FORMAT_NAME,
@@ -436,11 +463,12 @@ def read_restart(sim, path, resume: dict | None = None) -> dict:
     ``Scene.attach``), None for ``read_restart`` in a deck. Returns the
     decoded restart (``settings``, ``scene``, ``checkpoint``).
     """
-    from deckrun.study.scene import Scene
+    from deckrun.run.scene import Scene
+    from deckrun.settings import RunSettings
 
     header, arrays = load_restart(path)
     data = decode_restart(header, arrays, sim.output_dir, path)
-    known = {f.name for f in fields(sim)} - RUNTIME_FIELDS
+    known = {f.name for f in fields(RunSettings)} - RUNTIME_FIELDS
     for name, value in data["settings"].items():
         if name in known:
             setattr(sim, name, value)
@@ -453,7 +481,7 @@ def read_restart(sim, path, resume: dict | None = None) -> dict:
             raise DeckError(f"read_restart: '{path}' holds a scene this deckrun cannot "
                             f"restore ({err})") from None
         scene.attach(sim, resume=resume)
-    sim._scene = scene
+    sim.adopt_scene(scene)
     return data
 
 

@@ -1,6 +1,6 @@
 """What a run folder holds: file names and the keys of ``run.json``.
 
-One place for the names the writers (:mod:`deckrun.study`, :mod:`deckrun.io`)
+One place for the names the writers (:mod:`deckrun.run`, :mod:`deckrun.io`)
 use and the readers (:mod:`deckrun.plots`) look for:
 
 * ``thermo.csv`` (:data:`THERMO_FILE`) -- one row per thermo output;
@@ -91,7 +91,7 @@ RUN_INFO_KEYS: dict[str, RunInfoKey] = {
                                          '"quasistatic"'),
     "strain_step": RunInfoKey(_NUM, "", "quasi-static load increment: box strain per step"),
     "seed": RunInfoKey((int,), "", "seed of every random choice"),
-    "element": RunInfoKey((str,), "", "element formulation of the soft particles"),
+    "formulation": RunInfoKey((str,), "", "element formulation of the soft particles"),
     "triangles": RunInfoKey((int,), "", "target triangles per particle mesh"),
     "versions": RunInfoKey((dict,), "", "versions of deckrun, numpy, numba, python"),
 }

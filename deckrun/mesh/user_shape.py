@@ -194,7 +194,7 @@ def triangles_of(points, blocks, label: str) -> tuple[np.ndarray, np.ndarray]:
             other[kind] = other.get(kind, 0) + len(data)
     if other:
         found = ", ".join(f"{n} '{k}'" for k, n in other.items())
-        hint = ("; mesh the grain with first-order triangles ('mesh element T6' adds the "
+        hint = ("; mesh the grain with first-order triangles ('mesh formulation T6' adds the "
                 "mid-side nodes)" if "triangle6" in other else
                 "; mesh the grain with triangles only")
         raise MeshError(f"mesh file '{label}': cells other than triangles ({found}){hint}")

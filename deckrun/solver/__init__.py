@@ -7,9 +7,11 @@
   :mod:`deckrun.solver.quasistatic` (load-increment backward Euler);
 * :mod:`deckrun.solver.rotation_stabilisation` -- the load-stiffness
   correction that keeps K_eff of compressed bodies positive definite;
-* :mod:`deckrun.solver.settings`, :mod:`deckrun.solver.records`,
-  :mod:`deckrun.solver.layout` -- settings, step and force records, the
-  contact dof layout;
+* :mod:`deckrun.solver.bodies` -- the body store (rigid bodies, soft
+  groups, walls) the engine steps;
+* :mod:`deckrun.solver.records`, :mod:`deckrun.solver.layout` -- step and
+  force records, the contact dof layout (settings: ``EngineSettings`` in
+  :mod:`deckrun.settings`);
 * :mod:`deckrun.solver.nlgs` -- the nonlinear Gauss-Seidel contact solver
   (conventions: impulses r = force * h, gap-anticipated Signorini, exact
   Coulomb);
@@ -21,7 +23,7 @@
 
 from deckrun.solver.engine import Engine
 from deckrun.solver.records import STATUS_NAMES, ContactForces, PairForces, StepStats
-from deckrun.solver.settings import SolverSettings
+from deckrun.settings import EngineSettings
 
-__all__ = ["Engine", "SolverSettings", "StepStats", "ContactForces", "PairForces",
+__all__ = ["Engine", "EngineSettings", "StepStats", "ContactForces", "PairForces",
            "STATUS_NAMES"]

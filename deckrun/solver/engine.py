@@ -3,11 +3,11 @@
 :class:`Engine` holds the scene (bodies, walls, friction, gravity), the
 contact state of the last step (reactions for the warm start, status,
 gaps) and the accessors every reader uses; ``step`` hands the work to the
-integrator chosen by ``SolverSettings.integrator``
+integrator chosen by ``EngineSettings.integrator``
 (:mod:`deckrun.solver.integrator`): Moreau-Jean
 (:mod:`deckrun.solver.moreau_jean`) or quasi-static
 (:mod:`deckrun.solver.quasistatic`). Settings live in
-:mod:`deckrun.solver.settings`, result records in
+:mod:`deckrun.settings` (``EngineSettings``), result records in
 :mod:`deckrun.solver.records`, the dof layout in :mod:`deckrun.solver.layout`.
 
 Reactions are impulses over the step (``r = force * h``, N s/m); every
@@ -20,7 +20,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from deckrun.bodies import RIGID, SOFT, BodyStore, Wall
+from deckrun.solver.bodies import RIGID, SOFT, BodyStore, Wall
 from deckrun.errors import NumericalFailure
 from deckrun.solver import nlgs_kernels as NK
 from deckrun.solver.integrator import make_integrator
@@ -29,7 +29,10 @@ from deckrun.solver.nlgs import ContactProblem
 from deckrun.contact.pairs import PairForces, pair_forces_of
 from deckrun.contact.snapshot import box_walls
 from deckrun.solver.records import STATUS_NAMES, ContactForces, StepStats  # noqa: F401
-from deckrun.solver.settings import SolverSettings
+from deckrun.settings import EngineSettings, SolverSettings as _DeckSolverSettings
+
+#: the deck's default alert distance, in particle diameters
+DEFAULT_ALERT_FRACTION = _DeckSolverSettings.__dataclass_fields__["alert"].default
 
 
 class Engine:
@@ -37,7 +40,7 @@ class Engine:
 
     Quick use::
 
-        eng = Engine(theta=0.5, tol=1e-4)          # SolverSettings fields
+        eng = Engine(theta=0.5, tol=1e-4)          # EngineSettings fields
         eng.add_wall((-1, 0), (1, 0), normal=(0, 1))
         ids = eng.add_soft_group(mesh, material, "T3-ANP", centres, diameters)
         eng.set_gravity((0, -9.81))
@@ -51,7 +54,7 @@ class Engine:
     ``set_friction``, ``configure`` (solver settings), ``make_soft``
     (rigid -> soft with the rigid velocity field).
     State: ``time``, ``step_count``, ``cap_hits``, ``last_stats``, ``store``, ``snapshot``
-    (the :class:`~deckrun.bodies.BodyStore`), ``soft_positions``,
+    (the :class:`~deckrun.solver.bodies.BodyStore`), ``soft_positions``,
     ``soft_velocities``, ``soft_displacements``, ``rigid_pose``,
     ``rigid_velocity``, ``particle_summary``, ``kinetic_energy``,
     ``strain_energy``, ``contact_forces``, ``pair_forces``,
@@ -63,9 +66,9 @@ class Engine:
     creation order of walls.  Forces are per unit thickness (N/m).
     """
 
-    def __init__(self, settings: SolverSettings | None = None, detector=None, **kw):
+    def __init__(self, settings: EngineSettings | None = None, detector=None, **kw):
         self.store = BodyStore()
-        self.settings = replace(settings or SolverSettings(), **kw)
+        self.settings = replace(settings or EngineSettings(), **kw)
         self.settings.validate()
         if detector is None:
             from deckrun.contact.detection import detect_contacts
@@ -96,7 +99,7 @@ class Engine:
 
     # ------------------------------------------------------------ scene setup
     def configure(self, **kw):
-        """Change solver settings (names of :class:`SolverSettings`)."""
+        """Change solver settings (fields of :class:`~deckrun.settings.EngineSettings`)."""
         self.settings = replace(self.settings, **kw)
         self.settings.validate()
         self._cache.clear()
@@ -129,7 +132,7 @@ class Engine:
         v = (float(velocity[0]), float(velocity[1]), float(angular_velocity))
         if vertices is not None:
             verts = np.asarray(vertices, float)
-            from deckrun.bodies import polygon_area_centroid_inertia
+            from deckrun.solver.bodies import polygon_area_centroid_inertia
             c = polygon_area_centroid_inertia(verts)[1]
             return self.store.add_rigid("polygon", c, 0.0, density, vertices=verts - c, velocity=v)
         th = 0.5 * np.pi + 2 * np.pi * np.arange(n_sides) / n_sides
@@ -225,11 +228,12 @@ class Engine:
         return self.store.nbody
 
     def alert(self):
-        """Detection alert distance, m (settings.alert or 0.05 x the smallest diameter)."""
+        """Detection alert distance, m: settings.alert, or the deck's default
+        ``alert`` fraction of the smallest diameter."""
         if self.settings.alert is not None:
             return float(self.settings.alert)
         d = list(self.store.rigid.diameter) + [x for g in self.store.groups for x in g.diameter]
-        return 0.05 * (min(d) if d else 1.0)
+        return DEFAULT_ALERT_FRACTION * (min(d) if d else 1.0)
 
     def soft_positions(self, body):
         """Current node positions (n, 2) m of soft body ``body``."""
@@ -268,7 +272,7 @@ class Engine:
     def particle_summary(self):
         """Centroid (m), area (m^2), perimeter (m) and centre-of-mass velocity
         (m/s) of every particle, in global body order (see
-        :class:`~deckrun.bodies.ParticleSummary`)."""
+        :class:`~deckrun.solver.bodies.ParticleSummary`)."""
         return self.store.particle_summary()
 
     def snapshot(self, alert=None):

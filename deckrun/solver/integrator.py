@@ -10,7 +10,7 @@ may take less), leaves the engine's state at the end of the step, and
 raises :class:`~deckrun.errors.NumericalFailure` with the state of the last
 good step restored when it cannot. Integrators register by name (like
 LAMMPS's ``run_style``): adding one touches its own module and one
-``@register`` line; ``SolverSettings.integrator`` picks it.
+``@register`` line; ``EngineSettings.integrator`` picks it.
 """
 
 from __future__ import annotations

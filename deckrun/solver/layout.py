@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from deckrun.bodies import BodyStore
+from deckrun.solver.bodies import BodyStore
 
 
 class DofLayout:

@@ -346,7 +346,7 @@ def residuals(engine, ss: StepState, k, params, stats):
             continue
         c = ss.work[gi]
         u_k = grp.u + h * ((1 - th) * grp.v + th * ss.v_k[gi])
-        linear = grp.material.kind == "linear"
+        linear = grp.material.model == "linear"
         need_K = (not linear) or c.h_linear != (h, th)
         # at k > 0 the force alone decides convergence; the tangent is
         # assembled below only if another iteration is needed
@@ -465,7 +465,7 @@ def condense(engine, ss: StepState, params: StepParams, stats):
             factor_keff(grp, c.K, np.arange(B), c.mass_scale, (th * h) ** 2, c.perm, c.A, G,
                         c.info, stats, params.raise_inertia, work=c.T)
             c.G = G.copy()
-            c.h_linear = (h, th) if grp.material.kind == "linear" else None
+            c.h_linear = (h, th) if grp.material.model == "linear" else None
             stats.bodies_factored += B
         elif c.needs_factor and w.size:
             if c.follow:
@@ -699,7 +699,7 @@ def internal_forces(engine, grp, u, need_K, c: GroupWork):
     Linear elasticity has f = K u with a constant K: it is assembled
     once and reused (a batched mat-vec instead of an assembly)."""
     from deckrun.fem.assembly import internal_force_and_tangent
-    if grp.material.kind == "linear":
+    if grp.material.model == "linear":
         if c.K_linear is None:
             _, K = internal_force_and_tangent(grp.formulation, grp.material, grp.X, grp.elements,
                                               np.zeros_like(grp.X), need_tangent=True)

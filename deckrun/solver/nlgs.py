@@ -34,7 +34,8 @@ import numpy as np
 
 from deckrun.solver import nlgs_kernels as K
 
-NORMS = {"Quad": K.NORM_QUAD, "Maxm": K.NORM_MAXM, "QM/16": K.NORM_QM16}
+#: convergence norms by the deck's words (LMGC90's Quad, Maxm, QM/16)
+NORMS = {"quad": K.NORM_QUAD, "maxm": K.NORM_MAXM, "qm16": K.NORM_QM16}
 
 
 @dataclass
@@ -82,7 +83,7 @@ class NLGSResult:
     tangential_updates: int
 
 
-def solve_nlgs(prob: ContactProblem, r0=None, tol=1e-4, norm="Quad", max_sweeps=1000,
+def solve_nlgs(prob: ContactProblem, r0=None, tol=1e-4, norm="quad", max_sweeps=1000,
                check_every=10, relax=1.0, scramble=True, rng_state=None):
     """Solve the contact problem by NLGS.
 
@@ -91,7 +92,7 @@ def solve_nlgs(prob: ContactProblem, r0=None, tol=1e-4, norm="Quad", max_sweeps=
     r0 : (nc, 2) warm-start impulses (N s/m) or None.
     tol : convergence tolerance on the chosen norm (see
         :func:`deckrun.solver.nlgs_kernels.convergence_error`).
-    norm : "Quad" (default), "Maxm" or "QM/16".
+    norm : "quad" (default), "maxm" or "qm16" (LMGC90's Quad, Maxm, QM/16).
     max_sweeps : cap; hitting it returns ``converged=False`` (the caller
         reports it).
     check_every : sweeps between convergence checks.

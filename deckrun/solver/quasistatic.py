@@ -4,7 +4,7 @@ For loading slow enough that inertia plays no role (the paper's I0 = 1e-4),
 resolving elastic waves is wasted work. This integrator takes the
 Moreau-Jean step with theta = 1 (backward Euler) at steps set by the
 loading -- the caller asks for the step that moves the walls by one strain
-increment (``study.scene``: ``h = strain_step L / (2 v_wall)``), hundreds
+increment (``run.scene``: ``h = strain_step L / (2 v_wall)``), hundreds
 of elastic transit times -- and keeps the inertia as a regularisation:
 ``K_eff = M + h^2 K_t`` with ``M / h^2`` about 1e-5 of the stiffness, which
 keeps rattlers and caged particles (no stiffness in their rigid modes)
@@ -79,7 +79,7 @@ class QuasiStatic(MoreauJean):
         pseudo-time h / s, with every velocity (bodies, walls) s times the
         physical one. For the residual this is the same as scaling every
         mass by s^2: the loading runs at an effective inertial number s
-        times the physical one (``study.scene`` picks s so that it is
+        times the physical one (``run.scene`` picks s so that it is
         ``qs_inertial``, 1e-3 by default), where the compaction is measured
         rate independent and the regularisation M / h^2 keeps Newton and
         NLGS fast. Forces, displacements, time and the walls' speed stay

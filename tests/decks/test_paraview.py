@@ -27,7 +27,7 @@ EVERY, STEPS, H = 5, 22, 0.01
 DECK = f"""\
 units      si
 material   gel neohookean E 1e5 nu 0.3 density 1000
-mesh       triangles 48 element T3-ANP
+mesh       triangles 48 formulation T3-ANP
 friction   particle-particle 0.3 particle-wall 0
 wall       add -1 0 1 0
 wall       add 1 0 1 3

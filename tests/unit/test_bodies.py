@@ -4,7 +4,7 @@ rigid -> soft switching and force-driven walls."""
 import numpy as np
 import pytest
 
-from deckrun.bodies import polygon_area_centroid_inertia
+from deckrun.solver.bodies import polygon_area_centroid_inertia
 from deckrun.contact.snapshot import DISK, POLYLINE
 from deckrun.fem.material import Material
 from deckrun.solver.engine import Engine

@@ -158,7 +158,7 @@ def test_settings_commands_fill_simulation():
     deck = """units si
 seed 7
 material rubber neohookean E 2e6 nu=0.45 density 900
-mesh triangles 50 element T6 min_angle 25
+mesh triangles 50 formulation T6 min_angle 25
 friction particle-wall 0.1 particle-particle=0.3
 solver nlgs tol 1e-5 theta 0.6 norm maxm adaptive yes
 thermo 10 step phi PE
@@ -171,7 +171,7 @@ compute f force_pdf bins 20
     Interpreter(sim).run_text(deck)
     assert sim.seed == 7
     assert sim.materials["rubber"].E == 2e6 and sim.materials["rubber"].nu == 0.45
-    assert (sim.mesh_settings.triangles, sim.mesh_settings.element) == (50, "T6")
+    assert (sim.mesh_settings.triangles, sim.mesh_settings.formulation) == (50, "T6")
     assert (sim.friction.particle_particle, sim.friction.particle_wall) == (0.3, 0.1)
     s = sim.solver_settings
     assert (s.tol, s.theta, s.norm, s.adaptive, s.max_sweeps) == (1e-5, 0.6, "maxm", True, 10000)

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from deckrun.bodies import Wall
+from deckrun.solver.bodies import Wall
 from deckrun.errors import DeckError
 from deckrun.interpreter import Interpreter
 from deckrun.io.restart import (FORMAT_VERSION, HEADER_KEY, Decoder, Encoder, RestartEncodeError,
@@ -213,3 +213,50 @@ def test_restored_groups_share_the_process_mesh(restart, tmp_path):
     groups = len(scene.engine.store.groups)
     sim.add_particle("disk", None, 0.01, 0.01, 1e-3, 0.0, "rubber", False, (0.0, 0.0))
     assert len(scene.engine.store.groups) == groups
+
+
+def as_written_before_the_move(header):
+    """``header`` as deckrun wrote it before issue 8 moved the classes: the
+    old module tags, ``Material.kind``, ``MeshSettings.element`` and the NLGS
+    norm spelt "Quad"."""
+    old_modules = {"deckrun.run.": "deckrun.study.", "deckrun.solver.bodies.": "deckrun.bodies.",
+                   "deckrun.settings.": "deckrun.simulation."}
+    renamed = {"deckrun.fem.material.Material": ("model", "kind"),
+               "deckrun.settings.MeshSettings": ("formulation", "element")}
+
+    def walk(v):
+        if isinstance(v, list):
+            return [walk(x) for x in v]
+        if not isinstance(v, dict):
+            return v
+        out = {k: walk(x) for k, x in v.items()}
+        tag = out.get("__object__")
+        if isinstance(tag, str):
+            if tag in renamed:
+                new, old = renamed[tag]
+                out["attrs"] = {old if k == new else k: x for k, x in out["attrs"].items()}
+            for new, old in old_modules.items():
+                if tag.startswith(new):
+                    out["__object__"] = old + tag[len(new):]
+        return out
+
+    old = walk(header)
+    old["scene"]["__dict__"]["engine"]["__dict__"]["settings"]["__dict__"]["norm"] = "Quad"
+    return old
+
+
+def test_a_restart_of_the_earlier_layout_still_reads(restart, tmp_path):
+    path, _ = restart
+    with np.load(path, allow_pickle=False) as archive:
+        arrays = {k: archive[k] for k in archive.files}
+    header = json.loads(arrays.pop(HEADER_KEY).tobytes())
+    text = json.dumps(as_written_before_the_move(header))
+    assert "deckrun.study.scene.Particle" in text and "deckrun.bodies.SoftGroup" in text
+    assert '"kind"' in text and '"element"' in text and "deckrun.run." not in text
+    old = tmp_path / "old.restart"
+    with open(old, "wb") as handle:              # np.savez appends .npz to a path
+        np.savez(handle, **{HEADER_KEY: np.frombuffer(text.encode(), np.uint8)}, **arrays)
+    sim = Simulation(output_dir=path.parent, stdout=io.StringIO())
+    read_restart(sim, old)
+    assert restart_differences(path, write_restart(sim, tmp_path / "again.restart")) == []
+    assert sim.scene.engine.settings.norm == "quad"

@@ -324,7 +324,7 @@ def test_concave_grains_compress(grains, tmp_path, element):
     """Four L-shaped grains: jammed rigid, softened, compressed a few steps;
     the restart holds the shape (read back: the same state, the same step)."""
     deck = (f"units si\nseed 3\nmaterial rubber neohookean E 1.0e6 nu 0.45 density 1000\n"
-            f"mesh read {grains / 'L.msh'} name L\nmesh element {element}\n"
+            f"mesh read {grains / 'L.msh'} name L\nmesh formulation {element}\n"
             f"particles create 4 shape mesh L diameter 1.0e-3 spread 0.9 1.1 material rubber\n"
             f"walls box\nsolver nlgs tol 1e-4 theta 0.5\nprepare jam stress 100\n"
             f"compress isotropic inertial 1.0e-2\nthermo 5 step phi P Z\nrun 10\n"

@@ -70,7 +70,7 @@ def test_step_100x_larger_converges_to_the_resting_stack():
 
 
 def test_step_10000x_larger_stops_with_named_error_or_adapts():
-    eng = three_disks(0.3)
+    eng = three_disks(0.3, adaptive=False)
     before = eng.soft_positions(0).copy()
     with pytest.raises(NumericalFailure, match=r"body \d+.*reduce h"):
         eng.step(H0 * 1e4)
@@ -84,14 +84,15 @@ def test_step_10000x_larger_stops_with_named_error_or_adapts():
 
 
 def test_deep_initial_overlap_names_the_pair():
-    eng = Engine()
+    eng = Engine(max_overlap=0.05)           # the pair overlaps by 0.1 d
     eng.add_soft_group(MESH, MAT, "T3-ANP", [(0.0, 0.0), (0.9, 0.0)], 1.0)
     with pytest.raises(NumericalFailure, match=r"body 0 and body 1 overlap|body 1 and body 0 overlap"):
         eng.step(H0)
 
 
 def test_shallow_overlap_gentle_separation():
-    eng = Engine(max_overlap=0.05, recovery_speed=0.1, tol=1e-6)
+    # fixed step: the test is the clipped separation, not step control
+    eng = Engine(max_overlap=0.05, recovery_speed=0.1, tol=1e-6, adaptive=False)
     ids = eng.add_soft_group(MESH, MAT, "T3-ANP", [(0.0, 0.0), (0.98, 0.0)], 1.0)
     gaps = []
     for _ in range(40):

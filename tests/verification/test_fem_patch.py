@@ -32,7 +32,7 @@ def distorted_patch(element_type, seed=7):
 def cauchy_exact(mat, F):
     J = np.linalg.det(F)
     s = np.zeros((3, 3))
-    if mat.kind == "neohookean":
+    if mat.model == "neohookean":
         s[:2, :2] = mat.mu / J * (F @ F.T - np.eye(2))
         s += mat.lam * np.log(J) / J * np.eye(3)
     else:
@@ -140,7 +140,7 @@ def test_material_validation():
         Material("linear", 0.0, 0.3, 1.0)
     with pytest.raises(ValueError, match="density"):
         Material("linear", 1.0, 0.3, -1.0)
-    with pytest.raises(ValueError, match="kind"):
+    with pytest.raises(ValueError, match="model"):
         Material("mooney", 1.0, 0.3, 1.0)
     mat = Material("neohookean", 1.0, 0.495, 1.0)
     # REFERENCE §D: mu = 0.334448, lambda = 33.1104

@@ -5,7 +5,7 @@ seed       11
 variable   E      equal 1.0e6
 material   rubber neohookean E ${E} nu 0.495 density 1000
 particles  create ${N} shape ${shape} diameter 1.0e-3 spread 0.8 1.2 material rubber
-mesh       triangles 92 element T3-ANP
+mesh       triangles 92 formulation T3-ANP
 friction   particle-particle ${mu} particle-wall 0.0
 walls      box
 solver     nlgs tol 1e-4 theta 0.5

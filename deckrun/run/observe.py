@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from deckrun.analysis.snapshot import Snapshot
-from deckrun.bodies import RIGID
+from deckrun.solver.bodies import RIGID
 from deckrun.contact.pairs import pair_forces_of
-from deckrun.study.protocol import box_of
+from deckrun.run.protocol import box_of
 
 
 @dataclass

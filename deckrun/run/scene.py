@@ -1,10 +1,11 @@
-"""The engine side of a Simulation: particles, walls, the protocol and the
-run loop, built from the Simulation's (already validated) settings.
+"""The run driver: particles, walls, the loading protocol and the run loop,
+built from a run's (already validated) settings.
 
 A :class:`Scene` owns one :class:`~deckrun.solver.engine.Engine`, the list
 of particles it was given, the analysis reference state and the outputs.
-``Simulation`` methods delegate here, so that the Python API and the deck
-do exactly the same thing.
+It reads a :class:`~deckrun.settings.RunSettings` and nothing else of the
+caller; ``Simulation`` methods delegate here, so that the Python API and the
+deck do exactly the same thing.
 """
 
 from __future__ import annotations
@@ -17,17 +18,11 @@ from pathlib import Path
 import numpy as np
 
 from deckrun.errors import DeckError, NumericalFailure
-from deckrun.study import observe, protocol
-from deckrun.study.outputs import Progress, RunOutput
+from deckrun.run import observe, protocol
+from deckrun.run.outputs import Progress, RunOutput
 
-_NORMS = {"quad": "Quad", "maxm": "Maxm", "qm16": "QM/16"}
-#: overlap (fraction of the smaller diameter) at the detection configuration
-#: q_m = q_n + (1 - theta) h v_n beyond which a run stops. q_m is a
-#: prediction: with theta = 0.5 the boundary nodes of a vibrating soft
-#: particle (speeds ~ strain x c_p, metres per second at nu = 0.495) are
-#: extrapolated a few percent of d into a neighbour although the end-of-step
-#: gap is non-negative, so the engine's 2 % guard stops healthy runs.
-MAX_OVERLAP = 0.1
+#: NLGS norm names of restarts written before the engine used the deck's words
+_LEGACY_NORMS = {"Quad": "quad", "Maxm": "maxm", "QM/16": "qm16"}
 #: ``solver integrator auto`` runs quasi-statically at and below this
 #: inertial number of the compression (the paper's regime, 1e-4; measured:
 #: the compaction is rate independent below 1e-2, docs/speed_accuracy.md)
@@ -111,11 +106,16 @@ class JamProgress:
 class Scene:
     """Engine, particles and outputs of one run (see module docstring)."""
 
-    def __init__(self, sim):
+    def __init__(self, settings):
+        """``settings``: the run's :class:`~deckrun.settings.RunSettings`
+        (read when each operation runs, so later setting commands apply)."""
         from deckrun.solver.engine import Engine
 
-        self.sim = sim
-        self.engine = Engine(seed=int(sim.seed))
+        self.settings = settings
+        self.engine = Engine(seed=int(settings.seed))
+        #: called as ``after_step(scene, steps_done, steps_total)`` after
+        #: every step of a run (the Simulation's checkpoints), None: nothing
+        self.after_step = None
         self.particles: list[Particle] = []
         self.box = None               # (xmin, xmax, ymin, ymax) of created packings, m
         self.box_walls = None         # engine wall indices left, right, bottom, top
@@ -129,14 +129,15 @@ class Scene:
         self.compression_inertial = None  # its inertial number I0 (given or implied)
 
     # ------------------------------------------------------------ restart
-    #: attributes that are not state: the Simulation back-reference, the
-    #: engine (stored through its store and solver_state) and open outputs
-    _NOT_STATE = ("sim", "engine", "output")
+    #: attributes that are not state: the settings (stored by the restart
+    #: writer on their own), the engine (stored through its store and
+    #: solver_state), open outputs and the step hook
+    _NOT_STATE = ("settings", "engine", "output", "after_step")
 
     def __getstate__(self):
         """The Scene as data (restart files, ``deckrun.io.restart``; also pickle).
 
-        ``{"attributes": every Scene field but sim/engine/output,
+        ``{"attributes": every Scene field but settings/engine/output/after_step,
         "engine": {"settings": the engine's SolverSettings by field,
         "store": the BodyStore, "solver_state": engine.solver_state()},
         "output": None or {"history": (phi, P) lists, "last_output_step",
@@ -164,18 +165,22 @@ class Scene:
     def __setstate__(self, state):
         """Rebuild from :meth:`__getstate__`'s dict: a new Engine with the
         stored settings (fields this version does not know are ignored),
-        body store and solver state. ``attach`` then binds the Simulation."""
+        body store and solver state. ``attach`` then binds the settings."""
         import dataclasses
 
         from deckrun.solver.engine import Engine
 
         self.__dict__.update(state["attributes"])
-        self.sim = None
+        self.settings = None
+        self.after_step = None
         self.output = None
         saved = state["engine"]
         engine = Engine()
         known = {f.name for f in dataclasses.fields(engine.settings)}
-        engine.configure(**{k: v for k, v in saved["settings"].items() if k in known})
+        settings = {k: v for k, v in saved["settings"].items() if k in known}
+        if "norm" in settings:
+            settings["norm"] = _LEGACY_NORMS.get(settings["norm"], settings["norm"])
+        engine.configure(**settings)
         engine.store = saved["store"]
         engine.load_solver_state(saved["solver_state"])
         stats = saved.get("last_stats")
@@ -192,10 +197,10 @@ class Scene:
         are looked up; no mesh is generated here."""
         from deckrun.mesh import cache
 
-        m = self.sim.mesh_settings
+        m = self.settings.mesh_settings
         for grp in self.engine.store.groups:
             mesh = grp.mesh
-            if mesh.shape == "mesh":      # user shapes: rebuilt from sim.user_shapes
+            if mesh.shape == "mesh":      # user shapes: rebuilt from settings.user_shapes
                 continue
             shape = "disk" if mesh.shape == "disk" else "polygon"
             args = (shape, mesh.n_sides or 5, m.triangles, mesh.element_type)
@@ -215,7 +220,7 @@ class Scene:
                         setattr(grp, name, getattr(own, old[id(value)]))   # shared arrays stay shared
                 grp.mesh = own
 
-    def attach(self, sim, resume=None):
+    def attach(self, settings, resume=None):
         """Bind a restored Scene to its Simulation and reopen its outputs.
 
         ``read_restart`` (``resume`` None): thermo.csv is appended to, after
@@ -234,15 +239,15 @@ class Scene:
         from deckrun.io.csv_output import ComputeCSV, ThermoCSV, read_csv
         from deckrun.io.pvd import PvdSeries
 
-        self.sim = sim
+        self.settings = settings
         saved = self.__dict__.pop("_restored_output", None)
         self._share_restored_meshes()
         if self.ref is None:
             return
-        out = RunOutput(sim, self.engine, self.ref, stream=sim.stdout)
+        out = RunOutput(settings, self.engine, self.ref, stream=settings.stdout)
         self.output = out
         step, t = self.engine.step_count, self.engine.time
-        outdir = Path(sim.output_dir)
+        outdir = Path(settings.output_dir)
         if saved:
             out.history = saved["history"]
         if resume is not None:
@@ -262,7 +267,7 @@ class Scene:
                 header, _ = read_csv(thermo)
                 if header and "step" in header:
                     ThermoCSV(thermo, header, resume=True, after_step=step).close()
-        for spec in sim.dumps:
+        for spec in settings.dumps:
             stem = Path(spec.path)
             pvd = stem.with_suffix(".pvd")
             if pvd.exists():
@@ -272,7 +277,7 @@ class Scene:
                     continue                       # not a series: the run rewrites it
                 series.truncate(t)
                 out.series[stem] = series
-        for spec in sim.computes.values():
+        for spec in settings.computes.values():
             opts = getattr(spec, "options", None)
             if opts is None:            # ComputeSpec with a bins field
                 opts = {"bins": spec.bins} if spec.bins and spec.style in (
@@ -290,7 +295,7 @@ class Scene:
     def material(self, name):
         from deckrun.fem.material import Material
 
-        spec = self.sim.materials.get(name)
+        spec = self.settings.materials.get(name)
         if spec is None:
             raise DeckError(f"material '{name}' is not defined (define it with 'material')")
         return Material(spec.model, spec.E, spec.nu, spec.density)
@@ -300,27 +305,27 @@ class Scene:
 
     def configure(self):
         """Push the Simulation's solver, friction and gravity settings into the engine."""
-        s = self.sim.solver_settings
+        s = self.settings.solver_settings
         alert = s.alert * self.mean_diameter()
         try:
-            self.engine.configure(theta=s.theta, tol=s.tol, norm=_NORMS.get(s.norm, s.norm),
+            self.engine.configure(theta=s.theta, tol=s.tol, norm=s.norm,
                                   max_sweeps=s.max_sweeps, check_every=s.check_every,
                                   relax=s.relax, newton_tol=s.newton_tol,
                                   newton_max=s.newton_max, detect_every=s.detect_every,
-                                  alert=alert, adaptive=s.adaptive, seed=int(self.sim.seed),
-                                  max_overlap=MAX_OVERLAP, integrator=self.integrator_name())
+                                  alert=alert, adaptive=s.adaptive, seed=int(self.settings.seed),
+                                  integrator=self.integrator_name())
         except ValueError as err:
             raise DeckError(f"solver: {err}") from None
-        f = self.sim.friction
+        f = self.settings.friction
         self.engine.set_friction(f.particle_particle, f.particle_wall)
-        self.engine.set_gravity(self.sim.gravity)
+        self.engine.set_gravity(self.settings.gravity)
         self.configured = True
 
     def integrator_name(self):
         """The engine integrator for the next run: the ``solver integrator``
         setting, where ``auto`` is quasi-static while the box walls compress
         at an inertial number <= QUASISTATIC_I0 and dynamic otherwise."""
-        choice = self.sim.solver_settings.integrator
+        choice = self.settings.solver_settings.integrator
         if choice == "auto":
             slow = (self.compression_inertial is not None
                     and self.compression_inertial <= QUASISTATIC_I0)
@@ -331,8 +336,8 @@ class Scene:
         """Step (s) that moves the box walls by ``strain_step`` of the box's
         smaller side: ``h = strain_step L / (2 v)`` (two walls close in at v)."""
         if not self.compression_speed or self.box_walls is None:
-            if self.sim.timestep:
-                return float(self.sim.timestep)
+            if self.settings.timestep:
+                return float(self.settings.timestep)
             raise DeckError("solver integrator quasistatic: no loading to set the step from; "
                             "use 'compress isotropic' first, or give a 'timestep'")
         box = protocol.box_of(self.engine, self.box_walls)
@@ -343,21 +348,21 @@ class Scene:
         """The quasi-static load increment: ``solver strain_step``, else
         DEFAULT_STRAIN_STEP, or FRICTIONAL_STRAIN_STEP above a particle
         friction of 0.4."""
-        given = self.sim.solver_settings.strain_step
+        given = self.settings.solver_settings.strain_step
         if given is not None:
             return float(given)
-        frictional = self.sim.friction.particle_particle > 0.4
+        frictional = self.settings.friction.particle_particle > 0.4
         return FRICTIONAL_STRAIN_STEP if frictional else DEFAULT_STRAIN_STEP
 
     # ------------------------------------------------------------ particles
     def _add_rigid(self, p: Particle, centre, velocity=(0.0, 0.0)):
-        rho = self.sim.materials[p.material].density
+        rho = self.settings.materials[p.material].density
         if p.shape == "disk":
             gid = self.engine.add_rigid_disk(centre, 0.5 * p.diameter, rho, velocity=velocity)
         elif p.shape == "mesh":
             # the grain's outline in its own frame at angle p.angle, so that
             # make_soft places the mesh (centroid, circumdiameter, angle) on it
-            outline = p.diameter * self.sim.user_shape(p.mesh).boundary_points
+            outline = p.diameter * self.settings.user_shape(p.mesh).boundary_points
             gid = self.engine.store.add_rigid("polygon", centre, p.angle, rho, vertices=outline,
                                               velocity=(velocity[0], velocity[1], 0.0))
         else:
@@ -381,7 +386,7 @@ class Scene:
         become soft when the run needs them soft); ``mesh``: every particle
         is the user shape of that name (the packing placed its circumcircles)."""
         self.material(material)        # fails early on an unknown material
-        rigid = self.sim.materials[material].model == "rigid"
+        rigid = self.settings.materials[material].model == "rigid"
         for c, d, a, ns in zip(packing.centres, packing.diameters, packing.angles, packing.n_sides):
             shape = "mesh" if mesh else "disk" if ns == 0 else "polygon"
             self._add_rigid(Particle(shape, int(ns), float(d), float(a), material, rigid,
@@ -392,7 +397,7 @@ class Scene:
                      mesh=None):
         """One particle at (x, y); soft ones are meshed right away."""
         self.material(material)
-        model_rigid = self.sim.materials[material].model == "rigid"
+        model_rigid = self.settings.materials[material].model == "rigid"
         rigid = model_rigid if rigid is None else bool(rigid)
         if not rigid and model_rigid:
             raise DeckError(f"particle add: material '{material}' is rigid; give a "
@@ -409,11 +414,11 @@ class Scene:
     def mesh_for(self, p: Particle):
         from deckrun.mesh import reference_mesh
 
-        m = self.sim.mesh_settings
-        element = "T6" if m.element == "T6" else "T3"
+        m = self.settings.mesh_settings
+        element = "T6" if m.formulation == "T6" else "T3"
         if p.shape == "mesh":
             from deckrun.mesh.user_shape import user_reference_mesh
-            return user_reference_mesh(self.sim.user_shape(p.mesh), element)
+            return user_reference_mesh(self.settings.user_shape(p.mesh), element)
         return reference_mesh("disk" if p.shape == "disk" else "polygon", p.n_sides or 5,
                               n_elements=m.triangles, element_type=element, min_angle=m.min_angle)
 
@@ -426,11 +431,11 @@ class Scene:
         for (shape, n_sides, _, material), members in groups.items():
             mesh = self.mesh_for(self.particles[members[0]])
             self.engine.make_soft(members, mesh, self.material(material),
-                                  self.sim.mesh_settings.element)
+                                  self.settings.mesh_settings.formulation)
 
     def soften_all(self):
         """Make every particle that is not declared rigid soft (once)."""
-        from deckrun.bodies import RIGID
+        from deckrun.solver.bodies import RIGID
 
         kind = self.engine.store.kind
         ids = [g for g, p in enumerate(self.particles) if not p.rigid and kind[g] == RIGID]
@@ -454,7 +459,7 @@ class Scene:
         # the normal points to the left of a -> b (bodies are on that side)
         normal = np.array([-e[1], e[0]]) / length
         if force is not None:
-            rho = max((m.density for m in self.sim.materials.values()), default=1000.0)
+            rho = max((m.density for m in self.settings.materials.values()), default=1000.0)
             mass = rho * length * self.mean_diameter()
             return self.engine.add_force_wall(a, b, normal, force, mass)
         return self.engine.add_wall(a, b, normal, velocity or (0.0, 0.0))
@@ -463,7 +468,7 @@ class Scene:
     def soft_E(self):
         """E (Pa) that PE = P/E refers to: the first soft particle's material,
         else (an all-rigid scene) the first particle's material's E."""
-        specs = [self.sim.materials[p.material] for p in self.particles]
+        specs = [self.settings.materials[p.material] for p in self.particles]
         for spec in specs:
             if spec.model != "rigid":
                 return float(spec.E)
@@ -476,7 +481,7 @@ class Scene:
             n_sides=np.array([p.n_sides for p in self.particles], np.int64),
             area_initial=summary.area.copy(), centre_jam=summary.centroid.copy(),
             phi_jam=phi_jam, E=self.soft_E(), box_walls=self.box_walls)
-        self.output = RunOutput(self.sim, self.engine, self.ref, stream=self.sim.stdout)
+        self.output = RunOutput(self.settings, self.engine, self.ref, stream=self.settings.stdout)
 
     # ------------------------------------------------------------ protocol
     def default_timestep(self, soft, rigid_fraction=None):
@@ -495,20 +500,20 @@ class Scene:
         times this step. ``timestep`` overrides it (docs/speed_accuracy.md).
         """
         d = np.array([p.diameter for p in self.particles]) if self.particles else np.ones(1)
-        rho = max((self.sim.materials[p.material].density for p in self.particles), default=1000.0)
+        rho = max((self.settings.materials[p.material].density for p in self.particles), default=1000.0)
         if soft:
             E = self.soft_E()
-            nu = next((self.sim.materials[p.material].nu for p in self.particles
-                       if self.sim.materials[p.material].model != "rigid"), 0.3)
+            nu = next((self.settings.materials[p.material].nu for p in self.particles
+                       if self.settings.materials[p.material].model != "rigid"), 0.3)
             c_s = math.sqrt(E / (2 * (1 + nu)) / rho)
             # elements per particle: the mesh setting, or a user shape's own count
-            n_e = np.array([len(self.sim.user_shape(p.mesh).triangles) if p.shape == "mesh"
-                            else self.sim.mesh_settings.triangles for p in self.particles]
-                           or [self.sim.mesh_settings.triangles])
+            n_e = np.array([len(self.settings.user_shape(p.mesh).triangles) if p.shape == "mesh"
+                            else self.settings.mesh_settings.triangles for p in self.particles]
+                           or [self.settings.mesh_settings.triangles])
             h = min(d[n_e == n].min() / (math.sqrt(n) * c_s) for n in np.unique(n_e))
             # T6: mid-side nodes halve the node spacing (measured: the T3-ANP
             # default step fails after ~2200 steps with T6, half of it runs)
-            return float(h / 2 if self.sim.mesh_settings.element == "T6" else h)
+            return float(h / 2 if self.settings.mesh_settings.formulation == "T6" else h)
         stress = self.stress or 1.0
         fraction = RIGID_STEP_FRACTION if rigid_fraction is None else rigid_fraction
         return float(fraction * d.mean() * math.sqrt(rho / stress))
@@ -519,8 +524,8 @@ class Scene:
         if not self.configured:
             self.configure()
         self.stress = float(stress)
-        rho = float(np.mean([self.sim.materials[p.material].density for p in self.particles]))
-        h = self.sim.timestep or self.default_timestep(soft=False, rigid_fraction=step)
+        rho = float(np.mean([self.settings.materials[p.material].density for p in self.particles]))
+        h = self.settings.timestep or self.default_timestep(soft=False, rigid_fraction=step)
         # the rigid preparation is dynamics (free flight, impacts): Moreau-Jean
         self.engine.configure(integrator="moreau_jean")
         report = JamProgress(None, ke_tol, 1e-4)
@@ -551,11 +556,11 @@ class Scene:
             if self.jam is None:
                 raise DeckError("compress isotropic inertial: needs 'prepare jam' first "
                                 "(the formula uses L0 and the preparation stress)")
-            rho = float(np.mean([self.sim.materials[p.material].density for p in self.particles]))
+            rho = float(np.mean([self.settings.materials[p.material].density for p in self.particles]))
             velocity = protocol.compression_velocity(inertial, self.jam.L0, self.mean_diameter(),
                                                      rho, self.stress)
         elif self.jam is not None:
-            rho = float(np.mean([self.sim.materials[p.material].density for p in self.particles]))
+            rho = float(np.mean([self.settings.materials[p.material].density for p in self.particles]))
             inertial = velocity * self.mean_diameter() * math.sqrt(rho / self.stress) / self.jam.L0
         self.compression_speed = float(velocity)
         self.compression_inertial = None if inertial is None else float(inertial)
@@ -568,10 +573,10 @@ class Scene:
         self.soften_all()
         if self.ref is None or len(self.ref.diameter) != len(self.particles):
             self.make_reference()
-        from deckrun.bodies import SOFT
+        from deckrun.solver.bodies import SOFT
 
         soft = bool(np.any(self.engine.store.kind == SOFT))
-        return self.sim.timestep or self.default_timestep(soft=soft)
+        return self.settings.timestep or self.default_timestep(soft=soft)
 
     def write_run_info(self):
         """``run.json`` in the output folder: what the plots and a later reader
@@ -587,23 +592,23 @@ class Scene:
 
         shapes = {p.shape for p in self.particles}
         sides = {p.n_sides for p in self.particles}
-        info = dict(self.sim.run_info)
+        info = dict(self.settings.run_info)
         info.update(
             shape=shapes.pop() if len(shapes) == 1 else "mixed",
             n_sides=sides.pop() if len(sides) == 1 else None,
-            n_particles=len(self.particles), mu=self.sim.friction.particle_particle,
-            mu_wall=self.sim.friction.particle_wall, E=self.soft_E(),
+            n_particles=len(self.particles), mu=self.settings.friction.particle_particle,
+            mu_wall=self.settings.friction.particle_wall, E=self.soft_E(),
             phi_jam=None if self.jam is None else self.jam.phi0,
             Z_jam=None if self.jam is None else self.jam_Z,
             L0=None if self.jam is None else self.jam.L0,
             stress=self.stress, compression_speed=self.compression_speed,
             integrator=self.engine.integrator.name,
             strain_step=self.strain_step() if self.engine.integrator.name == "quasistatic" else None,
-            seed=self.sim.seed, element=self.sim.mesh_settings.element,
-            triangles=self.sim.mesh_settings.triangles,
+            seed=self.settings.seed, formulation=self.settings.mesh_settings.formulation,
+            triangles=self.settings.mesh_settings.triangles,
             versions={"deckrun": __version__, "numpy": np.__version__, "numba": numba.__version__,
                       "python": platform.python_version()})
-        path = Path(self.sim.output_dir) / "run.json"
+        path = Path(self.settings.output_dir) / "run.json"
         path.parent.mkdir(parents=True, exist_ok=True)
         with atomic_open(path) as handle:
             json.dump(info, handle, indent=2, default=float)
@@ -618,7 +623,7 @@ class Scene:
         quasistatic = self.engine.integrator.name == "quasistatic"
         if quasistatic:
             I0 = self.compression_inertial
-            reg = self.sim.solver_settings.qs_inertial
+            reg = self.settings.solver_settings.qs_inertial
             self.engine.integrator.time_scale = max(1.0, reg / I0) if I0 else 1.0
         self.write_run_info()
         out = self.output
@@ -645,8 +650,8 @@ class Scene:
                         break
                 else:
                     progress.update(done, {})
-                if getattr(self.sim, "checkpoint", None) is not None:   # restart every N, Ctrl-C
-                    self.sim.checkpoint.after_step(self, done, total)
+                if self.after_step is not None:      # checkpoints: restart every N, Ctrl-C
+                    self.after_step(self, done, total)
             else:
                 if condition is not None and (deadline is None or time.perf_counter() <= deadline):
                     progress.clear()
@@ -662,9 +667,9 @@ class Scene:
 
     def write_last_good(self):
         """Dump the current (last good) state as ``last_good_*.vtu``."""
-        from deckrun.simulation import DumpSpec
+        from deckrun.settings import DumpSpec
 
         try:
-            return self.output.dump(DumpSpec("particles", 1, self.sim.output_dir / "last_good"))
+            return self.output.dump(DumpSpec("particles", 1, self.settings.output_dir / "last_good"))
         except Exception as exc:     # the error being reported matters more
             return f"(could not write: {exc})"

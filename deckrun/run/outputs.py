@@ -1,6 +1,6 @@
 """Everything a run writes while it steps: the thermo table (screen and
 ``thermo.csv``), the progress bar, VTK dumps (``.pvd`` series) and compute
-CSVs. Reads the engine through :mod:`deckrun.study.observe`; never changes it.
+CSVs. Reads the engine through :mod:`deckrun.run.observe`; never changes it.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from deckrun.io.csv_output import ComputeCSV, ThermoCSV
 from deckrun.io.pvd import PvdSeries
 from deckrun.io.run_layout import THERMO_FILE, step_file_name
 from deckrun.io.vtk_output import write_contacts_vtp, write_particles_vtu, write_walls_vtp
-from deckrun.study import observe
+from deckrun.run import observe
 
 _SIMPLE_CONDITION = re.compile(
     r"^\s*([A-Za-z_]\w*)\s*(>=|>|<=|<)\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*$")
@@ -105,15 +105,15 @@ def _format(v):
 
 
 class RunOutput:
-    """Writes thermo, dumps and computes of one Simulation.
+    """Writes thermo, dumps and computes of one run.
 
-    sim: the Simulation (settings: thermo_settings, dumps, computes,
-    output_dir); engine; ref: the observe.Reference; stream: where the
+    settings: the run's RunSettings (thermo_settings, dumps, computes,
+    output_dir are read); engine; ref: the observe.Reference; stream: where the
     thermo table is printed (default stdout).
     """
 
-    def __init__(self, sim, engine, ref, stream=None):
-        self.sim = sim
+    def __init__(self, settings, engine, ref, stream=None):
+        self.settings = settings
         self.engine = engine
         self.ref = ref
         self.stream = stream if stream is not None else sys.stdout
@@ -149,7 +149,7 @@ class RunOutput:
         eps_dot = (inward speeds of opposite walls) / side, averaged over x and y
         (1/s), P the wall pressure (Pa), rho the particles' mean density; NaN
         without box walls or pressure."""
-        from deckrun.study import protocol
+        from deckrun.run import protocol
 
         walls = self.ref.box_walls if self.ref is not None else None
         if walls is None:
@@ -185,7 +185,7 @@ class RunOutput:
     def thermo(self, ctx=None, progress=None):
         """Print a thermo row and append it to thermo.csv."""
         ctx = ctx or self.context()
-        columns = tuple(self.sim.thermo_settings.columns)
+        columns = tuple(self.settings.thermo_settings.columns)
         if self.thermo_csv is not None and tuple(self.thermo_csv.columns) != columns:
             self.thermo_csv.close()       # thermo changed between runs: a new table
             self.thermo_csv = None
@@ -193,7 +193,7 @@ class RunOutput:
         self.columns = columns
         vals = self.values(columns, ctx)
         if self.thermo_csv is None:
-            path = Path(self.sim.output_dir) / THERMO_FILE
+            path = Path(self.settings.output_dir) / THERMO_FILE
             path.parent.mkdir(parents=True, exist_ok=True)
             self.thermo_csv = ThermoCSV(path, columns, resume=self._thermo_started)
             self._thermo_started = True
@@ -259,7 +259,7 @@ class RunOutput:
         if key not in self.compute_files:
             # default file: ID.csv in the output folder (already resolved when given);
             # a ".csv" suffix is dropped: tables are written as STEM_000123.csv
-            path = Path(spec.path) if spec.path is not None else Path(self.sim.output_dir) / spec.id
+            path = Path(spec.path) if spec.path is not None else Path(self.settings.output_dir) / spec.id
             if path.suffix == ".csv":
                 path = path.with_suffix("")
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -273,17 +273,17 @@ class RunOutput:
         last step of a run). Returns the thermo values printed, if any."""
         self.last_stats = stats
         step = self.engine.step_count
-        every = self.sim.thermo_settings.every
+        every = self.settings.thermo_settings.every
         # forced output (start and end of a run) skips what this step already wrote
         if force:
             due = step != self._last_output_step
             due_thermo = due
-            due_dumps = list(self.sim.dumps) if due else []
-            due_computes = list(self.sim.computes.values()) if due else []
+            due_dumps = list(self.settings.dumps) if due else []
+            due_computes = list(self.settings.computes.values()) if due else []
         else:
             due_thermo = every > 0 and step % every == 0
-            due_dumps = [d for d in self.sim.dumps if step % d.every == 0]
-            due_computes = [c for c in self.sim.computes.values() if step % c.every == 0]
+            due_dumps = [d for d in self.settings.dumps if step % d.every == 0]
+            due_computes = [c for c in self.settings.computes.values() if step % c.every == 0]
         if due_thermo or due_dumps or due_computes:
             self._last_output_step = step
         vals = None
