@@ -35,6 +35,7 @@ rotation.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 #: the rotation keeps this fraction of the dead-load stiffness, with a
 #: positive sign: the rigid rotation about the centre of mass is not
@@ -106,4 +107,19 @@ class FollowerRotation:
         w = self.w if which is None else self.w[which]
         idx = np.flatnonzero(kappa > 0)
         if idx.size:
-            K[idx] += kappa[idx, None, None] * w[idx, :, None] * w[idx, None, :]
+            _add_rank_one(K, idx, kappa, w)
+
+
+@njit(cache=True)
+def _add_rank_one(K, idx, kappa, w):
+    """``K[b] += (kappa[b] w[b]) w[b]^T`` in place for the bodies ``idx``:
+    the same products in the same order as the numpy expression, without
+    its (len(idx), 2n, 2n) temporaries (it was 9 % of a step at P/E 0.2)."""
+    n = w.shape[1]
+    for t in range(idx.shape[0]):
+        b = idx[t]
+        kb = kappa[b]
+        for i in range(n):
+            a = kb * w[b, i]
+            for j in range(n):
+                K[b, i, j] += a * w[b, j]
