@@ -122,6 +122,12 @@ class SolverSettings:
         None, "quasistatic: box strain per step (relative change of the box side), the load "
               "increment; default 1e-4, or 3e-5 when the particle friction is above 0.4 "
               "(what each costs and errs: docs/speed_accuracy.md)", gt=0.0, le=0.01)
+    soften: str = _setting(
+        "contact", "when a soft particle gets its finite elements: contact (it moves as a "
+                   "rigid body, with no FEM state, until another body or a wall comes within "
+                   "reach of one step, then turns soft before that step) or start (every "
+                   "soft particle is meshed from the first run)",
+        choices=("contact", "start"))
     qs_inertial: float = _setting(
         1e-3, "quasistatic: inertial number at which the inertia that regularises the steps "
               "is taken (density scaling when the loading is slower; forces, time and "

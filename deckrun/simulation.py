@@ -146,8 +146,10 @@ class Simulation(RunSettings):
         [spread[0], spread[1]] * diameter, randomly in a square box at packing
         fraction ``phi_init`` (None: 0.5, loosened in steps of 0.05 down to
         0.2 when the placement fails), of ``material``. They start rigid
-        and become soft when the run needs them (after ``prepare jam``, or at
-        the first ``run``)."""
+        and become soft when the run needs them: all of them after ``prepare
+        jam``; otherwise each at its first contact (``solver soften
+        contact``, the default) or all at the first ``run`` (``soften
+        start``)."""
         import numpy as np
 
         from deckrun.geometry import random_packing

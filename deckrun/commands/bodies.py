@@ -98,7 +98,9 @@ class Particle(Command):
     """Add one particle at a given position (explicit scenes, verification).
 
     ``rigid``/``soft`` override the material's kind (default: rigid for a
-    ``rigid`` material, soft otherwise).
+    ``rigid`` material, soft otherwise). A soft particle moves as a rigid
+    body until its first contact (``solver soften contact``, the default),
+    or is meshed at the first run (``soften start``).
     """
 
     subcommands = {

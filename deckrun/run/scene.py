@@ -395,7 +395,8 @@ class Scene:
 
     def add_particle(self, shape, n_sides, x, y, diameter, angle, material, rigid, velocity,
                      mesh=None):
-        """One particle at (x, y); soft ones are meshed right away."""
+        """One particle at (x, y); a soft one is meshed now with ``soften
+        start``, at its first contact with ``soften contact``."""
         self.material(material)
         model_rigid = self.settings.materials[material].model == "rigid"
         rigid = model_rigid if rigid is None else bool(rigid)
@@ -407,7 +408,7 @@ class Scene:
         gid = self._add_rigid(p, (x, y), velocity)
         r = 0.5 * p.diameter          # `walls box` then encloses every particle added so far
         self._grow_box((x - r, x + r, y - r, y + r))
-        if not rigid:
+        if not rigid and self.settings.solver_settings.soften == "start":
             self._soften([gid])
         return gid
 
@@ -423,7 +424,9 @@ class Scene:
                               n_elements=m.triangles, element_type=element, min_angle=m.min_angle)
 
     def _soften(self, ids):
-        """Turn the rigid particles ``ids`` into soft bodies (mesh + material)."""
+        """Turn the rigid particles ``ids`` into soft bodies (mesh + material).
+        Their reference areas become the meshed ones (a meshed disk is a
+        polygon, slightly smaller than the rigid disk)."""
         groups = {}
         for gid in ids:
             p = self.particles[gid]
@@ -432,13 +435,34 @@ class Scene:
             mesh = self.mesh_for(self.particles[members[0]])
             self.engine.make_soft(members, mesh, self.material(material),
                                   self.settings.mesh_settings.formulation)
+        if self.ref is not None and len(self.ref.area_initial) == self.engine.nbody:
+            ids = np.asarray(ids, np.int64)
+            self.ref.area_initial[ids] = self.engine.particle_summary().area[ids]
 
-    def soften_all(self):
-        """Make every particle that is not declared rigid soft (once)."""
+    def pending_soft(self):
+        """Particles that will be soft but are still rigid (global indices)."""
         from deckrun.solver.bodies import RIGID
 
         kind = self.engine.store.kind
-        ids = [g for g, p in enumerate(self.particles) if not p.rigid and kind[g] == RIGID]
+        return [g for g, p in enumerate(self.particles) if not p.rigid and kind[g] == RIGID]
+
+    def soften_touched(self, h):
+        """``solver soften contact``: make soft, before a step of h seconds,
+        the pending particles that another body or a wall can reach in it:
+        within the alert distance plus twice the distance the fastest point
+        of the scene covers in h. Returns how many were softened."""
+        pending = self.pending_soft()
+        if not pending:
+            return 0
+        reach = self.engine.alert() + 2.0 * h * self.engine.max_speed()
+        near = np.intersect1d(pending, self.engine.bodies_within(reach))
+        if near.size:
+            self._soften(near.tolist())
+        return int(near.size)
+
+    def soften_all(self):
+        """Make every particle that is not declared rigid soft (once)."""
+        ids = self.pending_soft()
         if ids:
             self._soften(ids)
 
@@ -570,12 +594,13 @@ class Scene:
     def _prepare_run(self):
         # settings may change between runs (gravity, friction, solver)
         self.configure()
-        self.soften_all()
+        if self.settings.solver_settings.soften == "start":
+            self.soften_all()
         if self.ref is None or len(self.ref.diameter) != len(self.particles):
             self.make_reference()
-        from deckrun.solver.bodies import SOFT
-
-        soft = bool(np.any(self.engine.store.kind == SOFT))
+        # the step of the particles as they will be: soft ones still rigid
+        # (``soften contact``) turn soft within this run
+        soft = any(not p.rigid for p in self.particles)
         return self.settings.timestep or self.default_timestep(soft=soft)
 
     def write_run_info(self):
@@ -630,6 +655,7 @@ class Scene:
         total = steps if steps is not None else max_steps
         progress = Progress(condition.text if condition is not None else "", total)
         names = sorted(condition.names) if condition is not None else []
+        soften_on_contact = self.settings.solver_settings.soften == "contact"
         done = 0
         # like LAMMPS, every run prints (and dumps) its starting state
         out.after_step(self.engine.last_stats, 0, force=True)
@@ -639,6 +665,8 @@ class Scene:
                     break
                 if quasistatic:
                     h = self.quasistatic_step()
+                if soften_on_contact:
+                    self.soften_touched(h)
                 stats = self.engine.step(h)
                 done += 1
                 vals = out.after_step(stats, done, progress)

@@ -280,6 +280,29 @@ class Engine:
         the current configuration (alert in m, default :meth:`alert`)."""
         return self.store.snapshot(self.alert() if alert is None else alert)
 
+    def bodies_within(self, distance):
+        """Bodies (sorted int64 array of global indices) that have another
+        body or a wall within ``distance`` m at the current configuration
+        (the contact detection run with ``distance`` as its alert)."""
+        if self.store.nbody == 0:
+            return np.zeros(0, np.int64)
+        contacts = self.detector(self.store.snapshot(float(distance)))
+        return np.unique(np.concatenate([contacts.body_a,
+                                         contacts.body_b[contacts.body_b >= 0]])).astype(np.int64)
+
+    def max_speed(self):
+        """The largest speed of any point of a body or a wall, m/s (rigid
+        bodies: |v_c| + |omega| d/2; soft bodies: their nodes)."""
+        st = self.store
+        speeds = [0.0]
+        if len(st.rigid):
+            rv = st.rigid.velocity
+            speeds.append(float(np.max(np.hypot(rv[:, 0], rv[:, 1])
+                                       + np.abs(rv[:, 2]) * 0.5 * st.rigid.diameter)))
+        speeds += [float(np.sqrt((g.v ** 2).sum(-1)).max()) for g in st.groups if len(g)]
+        speeds += [float(np.hypot(*w.velocity)) for w in st.walls]
+        return max(speeds)
+
     def kinetic_energy(self):
         """Total kinetic energy, J/m."""
         st = self.store

@@ -54,10 +54,11 @@ def test_the_schema_is_generated_from_the_fields(monkeypatch):
         assert f"`{name}" in section or name in section, name
 
 
-#: deck settings the engine holds in other units or as a policy (the Scene
-#: converts them): alert in mean diameters -> m; integrator auto|dynamic|
-#: quasistatic -> an engine integrator; the quasi-static step and inertia
-ENGINE_CONVERTS = {"name", "alert", "integrator", "strain_step", "qs_inertial"}
+#: deck settings the engine holds in other units or that are the Scene's
+#: policies: alert in mean diameters -> m; integrator auto|dynamic|
+#: quasistatic -> an engine integrator; the quasi-static step and inertia;
+#: when particles turn soft
+ENGINE_CONVERTS = {"name", "alert", "integrator", "strain_step", "qs_inertial", "soften"}
 
 
 def test_the_engine_defaults_are_the_deck_defaults():

@@ -288,6 +288,7 @@ def test_particle_add_places_the_mesh(grains):
 
     sim = Simulation(output_dir=grains, stdout=io.StringIO())
     sim.add_material("gel", "neohookean", 1e6, 0.3, 1000.0)
+    sim.set_solver(soften="start")            # meshed when added, not at a first contact
     shape = sim.read_mesh(grains / "L.msh", "L")
     sim.add_particle("mesh", None, 0.3, -0.2, 2e-3, 0.7, "gel", False, (0.0, 0.0), mesh="L")
     sim.add_particle("mesh", None, 5.0, 0.0, 1e-3, 0.0, "gel", True, (0.0, 0.0), mesh="L")
