@@ -3,7 +3,7 @@ run with the particles soft from the start and with each particle meshed at
 its first contact, and the two results side by side.
 
 Scene: N soft disks (or pentagons), d = 1 mm, spread 0.8-1.2, neo-Hookean
-E = 1 MPa, nu = 0.495, mu = 0.4, placed at phi = 0.5 in a box whose walls
+E = 1 MPa, nu = 0.495, mu = 0.4, placed at phi = 0.5 (``--phi-init``) in a box whose walls
 move in at a fixed speed (default 0.0375 m/s, the LMGC90 cross-check's),
 Moreau-Jean at the default soft step, until P/E >= target. Prints for each
 mode the steps and wall time of the gas phase (until every particle is
@@ -29,7 +29,7 @@ DECK = """units      si
 seed       {seed}
 material   gel neohookean E 1.0e6 nu 0.495 density 1000
 mesh       triangles 92 formulation T3-ANP
-particles  create {n} shape {shape} diameter 1.0e-3 spread 0.8 1.2 material gel phi_init 0.5
+particles  create {n} shape {shape} diameter 1.0e-3 spread 0.8 1.2 material gel phi_init {phi}
 walls      box
 friction   particle-particle 0.4 particle-wall 0.0
 solver     nlgs tol 1e-4 integrator dynamic soften {soften}
@@ -43,23 +43,31 @@ def run(mode, args, folder, split_at=None):
     from deckrun.solver.bodies import RIGID
 
     it = Interpreter(output_dir=folder, stdout=io.StringIO())
-    it.run_text(DECK.format(seed=args.seed, n=args.n, shape=args.shape, soften=mode, v=args.v),
+    it.run_text(DECK.format(seed=args.seed, n=args.n, shape=args.shape, soften=mode, v=args.v,
+                            phi=args.phi_init),
                 folder=folder)
     scene = it.sim.scene
     scene.run(steps=0)
     gas_steps = gas_time = None
+    n = len(scene.particles)
+    soft_at = {}                   # quarter of the particles soft -> step
     steps, t0 = 0, time.perf_counter()
     while True:
         scene.run(steps=1)
         steps += 1
-        if gas_steps is None and (steps == split_at or split_at is None
-                                  and not (scene.engine.store.kind == RIGID).any()):
+        n_soft = int((scene.engine.store.kind != RIGID).sum())
+        for q in (1, 2, 3, 4):
+            if q not in soft_at and n_soft >= q * n / 4:
+                soft_at[q] = steps
+        if gas_steps is None and (steps == split_at or split_at is None and n_soft == n):
             gas_steps, gas_time = steps, time.perf_counter() - t0
-        values = scene.output.values(["phi", "PE", "Z"])
-        if values["PE"] >= args.target or steps >= args.max_steps:
+        # P/E from the wall forces only: the other thermo quantities would
+        # cost an analysis snapshot per step in both runs
+        if scene.output.values(["PE"])["PE"] >= args.target or steps >= args.max_steps:
             break
-    return dict(steps=steps, wall=time.perf_counter() - t0, gas_steps=gas_steps,
-                gas_time=gas_time, **values)
+    wall = time.perf_counter() - t0
+    return dict(steps=steps, wall=wall, gas_steps=gas_steps, gas_time=gas_time,
+                soft_at=soft_at, **scene.output.values(["phi", "PE", "Z"]))
 
 
 def main():
@@ -68,11 +76,13 @@ def main():
     ap.add_argument("--shape", default="disk", help='disk or "polygon 5"')
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--v", type=float, default=0.0375, help="wall speed, m/s")
+    ap.add_argument("--phi-init", type=float, default=0.5, help="packing fraction of the placement")
     ap.add_argument("--target", type=float, default=1e-3, help="stop at P/E >= target")
     ap.add_argument("--max-steps", type=int, default=200000)
     args = ap.parse_args()
     root = Path(tempfile.mkdtemp(prefix="soften_"))
-    print(f"N = {args.n} {args.shape}, seed {args.seed}, walls at {args.v:g} m/s, "
+    print(f"N = {args.n} {args.shape}, seed {args.seed}, phi_init {args.phi_init:g}, "
+          f"walls at {args.v:g} m/s, "
           f"to P/E = {args.target:g}; runs in {root}")
     (root / "warm").mkdir()
     small = argparse.Namespace(**{**vars(args), "n": 4, "max_steps": 3})
@@ -89,6 +99,9 @@ def main():
         g = "not over" if r["gas_steps"] is None else f"{r['gas_steps']} / {r['gas_time']:.1f}"
         print(f"| {mode} | {r['steps']} | {r['wall']:.1f} | {g} | {r['phi']:.5f} | "
               f"{r['Z']:.3f} | {r['PE']:.3e} |")
+    q = res["contact"]["soft_at"]
+    print("contact run: a quarter / half / three quarters / all of the particles soft at steps "
+          + " / ".join(str(q.get(k, "-")) for k in (1, 2, 3, 4)))
     c, s = res["contact"], res["start"]
     print(f"contact - start: dphi {c['phi'] - s['phi']:+.2e}, dZ {c['Z'] - s['Z']:+.3f}, "
           f"steps {c['steps'] - s['steps']:+d}; time ratio {c['wall'] / s['wall']:.2f}")

@@ -446,6 +446,24 @@ class Scene:
         kind = self.engine.store.kind
         return [g for g, p in enumerate(self.particles) if not p.rigid and kind[g] == RIGID]
 
+    def _disks_as_their_meshes(self):
+        """``soften contact``: a disk that will turn soft moves, until then,
+        as the rigid polygon of its mesh boundary (a meshed disk is a
+        polygon, 0.7 % smaller than the circle at 92 triangles): the
+        contacts it makes before and after it softens see one shape, and
+        its area does not change when it does."""
+        st = self.engine.store
+        ids = [g for g in self.pending_soft() if self.particles[g].shape == "disk"
+               and st.rigid.shape[st.local[g]] == 0]
+        outlines = []
+        for g in ids:
+            mesh = self.mesh_for(self.particles[g])
+            outlines.append(self.particles[g].diameter * np.asarray(mesh.nodes)[mesh.boundary])
+        if ids:
+            self.engine.reshape_rigid(ids, outlines)
+            if self.ref is not None and len(self.ref.area_initial) == self.engine.nbody:
+                self.ref.area_initial[ids] = self.engine.particle_summary().area[ids]
+
     def soften_touched(self, h):
         """``solver soften contact``: make soft, before a step of h seconds,
         the pending particles that another body or a wall can reach in it:
@@ -596,6 +614,8 @@ class Scene:
         self.configure()
         if self.settings.solver_settings.soften == "start":
             self.soften_all()
+        else:
+            self._disks_as_their_meshes()
         if self.ref is None or len(self.ref.diameter) != len(self.particles):
             self.make_reference()
         # the step of the particles as they will be: soft ones still rigid

@@ -215,6 +215,25 @@ class Engine:
         self._cache.clear()
         self._forget_warm_start()
 
+    def reshape_rigid(self, ids, outlines):
+        """Give the rigid bodies ``ids`` the polygon ``outlines[k]`` ((m, 2)
+        m, ccw, in the body frame at the body's current angle) in place of
+        their shape: the same position, angle, velocity and density; the
+        mass and inertia of the polygon. Body indices do not change."""
+        st = self.store
+        r = st.rigid
+        ids = np.atleast_1d(np.asarray(ids, np.int64))
+        for g in ids:
+            if st.kind[g] != RIGID:
+                raise ValueError(f"body {g} is not rigid")
+        info = [(r.position[i].copy(), r.angle[i], r.velocity[i].copy(), r.density[i])
+                for i in st.local[ids]]
+        r.remove(st.local[ids])
+        for g, outline, (c, a, v, rho) in zip(ids, outlines, info):
+            r.add(int(g), "polygon", c, a, rho, vertices=outline, velocity=v)
+        st.reindex()
+        self._forget_warm_start()
+
     def _forget_warm_start(self):
         """Drop the previous step's reactions as a warm start: contact keys
         index nodes by their local boundary number, which means another node

@@ -4,8 +4,9 @@ a step, and turns soft before that step (issue 10 item 7).
 
 A rigid body in free flight and a soft body whose velocity field is rigid
 (all it can have before its first contact) move alike: translation u += h v
-is exact for both, so the two runs must agree to rounding once the
-particles are soft, and the contact they make must see soft bodies only.
+is exact for both, and a disk waits as the rigid polygon of its mesh
+boundary, so the two runs must agree to rounding once the particles are
+soft, and the contact they make must see soft bodies only.
 """
 
 import io
@@ -46,11 +47,16 @@ def test_particles_stay_rigid_until_reachable_then_soften_before_the_contact(tmp
     sim = two_disks(tmp_path, "contact")
     eng = sim.scene.engine
     assert not eng.store.groups and np.all(eng.store.kind == RIGID)     # no FEM state yet
+    sim.run(0)
+    # until it softens a disk moves as the rigid polygon of its mesh: the
+    # same shape, the same area once soft
+    rigid_area = eng.particle_summary().area
     softened_at, loaded_at = None, None
     for step in range(1, 400):
         sim.run(1)
         if softened_at is None and np.all(eng.store.kind == SOFT):
             softened_at = step
+            np.testing.assert_allclose(eng.particle_summary().area, rigid_area, rtol=1e-12)
         if loaded_at is None and eng.contact_forces().f_n.size and eng.contact_forces().f_n.max() > 0:
             loaded_at = step
             break
