@@ -9,7 +9,7 @@
   :class:`~deckrun.run.scene.Scene` is built from (a
   :class:`~deckrun.simulation.Simulation` is a RunSettings with operations);
 * :class:`EngineSettings`: what the engine (:mod:`deckrun.solver`) reads, in
-  engine units (alert distance in m, NLGS norm codes). Every field it shares
+  engine units (the alert distance in m) plus engine-only knobs. Every field it shares
   with :class:`SolverSettings` takes its default from there, so a default
   changed in :class:`SolverSettings` changes the deck docs, ``--check`` and
   the engine together.

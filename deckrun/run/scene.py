@@ -138,7 +138,7 @@ class Scene:
         """The Scene as data (restart files, ``deckrun.io.restart``; also pickle).
 
         ``{"attributes": every Scene field but settings/engine/output/after_step,
-        "engine": {"settings": the engine's SolverSettings by field,
+        "engine": {"settings": the engine's EngineSettings by field,
         "store": the BodyStore, "solver_state": engine.solver_state()},
         "output": None or {"history": (phi, P) lists, "last_output_step",
         "thermo_started"}}``. Nothing is copied or changed: the values are
@@ -221,7 +221,7 @@ class Scene:
                 grp.mesh = own
 
     def attach(self, settings, resume=None):
-        """Bind a restored Scene to its Simulation and reopen its outputs.
+        """Bind a restored Scene to the run's settings and reopen its outputs.
 
         ``read_restart`` (``resume`` None): thermo.csv is appended to, after
         dropping its rows later than the restart's step; dump series (.pvd)
@@ -304,7 +304,7 @@ class Scene:
         return float(np.mean([p.diameter for p in self.particles])) if self.particles else 1.0
 
     def configure(self):
-        """Push the Simulation's solver, friction and gravity settings into the engine."""
+        """Push the run's solver, friction and gravity settings into the engine."""
         s = self.settings.solver_settings
         alert = s.alert * self.mean_diameter()
         try:
