@@ -52,13 +52,16 @@ class Engine:
     ``add_wall`` (kinematic), ``add_force_wall``, ``add_box``,
     ``set_wall_velocity``, ``set_wall_force``, ``set_gravity``,
     ``set_friction``, ``configure`` (solver settings), ``make_soft``
-    (rigid -> soft with the rigid velocity field).
+    (rigid -> soft with the rigid velocity field), ``reshape_rigid`` (a
+    rigid body's outline replaced).
     State: ``time``, ``step_count``, ``cap_hits``, ``last_stats``, ``store``, ``snapshot``
     (the :class:`~deckrun.solver.bodies.BodyStore`), ``soft_positions``,
     ``soft_velocities``, ``soft_displacements``, ``rigid_pose``,
     ``rigid_velocity``, ``particle_summary``, ``kinetic_energy``,
     ``strain_energy``, ``contact_forces``, ``pair_forces``,
-    ``body_contact_forces``, ``wall_forces``, ``wall_normal_forces``.
+    ``body_contact_forces``, ``wall_forces``, ``wall_normal_forces``,
+    ``bodies_within`` (bodies with a neighbour within a distance),
+    ``max_speed``.
     Restart: ``solver_state`` / ``load_solver_state`` (plus ``store``).
 
     Global body indices are the creation order of particles (rigid or soft)
