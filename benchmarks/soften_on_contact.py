@@ -12,6 +12,7 @@ P/E of both.
 
     python benchmarks/soften_on_contact.py                 # 40 disks, P/E 1e-3
     python benchmarks/soften_on_contact.py --shape "polygon 5" --n 100
+    python benchmarks/soften_on_contact.py --phi-init 0.25 --fixed --max-steps 3000
 """
 
 from __future__ import annotations
@@ -63,7 +64,8 @@ def run(mode, args, folder, split_at=None):
             gas_steps, gas_time = steps, time.perf_counter() - t0
         # P/E from the wall forces only: the other thermo quantities would
         # cost an analysis snapshot per step in both runs
-        if scene.output.values(["PE"])["PE"] >= args.target or steps >= args.max_steps:
+        if steps >= args.max_steps or (not args.fixed and
+                                       scene.output.values(["PE"])["PE"] >= args.target):
             break
     wall = time.perf_counter() - t0
     return dict(steps=steps, wall=wall, gas_steps=gas_steps, gas_time=gas_time,
@@ -79,6 +81,9 @@ def main():
     ap.add_argument("--phi-init", type=float, default=0.5, help="packing fraction of the placement")
     ap.add_argument("--target", type=float, default=1e-3, help="stop at P/E >= target")
     ap.add_argument("--max-steps", type=int, default=200000)
+    ap.add_argument("--fixed", action="store_true",
+                    help="run exactly --max-steps steps (the same stretch of a gas phase "
+                         "in both modes) instead of stopping at the target")
     args = ap.parse_args()
     root = Path(tempfile.mkdtemp(prefix="soften_"))
     print(f"N = {args.n} {args.shape}, seed {args.seed}, phi_init {args.phi_init:g}, "
