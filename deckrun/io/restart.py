@@ -51,6 +51,7 @@ import numpy as np
 
 from deckrun.errors import DeckError
 from deckrun.io.atomic import atomic_path
+from deckrun.settings import RunSettings
 
 #: what the header's ``format`` says
 FORMAT_NAME = "deckrun-restart"
@@ -60,8 +61,8 @@ FORMAT_VERSION = 2
 OLDEST_READABLE = 2
 #: archive member holding the JSON header (uint8)
 HEADER_KEY = "header"
-#: RunSettings fields that are run-time plumbing, not settings
-RUNTIME_FIELDS = frozenset({"output_dir", "stdout"})
+#: RunSettings fields that are run-time plumbing, not settings (restarts leave them out)
+RUNTIME_FIELDS = RunSettings.RUNTIME_FIELDS
 
 _PICKLE_MAGIC = b"\x80"
 _ZIP_MAGIC = b"PK\x03\x04"
@@ -332,8 +333,6 @@ class Decoder:
 def simulation_settings(sim) -> dict:
     """The run's settings (the RunSettings fields of ``sim``) by field name,
     run-time plumbing left out."""
-    from deckrun.settings import RunSettings
-
     return {f.name: getattr(sim, f.name) for f in fields(RunSettings)
             if f.name not in RUNTIME_FIELDS}
 
@@ -464,7 +463,6 @@ def read_restart(sim, path, resume: dict | None = None) -> dict:
     decoded restart (``settings``, ``scene``, ``checkpoint``).
     """
     from deckrun.run.scene import Scene
-    from deckrun.settings import RunSettings
 
     header, arrays = load_restart(path)
     data = decode_restart(header, arrays, sim.output_dir, path)

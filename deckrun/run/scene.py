@@ -435,6 +435,11 @@ class Scene:
             mesh = self.mesh_for(self.particles[members[0]])
             self.engine.make_soft(members, mesh, self.material(material),
                                   self.settings.mesh_settings.formulation)
+        self._reference_areas_of(ids)
+
+    def _reference_areas_of(self, ids):
+        """The particles ``ids`` changed shape: their reference (undeformed)
+        areas become their current ones (nothing before the reference exists)."""
         if self.ref is not None and len(self.ref.area_initial) == self.engine.nbody:
             ids = np.asarray(ids, np.int64)
             self.ref.area_initial[ids] = self.engine.particle_summary().area[ids]
@@ -461,14 +466,13 @@ class Scene:
             outlines.append(self.particles[g].diameter * np.asarray(mesh.nodes)[mesh.boundary])
         if ids:
             self.engine.reshape_rigid(ids, outlines)
-            if self.ref is not None and len(self.ref.area_initial) == self.engine.nbody:
-                self.ref.area_initial[ids] = self.engine.particle_summary().area[ids]
+            self._reference_areas_of(ids)
 
     def soften_touched(self, h):
         """``solver soften contact``: make soft, before a step of h seconds,
         the pending particles that another body or a wall can reach in it:
         within the alert distance plus twice the distance the fastest point
-        of the scene covers in h. Returns how many were softened."""
+        of the scene covers in h. Returns how many are still pending."""
         pending = self.pending_soft()
         if not pending:
             return 0
@@ -476,7 +480,7 @@ class Scene:
         near = np.intersect1d(pending, self.engine.bodies_within(reach))
         if near.size:
             self._soften(near.tolist())
-        return int(near.size)
+        return len(pending) - int(near.size)
 
     def soften_all(self):
         """Make every particle that is not declared rigid soft (once)."""
@@ -686,7 +690,8 @@ class Scene:
                 if quasistatic:
                     h = self.quasistatic_step()
                 if soften_on_contact:
-                    self.soften_touched(h)
+                    # once every particle is soft, nothing is looked at again
+                    soften_on_contact = self.soften_touched(h) > 0
                 stats = self.engine.step(h)
                 done += 1
                 vals = out.after_step(stats, done, progress)
