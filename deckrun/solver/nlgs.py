@@ -123,25 +123,10 @@ def solve_nlgs(prob: ContactProblem, r0=None, tol=1e-4, norm="quad", max_sweeps=
                            prob.g_off, prob.G, vc, not frictionless)
     order = np.arange(nc, dtype=np.int64)
     state = np.array([0x9E3779B97F4A7C15], np.uint64) if rng_state is None else rng_state
-    sums = np.zeros(4)
-    code = NORMS[norm]
-    sweeps = 0
-    err = np.inf
-    n_t = 0
-    converged = False
-    while sweeps < max_sweeps:
-        if scramble:
-            K.scramble_kernel(order, state)
-        K.nlgs_sweep_kernel(order, prob.sb, prob.ld, prob.cn, prob.ct, prob.ukn, prob.ukt,
-                            prob.gap_rate, W, prob.mu, relax, prob.nd, prob.dof_off, prob.g_off,
-                            prob.G, vc, r, status, frictionless, sums)
-        sweeps += 1
-        n_t += int(sums[3])
-        if sweeps % check_every == 0 or sweeps == max_sweeps:
-            err = K.convergence_error(code, sums, nc)
-            if err <= tol:
-                converged = True
-                break
+    sweeps, err, converged, n_t = K.nlgs_loop_kernel(
+        order, prob.sb, prob.ld, prob.cn, prob.ct, prob.ukn, prob.ukt, prob.gap_rate, W, prob.mu,
+        float(relax), prob.nd, prob.dof_off, prob.g_off, prob.G, vc, r, status, frictionless,
+        NORMS[norm], float(tol), int(max_sweeps), int(check_every), bool(scramble), state)
     return NLGSResult(r, status, vc, sweeps, float(err), converged, n_t)
 
 

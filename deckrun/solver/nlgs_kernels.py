@@ -383,6 +383,7 @@ def contact_space_impulse_kernel(r, sb, ld, cn, ct, dof_off, p, use_t):
             p[dof_off[s] + ld[c, e]] += val
 
 
+@njit(cache=True)
 def convergence_error(norm, sums, nc):
     """LMGC90-style convergence measure from one sweep's sums.
 
@@ -397,7 +398,7 @@ def convergence_error(norm, sums, nc):
     local compliance (dimensionless); 0 when nothing carries load and
     nothing changed.
     """
-    s_e, m_e, s_w = float(sums[0]), float(sums[1]), float(sums[2])
+    s_e, m_e, s_w = sums[0], sums[1], sums[2]
     if s_w <= 0.0:
         return 0.0 if s_e <= 0.0 and m_e <= 0.0 else np.inf
     quad = np.sqrt(s_e / s_w)
@@ -408,6 +409,39 @@ def convergence_error(norm, sums, nc):
         return maxm
     return max(quad, maxm / 16.0)
 
+
+
+@njit(cache=True)
+def nlgs_loop_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
+                     nd, dof_off, g_off, G, vc, r, status, frictionless,
+                     norm, tol, max_sweeps, check_every, scramble, state):
+    """Sweeps of :func:`nlgs_sweep_kernel` (``order`` reshuffled before each
+    one with ``scramble``) until the norm ``norm`` of a checked sweep (every
+    ``check_every``-th, and the last) is <= ``tol`` or ``max_sweeps`` are
+    done: the solver loop in one compiled call (in Python it cost ~14 us a
+    sweep, 13 % of a 16-particle contact solve).
+
+    Returns (sweeps, error at the last check (inf if none), converged,
+    tangential updates)."""
+    nc = order.shape[0]
+    sums = np.zeros(4)
+    sweeps = 0
+    err = np.inf
+    n_t = 0
+    converged = False
+    while sweeps < max_sweeps:
+        if scramble:
+            scramble_kernel(order, state)
+        nlgs_sweep_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
+                          nd, dof_off, g_off, G, vc, r, status, frictionless, sums)
+        sweeps += 1
+        n_t += int(sums[3])
+        if sweeps % check_every == 0 or sweeps == max_sweeps:
+            err = convergence_error(norm, sums, nc)
+            if err <= tol:
+                converged = True
+                break
+    return sweeps, err, converged, n_t
 
 contact_map_kernel = njit(parallel=True, cache=True)(_contact_map_kernel)
 contact_map_serial = njit(cache=True)(_contact_map_kernel)

@@ -311,3 +311,66 @@ def test_deep_initial_overlap_names_the_pair(tmp_path):
     assert "deep_overlap.deck:" in lines[0] and "error:" in lines[0]
     assert "at step 1" in lines[0]
     assert sorted(tmp_path.glob("last_good_*.vtu"))
+
+
+# ---------------------------------------------------------------- quasi-static to P/E = 1
+
+def finite_vtk_arrays(path, undefined=()):
+    """The points and every point / cell array of a .vtu / .vtp dump are
+    finite, but for the arrays named in ``undefined`` (read with vtk's XML
+    readers: meshio reads no LZ4 blocks); returns the number of arrays
+    checked."""
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    from vtkmodules.vtkIOXML import vtkXMLPolyDataReader, vtkXMLUnstructuredGridReader
+
+    reader = vtkXMLUnstructuredGridReader() if path.suffix == ".vtu" else vtkXMLPolyDataReader()
+    reader.SetFileName(str(path))
+    reader.Update()
+    data = reader.GetOutput()
+    arrays = {"points": vtk_to_numpy(data.GetPoints().GetData())} if data.GetPoints() else {}
+    for fields in (data.GetPointData(), data.GetCellData()):
+        for k in range(fields.GetNumberOfArrays()):
+            arrays[fields.GetArrayName(k)] = vtk_to_numpy(fields.GetArray(k))
+    checked = 0
+    for name, a in arrays.items():
+        if name not in undefined:
+            assert np.all(np.isfinite(a)), (path.name, name)
+            checked += 1
+    return checked
+
+
+def test_quasistatic_compaction_to_pe_1_converges_without_nan(tmp_path):
+    # issue 9 item 7: P/E up to 1 in a packing, quasi-statically. Measured:
+    # 765 steps (the step control cuts the 1e-3 increments ~6x through the
+    # lattice's buckling and near P/E = 1), phi 0.775 -> 0.991, P/E 1.03.
+    import csv
+
+    engine = run_deck("four_disks_to_pe1", tmp_path)
+    rows = list(csv.DictReader((tmp_path / "thermo.csv").open()))
+    last = rows[-1]
+    assert float(last["PE"]) >= 1.0
+    assert 0.98 < float(last["phi"]) < 1.0        # the voids filled, the disks barely compressed
+    for row in rows:
+        for key, value in row.items():
+            if key in ("Z", "gamma") and row["step"] == "0":
+                # before the first step no contact carries a force: the
+                # force-network statistics (Z over non-rattlers, Gamma) are
+                # undefined and written as nan, by design
+                continue
+            assert math.isfinite(float(value)), (row["step"], key, value)
+    # static equilibrium: the wall pressure and the granular stress agree
+    # on the typical row (1 %); rows inside a rearrangement of the lattice
+    # (it buckles near P/E 0.25 with mu 0.4) are out of balance by up to
+    # ~6 % until the over-damped steps relax them
+    ratio = np.array([float(r["P_stress"]) / float(r["P"]) for r in rows if float(r["P"]) > 0])
+    assert np.median(np.abs(ratio - 1.0)) < 0.01
+    # every dump written (the series every 100 steps and the last state) is finite
+    dumps = sorted((tmp_path / "out").glob("*.vt[up]"))
+    assert len(dumps) >= 8
+    for path in dumps:
+        # at step 0 no particle has moved: its rearrangement angle (of the
+        # velocity against the direction to the centre) is undefined, nan
+        undefined = ("rearrangement",) if path.stem.endswith("_000000") else ()
+        assert finite_vtk_arrays(path, undefined) >= 3
+    for body in range(4):
+        assert np.all(np.isfinite(engine.soft_positions(body)))
