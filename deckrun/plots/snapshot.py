@@ -81,9 +81,16 @@ def snapshot(runs, field="pressure", dump=None, index=-1, chains=True):
         tri = conn.reshape(-1, 3)
         values = np.asarray(fields[field], float)
         values = values if values.ndim == 1 else np.linalg.norm(values, axis=1)
+        # the colour range spans the 1st-99th percentile of the elements: a
+        # few corner elements at 5x the typical stress (seen at N = 500)
+        # would otherwise flatten the picture; the bar shows the clipping
+        lo, hi = np.nanpercentile(values, [1.0, 99.0]) if np.isfinite(values).any() else (0.0, 1.0)
+        clipped = bool(np.nanmin(values) < lo or np.nanmax(values) > hi) if hi > lo else False
         art = ax.tripcolor(points[:, 0], points[:, 1], tri, facecolors=values, cmap="coolwarm",
-                           alpha=0.75 if chains else 1.0, edgecolors="none")
-        fig.colorbar(art, ax=ax, shrink=0.7, label=field)
+                           alpha=0.75 if chains else 1.0, edgecolors="none",
+                           vmin=lo if hi > lo else None, vmax=hi if hi > lo else None)
+        fig.colorbar(art, ax=ax, shrink=0.7, extend="both" if clipped else "neither",
+                     label=field + (" (1-99th percentile)" if clipped else ""))
         if chains and contacts is not None:
             times = [e.time for e in read_pvd(contacts)]
             k = int(np.argmin(np.abs(np.array(times) - entry.time)))
@@ -93,7 +100,10 @@ def snapshot(runs, field="pressure", dump=None, index=-1, chains=True):
                 segs = cpts[cconn.reshape(-1, 2)]
                 fn = np.asarray(cfields["normal_force"], float)
                 strong = np.asarray(cfields["strong"]) == 1
-                width = 0.3 + 3.0 * fn / fn.max() if fn.max() > 0 else np.full(len(fn), 0.3)
+                # widest line ~ the particle size on the page: 3 pt for a
+                # few dozen pairs, thinner as sqrt(pairs) grows (N = 500)
+                w_max = min(3.0, 40.0 / np.sqrt(len(fn)))
+                width = w_max * (0.1 + fn / fn.max()) if fn.max() > 0 else np.full(len(fn), 0.1 * w_max)
                 colors = np.where(strong[:, None], [[0.8, 0.0, 0.0, 1.0]], [[0.0, 0.0, 0.0, 1.0]])
                 ax.add_collection(LineCollection(segs, linewidths=width, colors=colors))
         ax.set_aspect("equal")
