@@ -410,7 +410,6 @@ def convergence_error(norm, sums, nc):
     return max(quad, maxm / 16.0)
 
 
-
 @njit(cache=True)
 def nlgs_loop_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
                      nd, dof_off, g_off, G, vc, r, status, frictionless,
@@ -418,8 +417,8 @@ def nlgs_loop_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
     """Sweeps of :func:`nlgs_sweep_kernel` (``order`` reshuffled before each
     one with ``scramble``) until the norm ``norm`` of a checked sweep (every
     ``check_every``-th, and the last) is <= ``tol`` or ``max_sweeps`` are
-    done: the solver loop in one compiled call (in Python it cost ~14 us a
-    sweep, 13 % of a 16-particle contact solve).
+    done: the solver loop in one compiled call (as a Python loop it cost
+    ~3 us a sweep: 9.0 against 5.7 us a sweep of 82 contacts).
 
     Returns (sweeps, error at the last check (inf if none), converged,
     tangential updates)."""
@@ -442,6 +441,7 @@ def nlgs_loop_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
                 converged = True
                 break
     return sweeps, err, converged, n_t
+
 
 contact_map_kernel = njit(parallel=True, cache=True)(_contact_map_kernel)
 contact_map_serial = njit(cache=True)(_contact_map_kernel)
