@@ -359,12 +359,13 @@ def test_quasistatic_compaction_to_pe_1_converges_without_nan(tmp_path):
                 continue
             assert math.isfinite(float(value)), (row["step"], key, value)
     # static equilibrium: the wall pressure and the granular stress agree
-    # on the typical row (1 %); rows inside a rearrangement of the lattice
-    # (it buckles near P/E 0.25 with mu 0.4) are out of balance by up to
-    # ~6 % until the over-damped steps relax them
+    # on the typical row (measured every 10 steps: median 0.4 %); rows
+    # inside a rearrangement of the lattice (it buckles near P/E 0.25 with
+    # mu 0.4) are out of balance by up to 10 % (29 of 77 rows above 1 %)
+    # until the over-damped steps relax them
     ratio = np.array([float(r["P_stress"]) / float(r["P"]) for r in rows if float(r["P"]) > 0])
     assert np.median(np.abs(ratio - 1.0)) < 0.01
-    # every dump written (the series every 100 steps and the last state) is finite
+    # every dump written (every 100 steps) is finite
     dumps = sorted((tmp_path / "out").glob("*.vt[up]"))
     assert len(dumps) >= 8
     for path in dumps:
