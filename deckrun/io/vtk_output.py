@@ -205,3 +205,30 @@ def write_walls_vtp(path, segments, cell_data=None, time: float | None = None,
     w = len(s)
     lines = np.arange(2 * w, dtype=np.int64).reshape(w, 2)
     return _write_lines(path, s.reshape(-1, 2), lines, None, cell_data, time, compressor)
+
+
+def read_dump(path):
+    """Read back one of our dumps (``.vtu`` particles, ``.vtp`` contacts or
+    walls) with vtk's XML readers (meshio reads no LZ4 blocks).
+
+    Returns (points (n, 3) m, connectivity (flat int: the triangles of a
+    ``.vtu``, the line pairs of a ``.vtp``), point_data {name: array},
+    cell_data {name: array})."""
+    from vtkmodules.vtkIOXML import vtkXMLPolyDataReader, vtkXMLUnstructuredGridReader
+
+    path = Path(path)
+    vtu = path.suffix == ".vtu"
+    reader = vtkXMLUnstructuredGridReader() if vtu else vtkXMLPolyDataReader()
+    reader.SetFileName(str(path))
+    reader.Update()
+    data = reader.GetOutput()
+    points = numpy_support.vtk_to_numpy(data.GetPoints().GetData()) if data.GetPoints() \
+        else np.zeros((0, 3))
+    cells = data.GetCells() if vtu else data.GetLines()
+    conn = numpy_support.vtk_to_numpy(cells.GetConnectivityArray())
+
+    def arrays(fields):
+        return {fields.GetArrayName(i): numpy_support.vtk_to_numpy(fields.GetArray(i))
+                for i in range(fields.GetNumberOfArrays())}
+
+    return points, conn, arrays(data.GetPointData()), arrays(data.GetCellData())

@@ -46,20 +46,12 @@ def _entry(pvd, index):
     return entries[index], pvd.parent / entries[index].file
 
 
-def _read(path, kind):
-    from vtkmodules.util.numpy_support import vtk_to_numpy
-    from vtkmodules.vtkIOXML import vtkXMLPolyDataReader, vtkXMLUnstructuredGridReader
+def _read(path):
+    """Points (n, 2), flat connectivity and cell data of a dump."""
+    from deckrun.io.vtk_output import read_dump
 
-    reader = vtkXMLUnstructuredGridReader() if kind == "vtu" else vtkXMLPolyDataReader()
-    reader.SetFileName(str(path))
-    reader.Update()
-    data = reader.GetOutput()
-    points = vtk_to_numpy(data.GetPoints().GetData())[:, :2]
-    cells = data.GetCells() if kind == "vtu" else data.GetLines()
-    conn = vtk_to_numpy(cells.GetConnectivityArray())
-    fields = {data.GetCellData().GetArrayName(i): vtk_to_numpy(data.GetCellData().GetArray(i))
-              for i in range(data.GetCellData().GetNumberOfArrays())}
-    return points, conn, fields
+    points, conn, _, cell_data = read_dump(path)
+    return points[:, :2], conn, cell_data
 
 
 @figure("snapshot", paper="Figs. 1, 4, 9",
@@ -75,7 +67,7 @@ def snapshot(runs, field="pressure", dump=None, index=-1, chains=True):
         ax = axes[0, col]
         pvd, contacts = _series(run, dump)
         entry, path = _entry(pvd, int(index))
-        points, conn, fields = _read(path, "vtu")
+        points, conn, fields = _read(path)
         if field not in fields:
             raise PlotDataError(f"dump '{path}': no cell field '{field}' (it has: {', '.join(fields)})")
         tri = conn.reshape(-1, 3)
@@ -84,18 +76,19 @@ def snapshot(runs, field="pressure", dump=None, index=-1, chains=True):
         # the colour range spans the 1st-99th percentile of the elements: a
         # few corner elements at 5x the typical stress (seen at N = 500)
         # would otherwise flatten the picture; the bar shows the clipping
-        lo, hi = np.nanpercentile(values, [1.0, 99.0]) if np.isfinite(values).any() else (0.0, 1.0)
-        clipped = bool(np.nanmin(values) < lo or np.nanmax(values) > hi) if hi > lo else False
+        lo, hi = np.nanpercentile(values, [1.0, 99.0]) if np.isfinite(values).any() else (0.0, 0.0)
+        if hi <= lo:                        # a uniform field: matplotlib's own range
+            lo = hi = None
+        clipped = lo is not None and bool(np.nanmin(values) < lo or np.nanmax(values) > hi)
         art = ax.tripcolor(points[:, 0], points[:, 1], tri, facecolors=values, cmap="coolwarm",
-                           alpha=0.75 if chains else 1.0, edgecolors="none",
-                           vmin=lo if hi > lo else None, vmax=hi if hi > lo else None)
+                           alpha=0.75 if chains else 1.0, edgecolors="none", vmin=lo, vmax=hi)
         fig.colorbar(art, ax=ax, shrink=0.7, extend="both" if clipped else "neither",
                      label=field + (" (1-99th percentile)" if clipped else ""))
         if chains and contacts is not None:
             times = [e.time for e in read_pvd(contacts)]
             k = int(np.argmin(np.abs(np.array(times) - entry.time)))
             cpath = contacts.parent / read_pvd(contacts)[k].file
-            cpts, cconn, cfields = _read(cpath, "vtp")
+            cpts, cconn, cfields = _read(cpath)
             if len(cconn):
                 segs = cpts[cconn.reshape(-1, 2)]
                 fn = np.asarray(cfields["normal_force"], float)

@@ -317,20 +317,12 @@ def test_deep_initial_overlap_names_the_pair(tmp_path):
 
 def finite_vtk_arrays(path, undefined=()):
     """The points and every point / cell array of a .vtu / .vtp dump are
-    finite, but for the arrays named in ``undefined`` (read with vtk's XML
-    readers: meshio reads no LZ4 blocks); returns the number of arrays
-    checked."""
-    from vtkmodules.util.numpy_support import vtk_to_numpy
-    from vtkmodules.vtkIOXML import vtkXMLPolyDataReader, vtkXMLUnstructuredGridReader
+    finite, but for the arrays named in ``undefined``; returns the number
+    of arrays checked."""
+    from deckrun.io.vtk_output import read_dump
 
-    reader = vtkXMLUnstructuredGridReader() if path.suffix == ".vtu" else vtkXMLPolyDataReader()
-    reader.SetFileName(str(path))
-    reader.Update()
-    data = reader.GetOutput()
-    arrays = {"points": vtk_to_numpy(data.GetPoints().GetData())} if data.GetPoints() else {}
-    for fields in (data.GetPointData(), data.GetCellData()):
-        for k in range(fields.GetNumberOfArrays()):
-            arrays[fields.GetArrayName(k)] = vtk_to_numpy(fields.GetArray(k))
+    points, _, point_data, cell_data = read_dump(path)
+    arrays = {"points": points, **point_data, **cell_data}
     checked = 0
     for name, a in arrays.items():
         if name not in undefined:
