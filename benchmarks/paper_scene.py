@@ -83,8 +83,12 @@ def main():
     stats = []
     step = engine.step
 
+    step_walls = []
+
     def recording_step(h=None):
+        t = time.perf_counter()
         s = step(h)
+        step_walls.append(time.perf_counter() - t)
         stats.append(s)
         return s
 
@@ -101,7 +105,10 @@ def main():
              for k in ("t_detection", "t_fem", "t_condensation", "t_nlgs", "t_total")}
     med = {k: statistics.median(v) for k, v in parts.items()}
     engine_total = sum(s.t_total for s in stats)
-    other = (wall - engine_total) / max(steps, 1)
+    # StepStats.t_total times the accepted attempt only: the attempts a step
+    # control cut (retries) are the rest of the engine's wall time
+    failed = sum(step_walls) - engine_total
+    other = (wall - sum(step_walls)) / max(steps, 1)
     sweeps = statistics.median(s.sweeps for s in stats) if stats else 0
     newton = statistics.median(s.newton_iterations for s in stats) if stats else 0
     retries = sum(s.retries for s in stats)
@@ -109,7 +116,7 @@ def main():
           f"{retries} step cuts, Newton iterations per step (median) {newton}, "
           f"total engine time {engine_total:.1f} s (detection {sum(s.t_detection for s in stats):.1f}, "
           f"FEM {sum(s.t_fem for s in stats):.1f}, condensation {sum(s.t_condensation for s in stats):.1f}, "
-          f"NLGS {sum(s.t_nlgs for s in stats):.1f})")
+          f"NLGS {sum(s.t_nlgs for s in stats):.1f}); cut attempts {failed:.1f} s more")
     print(f"soft stage: {steps} steps in {wall:.1f} s ({'reached' if pe >= args.target else 'budget hit at'} "
           f"P/E = {pe:.4g}); time per step (median, s): detection {med['t_detection']:.4f}, "
           f"FEM {med['t_fem']:.4f}, G_b/condensation {med['t_condensation']:.4f}, "
