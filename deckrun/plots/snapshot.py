@@ -1,10 +1,12 @@
-"""Snapshots of the assembly from the VTK dumps (the paper's Figs. 1, 4, 9):
-deformed particles coloured by a cell field, with the force chains drawn
-between particle centres (width proportional to the normal force; strong
-forces f_n >= <f_n> in red, weak in black)."""
+"""Pictures drawn from the VTK dumps: the assembly (the paper's Figs. 1, 4,
+9), deformed particles coloured by a cell field, with the force chains
+drawn between particle centres (width proportional to the normal force;
+strong forces f_n >= <f_n> in red, weak in black); and a group of particles
+over their undeformed shapes (Fig. 6b)."""
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -105,4 +107,118 @@ def snapshot(runs, field="pressure", dump=None, index=-1, chains=True):
         ax.set_title(f"{run.label}: t = {entry.time:.4g} s", fontsize="medium")
     fig.suptitle(f"assembly coloured by {field}" + (", force chains (red: strong)" if chains else ""),
                  fontsize="medium")
+    return fig
+
+
+def _dump_step(entry) -> int | None:
+    """The step in a dump's file name (``..._NNNNNN.vtu``), None when absent."""
+    match = re.search(r"_(\d+)\.vt[up]$", str(entry.file))
+    return int(match.group(1)) if match else None
+
+
+def _entry_near_phi(run, pvd, phi):
+    """Index of the dump of series ``pvd`` whose phi (thermo, interpolated at
+    the dump's step) is nearest ``phi``; the last dump for None."""
+    entries = read_pvd(pvd)
+    if not entries:
+        raise PlotDataError(f"dump series '{pvd}' is empty")
+    if phi is None:
+        return len(entries) - 1
+    steps = np.array([_dump_step(e) for e in entries], dtype=float)
+    s_phi, _ = run.column("phi")
+    inside = np.isfinite(steps) & (steps >= s_phi.min()) & (steps <= s_phi.max())
+    if not inside.any():
+        raise PlotDataError(f"run folder '{run.folder}': no dump of '{pvd.name}' lies within "
+                            f"the steps of thermo's phi")
+    candidates = np.flatnonzero(inside)
+    phis = run.phi_at(steps[candidates])
+    return int(candidates[np.argmin(np.abs(phis - phi))])
+
+
+def _boundary_edges(tri):
+    """Edges (m, 2) of triangles ``tri`` (k, 3) that belong to one triangle only."""
+    edges = np.sort(np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]]), axis=1)
+    unique, count = np.unique(edges, axis=0, return_counts=True)
+    return unique[count == 1]
+
+
+def _best_rigid_fit(reference, current):
+    """``reference`` (n, 2) moved by the rotation and translation that bring it
+    closest to ``current`` (n, 2) in the least-squares sense (Kabsch)."""
+    r0, c0 = reference.mean(axis=0), current.mean(axis=0)
+    u, _, vt = np.linalg.svd((reference - r0).T @ (current - c0))
+    rot = u @ vt
+    if np.linalg.det(rot) < 0.0:                 # a reflection is not a motion
+        u[:, -1] *= -1.0
+        rot = u @ vt
+    return (reference - r0) @ rot + c0
+
+
+GROUP_SIZE = 7     # the particle nearest the assembly's centre and its 6 nearest neighbours
+
+
+@figure("shapes", paper="Fig. 6b",
+        summary="a group of deformed particles over their undeformed shapes")
+def shapes(runs, field="pressure", dump=None, phi=None, index=None):
+    """The particle nearest the assembly's centre and its six nearest
+    neighbours, at the dump whose phi is nearest ``phi`` (one value; several:
+    the first; default: ``index``, else the last dump), one panel per run,
+    so that pentagons and disks are compared at the same packing fraction:
+    the deformed meshes coloured by cell ``field``, their outlines black, and
+    dashed grey the undeformed shape of each (the dump's ``x - displacement``)
+    moved by the rigid motion that fits it best to the deformed one."""
+    target = phi[0] if isinstance(phi, (list, tuple, np.ndarray)) else phi
+    fig, axes = new_figure(1, len(runs))
+    for col, run in enumerate(runs):
+        ax = axes[0, col]
+        pvd, _ = _series(run, dump)
+        k = int(index) if target is None and index is not None else _entry_near_phi(run, pvd, target)
+        entry, path = _entry(pvd, k)
+        from deckrun.io.vtk_output import read_dump
+
+        points, conn, point_data, cells = read_dump(path)
+        for name in (field, "particle_id"):
+            if name not in cells:
+                raise PlotDataError(f"dump '{path}': no cell field '{name}'")
+        if "displacement" not in point_data:
+            raise PlotDataError(f"dump '{path}': no point field 'displacement'")
+        x = points[:, :2]
+        ref = x - np.asarray(point_data["displacement"], float)[:, :2]
+        tri = conn.reshape(-1, 3)
+        pid = np.asarray(cells["particle_id"]).astype(np.int64)
+        ids = np.unique(pid)
+        centres = np.array([x[np.unique(tri[pid == i])].mean(axis=0) for i in ids])
+        middle = centres[np.argmin(np.linalg.norm(centres - centres.mean(axis=0), axis=1))]
+        group = ids[np.argsort(np.linalg.norm(centres - middle, axis=1))[:GROUP_SIZE]]
+        picked = np.isin(pid, group)
+        values = np.asarray(cells[field], float)
+        values = values if values.ndim == 1 else np.linalg.norm(values, axis=1)
+        lo, hi = np.nanpercentile(values[picked], [1.0, 99.0])   # as in snapshot
+        art = ax.tripcolor(x[:, 0], x[:, 1], tri[picked], facecolors=values[picked],
+                           cmap="coolwarm", edgecolors="none",
+                           vmin=lo if hi > lo else None, vmax=hi if hi > lo else None)
+        fig.colorbar(art, ax=ax, shrink=0.7, extend="both" if hi > lo else "neither",
+                     label=field + (" (1-99th percentile)" if hi > lo else ""))
+        for i in group:
+            own = tri[pid == i]
+            nodes = np.unique(own)
+            fitted = ref.copy()
+            fitted[nodes] = _best_rigid_fit(ref[nodes], x[nodes])
+            edges = _boundary_edges(own)
+            ax.add_collection(LineCollection(fitted[edges], colors="0.4", linewidths=0.8,
+                                             linestyles="dashed"))
+            ax.add_collection(LineCollection(x[edges], colors="k", linewidths=0.8))
+        used = x[np.unique(tri[picked])]
+        pad = 0.05 * (used.max(axis=0) - used.min(axis=0)).max()
+        ax.set_xlim(used[:, 0].min() - pad, used[:, 0].max() + pad)
+        ax.set_ylim(used[:, 1].min() - pad, used[:, 1].max() + pad)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        step = _dump_step(entry)
+        at = f", phi = {float(run.phi_at([step])[0]):.3f}" if step is not None and \
+            run.has_column("phi") else ""
+        ax.set_title(f"{run.label}: t = {entry.time:.4g} s{at}", fontsize="medium")
+    fig.suptitle(f"deformed particles coloured by {field} (dashed: undeformed shape, "
+                 f"best rigid fit)", fontsize="medium")
     return fig

@@ -109,8 +109,8 @@ EXPECTED = {
 
 
 def test_every_figure_is_registered():
-    # snapshot reads VTK dumps, not CSV series: tests/unit/test_plots_snapshot.py
-    assert set(FIGURES) == set(EXPECTED) | {"snapshot"}
+    # snapshot and shapes read VTK dumps, not CSV series: tests/unit/test_plots_snapshot.py
+    assert set(FIGURES) == set(EXPECTED) | {"snapshot", "shapes"}
 
 
 @pytest.mark.parametrize("name", sorted(EXPECTED))

@@ -56,11 +56,11 @@ def test_run_report_is_one_self_contained_page(report):
              "local_strain"}
     assert set(pngs) == drawn
     assert all(data[:8] == b"\x89PNG\r\n\x1a\n" for data in pngs.values())
-    # the snapshot needs VTK dumps, which this folder lacks: listed as skipped, with why
+    # snapshot and shapes need VTK dumps, which this folder lacks: listed as skipped, with why
     skipped = text[text.index('id="skipped"'):]
-    assert "<code>snapshot</code>" in skipped and "missing data" in skipped
-    assert "no particle dump" in skipped
-    assert "Figures (10 drawn, 1 skipped)" in text
+    assert "<code>snapshot</code>" in skipped and "<code>shapes</code>" in skipped
+    assert "missing data" in skipped and "no particle dump" in skipped
+    assert "Figures (10 drawn, 2 skipped)" in text
 
 
 def test_report_lists_the_figures_without_a_jamming_reference(tmp_path):

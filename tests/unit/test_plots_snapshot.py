@@ -41,3 +41,55 @@ def test_snapshot_names_a_missing_field(tmp_path):
     _dumps(tmp_path)
     with pytest.raises(PlotDataError, match="no cell field 'J'"):
         plot_figure("snapshot", [tmp_path], tmp_path / "x.png", field="J")
+
+
+def _rotation(angle):
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s], [s, c]])
+
+
+def test_best_rigid_fit_recovers_a_rigid_motion_and_never_mirrors():
+    from deckrun.plots.snapshot import _best_rigid_fit
+
+    square = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    moved = square @ _rotation(0.7).T + [3.0, -2.0]
+    assert np.allclose(_best_rigid_fit(square, moved), moved, atol=1e-12)
+    mirrored = square * [-1.0, 1.0]                   # not reachable by a motion
+    fitted = _best_rigid_fit(square, mirrored)
+    assert np.isclose(np.linalg.det(np.stack([fitted[1] - fitted[0], fitted[3] - fitted[0]])), 1.0)
+
+
+def test_boundary_edges_of_a_meshed_square():
+    from deckrun.plots.snapshot import _boundary_edges
+
+    edges = _boundary_edges(np.array([[0, 1, 2], [0, 2, 3]]))
+    assert sorted(map(tuple, edges)) == [(0, 1), (0, 3), (1, 2), (2, 3)]   # not the diagonal
+
+
+def test_shapes_draws_the_dump_nearest_phi_with_the_fitted_undeformed_outlines(tmp_path):
+    # one square particle (two triangles) rotated rigidly by 0.3 rad at step
+    # 10 and squashed at step 20: the fitted undeformed outline matches the
+    # deformed one at step 10 and not at step 20
+    ref = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    cells = np.array([[0, 1, 2], [0, 2, 3]])
+    out = tmp_path / "out"
+    out.mkdir()
+    series = PvdSeries(out / "p.pvd")
+    shapes = {10: ref @ _rotation(0.3).T + 5.0, 20: ref * [1.2, 0.7]}
+    for step, x in shapes.items():
+        f = write_particles_vtu(out / f"p_{step:06d}.vtu", x, cells, "T3",
+                                {"displacement": x - ref},
+                                {"pressure": np.array([1.0, 2.0]), "particle_id": np.array([0, 0])})
+        series.add(0.1 * step, f)
+    (tmp_path / "thermo.csv").write_text("step,phi,PE\n0,0.80,0\n10,0.82,1e-3\n20,0.90,1e-2\n")
+    fig = plot_figure("shapes", [tmp_path], tmp_path / "shapes.png", phi=[0.83], dump="out/p")
+    ax = fig.axes[0]
+    assert "phi = 0.820" in ax.get_title()            # the dump of step 10, not the last
+    dashed, solid = (c.get_segments() for c in ax.collections[1:3])
+    assert np.allclose(np.sort(np.concatenate(dashed), axis=0),
+                       np.sort(np.concatenate(solid), axis=0), atol=1e-9)
+    fig = plot_figure("shapes", [tmp_path], tmp_path / "last.png", dump="out/p")
+    assert "phi = 0.900" in fig.axes[0].get_title()
+    dashed, solid = (c.get_segments() for c in fig.axes[0].collections[1:3])
+    assert not np.allclose(np.sort(np.concatenate(dashed), axis=0),
+                           np.sort(np.concatenate(solid), axis=0), atol=1e-3)
