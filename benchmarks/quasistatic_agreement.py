@@ -66,7 +66,7 @@ def run_case(folder: Path, **variables) -> tuple[dict, float, int]:
     wall = time.perf_counter() - t0
     with open(folder / "thermo.csv", newline="") as handle:
         rows = list(csv.DictReader(handle))
-    cols = {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+    cols = {k: np.array([float(r[k]) if r[k] != "" else np.nan for r in rows]) for k in rows[0]}   # "" = undefined
     return cols, wall, int(cols["step"][-1] - cols["step"][0])
 
 

@@ -521,7 +521,7 @@ def _rearrangement_kind(output, **_):
                 "of the particle centroids", choices=("box", "mean"))])
 def _c_rearrangement(ctx, output, centre):
     """Rearrangement theta_i = |angle(v_i, x_c - x_i)|/pi per particle (output
-    particles; NaN for particles at rest) or its mean (output summary)."""
+    particles; an empty cell for particles at rest) or its mean (output summary)."""
     theta, mean = geometry.rearrangement(ctx.snapshot, centre)
     if output == "summary":
         return ("theta", "n"), [(mean, int(np.isfinite(theta).sum()))]

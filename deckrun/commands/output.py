@@ -46,7 +46,13 @@ class Dump(Command):
     """Write a VTK time series (particles, contacts or walls) every N steps.
 
     PATH is the file stem (relative to the output folder): ``PATH.pvd`` plus
-    ``PATH_000123.vtu`` (particles) or ``.vtp`` (contacts, walls).
+    ``PATH_000123.vtu`` (particles) or ``.vtp`` (contacts, walls). A
+    particle dump holds the deformed meshes with point data
+    ``displacement`` and ``velocity`` and cell data ``cauchy_stress``,
+    ``pressure``, ``von_mises``, ``J``, ``particle_id`` and
+    ``rearrangement`` (theta_i). A particle at rest has no theta_i, so a
+    dump in which some particle is at rest (step 0, waiting particles of a
+    gas) leaves ``rearrangement`` out: no NaN is ever written.
     """
 
     schema = Schema(

@@ -1,8 +1,13 @@
 """CSV output: the thermo log, atomic table files, and per-compute writers.
 
 Numbers are written in their shortest round-trip form (``repr`` of a
-float), integers as integers, NaN as ``nan``. Files are plain RFC-4180 CSV
-with one header row.
+float), integers as integers. A NaN is a statistic that is undefined by
+definition (Z and Gamma before any contact carries a force, a ratio over
+zero elastic energy, ...): it is written as an *empty cell*, never as
+``nan``, so that a ``nan`` in an output file can only mean a defect (the
+engine itself stops on a non-finite state). numpy, pandas and
+``deckrun.plots`` read an empty cell as missing (NaN). Files are plain
+RFC-4180 CSV with one header row.
 """
 
 from __future__ import annotations
@@ -22,7 +27,7 @@ from deckrun.io.run_layout import scalar_file_name, step_file_name
 
 
 def format_value(value) -> str:
-    """One CSV cell: ints as ints, floats shortest round-trip, NaN as 'nan'."""
+    """One CSV cell: ints as ints, floats shortest round-trip, NaN (undefined) empty."""
     if isinstance(value, (bool, np.bool_)):
         return str(int(value))
     if isinstance(value, (int, np.integer)):
@@ -30,7 +35,7 @@ def format_value(value) -> str:
     if isinstance(value, (float, np.floating)):
         v = float(value)
         if math.isnan(v):
-            return "nan"
+            return ""
         return repr(v)
     return str(value)
 

@@ -230,7 +230,12 @@ class RunOutput:
             ctx = ctx or self.context()
             from deckrun.analysis.geometry import rearrangement
             theta_i, _ = rearrangement(ctx.snapshot)
-            pm = observe.particle_mesh(self.engine, {"rearrangement": theta_i})
+            # theta_i is undefined for a particle at rest (no direction of
+            # motion): a dump carries the field only when every particle has
+            # one, so that no NaN reaches a dump (step 0, a gas of waiting
+            # particles); docs/output.md
+            extra = {"rearrangement": theta_i} if np.all(np.isfinite(theta_i)) else {}
+            pm = observe.particle_mesh(self.engine, extra)
             path = stem.parent / step_file_name(stem.name, step, ".vtu")
             write_particles_vtu(path, pm.points, pm.cells, "T3", pm.point_data, pm.cell_data, time=t)
         elif spec.kind == "contacts":

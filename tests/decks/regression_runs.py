@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -32,7 +33,9 @@ def run_deck(name, output_dir):
     finally:
         interp.close()
     with open(Path(output_dir) / "thermo.csv", newline="") as handle:
-        rows = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(handle)]
+        # an undefined statistic is an empty cell (deckrun.io.csv_output)
+        rows = [{k: float(v) if v != "" else math.nan for k, v in row.items()}
+                for row in csv.DictReader(handle)]
     info = json.loads((Path(output_dir) / "run.json").read_text())
     return interp, rows, info
 

@@ -315,19 +315,17 @@ def test_deep_initial_overlap_names_the_pair(tmp_path):
 
 # ---------------------------------------------------------------- quasi-static to P/E = 1
 
-def finite_vtk_arrays(path, undefined=()):
+def finite_vtk_arrays(path):
     """The points and every point / cell array of a .vtu / .vtp dump are
-    finite, but for the arrays named in ``undefined``; returns the number
-    of arrays checked."""
+    finite; returns the number of arrays checked."""
     from deckrun.io.vtk_output import read_dump
 
     points, _, point_data, cell_data = read_dump(path)
     arrays = {"points": points, **point_data, **cell_data}
     checked = 0
     for name, a in arrays.items():
-        if name not in undefined:
-            assert np.all(np.isfinite(a)), (path.name, name)
-            checked += 1
+        assert np.all(np.isfinite(a)), (path.name, name)
+        checked += 1
     return checked
 
 
@@ -338,7 +336,9 @@ def test_quasistatic_compaction_to_pe_1_converges_without_nan(tmp_path):
     import csv
 
     engine = run_deck("four_disks_to_pe1", tmp_path)
-    rows = list(csv.DictReader((tmp_path / "thermo.csv").open()))
+    text = (tmp_path / "thermo.csv").read_text()
+    assert "nan" not in text.lower() and "inf" not in text.lower()
+    rows = list(csv.DictReader(text.splitlines()))
     last = rows[-1]
     assert float(last["PE"]) >= 1.0
     assert 0.98 < float(last["phi"]) < 1.0        # the voids filled, the disks barely compressed
@@ -347,7 +347,8 @@ def test_quasistatic_compaction_to_pe_1_converges_without_nan(tmp_path):
             if key in ("Z", "gamma") and row["step"] == "0":
                 # before the first step no contact carries a force: the
                 # force-network statistics (Z over non-rattlers, Gamma) are
-                # undefined and written as nan, by design
+                # undefined, written as empty cells by design
+                assert value == "", (key, value)
                 continue
             assert math.isfinite(float(value)), (row["step"], key, value)
     # static equilibrium: the wall pressure and the granular stress agree
@@ -361,9 +362,13 @@ def test_quasistatic_compaction_to_pe_1_converges_without_nan(tmp_path):
     dumps = sorted((tmp_path / "out").glob("*.vt[up]"))
     assert len(dumps) >= 8
     for path in dumps:
-        # at step 0 no particle has moved: its rearrangement angle (of the
-        # velocity against the direction to the centre) is undefined, nan
-        undefined = ("rearrangement",) if path.stem.endswith("_000000") else ()
-        assert finite_vtk_arrays(path, undefined) >= 3
+        # every array of every dump is finite; at step 0 no particle has
+        # moved, its rearrangement angle (of the velocity against the
+        # direction to the centre) is undefined and the array left out
+        assert finite_vtk_arrays(path) >= 3
+        if path.suffix == ".vtu":
+            from deckrun.io.vtk_output import read_dump
+            has_theta = "rearrangement" in read_dump(path)[3]
+            assert has_theta == (not path.stem.endswith("_000000")), path.name
     for body in range(4):
         assert np.all(np.isfinite(engine.soft_positions(body)))

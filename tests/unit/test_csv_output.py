@@ -2,6 +2,7 @@
 
 import os
 
+import numpy as np
 import pytest
 
 from deckrun.errors import DeckrunError
@@ -12,7 +13,8 @@ def test_format_value():
     assert format_value(3) == "3"
     assert format_value(0.1) == "0.1"
     assert float(format_value(1 / 3)) == 1 / 3
-    assert format_value(float("nan")) == "nan"
+    assert format_value(float("nan")) == ""         # undefined: an empty cell, never 'nan'
+    assert format_value(np.float64("nan")) == ""
     assert format_value(True) == "1"
 
 

@@ -1,5 +1,5 @@
 """Lamé thick ring under inner pressure (REFERENCE.md §B, §D), small strain:
-T3-ANP and T6 within 1 % at nu = 0.3, 0.495, 0.4999; plain T3 locks.
+T3-ANP and T6 within 1 % at nu = 0.3, 0.49, 0.495, 0.4999; plain T3 locks.
 
 Quarter ring a = 0.5 < r < b = 1 with roller conditions on the two cut
 faces, linear material E = 1, p = 1e-3 applied as a dead load on the
@@ -20,6 +20,12 @@ from deckrun.testing.meshes import ring_sector
 A, B, P = 0.5, 1.0, 1e-3
 LAME_TABLE = {0.3: (9.53333e-4, 6.06667e-4), 0.495: (9.99158e-4, 5.03317e-4),
               0.4999: (9.99983e-4, 5.00067e-4)}
+
+
+#: the extremes matrix (docs/validation.md) also asks for nu = 0.49, which
+#: REFERENCE.md does not tabulate: u_r_exact, checked against the table at
+#: the other three, gives its closed form
+NU_CASES = sorted({*LAME_TABLE, 0.49})
 
 
 def u_r_exact(nu, r, E=1.0):
@@ -47,7 +53,7 @@ def test_closed_form_matches_reference_table():
         assert abs(u_r_exact(nu, A) - ua) <= 5e-10 and abs(u_r_exact(nu, B) - ub) <= 5e-10
 
 
-@pytest.mark.parametrize("nu", sorted(LAME_TABLE))
+@pytest.mark.parametrize("nu", NU_CASES)
 @pytest.mark.parametrize("form", ["T3-ANP", "T6"])
 def test_lame_ring_no_locking(form, nu):
     ea, eb = lame_errors(form, nu)
