@@ -452,11 +452,11 @@ class Scene:
         return [g for g, p in enumerate(self.particles) if not p.rigid and kind[g] == RIGID]
 
     def _disks_as_their_meshes(self):
-        """``soften contact``: a disk that will turn soft moves, until then,
-        as the rigid polygon of its mesh boundary (a meshed disk is a
-        polygon, 0.7 % smaller than the circle at 92 triangles): the
-        contacts it makes before and after it softens see one shape, and
-        its area does not change when it does."""
+        """A disk that will turn soft moves, until then, as the rigid polygon
+        of its mesh boundary (a meshed disk is a polygon, 0.7 % smaller than
+        the circle at 92 triangles): the contacts it makes before and after
+        it softens see one shape, and its area does not change when it
+        does. Used by ``soften contact`` and by ``prepare jam``."""
         st = self.engine.store
         ids = [g for g in self.pending_soft() if self.particles[g].shape == "disk"
                and st.rigid.shape[st.local[g]] == 0]
@@ -572,6 +572,12 @@ class Scene:
         self.stress = float(stress)
         rho = float(np.mean([self.settings.materials[p.material].density for p in self.particles]))
         h = self.settings.timestep or self.default_timestep(soft=False, rigid_fraction=step)
+        # disks that turn soft after the jam are jammed as the rigid polygons
+        # of their mesh boundaries: jammed as circles, they shrank into their
+        # inscribed polygons when softened and the network unloaded (N = 100
+        # disks, mu = 0: P fell from S to 3e-3 S, and the packing needed
+        # delta phi = 0.014 of compaction to carry S again)
+        self._disks_as_their_meshes()
         # the rigid preparation is dynamics (free flight, impacts): Moreau-Jean
         self.engine.configure(integrator="moreau_jean")
         report = JamProgress(None, ke_tol, 1e-4)
@@ -587,8 +593,8 @@ class Scene:
         # the soft stage starts at rest, from the jammed configuration
         self.engine.store.rigid.velocity[:] = 0.0
         self.soften_all()
-        # phi_0 on the particles as they will be measured from now on (a
-        # meshed disk is a polygon, slightly smaller than the rigid disk)
+        # phi_0 on the particles as they will be measured from now on (their
+        # meshes: the shapes they were jammed with)
         self.make_reference()
         box = self.jam.box
         self.jam.phi0 = float(self.ref.area_initial.sum() / ((box[1] - box[0]) * (box[3] - box[2])))

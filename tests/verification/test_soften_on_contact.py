@@ -101,3 +101,44 @@ def test_a_scene_with_no_contact_allocates_no_fem_state(tmp_path):
     sim.set_solver(soften="start")
     sim.run(1)
     assert len(eng.store.groups) == 1 and np.all(eng.store.kind == SOFT)
+
+
+JAMMED_DISKS = """units      si
+seed       11
+material   rubber neohookean E 1.0e6 nu 0.495 density 1000
+particles  create 16 shape disk diameter 1.0e-3 spread 0.8 1.2 material rubber
+mesh       triangles 92 formulation T3-ANP
+friction   particle-particle 0.0 particle-wall 0.0
+walls      box
+solver     nlgs tol 1e-4 soften {soften}
+prepare    jam stress 100
+compress   isotropic inertial 1.0e-4
+thermo     1 step phi P P_stress Z
+run        20
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("soften", ["contact", "start"])
+def test_jammed_disks_keep_their_network_when_they_soften(tmp_path, soften):
+    # prepare jam jams disks as the rigid polygons of their meshes, the
+    # shapes they soften into. Jammed as circles they shrank into their
+    # inscribed polygons when softened and the network unloaded: measured
+    # on this scene, P fell from S = 100 Pa to 4 Pa at once and to 0 within
+    # 9 steps, with no force-bearing network (Z undefined) for 40 steps;
+    # now P dips to 14 Pa (the stress-free meshes take up the load) and is
+    # back at 78 Pa after 9 steps, in balance, with Z defined throughout
+    import csv
+
+    from deckrun.interpreter import Interpreter
+
+    interp = Interpreter(output_dir=tmp_path, stdout=io.StringIO())
+    interp.run_text(JAMMED_DISKS.format(soften=soften), folder=tmp_path)
+    interp.close()
+    rows = list(csv.DictReader((tmp_path / "thermo.csv").open()))
+    jammed, soft = rows[0], rows[1:]
+    assert abs(float(jammed["P"]) / 100.0 - 1.0) < 0.01
+    assert all(r["Z"] != "" and float(r["Z"]) > 2.0 for r in soft)
+    last = soft[-1]
+    assert float(last["P"]) > 100.0                                  # re-loaded past S
+    assert abs(float(last["P_stress"]) / float(last["P"]) - 1.0) < 0.02
