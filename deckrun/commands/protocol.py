@@ -13,7 +13,9 @@ class Prepare(Command):
 
     The particles are rigid while the four walls push with stress S until the
     packing is jammed (kinetic energy and wall motion below thresholds); L0
-    and phi_0 are recorded, then the particles become soft.
+    and phi_0 are recorded, then the particles become soft. A soft disk is
+    jammed as the rigid polygon of its mesh boundary, the shape it softens
+    into, so that the jammed contacts stay closed when it does.
     """
 
     schema = Schema(
