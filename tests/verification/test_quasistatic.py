@@ -154,6 +154,49 @@ def test_two_stacked_squares_converge():
         assert np.all(np.isfinite(eng.soft_positions(body)))
 
 
+def corner_to_corner(mu, travel_fraction=0.05, steps=50):
+    """Two pentagons corner on corner, the lower one pointing up, the upper
+    one down, between a fixed floor and a ceiling moving down by
+    ``travel_fraction`` of the stack's height in ``steps`` load steps;
+    frictionless walls, ``mu`` between the pentagons. Returns (wall normal
+    forces (2,) N/m, particle centres (2, 2) m)."""
+    d = 1.0e-3
+    r = 0.5 * d
+    height = r * (1.0 + math.cos(math.pi / 5))        # a corner to the opposite face
+    mesh = reference_mesh("polygon", 5, n_elements=92)  # a corner at +y
+    eng = Engine(integrator="quasistatic", tol=1e-4, newton_tol=1e-6, max_sweeps=20000)
+    eng.add_soft_group(mesh, Material("neohookean", E, 0.495, RHO), "T3-ANP",
+                       [(0.0, -r), (0.0, r)], d, angles=[0.0, math.pi])
+    eng.add_wall((-3 * d, -height), (3 * d, -height), (0, 1))
+    top = eng.add_wall((3 * d, height), (-3 * d, height), (0, -1))
+    eng.set_friction(particle_particle=mu, particle_wall=0.0)
+    speed = 1.0e-3
+    travel = travel_fraction * 2 * height
+    eng.set_wall_velocity(top, (0.0, -speed))
+    t_end = travel / speed
+    while eng.time < t_end * (1 - 1e-12):
+        eng.step(min(travel / steps / speed, t_end - eng.time))
+    centres = np.array([eng.soft_positions(b).mean(axis=0) for b in (0, 1)])
+    assert np.all(np.isfinite(centres))
+    return eng.wall_normal_forces(), centres
+
+
+def test_two_pentagons_corner_to_corner():
+    # the extremes matrix's "two pentagons corner to corner", squeezed by
+    # 5 % of the stack's height. With mu = 10 the corners stick: the stack
+    # carries the load, the same force on both walls (measured 16.27 and
+    # 16.29 N/m), swaying by 0.03 d. With mu = 0.4 the corners slide off
+    # each other (the perfectly aligned stack parts by round-off): the
+    # pentagons move apart sideways (0.06 d each, measured) and the walls
+    # are left unloaded. Both converge; nothing is NaN.
+    held, centres = corner_to_corner(10.0)
+    assert np.all(held > 0) and abs(held[0] / held[1] - 1.0) < 0.01
+    assert np.abs(centres[:, 0]).max() < 0.05e-3
+    parted, centres = corner_to_corner(0.4)
+    assert np.all(np.isfinite(parted)) and np.all(np.abs(parted) < 1e-3 * held.min())
+    assert centres[0, 0] * centres[1, 0] < 0 and np.abs(centres[:, 0]).min() > 0.05e-3
+
+
 def test_square_near_incompressible_and_high_wall_friction():
     # nu = 0.4999: the T3-ANP element does not lock; mu = 10 at the walls
     # (the faces stick: the state is no longer homogeneous, only its
