@@ -157,6 +157,59 @@ def _best_rigid_fit(reference, current):
 GROUP_SIZE = 7     # the particle nearest the assembly's centre and its 6 nearest neighbours
 
 
+def _central_group(x, tri, pid, size=GROUP_SIZE):
+    """Particle ids of the particle nearest the assembly's centre and its
+    ``size - 1`` nearest neighbours (by centre distance). x (n, 2) node
+    positions, tri (k, 3) triangles, pid (k,) particle id of each triangle."""
+    ids = np.unique(pid)
+    centres = np.array([x[np.unique(tri[pid == i])].mean(axis=0) for i in ids])
+    middle = centres[np.argmin(np.linalg.norm(centres - centres.mean(axis=0), axis=1))]
+    return ids[np.argsort(np.linalg.norm(centres - middle, axis=1))[:size]]
+
+
+def _draw_outlines(ax, x, ref, tri, pid, group):
+    """Each particle of ``group``: its deformed outline (black) and its
+    undeformed one ``ref`` moved by the best rigid fit (dashed grey)."""
+    for i in group:
+        own = tri[pid == i]
+        nodes = np.unique(own)
+        fitted = ref.copy()
+        fitted[nodes] = _best_rigid_fit(ref[nodes], x[nodes])
+        edges = _boundary_edges(own)
+        ax.add_collection(LineCollection(fitted[edges], colors="0.4", linewidths=0.8,
+                                         linestyles="dashed"))
+        ax.add_collection(LineCollection(x[edges], colors="k", linewidths=0.8))
+
+
+def _read_shapes_dump(path, field):
+    """(x (n, 2), x - displacement (n, 2), triangles (k, 3), particle ids (k,),
+    cell values (k,)) of a particle dump; PlotDataError naming what is missing."""
+    from deckrun.io.vtk_output import read_dump
+
+    points, conn, point_data, cells = read_dump(path)
+    for name in (field, "particle_id"):
+        if name not in cells:
+            raise PlotDataError(f"dump '{path}': no cell field '{name}'")
+    if "displacement" not in point_data:
+        raise PlotDataError(f"dump '{path}': no point field 'displacement'")
+    x = points[:, :2]
+    ref = x - np.asarray(point_data["displacement"], float)[:, :2]
+    values = np.asarray(cells[field], float)
+    values = values if values.ndim == 1 else np.linalg.norm(values, axis=1)
+    return x, ref, conn.reshape(-1, 3), np.asarray(cells["particle_id"]).astype(np.int64), values
+
+
+def _phi_label(run, entry) -> str:
+    """', phi = ...' for a dump whose step thermo's phi covers, else ''."""
+    step = _dump_step(entry)
+    if step is None or not run.has_column("phi"):
+        return ""
+    try:
+        return f", phi = {float(run.phi_at([step])[0]):.3f}"
+    except PlotDataError:            # a dump written after the last thermo row
+        return ""
+
+
 @figure("shapes", paper="Fig. 6b",
         summary="a group of deformed particles over their undeformed shapes")
 def shapes(runs, field="pressure", dump=None, phi=None, index=None):
@@ -174,51 +227,27 @@ def shapes(runs, field="pressure", dump=None, phi=None, index=None):
         pvd, _ = _series(run, dump)
         k = int(index) if target is None and index is not None else _entry_near_phi(run, pvd, target)
         entry, path = _entry(pvd, k)
-        from deckrun.io.vtk_output import read_dump
-
-        points, conn, point_data, cells = read_dump(path)
-        for name in (field, "particle_id"):
-            if name not in cells:
-                raise PlotDataError(f"dump '{path}': no cell field '{name}'")
-        if "displacement" not in point_data:
-            raise PlotDataError(f"dump '{path}': no point field 'displacement'")
-        x = points[:, :2]
-        ref = x - np.asarray(point_data["displacement"], float)[:, :2]
-        tri = conn.reshape(-1, 3)
-        pid = np.asarray(cells["particle_id"]).astype(np.int64)
-        ids = np.unique(pid)
-        centres = np.array([x[np.unique(tri[pid == i])].mean(axis=0) for i in ids])
-        middle = centres[np.argmin(np.linalg.norm(centres - centres.mean(axis=0), axis=1))]
-        group = ids[np.argsort(np.linalg.norm(centres - middle, axis=1))[:GROUP_SIZE]]
+        x, ref, tri, pid, values = _read_shapes_dump(path, field)
+        group = _central_group(x, tri, pid)
         picked = np.isin(pid, group)
-        values = np.asarray(cells[field], float)
-        values = values if values.ndim == 1 else np.linalg.norm(values, axis=1)
         lo, hi = np.nanpercentile(values[picked], [1.0, 99.0])   # as in snapshot
+        clip = bool(hi > lo)
         art = ax.tripcolor(x[:, 0], x[:, 1], tri[picked], facecolors=values[picked],
                            cmap="coolwarm", edgecolors="none",
-                           vmin=lo if hi > lo else None, vmax=hi if hi > lo else None)
-        fig.colorbar(art, ax=ax, shrink=0.7, extend="both" if hi > lo else "neither",
-                     label=field + (" (1-99th percentile)" if hi > lo else ""))
-        for i in group:
-            own = tri[pid == i]
-            nodes = np.unique(own)
-            fitted = ref.copy()
-            fitted[nodes] = _best_rigid_fit(ref[nodes], x[nodes])
-            edges = _boundary_edges(own)
-            ax.add_collection(LineCollection(fitted[edges], colors="0.4", linewidths=0.8,
-                                             linestyles="dashed"))
-            ax.add_collection(LineCollection(x[edges], colors="k", linewidths=0.8))
+                           vmin=lo if clip else None, vmax=hi if clip else None)
+        fig.colorbar(art, ax=ax, shrink=0.7, extend="both" if clip else "neither",
+                     label=field + (" (1-99th percentile)" if clip else ""))
+        _draw_outlines(ax, x, ref, tri, pid, group)
         used = x[np.unique(tri[picked])]
         pad = 0.05 * (used.max(axis=0) - used.min(axis=0)).max()
         ax.set_xlim(used[:, 0].min() - pad, used[:, 0].max() + pad)
         ax.set_ylim(used[:, 1].min() - pad, used[:, 1].max() + pad)
         ax.set_aspect("equal")
+        ax.locator_params(axis="x", nbins=4)         # mm-size close-ups: long tick labels
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
-        step = _dump_step(entry)
-        at = f", phi = {float(run.phi_at([step])[0]):.3f}" if step is not None and \
-            run.has_column("phi") else ""
-        ax.set_title(f"{run.label}: t = {entry.time:.4g} s{at}", fontsize="medium")
+        ax.set_title(f"{run.label}: t = {entry.time:.4g} s{_phi_label(run, entry)}",
+                     fontsize="medium")
     fig.suptitle(f"deformed particles coloured by {field} (dashed: undeformed shape, "
                  f"best rigid fit)", fontsize="medium")
     return fig
