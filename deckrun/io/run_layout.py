@@ -30,6 +30,9 @@ RUN_INFO_FILE = "run.json"
 LOG_FILE = "log.deckrun"
 LAST_GOOD_STEM = "last_good"
 CHECKPOINT_INDEX_FILE = "checkpoint.json"
+#: environment variable naming the file where a run writes its progress
+#: (fraction, ETA) as JSON; ``deckrun sweep`` sets it to CASE/progress.json
+PROGRESS_FILE_VARIABLE = "DECKRUN_PROGRESS_FILE"
 STEP_DIGITS = 6
 
 #: ``STEM_NNNNNN.EXT`` of a per-step file; groups ``stem``, ``step``, ``ext``.
@@ -119,6 +122,6 @@ def write_run_info(folder, values: Mapping) -> Path:
     return path
 
 
-__all__ = ["CHECKPOINT_INDEX_FILE", "LAST_GOOD_STEM", "LOG_FILE", "RUN_INFO_FILE", "RUN_INFO_KEYS", "RunInfoKey",
+__all__ = ["CHECKPOINT_INDEX_FILE", "LAST_GOOD_STEM", "LOG_FILE", "PROGRESS_FILE_VARIABLE", "RUN_INFO_FILE", "RUN_INFO_KEYS", "RunInfoKey",
            "STEP_DIGITS", "STEP_FILE_RE", "THERMO_FILE", "parse_step_file_name",
            "run_info_record", "scalar_file_name", "step_file_name", "write_run_info"]

@@ -5,7 +5,9 @@ CSVs. Reads the engine through :mod:`deckrun.run.observe`; never changes it.
 
 from __future__ import annotations
 
+import json
 import math
+import os
 import re
 import sys
 import time
@@ -14,9 +16,10 @@ from pathlib import Path
 import numpy as np
 
 from deckrun.analysis.registry import AnalysisContext, compute_kind, compute_table, thermo_values
+from deckrun.io.atomic import atomic_open
 from deckrun.io.csv_output import ComputeCSV, ThermoCSV
 from deckrun.io.pvd import PvdSeries
-from deckrun.io.run_layout import THERMO_FILE, step_file_name
+from deckrun.io.run_layout import PROGRESS_FILE_VARIABLE, THERMO_FILE, step_file_name
 from deckrun.io.vtk_output import write_contacts_vtp, write_particles_vtu, write_walls_vtp
 from deckrun.run import observe
 
@@ -24,15 +27,26 @@ _SIMPLE_CONDITION = re.compile(
     r"^\s*([A-Za-z_]\w*)\s*(>=|>|<=|<)\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*$")
 
 
+#: seconds between two writes of the progress file ($DECKRUN_PROGRESS_FILE,
+#: run_layout.PROGRESS_FILE_VARIABLE: ``deckrun sweep`` sets it for each
+#: case, whose output is no terminal, to show one ETA for the sweep)
+PROGRESS_FILE_EVERY = 10.0
+
+
 class Progress:
     """Fraction done and ETA of a run: from the until-condition's quantity
     when the condition is ``NAME op NUMBER`` (linear in that quantity from
-    its value at the start), else from steps over the step cap."""
+    its value at the start), else from steps over the step cap. Drawn as a
+    bar on a terminal; with ``$DECKRUN_PROGRESS_FILE`` set, also written
+    there every PROGRESS_FILE_EVERY s as ``{"fraction", "elapsed_s",
+    "eta_s" (null while unknown), "written" (Unix time)}``."""
 
     def __init__(self, condition_text, max_steps, stream=None):
         self.max_steps = max_steps
         self.stream = stream if stream is not None else sys.stderr
         self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.report_path = os.environ.get(PROGRESS_FILE_VARIABLE) or None
+        self._reported = -math.inf
         m = _SIMPLE_CONDITION.match(condition_text or "")
         self.name = m.group(1) if m else None
         self.target = float(m.group(3)) if m else None
@@ -50,7 +64,23 @@ class Progress:
             if self.start_value is not None and math.isfinite(v) and self.target != self.start_value:
                 f = max(f, self._condition_fraction(v))
         self.fraction = min(max(f, 0.0), 1.0)
+        self._report()
         return self.fraction
+
+    def _report(self):
+        """Write the progress file (atomically), at most every PROGRESS_FILE_EVERY s."""
+        now = time.perf_counter()
+        if self.report_path is None or now - self._reported < PROGRESS_FILE_EVERY:
+            return
+        self._reported = now
+        eta = self.eta()
+        payload = {"fraction": self.fraction, "elapsed_s": now - self.t0,
+                   "eta_s": eta if math.isfinite(eta) else None, "written": time.time()}
+        try:
+            with atomic_open(self.report_path, "w") as handle:
+                json.dump(payload, handle)
+        except OSError:                  # progress is a courtesy: never stop a run for it
+            self.report_path = None
 
     def _condition_fraction(self, v):
         """Fraction of the way from the start value to the target. A positive

@@ -47,13 +47,15 @@ from pathlib import Path
 
 from deckrun.io.atomic import atomic_open
 from deckrun.io.csv_output import read_csv, write_table_csv
-from deckrun.io.run_layout import RUN_INFO_FILE, THERMO_FILE
+from deckrun.io.run_layout import PROGRESS_FILE_VARIABLE, RUN_INFO_FILE, THERMO_FILE
 from deckrun.sweep.cases import Case
 
 DONE_FILE = "done.json"
 FAILED_FILE = "failed.json"
 STDOUT_FILE = "stdout.log"
 STDERR_FILE = "stderr.log"
+#: each running case's own progress (fraction, ETA), read for the sweep's ETA
+PROGRESS_FILE = "progress.json"
 SUMMARY_FILE = "summary.csv"
 SWEEP_FILE = "sweep.json"
 EVENT_TOPIC = "deckrun-sweep"
@@ -137,6 +139,7 @@ def run_case(spec: dict) -> dict:
     env = dict(os.environ)
     env.update(thread_environment(spec.get("threads", 1)))
     env[WATCH_PARENT_VARIABLE] = "1"        # the case stops (with a checkpoint) if its worker dies
+    env[PROGRESS_FILE_VARIABLE] = str(outdir / PROGRESS_FILE)
     err_path = outdir / STDERR_FILE
     start = err_path.stat().st_size if err_path.exists() else 0
     t0 = time.time()
@@ -236,25 +239,53 @@ class SweepResult:
 
 class Progress:
     """Counts of a sweep and their line: done (finished in this sweep or
-    before), running, failed, waiting, elapsed, ETA."""
+    before), running, failed, waiting, elapsed, ETA.
 
-    def __init__(self, total: int, before: int, slots: int, stream):
+    running: case name -> start time (Unix s); outdirs: case name -> its
+    folder, where a running case keeps its own ETA (PROGRESS_FILE)."""
+
+    def __init__(self, total: int, before: int, slots: int, stream, outdirs=None):
         self.total, self.before, self.slots, self.stream = total, before, max(1, slots), stream
         self.t0 = time.monotonic()
         self.durations: list[float] = []
         self.running: dict[str, float] = {}
+        self.outdirs: dict[str, Path] = dict(outdirs or {})
         self.done = before
         self.failed = 0
         self._last_text = None
         self._last_time = 0.0
 
+    def remaining(self, name: str, now: float) -> float | None:
+        """Seconds left of running case ``name`` by its own progress file
+        (its ETA less the time since it was written); None when unknown."""
+        folder = self.outdirs.get(name)
+        if folder is None:
+            return None
+        try:
+            data = json.loads((Path(folder) / PROGRESS_FILE).read_text(encoding="utf-8"))
+            eta, written = data["eta_s"], float(data["written"])
+        except (OSError, ValueError, KeyError, TypeError):
+            return None
+        if eta is None or not math.isfinite(float(eta)) or written < self.running.get(name, 0.0):
+            return None                  # unknown yet, or left by an earlier attempt
+        return max(float(eta) - (now - written), 0.0)
+
     def eta(self) -> float:
+        """Seconds until the sweep ends: the running cases' own ETAs where
+        they have one, and for the waiting ones the mean duration of the
+        finished cases (or, before any finished, of the running cases'
+        elapsed + ETA), spread over the worker slots; NaN while nothing is
+        known."""
         waiting = self.total - self.done - self.failed - len(self.running)
-        if not self.durations:
-            return math.nan
-        mean = sum(self.durations) / len(self.durations)
         now = time.time()
-        work = waiting * mean + sum(max(mean - (now - t), 0.0) for t in self.running.values())
+        left = {name: self.remaining(name, now) for name in self.running}
+        estimates = list(self.durations) or [now - self.running[name] + r
+                                             for name, r in left.items() if r is not None]
+        if not estimates:
+            return math.nan
+        mean = sum(estimates) / len(estimates)
+        work = waiting * mean + sum(r if r is not None else max(mean - (now - self.running[name]), 0.0)
+                                    for name, r in left.items())
         busy = max(1, min(self.slots, waiting + len(self.running)))
         return work / busy
 
@@ -390,7 +421,8 @@ def _drive(client, threads, slots, deck, todo, outroot, sweep_id, result, before
              for case in todo}
     futures = {client.submit(run_case, spec, key=f"deckrun-case-{name}-{sweep_id[:8]}",
                              pure=False, retries=0): name for name, spec in specs.items()}
-    progress = Progress(total, before, slots, stream)
+    progress = Progress(total, before, slots, stream,
+                        outdirs={name: spec["outdir"] for name, spec in specs.items()})
     # cases finished before give the first duration estimate
     progress.durations += [float(r["wall_s"]) for r in result.records.values()
                            if r.get("status") == "skipped" and r.get("wall_s")]
