@@ -263,7 +263,7 @@ class RunOutput:
             # theta_i is undefined for a particle at rest (no direction of
             # motion): a dump carries the field only when every particle has
             # one, so that no NaN reaches a dump (step 0, a gas of waiting
-            # particles); docs/output.md
+            # particles); docs/commands.md, dump
             extra = {"rearrangement": theta_i} if np.all(np.isfinite(theta_i)) else {}
             pm = observe.particle_mesh(self.engine, extra)
             path = stem.parent / step_file_name(stem.name, step, ".vtu")
