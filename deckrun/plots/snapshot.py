@@ -6,14 +6,13 @@ over their undeformed shapes (Fig. 6b)."""
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 import numpy as np
 from matplotlib.collections import LineCollection
 
 from deckrun.io.pvd import read_pvd
-from deckrun.io.run_layout import LAST_GOOD_STEM
+from deckrun.io.run_layout import LAST_GOOD_STEM, parse_step_file_name
 from deckrun.plots.registry import figure
 from deckrun.plots.run_data import PlotDataError
 from deckrun.plots.style import new_figure
@@ -112,8 +111,9 @@ def snapshot(runs, field="pressure", dump=None, index=-1, chains=True):
 
 def _dump_step(entry) -> int | None:
     """The step in a dump's file name (``..._NNNNNN.vtu``), None when absent."""
-    match = re.search(r"_(\d+)\.vt[up]$", str(entry.file))
-    return int(match.group(1)) if match else None
+    name = Path(entry.file).name
+    parsed = parse_step_file_name(name, Path(name).suffix)
+    return parsed[1] if parsed else None
 
 
 def _entry_near_phi(run, pvd, phi):
@@ -161,8 +161,13 @@ def _central_group(x, tri, pid, size=GROUP_SIZE):
     """Particle ids of the particle nearest the assembly's centre and its
     ``size - 1`` nearest neighbours (by centre distance). x (n, 2) node
     positions, tri (k, 3) triangles, pid (k,) particle id of each triangle."""
-    ids = np.unique(pid)
-    centres = np.array([x[np.unique(tri[pid == i])].mean(axis=0) for i in ids])
+    node_pid = np.full(len(x), -1, np.int64)
+    node_pid[tri.ravel()] = np.repeat(pid, 3)         # a particle's triangles own its nodes
+    used = node_pid >= 0
+    count = np.bincount(node_pid[used])
+    ids = np.flatnonzero(count)
+    centres = np.stack([np.bincount(node_pid[used], x[used, k])[ids] / count[ids]
+                        for k in (0, 1)], axis=1)
     middle = centres[np.argmin(np.linalg.norm(centres - centres.mean(axis=0), axis=1))]
     return ids[np.argsort(np.linalg.norm(centres - middle, axis=1))[:size]]
 

@@ -316,8 +316,8 @@ def _connect(scheduler: str):
 #: a deckrun subprocess, so dask's own monitors are overhead taken from the
 #: cases: with the defaults (statistical profiler every 10 ms, GIL monitor
 #: every 1 ms, event-loop tick every 20 ms, memory monitor every 100 ms)
-#: the scheduler and two idle workers used ~24 % of one core of a 2-core
-#: machine (measured with top, 2026-12-17) -- 12 % of what the cases get
+#: the scheduler and two idle workers used 17-20 % of one core, a tenth of
+#: a 2-core machine; with these 2.5-3 % (benchmarks/sweep_overhead.py)
 QUIET_CLUSTER = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.system-monitor.gil.enabled": False,
