@@ -37,6 +37,23 @@ NLGS solve under a quarter of ``max_sweeps``), shrinks by sqrt 2 after a hard on
 ``newton_max``), and is kept below the step at which the fastest node would
 travel ``ALERT_FRACTION`` of the alert distance -- never above the step
 asked for. ``theta`` and ``adaptive`` of the settings are not used.
+
+The node speed of that bound is the mean of each node's velocity at the
+step's start and end, not the end velocity alone. At frictionless corner
+contacts (a pentagon's corner on another's corner or face end) the frozen
+per-step contact frame leaves a few boundary nodes in a period-2 chatter:
+the contact normal jumps between the two faces of the corner (by up to
+80 degrees) and the node alternates between a penetration of ~1.5e-5 m
+and a lift-off of as much, with a velocity that flips sign every step and
+a displacement per step that does not shrink with the step (session 17,
+N = 100 pentagons at mu = 0, P/E 0.03: node speeds 300-2000 x the wall
+speed, 99 % of the contacts predicted to 5e-6 m, a few to 1-2e-5 m). Its
+end velocity held the step at 3-6 % of the load increment; the mean over
+the step cancels the flip and keeps a drift (a node that travels), which
+is what could close a contact beyond the alert distance -- and the in-step
+re-detection (:mod:`deckrun.solver.moreau_jean`) still catches one that
+does. Measured from one checkpoint over 240 s: 2.0x the strain per second
+(same phi and Z at the same time).
 """
 
 from __future__ import annotations
@@ -118,6 +135,7 @@ class QuasiStatic(MoreauJean):
         h_try = h_max if engine.h_current is None else min(engine.h_current, h_max)
         h_min = s.h_min if s.h_min is not None else h_max * 1e-4
         retries = 0
+        start = step_velocities(engine.store)
         def attempt(engine, h, retries, params):
             return scaled_attempt(engine, h, retries, params, self.time_scale)
 
@@ -133,11 +151,11 @@ class QuasiStatic(MoreauJean):
                 h_try /= 2.0
                 retries += 1
                 continue
-            engine.h_current = self._next_step(engine, st, h_try, h_max)
+            engine.h_current = self._next_step(engine, st, h_try, h_max, start)
             self.record_sweeps(engine, st)
             return st
 
-    def _next_step(self, engine, st, h, h_max):
+    def _next_step(self, engine, st, h, h_max, start=None):
         s = engine.settings
         if st.newton_iterations <= EASY_NEWTON and st.sweeps_last < s.max_sweeps / 4:
             h_next = h * math.sqrt(2.0)
@@ -145,22 +163,40 @@ class QuasiStatic(MoreauJean):
             h_next = h / math.sqrt(2.0)
         else:
             h_next = h
-        speed = fastest_speed(engine.store)
+        speed = fastest_speed(engine.store, start)
         if speed > 0:
             h_next = min(h_next, ALERT_FRACTION * engine.alert() / speed)
         return min(h_next, h_max)
 
 
-def fastest_speed(store):
-    """Largest node (soft) or rim (rigid) speed of any body, m/s."""
+def step_velocities(store):
+    """Copies of every body's velocities: a list of (B, n, 2) arrays (one per
+    soft group) and the rigid bodies' (nr, 3) (vx, vy, omega); the ``start``
+    of :func:`fastest_speed`."""
+    return [grp.v.copy() for grp in store.groups], store.rigid.velocity.copy()
+
+
+def fastest_speed(store, start=None):
+    """Largest node (soft) or rim (rigid) speed of any body, m/s.
+
+    start : optional, :func:`step_velocities` at the start of the step just
+        taken; the speed is then that of each node's mean velocity over the
+        step, ``(v_start + v_end) / 2`` (a velocity that flips sign every
+        step -- contact chatter, see the module docstring -- cancels; a
+        body that travels keeps its speed). A group or rigid set whose size
+        changed since (a body softened) uses its end velocity.
+    """
+    groups, rigid = start if start is not None else ([None] * len(store.groups), None)
     v = 0.0
-    for grp in store.groups:
+    for grp, v_start in zip(store.groups, groups):
         if len(grp):
-            v = max(v, float(np.sqrt((grp.v ** 2).sum(-1)).max()))
+            vel = grp.v if v_start is None or v_start.shape != grp.v.shape else 0.5 * (grp.v + v_start)
+            v = max(v, float(np.sqrt((vel ** 2).sum(-1)).max()))
     r = store.rigid
     if len(r):
-        v = max(v, float((np.hypot(r.velocity[:, 0], r.velocity[:, 1])
-                          + np.abs(r.velocity[:, 2]) * r.radius).max()))
+        vel = r.velocity if rigid is None or rigid.shape != r.velocity.shape \
+            else 0.5 * (r.velocity + rigid)
+        v = max(v, float((np.hypot(vel[:, 0], vel[:, 1]) + np.abs(vel[:, 2]) * r.radius).max()))
     return v
 
 

@@ -1,0 +1,65 @@
+"""The node speed that bounds the quasi-static step (quasistatic.fastest_speed).
+
+A contact node in period-2 chatter (its velocity flips sign every step, see
+the module docstring of deckrun.solver.quasistatic) must not hold the step;
+a node that travels must.
+"""
+
+import numpy as np
+
+from deckrun.solver.quasistatic import fastest_speed, step_velocities
+
+
+class _Group:
+    def __init__(self, v):
+        self.v = np.asarray(v, float)
+
+    def __len__(self):
+        return self.v.shape[0]
+
+
+class _Rigid:
+    def __init__(self, velocity, radius):
+        self.velocity = np.asarray(velocity, float)
+        self.radius = np.asarray(radius, float)
+
+    def __len__(self):
+        return self.velocity.shape[0]
+
+
+class _Store:
+    def __init__(self, groups, rigid):
+        self.groups = groups
+        self.rigid = rigid
+
+
+def _store(v_soft, v_rigid=((0.0, 0.0, 0.0),), radius=(1e-3,)):
+    return _Store([_Group(v_soft)], _Rigid(v_rigid, radius))
+
+
+def test_end_velocity_without_a_start():
+    store = _store([[[3.0, 4.0], [0.0, 1.0]]])
+    assert fastest_speed(store) == 5.0
+
+
+def test_flipping_node_velocity_cancels_and_a_drift_stays():
+    # node 0 chatters (+-0.3 m/s across the step) on a drift of 0.01 m/s;
+    # node 1 travels at 0.02 m/s throughout
+    start = _store([[[0.31, 0.0], [0.0, 0.02]]])
+    store = _store([[[-0.29, 0.0], [0.0, 0.02]]])
+    assert fastest_speed(store) == 0.29
+    v = fastest_speed(store, step_velocities(start))
+    assert np.isclose(v, 0.02)
+
+
+def test_rigid_rim_speed_is_averaged_too():
+    start = _store([[[0.0, 0.0]]], v_rigid=[[0.0, 0.0, 2.0]], radius=[0.5e-3])
+    store = _store([[[0.0, 0.0]]], v_rigid=[[0.0, 0.0, 4.0]], radius=[0.5e-3])
+    assert np.isclose(fastest_speed(store, step_velocities(start)), 3.0 * 0.5e-3)
+
+
+def test_a_group_that_changed_size_uses_its_end_velocity():
+    # a body softened between the snapshot and now: no mean is possible
+    start = _store([[[0.0, 0.0]]])
+    store = _store([[[0.0, 0.0]], [[0.0, 0.7]]])
+    assert fastest_speed(store, step_velocities(start)) == 0.7
