@@ -53,10 +53,12 @@ class Simulation(RunSettings):
         """Define (or redefine) material ``name``: E in Pa, nu in [0, 0.5), density in kg/m^3."""
         self.materials[name] = MaterialSpec(name, model, E, nu, density)
 
-    def set_mesh(self, triangles: int, formulation: str, min_angle: float) -> None:
+    def set_mesh(self, triangles: int, formulation: str, min_angle: float,
+                 boundary: int | None = None) -> None:
         """Reference mesh: target triangles per particle, element formulation
-        T3|T3-ANP|T6, min angle (deg)."""
-        self.mesh_settings = MeshSettings(triangles, formulation, min_angle)
+        T3|T3-ANP|T6, min angle (deg), boundary nodes of a graded mesh (None:
+        uniform)."""
+        self.mesh_settings = MeshSettings(triangles, formulation, min_angle, boundary)
 
     def read_mesh(self, path: Path, name: str | None = None):
         """Read a grain shape from a 2D triangle mesh file (any format meshio

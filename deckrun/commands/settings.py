@@ -106,6 +106,11 @@ class Mesh(Command):
     particle of that shape.  ``T3-ANP`` (default) averages the volumetric
     term at the nodes and does not lock at nu near 0.5; ``T3`` is the plain
     linear triangle the paper used; ``T6`` is quadratic with mean dilatation.
+    ``boundary M`` grades the mesh toward the boundary, where the contacts
+    are: exactly M boundary nodes (a multiple of a polygon's sides) and an
+    interior that coarsens away from them, the element count still
+    ``triangles``; the uniform mesh of 92 triangles has 25 boundary nodes on
+    a pentagon and 22 on a disk.
 
     ``mesh read FILE [name NAME]`` reads a grain from any 2D triangle mesh
     meshio reads (gmsh ``.msh``, ``.vtu``, ``.vtk``, ...), concave or
@@ -139,6 +144,9 @@ class Mesh(Command):
                     doc="element formulation: T3, T3-ANP (nodal-averaged volume) or T6"),
             Keyword("min_angle", Float(gt=0, lt=60), default=_MESH_DEFAULTS.min_angle,
                     units="deg", doc="smallest angle allowed"),
+            Keyword("boundary", Int(min=3), default=_MESH_DEFAULTS.boundary,
+                    doc="boundary nodes per particle of a mesh graded toward the boundary "
+                        "(a multiple of a polygon's sides; default: a uniform mesh)"),
         ], renamed={"element": "formulation"}),
         "read": Schema(
             positional=[Param("file", PathArg("input"), doc="2D triangle mesh of one grain")],
@@ -147,7 +155,8 @@ class Mesh(Command):
     }
     subcommand_docs = {"settings": "meshes made for disks and polygons",
                        "read": "a grain shape from a mesh file"}
-    example = "mesh triangles 92 formulation T3-ANP\nmesh read grains/L.msh name L"
+    example = ("mesh triangles 92 formulation T3-ANP\nmesh triangles 92 boundary 40\n"
+               "mesh read grains/L.msh name L")
     lammps = "none (LAMMPS has no FEM particles)"
     lmgc90 = "buildMesh2D / lecture of a gmsh mesh, model T3xxx"
 
@@ -164,8 +173,10 @@ class Mesh(Command):
 
     def run(self, args, ctx):
         if args.subcommand != "read":
+            if args.boundary is not None:
+                _check_graded_boundary(args, ctx)
             ctx.sim.set_mesh(triangles=args.triangles, formulation=args.formulation,
-                             min_angle=args.min_angle)
+                             min_angle=args.min_angle, boundary=args.boundary)
             return
         from deckrun.mesh.reference import MeshError
         from deckrun.mesh.user_shape import read_user_shape
@@ -179,6 +190,25 @@ class Mesh(Command):
         if shape.reoriented:
             print(f"mesh read: every element of '{args.file}' was clockwise; their node "
                   f"order was reversed", file=ctx.stdout)
+
+
+def _check_graded_boundary(args, ctx):
+    """``mesh ... boundary M`` against the particles made so far: an error at
+    this line (not at the line that meshes them) when M cannot divide a
+    polygon's sides equally or exceeds what ``triangles`` can span."""
+    from deckrun.mesh.gmsh_mesher import boundary_divisions
+    from deckrun.mesh.reference import MeshError
+
+    scene = getattr(ctx.sim, "scene", None)
+    shapes = {(p.shape, p.n_sides) for p in getattr(scene, "particles", ()) if p.shape != "mesh"}
+    try:
+        for shape, n_sides in sorted(shapes):
+            boundary_divisions(shape, n_sides, args.boundary)
+    except MeshError as exc:
+        raise args.error("boundary", str(exc)) from None
+    if args.triangles < args.boundary - 2:
+        raise args.error("boundary", f"{args.triangles} triangles cannot span {args.boundary} "
+                                     f"boundary nodes (at least {args.boundary - 2} needed)")
 
 
 @command("friction")

@@ -42,10 +42,12 @@ def cache_dir() -> Path:
 
 
 def mesh_key(shape: str, n_sides: int, n_elements: int, element_type: str,
-             tolerance: float = 0.10, min_angle: float = 20.0) -> str:
+             tolerance: float = 0.10, min_angle: float = 20.0,
+             boundary_nodes: int | None = None) -> str:
     """File-name-safe key of a reference mesh's parameters (+ format version)."""
     kind = "disk" if shape == "disk" else f"polygon{n_sides}"
-    return (f"{kind}_m{n_elements}_{element_type}_tol{tolerance:g}_angle{min_angle:g}"
+    graded = "" if boundary_nodes is None else f"_b{int(boundary_nodes)}"
+    return (f"{kind}_m{n_elements}{graded}_{element_type}_tol{tolerance:g}_angle{min_angle:g}"
             f"_v{FORMAT_VERSION}")
 
 
@@ -85,7 +87,8 @@ def load_mesh(path) -> ReferenceMesh:
 
 def reference_mesh(shape: str = "polygon", n_sides: int = 5, n_elements: int = 92,
                    element_type: str = "T3", *, tolerance: float = 0.10,
-                   min_angle: float = 20.0, use_disk_cache: bool = True) -> ReferenceMesh:
+                   min_angle: float = 20.0, boundary_nodes: int | None = None,
+                   use_disk_cache: bool = True) -> ReferenceMesh:
     """The shared reference mesh of a shape (circumdiameter 1, centroid at 0).
 
     Parameters
@@ -95,6 +98,9 @@ def reference_mesh(shape: str = "polygon", n_sides: int = 5, n_elements: int = 9
         within ``tolerance`` (relative, default 10%) of it
     element_type : ``"T3"``, ``"T3-ANP"`` (same mesh as T3) or ``"T6"``
     min_angle : every element corner angle is at least this (degrees)
+    boundary_nodes : None for a uniform mesh; else the number of boundary
+        (corner) nodes of a mesh graded toward the boundary
+        (``gmsh_mesher.generate_reference_mesh``)
     use_disk_cache : read and write the on-disk cache (``cache_dir()``)
 
     Returns the same object for the same parameters within one process.
@@ -110,7 +116,9 @@ def reference_mesh(shape: str = "polygon", n_sides: int = 5, n_elements: int = 9
     n_elements = int(n_elements)
     if not (0.0 < tolerance < 1.0):
         raise MeshError(f"element count tolerance must be in (0, 1), got {tolerance}")
-    key = mesh_key(shape, n_sides, n_elements, element_type, tolerance, min_angle)
+    if boundary_nodes is not None and (int(boundary_nodes) != boundary_nodes or boundary_nodes < 3):
+        raise MeshError(f"boundary node count must be an integer >= 3, got {boundary_nodes!r}")
+    key = mesh_key(shape, n_sides, n_elements, element_type, tolerance, min_angle, boundary_nodes)
     if key in _memory:
         return _memory[key]
     path = cache_dir() / f"{key}.npz"
@@ -123,7 +131,8 @@ def reference_mesh(shape: str = "polygon", n_sides: int = 5, n_elements: int = 9
     if mesh is None:
         from .gmsh_mesher import generate_reference_mesh   # imports gmsh lazily
         mesh, info = generate_reference_mesh(shape, n_sides, n_elements, element_type,
-                                             tolerance=tolerance, min_angle=min_angle)
+                                             tolerance=tolerance, min_angle=min_angle,
+                                             boundary_nodes=boundary_nodes)
         if use_disk_cache:
             try:
                 save_mesh(path, mesh, info)

@@ -10,6 +10,13 @@ in two steps:
 2. the interior mesh size is bisected (log scale) until the element count
    is within tolerance, trying neighbouring boundary divisions if needed.
 
+A *graded* mesh (``boundary_nodes`` given) fixes the boundary division
+instead -- more nodes on the boundary, where the contacts are, than a
+uniform mesh of that element count has -- and bisects the interior size
+of a gmsh Threshold field: the size is the boundary spacing at the
+boundary and grows linearly (by ``GRADING`` per unit distance) to the
+interior size.
+
 Each trial mesh of ~100 triangles costs a few milliseconds. The algorithm is
 Frontal-Delaunay (gmsh's algorithm 6), which gives well-shaped triangles;
 the minimum corner angle is checked against a threshold (20 degrees).
@@ -48,6 +55,12 @@ _OPTIONS = {
 }
 
 BISECTION_STEPS = 14
+#: graded meshes: the element size grows by this much per unit distance from
+#: the boundary (measured: 0.3-1.0 cannot coarsen the interior of a d = 1
+#: particle enough for 92 triangles on 40 boundary nodes; 1.5 gives them
+#: with angles >= 26 degrees -- the Frontal-Delaunay algorithm keeps the
+#: angles where the size changes fast)
+GRADING = 1.5
 
 
 class _GmshSession:
@@ -86,9 +99,13 @@ class _GmshSession:
         return False
 
 
-def _trial_mesh(gmsh, shape, n_sides, divisions, h_interior, order):
+def _trial_mesh(gmsh, shape, n_sides, divisions, h_interior, order, h_boundary=None):
     """One gmsh mesh: returns (nodes (n, 2), elements (m, 3|6)) with gmsh's
-    own (possibly clockwise) orientation; nodes renumbered 0..n-1."""
+    own (possibly clockwise) orientation; nodes renumbered 0..n-1.
+
+    h_boundary: None for a uniform size ``h_interior``; else the size grows
+    from ``h_boundary`` at the boundary to ``h_interior`` (a Threshold field
+    on the distance to the boundary curves, slope GRADING)."""
     name = "deckrun_reference_mesh"
     gmsh.model.add(name)
     try:
@@ -99,6 +116,7 @@ def _trial_mesh(gmsh, shape, n_sides, divisions, h_interior, order):
             occ.addPlaneSurface([loop])
             occ.synchronize()
             gmsh.model.mesh.setTransfiniteCurve(curve, divisions + 1)
+            curves = [curve]
         else:
             verts = regular_polygon_vertices(n_sides, 1.0)
             pts = [occ.addPoint(x, y, 0.0) for x, y in verts]
@@ -108,8 +126,24 @@ def _trial_mesh(gmsh, shape, n_sides, divisions, h_interior, order):
             occ.synchronize()
             for line in lines:
                 gmsh.model.mesh.setTransfiniteCurve(line, divisions + 1)
-        gmsh.option.setNumber("Mesh.MeshSizeMin", h_interior)
-        gmsh.option.setNumber("Mesh.MeshSizeMax", h_interior)
+            curves = lines
+        if h_boundary is None:
+            gmsh.option.setNumber("Mesh.MeshSizeMin", h_interior)
+            gmsh.option.setNumber("Mesh.MeshSizeMax", h_interior)
+        else:
+            field = gmsh.model.mesh.field
+            distance = field.add("Distance")
+            field.setNumbers(distance, "CurvesList", curves)
+            field.setNumber(distance, "Sampling", 20 * divisions)
+            threshold = field.add("Threshold")
+            field.setNumber(threshold, "InField", distance)
+            field.setNumber(threshold, "SizeMin", h_boundary)
+            field.setNumber(threshold, "SizeMax", max(h_interior, h_boundary))
+            field.setNumber(threshold, "DistMin", 0.0)
+            field.setNumber(threshold, "DistMax", max(h_interior - h_boundary, 0.0) / GRADING)
+            field.setAsBackgroundMesh(threshold)
+            gmsh.option.setNumber("Mesh.MeshSizeMin", 0.0)
+            gmsh.option.setNumber("Mesh.MeshSizeMax", 1e22)
         gmsh.model.mesh.generate(2)
         if order == 2:
             gmsh.model.mesh.setOrder(2)
@@ -212,10 +246,43 @@ def finalise_mesh(nodes, elements, shape, n_sides) -> ReferenceMesh:
     return ReferenceMesh(nodes, elements, etype, boundary, corners, shape, n_sides)
 
 
+def graded_size_ratio(shape: str, n_sides: int, n_elements: int, boundary_nodes: int) -> float:
+    """Boundary spacing of a graded mesh over the element size of the
+    uniform mesh of the same count, at most 1: the factor on the element's
+    wave transit time (the default dynamic step)."""
+    area = shape_area(shape, n_sides, 1.0)
+    h0 = math.sqrt(4.0 * area / (math.sqrt(3.0) * n_elements))
+    perimeter = math.pi if shape == "disk" else n_sides * math.sin(math.pi / n_sides)
+    return min(1.0, perimeter / boundary_nodes / h0)
+
+
+def boundary_divisions(shape: str, n_sides: int, boundary_nodes: int) -> int:
+    """Segments per polygon side (or around the circle) for ``boundary_nodes``
+    corner nodes on the boundary; ``MeshError`` if a polygon's count is not
+    a multiple of its sides or a count is too small to mesh."""
+    label = "disk" if shape == "disk" else f"polygon ({n_sides} sides)"
+    if shape == "disk":
+        if boundary_nodes < 6:
+            raise MeshError(f"mesh boundary {boundary_nodes}: a {label} needs at least 6 "
+                            "boundary nodes")
+        return int(boundary_nodes)
+    if boundary_nodes % n_sides or boundary_nodes < n_sides:
+        below = max(n_sides, boundary_nodes // n_sides * n_sides)
+        raise MeshError(f"mesh boundary {boundary_nodes}: a {label} needs a multiple of "
+                        f"{n_sides} boundary nodes (the same division on every side); nearest: "
+                        f"{below} or {below + n_sides}")
+    return boundary_nodes // n_sides
+
+
 def generate_reference_mesh(shape: str, n_sides: int, n_elements: int,
                             element_type: str, tolerance: float = 0.10,
-                            min_angle: float = 20.0) -> tuple[ReferenceMesh, dict]:
+                            min_angle: float = 20.0,
+                            boundary_nodes: int | None = None) -> tuple[ReferenceMesh, dict]:
     """Mesh a unit-circumdiameter shape with about ``n_elements`` triangles.
+
+    boundary_nodes : None for a uniform mesh (the boundary divided with the
+        spacing of the interior); else exactly this many boundary (corner)
+        nodes and an interior graded from their spacing (module docstring).
 
     Returns (mesh, info) where info records the search: boundary divisions,
     interior mesh size (for d = 1), element count, minimum angle (degrees),
@@ -226,6 +293,24 @@ def generate_reference_mesh(shape: str, n_sides: int, n_elements: int,
     order = 2 if element_type == "T6" else 1
     area = shape_area(shape, n_sides, 1.0)
     h0 = math.sqrt(4.0 * area / (math.sqrt(3.0) * n_elements))
+    label = f"{shape}{'' if shape == 'disk' else f' ({n_sides} sides)'}"
+    if boundary_nodes is not None:
+        divisions = boundary_divisions(shape, n_sides, int(boundary_nodes))
+        # a triangulation with nb boundary nodes has at least nb - 2 triangles
+        if n_elements < boundary_nodes - 2:
+            raise MeshError(f"mesh boundary {boundary_nodes}: {n_elements} triangles cannot "
+                            f"span {boundary_nodes} boundary nodes (at least "
+                            f"{boundary_nodes - 2} needed)")
+        spacing = (math.pi if shape == "disk" else n_sides * math.sin(math.pi / n_sides)) \
+            / boundary_nodes
+        try:
+            return _search(shape, n_sides, n_elements, element_type, tolerance, min_angle,
+                           order, h0, [divisions], label, h_boundary=spacing)
+        except MeshError:
+            raise
+        except Exception as exc:    # gmsh reports its failures as bare Exceptions
+            raise MeshError(f"gmsh failed to mesh {label} with {n_elements} {element_type} "
+                            f"elements and {boundary_nodes} boundary nodes: {exc}") from exc
     # A triangulation with nb boundary nodes and n nodes has m = 2 n - nb - 2
     # triangles, so m has the parity of nb: try divisions of the right parity first.
     if shape == "disk":
@@ -239,7 +324,6 @@ def generate_reference_mesh(shape: str, n_sides: int, n_elements: int,
         n_boundary = [c * n_sides for c in choices]
     choices = [c for _, _, c in sorted(
         ((nb - n_elements) % 2, abs(c - base), c) for c, nb in zip(choices, n_boundary))]
-    label = f"{shape}{'' if shape == 'disk' else f' ({n_sides} sides)'}"
     try:
         return _search(shape, n_sides, n_elements, element_type, tolerance, min_angle,
                        order, h0, choices, label)
@@ -251,8 +335,9 @@ def generate_reference_mesh(shape: str, n_sides: int, n_elements: int,
 
 
 def _search(shape, n_sides, n_elements, element_type, tolerance, min_angle, order, h0,
-            choices, label):
-    """The element-count search of ``generate_reference_mesh`` (see there)."""
+            choices, label, h_boundary=None):
+    """The element-count search of ``generate_reference_mesh`` (see there);
+    ``h_boundary``: the boundary spacing of a graded mesh (None: uniform)."""
     lo_count = n_elements * (1.0 - tolerance)
     hi_count = n_elements * (1.0 + tolerance)
     best = None          # (|count - target|, -min angle, divisions, h)
@@ -263,7 +348,7 @@ def _search(shape, n_sides, n_elements, element_type, tolerance, min_angle, orde
             lo, hi = math.log(h0 / 4.0), math.log(h0 * 4.0)
             for _ in range(BISECTION_STEPS):
                 h = math.exp(0.5 * (lo + hi))
-                nodes, elements = _trial_mesh(gmsh, shape, n_sides, divisions, h, 1)
+                nodes, elements = _trial_mesh(gmsh, shape, n_sides, divisions, h, 1, h_boundary)
                 trials += 1
                 count = len(elements)
                 angle = float(triangle_angles(nodes, elements).min())
@@ -283,13 +368,15 @@ def _search(shape, n_sides, n_elements, element_type, tolerance, min_angle, orde
                 break
         if best is None:
             near = min(seen, key=lambda s: (abs(s[0] - n_elements), -s[1]))
+            graded = "" if h_boundary is None else \
+                f" and {divisions * (1 if shape == 'disk' else n_sides)} boundary nodes"
             raise MeshError(
-                f"cannot mesh {label} with {n_elements} {element_type} elements within "
+                f"cannot mesh {label} with {n_elements} {element_type} elements{graded} within "
                 f"{100 * tolerance:.0f}% and minimum angle >= {min_angle} degrees: closest "
                 f"trial had {near[0]} elements, minimum angle {near[1]:.1f} degrees; "
                 f"ask for more elements or relax the tolerance/angle")
         _, neg_angle, divisions, h = best
-        nodes, elements = _trial_mesh(gmsh, shape, n_sides, divisions, h, order)
+        nodes, elements = _trial_mesh(gmsh, shape, n_sides, divisions, h, order, h_boundary)
         version = gmsh.__version__
     mesh = finalise_mesh(nodes, elements, shape, n_sides)
     info = {"boundary_divisions": divisions, "mesh_size": h, "n_elements": len(elements),

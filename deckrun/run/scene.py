@@ -204,11 +204,12 @@ class Scene:
                 continue
             shape = "disk" if mesh.shape == "disk" else "polygon"
             args = (shape, mesh.n_sides or 5, m.triangles, mesh.element_type)
+            graded = m.boundary
             try:
-                key = cache.mesh_key(*args, min_angle=m.min_angle)
+                key = cache.mesh_key(*args, min_angle=m.min_angle, boundary_nodes=graded)
                 if key not in cache._memory and not (cache.cache_dir() / f"{key}.npz").exists():
                     continue
-                own = cache.reference_mesh(*args, min_angle=m.min_angle)
+                own = cache.reference_mesh(*args, min_angle=m.min_angle, boundary_nodes=graded)
             except Exception:          # another mesh layout: keep the restored arrays
                 continue
             if own is not mesh and own.element_type == mesh.element_type and all(
@@ -421,7 +422,8 @@ class Scene:
             from deckrun.mesh.user_shape import user_reference_mesh
             return user_reference_mesh(self.settings.user_shape(p.mesh), element)
         return reference_mesh("disk" if p.shape == "disk" else "polygon", p.n_sides or 5,
-                              n_elements=m.triangles, element_type=element, min_angle=m.min_angle)
+                              n_elements=m.triangles, element_type=element, min_angle=m.min_angle,
+                              boundary_nodes=m.boundary)
 
     def _soften(self, ids):
         """Turn the rigid particles ``ids`` into soft bodies (mesh + material).
@@ -538,7 +540,10 @@ class Scene:
         Soft stage: the shear-wave transit time of one element of the
         particle with the smallest ones, min_p d_p / (sqrt(n_e,p) c_s),
         c_s = sqrt(mu/rho), n_e,p the elements of p's mesh (``mesh
-        triangles``, or a user shape's own count).
+        triangles``, or a user shape's own count); for a graded mesh
+        (``mesh ... boundary M``) shrunk to its boundary spacing where that
+        is finer than the uniform element size
+        (``gmsh_mesher.graded_size_ratio``).
         Measured on the regression scenes (16 soft disks, nu = 0.495,
         I = 1e-2): with theta = 0.5, four times this step lets undamped
         high-frequency modes grow (node speeds 450 x the wall speed) until
@@ -557,6 +562,13 @@ class Scene:
                             else self.settings.mesh_settings.triangles for p in self.particles]
                            or [self.settings.mesh_settings.triangles])
             h = min(d[n_e == n].min() / (math.sqrt(n) * c_s) for n in np.unique(n_e))
+            graded = self.settings.mesh_settings.boundary
+            if graded is not None:
+                from deckrun.mesh.gmsh_mesher import graded_size_ratio
+                h *= min((graded_size_ratio("disk" if p.shape == "disk" else "polygon",
+                                            p.n_sides or 5, self.settings.mesh_settings.triangles,
+                                            graded)
+                          for p in self.particles if p.shape != "mesh"), default=1.0)
             # T6: mid-side nodes halve the node spacing (measured: the T3-ANP
             # default step fails after ~2200 steps with T6, half of it runs)
             return float(h / 2 if self.settings.mesh_settings.formulation == "T6" else h)

@@ -270,3 +270,94 @@ def test_t6_mesh_is_the_t3_mesh_plus_mid_side_nodes(shape, n_sides):
     c6 = t6.nodes[t6.elements[:, :3]]
     key6 = sorted(map(tuple, np.round(c6.reshape(-1, 6), 12)))
     assert key3 == key6
+
+
+# ---------------------------------------------------------------- graded meshes
+GRADED = [("polygon", 5, 92, "T3", 40), ("disk", 0, 92, "T3", 40),
+          ("polygon", 5, 200, "T3", 60), ("polygon", 5, 92, "T6", 40)]
+
+
+@pytest.mark.parametrize("shape, n_sides, m, etype, nb", GRADED,
+                         ids=lambda v: str(v))
+def test_graded_mesh_has_the_boundary_asked_for_and_a_coarser_interior(shape, n_sides, m,
+                                                                         etype, nb):
+    mesh = dm.reference_mesh(shape, n_sides, m, etype, boundary_nodes=nb)
+    uniform = dm.reference_mesh(shape, n_sides, m, etype)
+    assert mesh is not uniform
+    assert abs(mesh.n_elements - m) <= 0.10 * m
+    corners_on_boundary = nb * (2 if etype == "T6" else 1)      # T6: + a mid-side per edge
+    assert mesh.boundary.size == corners_on_boundary > uniform.boundary.size
+    assert dm.min_angle(mesh) >= 20.0
+    dm.check_mesh(mesh)
+    if shape == "polygon":
+        assert np.allclose(mesh.nodes[mesh.corners], regular_polygon_vertices(n_sides, 1.0))
+    # a disk's T3 mesh is the polygon inscribed through its boundary nodes
+    area = shape_area(shape, n_sides, 1.0) if shape == "polygon" else \
+        0.5 * nb * 0.25 * math.sin(2 * math.pi / nb)
+    assert dm.element_areas(mesh).sum() == pytest.approx(area, rel=1e-12)
+    # graded: elements with a boundary edge are smaller than the others
+    tri = mesh.elements[:, :3]
+    on_boundary = np.isin(tri, mesh.boundary).sum(1) >= 2
+    areas = dm.triangle_areas(mesh.nodes, tri)
+    assert areas[on_boundary].mean() < 0.5 * areas[~on_boundary].mean()
+
+
+def test_graded_mesh_reproduces_an_affine_patch():
+    from deckrun.fem import Material, element_fields
+    from deckrun.fem.statics import solve_static
+    mesh = dm.reference_mesh("polygon", 5, 92, "T3", boundary_nodes=40)
+    mat = Material("neohookean", 1.0, 0.495, 1.0)
+    A = np.array([[0.8, 0.3], [-0.1, 1.1]])
+    u_aff = mesh.nodes @ (A - np.eye(2)).T
+    b = mesh.boundary
+    r = solve_static("T3-ANP", mat, mesh.nodes, mesh.elements,
+                     fixed_dofs=np.concatenate([2 * b, 2 * b + 1]),
+                     fixed_values=np.concatenate([u_aff[b, 0], u_aff[b, 1]]), n_steps=2)
+    assert np.abs(r.u - u_aff).max() < 1e-10       # as in test_fem_patch
+    J = element_fields("T3-ANP", mat, mesh.nodes, mesh.elements, r.u[None])["J"]
+    assert np.allclose(J, np.linalg.det(A), atol=1e-10)
+
+
+def test_graded_mesh_errors_name_what_is_possible():
+    with pytest.raises(dm.MeshError, match=r"multiple of 5 boundary nodes .*nearest: 40 or 45"):
+        dm.reference_mesh("polygon", 5, 92, "T3", boundary_nodes=42)
+    with pytest.raises(dm.MeshError, match=r"92 triangles cannot span 100 boundary nodes"):
+        dm.reference_mesh("disk", 0, 92, "T3", boundary_nodes=100)
+    with pytest.raises(dm.MeshError, match=r"at least 6 boundary nodes"):
+        dm.reference_mesh("disk", 0, 92, "T3", boundary_nodes=4)
+
+
+DECK = """units si
+seed 3
+material rubber neohookean E 1e6 nu 0.495 density 1000
+particles create 4 shape polygon 5 diameter 1e-3 material rubber
+mesh triangles 92 boundary {nb}
+walls box
+solver nlgs tol 1e-4 soften start
+run 1
+"""
+
+
+def test_deck_graded_mesh_and_its_error_at_the_mesh_line(tmp_path, monkeypatch):
+    import io
+
+    from deckrun.deck.diagnostics import first_line
+    from deckrun.errors import DeckError
+    from deckrun.interpreter import Interpreter
+    monkeypatch.chdir(tmp_path)
+    interp = Interpreter(stdout=io.StringIO(), output_dir=tmp_path)
+    interp.run_text(DECK.format(nb=40))
+    grp = interp.sim.scene.engine.store.groups[0]
+    assert (len(grp), grp.nb) == (4, 40)
+    uniform = dm.reference_mesh("polygon", 5, 92, "T3")
+    # the default step follows the smaller boundary elements
+    h = interp.sim.scene.default_timestep(soft=True)
+    interp2 = Interpreter(stdout=io.StringIO(), output_dir=tmp_path / "u")
+    interp2.run_text(DECK.replace("mesh triangles 92 boundary {nb}\n", ""))
+    assert interp2.sim.scene.engine.store.groups[0].nb == uniform.boundary.size
+    assert h < 0.7 * interp2.sim.scene.default_timestep(soft=True)
+    (tmp_path / "m.deck").write_text(DECK.format(nb=42))
+    with pytest.raises(DeckError) as err:
+        Interpreter(stdout=io.StringIO(), output_dir=tmp_path / "e").run_file("m.deck")
+    assert first_line(err.value).startswith("m.deck:5:19: error: mesh boundary 42: a polygon (5 sides) "
+                                     "needs a multiple of 5 boundary nodes")
