@@ -513,7 +513,15 @@ class Engine:
             d[grp.ids] = grp.diameter
         return d
 
-    def _build_problem(self, lay, contacts, rp_m, h, mu_pp, mu_pw):
+    def _build_problem(self, lay, contacts, rp_m, h, mu_pp, mu_pw, theta=None):
+        """The NLGS problem of ``contacts`` (detected at q_m) for a step of h
+        s with the step's ``theta`` (default: the settings'). The gap enters
+        as ``gap_rate = g_m / (theta h)``, so that the end-of-step gap
+        ``g_m + theta h u_n`` is what Signorini keeps >= 0: it must be the
+        theta the step moves the bodies with (the quasi-static integrator
+        steps with theta = 1 whatever the settings say; with the settings'
+        0.5 a gap g closed to -g and a penetration -g was pushed out to +g
+        -- a period-2 chatter of the contact nodes)."""
         st = self.store
         nc = contacts.nc
         sb = np.empty((nc, NK.MAX_ENTRIES), np.int64)
@@ -535,7 +543,7 @@ class Engine:
                                   kind, lay.body_sbody, lay.body_nb, centre, lay.wall_sbody, wn, wv,
                                   sb, ld, cn, ct, ukn, ukt)
         mu = np.where(contacts.body_b < 0, mu_pw, mu_pp).astype(float)
-        gap_rate = contacts.gap / (self.settings.theta * h)
+        gap_rate = contacts.gap / ((self.settings.theta if theta is None else theta) * h)
         if self.settings.recovery_speed is not None:
             gap_rate = np.maximum(gap_rate, -float(self.settings.recovery_speed))
         return ContactProblem(sb, ld, cn, ct, ukn, ukt, gap_rate, mu, lay.nd, lay.dof_off,

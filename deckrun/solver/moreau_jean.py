@@ -291,7 +291,7 @@ def detect_and_pose(engine, h, th, work, stats) -> StepState:
             lay.vfree[lay.dof_off[sbw]] = wall.normal_speed + h * wall.force / wall.mass
             lay.G[lay.g_off[sbw]] = 1.0 / wall.mass
     fext = [np.repeat(grp.mass, 2, axis=1) * np.tile(g, grp.n)[None, :] for grp in st.groups]
-    prob = engine._build_problem(lay, contacts, rp_m, h, engine.mu_pp, engine.mu_pw)
+    prob = engine._build_problem(lay, contacts, rp_m, h, engine.mu_pp, engine.mu_pw, theta=th)
     return StepState(h=h, theta=th, lay=lay, contacts=contacts, prob=prob, work=work, fext=fext,
                      rp_m=rp_m, ra_m=ra_m, soft_xm=soft_xm, wall_shift=wall_shift)
 
@@ -572,7 +572,8 @@ def redetect(engine, ss: StepState, r, alert, stats, max_sweeps=None):
         hit = keys_old[o][pos] == keys_new
         r_new[hit] = r[o[pos[hit]]]
     ss.contacts = contacts
-    ss.prob = engine._build_problem(ss.lay, contacts, ss.rp_m, ss.h, engine.mu_pp, engine.mu_pw)
+    ss.prob = engine._build_problem(ss.lay, contacts, ss.rp_m, ss.h, engine.mu_pp, engine.mu_pw,
+                                    theta=ss.theta)
     stats.redetections += 1
     stats.t_detection += time.perf_counter() - t0
     r, _ = contact_solve(engine, ss, r_new, stats, max_sweeps)

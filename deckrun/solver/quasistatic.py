@@ -39,21 +39,18 @@ travel ``ALERT_FRACTION`` of the alert distance -- never above the step
 asked for. ``theta`` and ``adaptive`` of the settings are not used.
 
 The node speed of that bound is the mean of each node's velocity at the
-step's start and end, not the end velocity alone. At frictionless corner
-contacts (a pentagon's corner on another's corner or face end) the frozen
-per-step contact frame leaves a few boundary nodes in a period-2 chatter:
-the contact normal jumps between the two faces of the corner (by up to
-80 degrees) and the node alternates between a penetration of ~1.5e-5 m
-and a lift-off of as much, with a velocity that flips sign every step and
-a displacement per step that does not shrink with the step (session 17,
-N = 100 pentagons at mu = 0, P/E 0.03: node speeds 300-2000 x the wall
-speed, 99 % of the contacts predicted to 5e-6 m, a few to 1-2e-5 m). Its
-end velocity held the step at 3-6 % of the load increment; the mean over
-the step cancels the flip and keeps a drift (a node that travels), which
-is what could close a contact beyond the alert distance -- and the in-step
-re-detection (:mod:`deckrun.solver.moreau_jean`) still catches one that
-does. Measured from one checkpoint over 240 s: 2.0x the strain per second
-(same phi and Z at the same time).
+step's start and end, not the end velocity alone: a contact node in a
+period-2 chatter (its velocity flipping sign every step) must not hold
+the step; a node that travels -- what could close a contact beyond the
+alert distance -- keeps its speed, and the in-step re-detection
+(:mod:`deckrun.solver.moreau_jean`) still catches one that does. Such a
+chatter held the study decks' frictionless pentagons at 3-6 % of the load
+increment (session 17); its main cause was a bug since fixed -- the
+contact law used the settings' theta (0.5 in those decks) while the step
+moves with theta = 1, so a gap g closed to -g and a penetration was
+pushed out as far (``Engine._build_problem`` now takes the step's theta).
+What is left of it is the frozen contact frame at a few corner-corner
+contacts, whose normal jumps between a corner's two faces.
 """
 
 from __future__ import annotations

@@ -48,14 +48,18 @@ def uniaxial_nominal_stress(l1, nu):
     return mu * (l1 ** 2 - l2 ** 2) / l1 / E
 
 
-def squeezed_square(nu, stretch, mu_wall=0.0, steps=60):
+def squeezed_square(nu, stretch, mu_wall=0.0, steps=60, theta=0.5, record=None):
     """A square (side a) between a fixed bottom wall and a top wall moving
     down quasi-statically until the height is ``stretch * a``. Returns
-    (top wall force per side length / E, engine)."""
+    (top wall force per side length / E, engine). ``theta``: the settings'
+    theta, which the quasi-static integrator must ignore (it steps with 1);
+    ``record``: a list that gets each step's largest |gap| of the loaded
+    contacts at detection (m)."""
     d = 1.0e-3                                   # circumdiameter
     a = d / math.sqrt(2.0)                       # side
     mesh = reference_mesh("polygon", 4, n_elements=92)
-    eng = Engine(integrator="quasistatic", tol=1e-6, newton_tol=1e-6, max_sweeps=20000)
+    eng = Engine(integrator="quasistatic", tol=1e-6, newton_tol=1e-6, max_sweeps=20000,
+                 theta=theta)
     # corners at pi/2 + k pi/2: turn by pi/4 to put faces on the walls
     eng.add_soft_group(mesh, Material("neohookean", E, nu, RHO), "T3-ANP", [(0.0, 0.0)], d,
                        angles=[math.pi / 4])
@@ -72,6 +76,9 @@ def squeezed_square(nu, stretch, mu_wall=0.0, steps=60):
     while eng.time < t_end * (1 - 1e-12):
         eng.step(min(h, t_end - eng.time))
         taken += 1
+        if record is not None:
+            cf = eng.contact_forces()
+            record.append(float(np.abs(cf.gap[cf.f_n > 0]).max(initial=0.0)))
     # the load increments held, up to a few cuts of the step control
     assert taken <= 2 * steps, taken
     force = eng.wall_normal_forces()[top]
@@ -100,6 +107,26 @@ def test_square_uniaxial_closed_form(stretch, steps, balance):
     F = eng.wall_normal_forces()
     assert F[0] == pytest.approx(F[1], rel=balance)
     assert np.all(np.isfinite(eng.soft_positions(0)))
+
+
+def test_settings_theta_does_not_enter_the_quasistatic_contact_law():
+    # the quasi-static integrator moves the bodies with theta = 1; the
+    # Signorini condition must close the end-of-step gap g + 1 h u_n, not
+    # g + theta_settings h u_n (with 0.5 a gap g closed to -g and a
+    # penetration -g was pushed out to +g: a period-2 chatter of the
+    # contact nodes, found in the study decks, which say theta 0.5)
+    gaps = {}
+    forces = {}
+    for theta in (0.5, 1.0):
+        gaps[theta] = []
+        forces[theta], _ = squeezed_square(0.495, 0.9, steps=30, theta=theta,
+                                           record=gaps[theta])
+    assert forces[0.5] == forces[1.0]
+    assert gaps[0.5] == gaps[1.0]
+    # and no loaded contact starts a step penetrated or open by more than a
+    # fifth of the wall's travel per step (2.4e-6 m): with the 0.5 law the
+    # squeeze's contacts alternated by about that travel
+    assert max(gaps[0.5][1:]) < 0.2 * 0.1 * 1e-3 / math.sqrt(2.0) / 30
 
 
 def test_raised_inertia_error_is_first_order_in_the_load_step():
