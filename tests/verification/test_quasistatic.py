@@ -86,7 +86,7 @@ def squeezed_square(nu, stretch, mu_wall=0.0, steps=60, theta=0.5, record=None):
 
 
 @pytest.mark.parametrize("stretch, steps, balance", [
-    (0.9, 60, 1e-4), (0.85, 60, 1e-4), (0.8, 240, 1e-3), (0.7, 480, 5e-3)])
+    (0.9, 60, 1e-4), (0.85, 60, 1e-4), (0.8, 480, 1e-3), (0.7, 480, 5e-3)])
 def test_square_uniaxial_closed_form(stretch, steps, balance):
     # from 0.8 on (|sigma_11| = 0.30 E ~ G = 0.33 E) the square's dead-load
     # tangent is negative along its sway (simple shear between the
@@ -96,9 +96,12 @@ def test_square_uniaxial_closed_form(stretch, steps, balance):
     # a viscous regulariser, whose force is of the order of the negative
     # stiffness times the displacement of one step: the error is first
     # order in the load step (test below), so these stretches take finer
-    # steps. Measured: 0.8 / 240 steps -0.03 % (walls balance to 2e-4),
-    # 0.7 / 480 steps +0.19 % (2.5e-3). At 0.6 (|sigma_11| ~ 0.8 E) the sway
-    # is not held: 7.8 % high at 240 steps; not asserted.
+    # steps. Measured (after the contact law got the step's theta, session
+    # 17): 0.9 / 60 steps -0.14 % (walls balance to 6e-7), 0.8 / 240 +0.17 %
+    # (1.6e-3), 0.8 / 480 +0.03 % (3e-4), 0.7 / 480 +0.22 % (1.7e-3); with
+    # the old law (gap term with the settings' theta 0.5) 0.8 / 240 had
+    # balanced to 2e-4. At 0.6 (|sigma_11| ~ 0.8 E) the sway is not held:
+    # 7.8 % high at 240 steps (old law); not asserted.
     p11, eng = squeezed_square(0.495, stretch, steps=steps)
     # the closed form against REFERENCE.md §D's table at 0.9
     assert uniaxial_nominal_stress(0.9, 0.495) == pytest.approx(-0.15566, abs=2e-5)
@@ -131,9 +134,9 @@ def test_settings_theta_does_not_enter_the_quasistatic_contact_law():
 
 def test_raised_inertia_error_is_first_order_in_the_load_step():
     # the square at 0.8 in 60 and 120 load steps: the raised inertia's
-    # viscous force makes the wall stress high by an amount proportional to
-    # the step (measured +0.65 % and +0.31 %; the walls balance to 1.5 %
-    # and 0.33 %)
+    # viscous force makes the wall stress high by an amount that shrinks
+    # with the step (measured +0.51 % and +0.08 %; the walls balance to
+    # 4.8e-3 and 7.9e-4; with the old contact law +0.65 % and +0.31 %)
     exact = -uniaxial_nominal_stress(0.8, 0.495)
     errors, imbalance = [], []
     for steps in (60, 120):
