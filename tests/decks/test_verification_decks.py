@@ -331,8 +331,12 @@ def finite_vtk_arrays(path):
 
 def test_quasistatic_compaction_to_pe_1_converges_without_nan(tmp_path):
     # issue 9 item 7: P/E up to 1 in a packing, quasi-statically. Measured:
-    # 765 steps (the step control cuts the 1e-3 increments ~6x through the
-    # lattice's buckling and near P/E = 1), phi 0.775 -> 0.991, P/E 1.03.
+    # 141 steps, phi 0.775 -> 0.993, P/E 1.06 (before the contact law got
+    # the step's theta, session 17: 765 steps, the 1e-3 increments cut ~6x).
+    # Through P/E 0.1-0.5 the NLGS stops (its relative impulse change below
+    # tol) with loaded contacts still 1-3e-5 m inside (gap_end), so the
+    # current-area phi passes 1.0 (1.008 at P/E 0.56) before the last,
+    # halved step settles them: asserted on the final row only.
     import csv
 
     engine = run_deck("four_disks_to_pe1", tmp_path)
