@@ -100,8 +100,7 @@ def test_square_uniaxial_closed_form(stretch, steps, balance):
     # 17): 0.9 / 60 steps -0.14 % (walls balance to 6e-7), 0.8 / 240 +0.17 %
     # (1.6e-3), 0.8 / 480 +0.03 % (3e-4), 0.7 / 480 +0.22 % (1.7e-3); with
     # the old law (gap term with the settings' theta 0.5) 0.8 / 240 had
-    # balanced to 2e-4. At 0.6 (|sigma_11| ~ 0.8 E) the sway is not held:
-    # 7.8 % high at 240 steps (old law); not asserted.
+    # balanced to 2e-4. At 0.6 and 0.5: the next test.
     p11, eng = squeezed_square(0.495, stretch, steps=steps)
     # the closed form against REFERENCE.md §D's table at 0.9
     assert uniaxial_nominal_stress(0.9, 0.495) == pytest.approx(-0.15566, abs=2e-5)
@@ -110,6 +109,22 @@ def test_square_uniaxial_closed_form(stretch, steps, balance):
     F = eng.wall_normal_forces()
     assert F[0] == pytest.approx(F[1], rel=balance)
     assert np.all(np.isfinite(eng.soft_positions(0)))
+
+
+def test_square_squeezed_to_half_its_height():
+    # the extremes matrix's "one particle to 50 % strain" (docs/validation.md):
+    # past |sigma_11| ~ G the sway is held by the raised inertia, whose
+    # viscous error falls with the load step but not monotonically (the
+    # sway is triggered at some steps and not at others). Measured after
+    # the contact-law fix: 480 / 960 / 1920 / 3840 steps +5.9 / +1.4 /
+    # +2.4 / +0.48 %, walls balanced to 1.9e-2 / 5.0e-3 / 7.9e-3 / 1.6e-3;
+    # 40 % strain (0.6): 480 / 960 steps +0.85 / +1.7 %. Asserted: the
+    # 960-step run gets there, finite, within 2 % and balanced to 1 %.
+    p11, eng = squeezed_square(0.495, 0.5, steps=960)
+    assert np.all(np.isfinite(eng.soft_positions(0)))
+    assert -p11 == pytest.approx(uniaxial_nominal_stress(0.5, 0.495), rel=0.02)
+    F = eng.wall_normal_forces()
+    assert F[0] == pytest.approx(F[1], rel=0.01)
 
 
 def test_settings_theta_does_not_enter_the_quasistatic_contact_law():
