@@ -246,14 +246,18 @@ def finalise_mesh(nodes, elements, shape, n_sides) -> ReferenceMesh:
     return ReferenceMesh(nodes, elements, etype, boundary, corners, shape, n_sides)
 
 
+def _perimeter(shape: str, n_sides: int) -> float:
+    """Perimeter of the unit-circumdiameter disk or regular n-gon."""
+    return math.pi if shape == "disk" else n_sides * math.sin(math.pi / n_sides)
+
+
 def graded_size_ratio(shape: str, n_sides: int, n_elements: int, boundary_nodes: int) -> float:
     """Boundary spacing of a graded mesh over the element size of the
     uniform mesh of the same count, at most 1: the factor on the element's
     wave transit time (the default dynamic step)."""
     area = shape_area(shape, n_sides, 1.0)
     h0 = math.sqrt(4.0 * area / (math.sqrt(3.0) * n_elements))
-    perimeter = math.pi if shape == "disk" else n_sides * math.sin(math.pi / n_sides)
-    return min(1.0, perimeter / boundary_nodes / h0)
+    return min(1.0, _perimeter(shape, n_sides) / boundary_nodes / h0)
 
 
 def boundary_divisions(shape: str, n_sides: int, boundary_nodes: int) -> int:
@@ -301,8 +305,7 @@ def generate_reference_mesh(shape: str, n_sides: int, n_elements: int,
             raise MeshError(f"mesh boundary {boundary_nodes}: {n_elements} triangles cannot "
                             f"span {boundary_nodes} boundary nodes (at least "
                             f"{boundary_nodes - 2} needed)")
-        spacing = (math.pi if shape == "disk" else n_sides * math.sin(math.pi / n_sides)) \
-            / boundary_nodes
+        spacing = _perimeter(shape, n_sides) / boundary_nodes
         try:
             return _search(shape, n_sides, n_elements, element_type, tolerance, min_angle,
                            order, h0, [divisions], label, h_boundary=spacing)
