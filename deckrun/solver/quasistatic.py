@@ -181,9 +181,10 @@ def fastest_speed(store, start=None):
         step, ``(v_start + v_end) / 2`` (a velocity that flips sign every
         step -- contact chatter, see the module docstring -- cancels; a
         body that travels keeps its speed). A group or rigid set whose size
-        changed since (a body softened) uses its end velocity.
+        changed since, or is new (a body softened), uses its end velocity.
     """
-    groups, rigid = start if start is not None else ([None] * len(store.groups), None)
+    groups, rigid = start if start is not None else ([], None)
+    groups = list(groups) + [None] * (len(store.groups) - len(groups))   # a group added since
     v = 0.0
     for grp, v_start in zip(store.groups, groups):
         if len(grp):

@@ -63,3 +63,10 @@ def test_a_group_that_changed_size_uses_its_end_velocity():
     start = _store([[[0.0, 0.0]]])
     store = _store([[[0.0, 0.0]], [[0.0, 0.7]]])
     assert fastest_speed(store, step_velocities(start)) == 0.7
+
+
+def test_a_group_added_since_the_start_counts_with_its_end_velocity():
+    start = _store([[[0.0, 0.1]]])
+    store = _store([[[0.0, 0.1]]])
+    store.groups.append(_Group([[[0.0, 0.9]]]))
+    assert fastest_speed(store, step_velocities(start)) == 0.9
