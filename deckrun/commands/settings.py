@@ -196,19 +196,17 @@ def _check_graded_boundary(args, ctx):
     """``mesh ... boundary M`` against the particles made so far: an error at
     this line (not at the line that meshes them) when M cannot divide a
     polygon's sides equally or exceeds what ``triangles`` can span."""
-    from deckrun.mesh.gmsh_mesher import boundary_divisions
+    from deckrun.mesh.gmsh_mesher import boundary_divisions, check_graded_counts
     from deckrun.mesh.reference import MeshError
 
     scene = getattr(ctx.sim, "scene", None)
     shapes = {(p.shape, p.n_sides) for p in getattr(scene, "particles", ()) if p.shape != "mesh"}
     try:
+        check_graded_counts(args.triangles, args.boundary)
         for shape, n_sides in sorted(shapes):
             boundary_divisions(shape, n_sides, args.boundary)
     except MeshError as exc:
         raise args.error("boundary", str(exc)) from None
-    if args.triangles < args.boundary - 2:
-        raise args.error("boundary", f"{args.triangles} triangles cannot span {args.boundary} "
-                                     f"boundary nodes (at least {args.boundary - 2} needed)")
 
 
 @command("friction")

@@ -260,6 +260,15 @@ def graded_size_ratio(shape: str, n_sides: int, n_elements: int, boundary_nodes:
     return min(1.0, _perimeter(shape, n_sides) / boundary_nodes / h0)
 
 
+def check_graded_counts(n_elements: int, boundary_nodes: int) -> None:
+    """``MeshError`` when ``n_elements`` triangles cannot span
+    ``boundary_nodes`` boundary nodes (a triangulation of nb boundary nodes
+    has at least nb - 2 triangles)."""
+    if n_elements < boundary_nodes - 2:
+        raise MeshError(f"mesh boundary {boundary_nodes}: {n_elements} triangles cannot span "
+                        f"{boundary_nodes} boundary nodes (at least {boundary_nodes - 2} needed)")
+
+
 def boundary_divisions(shape: str, n_sides: int, boundary_nodes: int) -> int:
     """Segments per polygon side (or around the circle) for ``boundary_nodes``
     corner nodes on the boundary; ``MeshError`` if a polygon's count is not
@@ -300,11 +309,7 @@ def generate_reference_mesh(shape: str, n_sides: int, n_elements: int,
     label = f"{shape}{'' if shape == 'disk' else f' ({n_sides} sides)'}"
     if boundary_nodes is not None:
         divisions = boundary_divisions(shape, n_sides, int(boundary_nodes))
-        # a triangulation with nb boundary nodes has at least nb - 2 triangles
-        if n_elements < boundary_nodes - 2:
-            raise MeshError(f"mesh boundary {boundary_nodes}: {n_elements} triangles cannot "
-                            f"span {boundary_nodes} boundary nodes (at least "
-                            f"{boundary_nodes - 2} needed)")
+        check_graded_counts(n_elements, int(boundary_nodes))
         spacing = _perimeter(shape, n_sides) / boundary_nodes
         try:
             return _search(shape, n_sides, n_elements, element_type, tolerance, min_angle,

@@ -204,12 +204,11 @@ class Scene:
                 continue
             shape = "disk" if mesh.shape == "disk" else "polygon"
             args = (shape, mesh.n_sides or 5, m.triangles, mesh.element_type)
-            graded = m.boundary
             try:
-                key = cache.mesh_key(*args, min_angle=m.min_angle, boundary_nodes=graded)
+                key = cache.mesh_key(*args, min_angle=m.min_angle, boundary_nodes=m.boundary)
                 if key not in cache._memory and not (cache.cache_dir() / f"{key}.npz").exists():
                     continue
-                own = cache.reference_mesh(*args, min_angle=m.min_angle, boundary_nodes=graded)
+                own = cache.reference_mesh(*args, min_angle=m.min_angle, boundary_nodes=m.boundary)
             except Exception:          # another mesh layout: keep the restored arrays
                 continue
             if own is not mesh and own.element_type == mesh.element_type and all(
@@ -565,10 +564,10 @@ class Scene:
             graded = self.settings.mesh_settings.boundary
             if graded is not None:
                 from deckrun.mesh.gmsh_mesher import graded_size_ratio
-                h *= min((graded_size_ratio("disk" if p.shape == "disk" else "polygon",
-                                            p.n_sides or 5, self.settings.mesh_settings.triangles,
-                                            graded)
-                          for p in self.particles if p.shape != "mesh"), default=1.0)
+                shapes = {("disk", 0) if p.shape == "disk" else ("polygon", p.n_sides or 5)
+                          for p in self.particles if p.shape != "mesh"}
+                h *= min((graded_size_ratio(shape, sides, self.settings.mesh_settings.triangles,
+                                            graded) for shape, sides in shapes), default=1.0)
             # T6: mid-side nodes halve the node spacing (measured: the T3-ANP
             # default step fails after ~2200 steps with T6, half of it runs)
             return float(h / 2 if self.settings.mesh_settings.formulation == "T6" else h)

@@ -513,9 +513,10 @@ class Engine:
             d[grp.ids] = grp.diameter
         return d
 
-    def _build_problem(self, lay, contacts, rp_m, h, mu_pp, mu_pw, theta=None):
+    def _build_problem(self, lay, contacts, rp_m, h, mu_pp, mu_pw, *, theta):
         """The NLGS problem of ``contacts`` (detected at q_m) for a step of h
-        s with the step's ``theta`` (default: the settings'). The gap enters
+        s moved with ``theta`` -- the step's, which every caller must give
+        (the settings' theta is not the step's in a quasi-static run). The gap enters
         as ``gap_rate = g_m / (theta h)``, so that the end-of-step gap
         ``g_m + theta h u_n`` is what Signorini keeps >= 0: it must be the
         theta the step moves the bodies with (the quasi-static integrator
@@ -543,7 +544,7 @@ class Engine:
                                   kind, lay.body_sbody, lay.body_nb, centre, lay.wall_sbody, wn, wv,
                                   sb, ld, cn, ct, ukn, ukt)
         mu = np.where(contacts.body_b < 0, mu_pw, mu_pp).astype(float)
-        gap_rate = contacts.gap / ((self.settings.theta if theta is None else theta) * h)
+        gap_rate = contacts.gap / (theta * h)
         if self.settings.recovery_speed is not None:
             gap_rate = np.maximum(gap_rate, -float(self.settings.recovery_speed))
         return ContactProblem(sb, ld, cn, ct, ukn, ukt, gap_rate, mu, lay.nd, lay.dof_off,

@@ -218,7 +218,7 @@ def test_contact_map_gives_relative_velocity_at_contact_points():
         lay.vfree[o:o + 3] = st.rigid.velocity[i]
     sbw = lay.wall_sbody[w_frc]
     lay.vfree[lay.dof_off[sbw]] = st.walls[w_frc].normal_speed
-    prob = eng._build_problem(lay, cs, st.rigid.position, 1.0, 0.3, 0.3)
+    prob = eng._build_problem(lay, cs, st.rigid.position, 1.0, 0.3, 0.3, theta=eng.settings.theta)
 
     def vel(body, p, node=None, seg=None, xi=None):
         if body < 0:
