@@ -43,6 +43,9 @@ def main():
     ap.add_argument("--out", default=None, help="output folder (default: a temporary one)")
     ap.add_argument("--restart", default=None,
                     help="start from this jammed state (written as OUT/jammed.restart by a previous run)")
+    ap.add_argument("--solver", default="",
+                    help="keywords appended to the deck's solver line, e.g. 'check_every 1' "
+                         "(an A/B of one setting on one code version)")
     args = ap.parse_args()
 
     from deckrun.interpreter import Interpreter
@@ -50,6 +53,8 @@ def main():
 
     text = DECK.read_text()
     text = re.sub(r"(?m)^run\s.*$", "", text)            # the benchmark drives the run itself
+    if args.solver:
+        text = re.sub(r"(?m)^(solver\s.*)$", lambda m: f"{m.group(1)} {args.solver}", text)
     out = Path(args.out or tempfile.mkdtemp(prefix="paper_scene_"))
     out.mkdir(parents=True, exist_ok=True)
     deck = out / "in.pentagons.bench"

@@ -49,6 +49,8 @@ THERMO_DESCRIPTIONS: dict[str, tuple[str, str]] = {
     "eps_l": ("mean local strain < ln(l / l_0) > over pair branch vectors", ""),
     "nlgs_sweeps": ("NLGS sweeps of the last step", ""),
     "nlgs_error": ("final NLGS convergence error of the last step", ""),
+    "penetration": ("deepest end-of-step contact penetration left by the last step's final "
+                    "NLGS solve, in mean diameters (<= 0: none)", ""),
     "newton_iters": ("Newton iterations of the last step", ""),
     "I": ("measured inertial number: box strain rate x <d> sqrt(rho / P)", ""),
     "ke_ratio": ("kinetic / elastic energy of the particles (<< 1: quasi-static)", ""),
@@ -108,6 +110,10 @@ class SolverSettings:
     check_every: int = _setting(10, "check the NLGS convergence every k sweeps", min=1)
     relax: float = _setting(1.0, "NLGS relaxation omega: < 1 under-, > 1 over-relaxed "
                             "(projected back onto the friction cone)", gt=0.0, le=1.9)
+    penetration_tol: float = _setting(
+        1e-3, "NLGS: deepest end-of-step penetration a converged contact solve may leave, in "
+              "mean diameters, checked besides tol (whose relative impulse change can be "
+              "small long before a compressed packing is solved); 0: not checked", ge=0.0)
     newton_tol: float = _setting(1e-4, "Newton tolerance on the relative residual of each soft body",
                                  gt=0.0)
     newton_max: int = _setting(20, "Newton iterations before the step is cut", min=1)
@@ -250,6 +256,8 @@ class EngineSettings:
     norm : NLGS convergence norm, a :class:`SolverSettings` ``norm`` choice.
     alert : detection alert distance, m (None: ``SolverSettings.alert``'s
         default fraction of the smallest particle diameter).
+    penetration_tol : NLGS penetration test, m (None: the default fraction
+        of the smallest diameter, as for alert; 0: not checked).
     grow_after : with ``adaptive``, good steps before h grows by sqrt 2 (up
         to the requested h); ``h_min`` (s) stops the cutting (default the
         requested h / 1000).
@@ -279,6 +287,7 @@ class EngineSettings:
     newton_max: int = _deck_default("newton_max")
     detect_every: int = _deck_default("detect_every")
     alert: float | None = None
+    penetration_tol: float | None = None
     adaptive: bool = _deck_default("adaptive")
     grow_after: int = 10
     h_min: float | None = None

@@ -288,6 +288,8 @@ _solver_stat("dt", "Time step of the last step (s), from the solver statistics."
 _solver_stat("nlgs_sweeps", "NLGS sweeps of the last step, from the solver statistics.",
              integer=True)
 _solver_stat("nlgs_error", "Final NLGS convergence error of the last step.")
+_solver_stat("penetration", "Deepest end-of-step contact penetration the last step's final "
+                            "NLGS solve left, in mean diameters (<= 0: none; NaN unknown).")
 _solver_stat("newton_iters", "Newton iterations of the last step.", integer=True)
 _solver_stat("I", "Measured inertial number of the loading, (strain rate of the box) <d> "
                   "sqrt(rho / P), from the walls' speeds and pressure (NaN without load).")

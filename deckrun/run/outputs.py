@@ -159,7 +159,8 @@ class RunOutput:
     # ---------------------------------------------------------- values
     def solver_stats(self, names=("I", "ke_ratio")):
         """Values from the last step's statistics and the state: dt,
-        nlgs_sweeps, nlgs_error, newton_iters, and (only when in ``names``:
+        nlgs_sweeps, nlgs_error, newton_iters, penetration (in mean
+        diameters), and (only when in ``names``:
         they cost an energy or pressure evaluation) I and ke_ratio."""
         s = self.last_stats
         out = {}
@@ -168,10 +169,12 @@ class RunOutput:
         if "ke_ratio" in names:
             out["ke_ratio"] = self.energy_ratio()
         if s is None:
-            out.update(dt=float("nan"), nlgs_sweeps=0, nlgs_error=0.0, newton_iters=0)
+            out.update(dt=float("nan"), nlgs_sweeps=0, nlgs_error=0.0, newton_iters=0,
+                       penetration=float("nan"))
         else:
+            d = float(np.mean(self.ref.diameter)) if self.ref is not None else float("nan")
             out.update(dt=s.h, nlgs_sweeps=s.sweeps, nlgs_error=s.error,
-                       newton_iters=s.newton_iterations)
+                       newton_iters=s.newton_iterations, penetration=s.penetration / d)
         return out
 
     def inertial_number(self):

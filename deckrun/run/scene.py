@@ -312,7 +312,8 @@ class Scene:
                                   max_sweeps=s.max_sweeps, check_every=s.check_every,
                                   relax=s.relax, newton_tol=s.newton_tol,
                                   newton_max=s.newton_max, detect_every=s.detect_every,
-                                  alert=alert, adaptive=s.adaptive, seed=int(self.settings.seed),
+                                  alert=alert, penetration_tol=s.penetration_tol * self.mean_diameter(),
+                                  adaptive=s.adaptive, seed=int(self.settings.seed),
                                   integrator=self.integrator_name())
         except ValueError as err:
             raise DeckError(f"solver: {err}") from None

@@ -33,6 +33,8 @@ from deckrun.settings import EngineSettings, SolverSettings as _DeckSolverSettin
 
 #: the deck's default alert distance, in particle diameters
 DEFAULT_ALERT_FRACTION = _DeckSolverSettings.__dataclass_fields__["alert"].default
+#: the deck's default NLGS penetration test, in particle diameters
+DEFAULT_PENETRATION_FRACTION = _DeckSolverSettings.__dataclass_fields__["penetration_tol"].default
 
 
 class Engine:
@@ -254,8 +256,19 @@ class Engine:
         ``alert`` fraction of the smallest diameter."""
         if self.settings.alert is not None:
             return float(self.settings.alert)
+        return DEFAULT_ALERT_FRACTION * self._smallest_diameter()
+
+    def penetration_tol(self):
+        """NLGS penetration test, m (None: not checked): settings.penetration_tol,
+        or the deck's default fraction of the smallest diameter."""
+        tol = self.settings.penetration_tol
+        if tol is None:
+            tol = DEFAULT_PENETRATION_FRACTION * self._smallest_diameter()
+        return float(tol) if tol > 0 else None
+
+    def _smallest_diameter(self):
         d = list(self.store.rigid.diameter) + [x for g in self.store.groups for x in g.diameter]
-        return DEFAULT_ALERT_FRACTION * (min(d) if d else 1.0)
+        return min(d) if d else 1.0
 
     def soft_positions(self, body):
         """Current node positions (n, 2) m of soft body ``body``."""
@@ -548,7 +561,7 @@ class Engine:
         if self.settings.recovery_speed is not None:
             gap_rate = np.maximum(gap_rate, -float(self.settings.recovery_speed))
         return ContactProblem(sb, ld, cn, ct, ukn, ukt, gap_rate, mu, lay.nd, lay.dof_off,
-                              lay.g_off, lay.G, lay.vfree)
+                              lay.g_off, lay.G, lay.vfree, theta_h=theta * h)
 
     def _warm_start(self, contacts, h):
         nc = contacts.nc

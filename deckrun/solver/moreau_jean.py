@@ -511,12 +511,13 @@ def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None):
     prob.vfree = lay.vfree
     out = solve_nlgs(prob, r, tol=s.tol, norm=s.norm, max_sweeps=cap,
                      check_every=s.check_every, relax=s.relax, scramble=s.scramble,
-                     rng_state=engine._rng)
+                     rng_state=engine._rng, penetration_tol=engine.penetration_tol())
     stats.t_nlgs += time.perf_counter() - t0
     r = out.r
     stats.sweeps += out.sweeps
     stats.sweeps_last = out.sweeps
     stats.error = out.error
+    stats.penetration = out.penetration
     stats.converged = out.converged
     stats.tangential_updates += out.tangential_updates
     if not out.converged:

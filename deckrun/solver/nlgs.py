@@ -45,7 +45,9 @@ class ContactProblem:
     sb, ld (nc, MAX_ENTRIES = 8) int64; cn, ct (nc, 8); ukn, ukt (nc,) m/s;
     gap_rate (nc,) m/s = g_m / (theta h); mu (nc,);
     nd, dof_off, g_off (ns,) int64; G flat compliances (1/(kg/m));
-    vfree flat contact-space free velocities (m/s).
+    vfree flat contact-space free velocities (m/s);
+    theta_h : theta h, s (end-of-step gap = theta_h (u_n + gap_rate)), or
+        None when unknown (then no penetration test, see :func:`solve_nlgs`).
     """
 
     sb: np.ndarray
@@ -61,6 +63,7 @@ class ContactProblem:
     g_off: np.ndarray
     G: np.ndarray
     vfree: np.ndarray
+    theta_h: float | None = None
 
     @property
     def nc(self):
@@ -72,7 +75,10 @@ class NLGSResult:
     """r (nc, 2) N s/m impulses; status (nc,) 0 open / 1 stick / 2 slip;
     vc flat contact-space velocities after the solve (m/s); sweeps; error
     (the chosen norm at the last check); converged; tangential_updates
-    (number of local updates that changed a tangential impulse)."""
+    (number of local updates that changed a tangential impulse);
+    penetration: deepest end-of-step penetration at the last check, m
+    (negative: every contact ends open or touching; nan when not checked).
+    """
 
     r: np.ndarray
     status: np.ndarray
@@ -81,10 +87,11 @@ class NLGSResult:
     error: float
     converged: bool
     tangential_updates: int
+    penetration: float = float("nan")
 
 
 def solve_nlgs(prob: ContactProblem, r0=None, tol=1e-4, norm="quad", max_sweeps=1000,
-               check_every=10, relax=1.0, scramble=True, rng_state=None):
+               check_every=10, relax=1.0, scramble=True, rng_state=None, penetration_tol=None):
     """Solve the contact problem by NLGS.
 
     Parameters
@@ -99,6 +106,10 @@ def solve_nlgs(prob: ContactProblem, r0=None, tol=1e-4, norm="quad", max_sweeps=
     relax : relaxation omega in (0, 2), default 1.
     scramble : reshuffle the contact order before every sweep.
     rng_state : ndarray(shape=[1], dtype=uint64) xorshift state, updated.
+    penetration_tol : m or None; with ``prob.theta_h`` set, converged also
+        requires that no contact ends the step deeper inside than this
+        (checked once the norm is below tol; see
+        :func:`deckrun.solver.nlgs_kernels.nlgs_loop_kernel` for why).
     """
     nc = prob.nc
     frictionless = bool(np.all(prob.mu == 0.0))
@@ -121,13 +132,19 @@ def solve_nlgs(prob: ContactProblem, r0=None, tol=1e-4, norm="quad", max_sweeps=
     if np.any(r != 0.0):
         K.apply_all_kernel(r, prob.sb, prob.ld, prob.cn, prob.ct, prob.nd, prob.dof_off,
                            prob.g_off, prob.G, vc, not frictionless)
+    rate_tol = np.inf
+    if penetration_tol is not None and prob.theta_h:
+        rate_tol = float(penetration_tol) / float(prob.theta_h)
     order = np.arange(nc, dtype=np.int64)
     state = np.array([0x9E3779B97F4A7C15], np.uint64) if rng_state is None else rng_state
-    sweeps, err, converged, n_t = K.nlgs_loop_kernel(
+    sweeps, err, converged, n_t, pen_rate = K.nlgs_loop_kernel(
         order, prob.sb, prob.ld, prob.cn, prob.ct, prob.ukn, prob.ukt, prob.gap_rate, W, prob.mu,
         float(relax), prob.nd, prob.dof_off, prob.g_off, prob.G, vc, r, status, frictionless,
-        NORMS[norm], float(tol), int(max_sweeps), int(check_every), bool(scramble), state)
-    return NLGSResult(r, status, vc, sweeps, float(err), converged, n_t)
+        NORMS[norm], float(tol), int(max_sweeps), int(check_every), bool(scramble), state,
+        rate_tol)
+    pen = float(pen_rate) * float(prob.theta_h) if prob.theta_h and np.isfinite(pen_rate) \
+        else float("nan")
+    return NLGSResult(r, status, vc, sweeps, float(err), converged, n_t, pen)
 
 
 def solve_reference(Wfull, ufree, gap_rate, mu, tol=1e-12, max_sweeps=100000):

@@ -411,21 +411,48 @@ def convergence_error(norm, sums, nc):
 
 
 @njit(cache=True)
+def deepest_penetration_rate(sb, ld, cn, ct, ukn, ukt, gap_rate, dof_off, vc):
+    """max_c -(u_n + g_m / (theta h)) over the contacts, m/s (<= 0 when no
+    contact would end the step inside): the deepest end-of-step
+    penetration divided by theta h, from the current velocities."""
+    worst = -np.inf
+    for c in range(sb.shape[0]):
+        un, _ = contact_velocity(c, sb, ld, cn, ct, ukn, ukt, dof_off, vc, False)
+        pen = -(un + gap_rate[c])
+        if pen > worst:
+            worst = pen
+    return worst
+
+
+@njit(cache=True)
 def nlgs_loop_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
                      nd, dof_off, g_off, G, vc, r, status, frictionless,
-                     norm, tol, max_sweeps, check_every, scramble, state):
+                     norm, tol, max_sweeps, check_every, scramble, state,
+                     penetration_rate_tol):
     """Sweeps of :func:`nlgs_sweep_kernel` (``order`` reshuffled before each
-    one with ``scramble``) until the norm ``norm`` of a checked sweep (every
-    ``check_every``-th, and the last) is <= ``tol`` or ``max_sweeps`` are
+    one with ``scramble``) until a checked sweep (every ``check_every``-th,
+    and the last) has its norm ``norm`` <= ``tol`` and no contact ending
+    the step deeper inside than ``penetration_rate_tol`` (m/s, the
+    penetration over theta h; inf: not checked), or ``max_sweeps`` are
     done: the solver loop in one compiled call (as a Python loop it cost
     ~3 us a sweep: 9.0 against 5.7 us a sweep of 82 contacts).
 
+    Why both: the norm is the relative change of the impulses over one
+    sweep. Where Gauss-Seidel converges slowly (a compressed packing of
+    near-incompressible bodies: the contacts push against each other
+    through bodies that barely change volume), that change is small long
+    before the solution is reached -- measured on four disks at P/E 0.5,
+    tol 1e-4: contacts ended the steps 1-3e-5 m (2 % of d) inside and phi
+    passed 1.
+
     Returns (sweeps, error at the last check (inf if none), converged,
-    tangential updates)."""
+    tangential updates, deepest penetration rate at the last check whose
+    norm met tol (m/s; -inf if none did))."""
     nc = order.shape[0]
     sums = np.zeros(4)
     sweeps = 0
     err = np.inf
+    pen = -np.inf
     n_t = 0
     converged = False
     while sweeps < max_sweeps:
@@ -438,9 +465,13 @@ def nlgs_loop_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
         if sweeps % check_every == 0 or sweeps == max_sweeps:
             err = convergence_error(norm, sums, nc)
             if err <= tol:
-                converged = True
-                break
-    return sweeps, err, converged, n_t
+                # one pass over the contacts (a fraction of a sweep) once
+                # the norm is met; also what thermo's penetration reports
+                pen = deepest_penetration_rate(sb, ld, cn, ct, ukn, ukt, gap_rate, dof_off, vc)
+                if pen <= penetration_rate_tol:
+                    converged = True
+                    break
+    return sweeps, err, converged, n_t, pen
 
 
 contact_map_kernel = njit(parallel=True, cache=True)(_contact_map_kernel)

@@ -34,7 +34,9 @@ class StepStats:
     from q_n + h v_n failed); inertia_raised (quasi-static: times a body's
     inertia was raised for the step to keep its K_eff definite); timings in s: t_detection, t_fem (internal forces and
     tangents), t_condensation (K_eff, Cholesky, G_b, free velocities),
-    t_nlgs, t_total.
+    t_nlgs, t_total; penetration (m): the deepest end-of-step penetration
+    the final NLGS solve left (<= 0: every contact ends open or touching;
+    NaN when its norm never met tol or there were no contacts).
     """
 
     step: int = 0
@@ -57,6 +59,7 @@ class StepStats:
     bodies_factored: int = 0
     newton_restarts: int = 0
     inertia_raised: int = 0
+    penetration: float = float("nan")
     t_detection: float = 0.0
     t_fem: float = 0.0
     t_condensation: float = 0.0

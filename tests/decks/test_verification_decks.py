@@ -331,12 +331,14 @@ def finite_vtk_arrays(path):
 
 def test_quasistatic_compaction_to_pe_1_converges_without_nan(tmp_path):
     # issue 9 item 7: P/E up to 1 in a packing, quasi-statically. Measured:
-    # 141 steps, phi 0.775 -> 0.993, P/E 1.06 (before the contact law got
+    # 141 steps, phi 0.775 -> 0.997, P/E 1.02 (before the contact law got
     # the step's theta, session 17: 765 steps, the 1e-3 increments cut ~6x).
-    # Through P/E 0.1-0.5 the NLGS stops (its relative impulse change below
-    # tol) with loaded contacts still 1-3e-5 m inside (gap_end), so the
-    # current-area phi passes 1.0 (1.008 at P/E 0.56) before the last,
-    # halved step settles them: asserted on the final row only.
+    # Until the NLGS also checked the end-of-step penetration
+    # (penetration_tol, session 18) it stopped on its relative impulse
+    # change with loaded contacts 1-3e-5 m (2 % of d) inside, and the
+    # current-area phi passed 1.0 (1.008 at P/E 0.56); now the deepest is
+    # <= 1e-3 d and phi stays within 0.0025 of a run with tol 1e-6
+    # (0.9637 / 0.9615 at P/E 0.3), below 1 on every row.
     import csv
 
     engine = run_deck("four_disks_to_pe1", tmp_path)
@@ -346,12 +348,16 @@ def test_quasistatic_compaction_to_pe_1_converges_without_nan(tmp_path):
     last = rows[-1]
     assert float(last["PE"]) >= 1.0
     assert 0.98 < float(last["phi"]) < 1.0        # the voids filled, the disks barely compressed
+    # no row overlaps (phi counts overlapped area twice): the penetration test held
+    assert max(float(r["phi"]) for r in rows) < 1.0
+    assert max(float(r["penetration"]) for r in rows if r["penetration"] != "") <= 1e-3 * (1 + 1e-9)
     for row in rows:
         for key, value in row.items():
-            if key in ("Z", "gamma") and row["step"] == "0":
+            if key in ("Z", "gamma", "penetration") and row["step"] == "0":
                 # before the first step no contact carries a force: the
                 # force-network statistics (Z over non-rattlers, Gamma) are
-                # undefined, written as empty cells by design
+                # undefined, and no solve has left a penetration: written
+                # as empty cells by design
                 assert value == "", (key, value)
                 continue
             assert math.isfinite(float(value)), (row["step"], key, value)

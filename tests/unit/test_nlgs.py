@@ -246,3 +246,37 @@ def test_contact_map_gives_relative_velocity_at_contact_points():
         print(c, un, (va - vb) @ n, ut, (va - vb) @ t)
         assert un == pytest.approx((va - vb) @ n, abs=1e-12)
         assert ut == pytest.approx((va - vb) @ t, abs=1e-12)
+
+
+def end_of_step_penetration(prob, H, Gd, r, theta_h):
+    """Deepest -theta_h (u_n + gap_rate) of the dense problem at impulses r, m."""
+    nc = prob.nc
+    uk = np.stack([prob.ukn, prob.ukt], 1).ravel()
+    u = H @ (prob.vfree + Gd @ H.T @ r.ravel()) + uk
+    return float(np.max(-theta_h * (u[0::2] + prob.gap_rate)))
+
+
+@pytest.mark.parametrize("mu", [0.0, 0.4])
+def test_penetration_test_keeps_sweeping_until_no_contact_ends_deep_inside(mu):
+    # a loose norm stops Gauss-Seidel while contacts would still end the
+    # step inside (what happened in compressed packings, where the
+    # relative impulse change per sweep is small long before the
+    # solution); with penetration_tol the solve goes on until none is
+    # deeper than it, and the penetration it reports is the dense one
+    prob, H, Gd, uf = random_problem(np.random.default_rng(11), mu=mu)
+    prob.theta_h = 1e-3
+    loose = solve_nlgs(prob, tol=0.3, max_sweeps=20000, check_every=1, scramble=False)
+    deep = end_of_step_penetration(prob, H, Gd, loose.r, prob.theta_h)
+    assert loose.converged and deep > 1e-6
+    assert loose.penetration == pytest.approx(deep, rel=1e-9)
+    tol_pen = deep / 100.0
+    held = solve_nlgs(prob, tol=0.3, max_sweeps=20000, check_every=1, scramble=False,
+                      penetration_tol=tol_pen)
+    assert held.converged and held.sweeps > loose.sweeps
+    assert end_of_step_penetration(prob, H, Gd, held.r, prob.theta_h) <= tol_pen
+    assert held.penetration == pytest.approx(
+        end_of_step_penetration(prob, H, Gd, held.r, prob.theta_h), rel=1e-9, abs=1e-15)
+    # without theta_h (a problem built by hand) there is nothing to test against
+    prob.theta_h = None
+    assert solve_nlgs(prob, tol=0.3, check_every=1, scramble=False,
+                      penetration_tol=tol_pen).sweeps == loose.sweeps

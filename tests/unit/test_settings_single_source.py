@@ -55,10 +55,10 @@ def test_the_schema_is_generated_from_the_fields(monkeypatch):
 
 
 #: deck settings the engine holds in other units or that are the Scene's
-#: policies: alert in mean diameters -> m; integrator auto|dynamic|
+#: policies: alert and penetration_tol in mean diameters -> m; integrator auto|dynamic|
 #: quasistatic -> an engine integrator; the quasi-static step and inertia;
 #: when particles turn soft
-ENGINE_CONVERTS = {"name", "alert", "integrator", "strain_step", "qs_inertial", "soften"}
+ENGINE_CONVERTS = {"name", "alert", "penetration_tol", "integrator", "strain_step", "qs_inertial", "soften"}
 
 
 def test_the_engine_defaults_are_the_deck_defaults():
