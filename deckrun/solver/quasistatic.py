@@ -66,8 +66,14 @@ from deckrun.solver.moreau_jean import MoreauJean, StepParams, attempt_step, try
 #: correct a body's rotation once it would lose 0.1 % of its inertia (any
 #: compressed body at these steps; round-off of an unloaded one stays out)
 TRIGGER = -1e-3
-#: Newton iterations of a step that lets the next one grow
-EASY_NEWTON = 4
+#: Newton iterations of a step that lets the next one grow. Measured (session
+#: 18, 40 steps from the N = 100 study's checkpoints, strain per wall second
+#: 6 against 4): frictionless pentagons at P/E 0.12 4.0x (they take 5-6
+#: iterations at any step, and with 4 a step once cut never grew back:
+#: held at 18 % of the increment), frictionless disks at P/E 0.15 1.0x,
+#: pentagons mu 0.1 and 0.4 identical (<= 4 iterations). Session 16's
+#: opposite result at mu 0.1 was measured with the contact-law bug
+EASY_NEWTON = 6
 #: the fastest body may travel at most this fraction of the alert distance per step
 ALERT_FRACTION = 0.5
 #: an NLGS solve that needs SWEEP_CAP_FACTOR x the typical sweeps per solve
