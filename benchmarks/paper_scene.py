@@ -129,8 +129,11 @@ def main():
           f"output+analysis (mean) {other:.4f}; NLGS sweeps per step (median) {sweeps}")
     print(f"state: phi = {vals['phi']:.4f}, P/E = {vals['PE']:.4g}, Z = {vals['Z']:.3f}, "
           f"Gamma = {vals['gamma']:.3f}, P_stress/P = {vals['P_stress'] / vals['P']:.3f}")
-    print(f"LMGC90 reference: 2.79 s per step (500 soft disks); ratio "
-          f"{2.79 / max(med['t_total'], 1e-12):.1f}x faster per step (different machine, disks)")
+    if med["t_total"] > 0:
+        print(f"LMGC90 reference: 2.79 s per step (500 soft disks); ratio "
+              f"{2.79 / med['t_total']:.1f}x faster per step (different machine, disks)")
+    else:
+        print("LMGC90 reference: no comparison (fewer than 6 soft steps ran)")
     print(f"output folder: {out}")
 
 
