@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from deckrun.errors import NumericalFailure
 from deckrun.interpreter import Interpreter
 
 DECK = Path(__file__).resolve().parents[1] / "tests/decks/verification/four_disks_to_pe1.deck"
@@ -52,6 +53,8 @@ def run_variant(solver_line, folder):
     t0 = time.perf_counter()
     try:
         status = interp.run_file(str(deck))
+    except NumericalFailure as err:          # the tight reference stops on a sweep cap
+        status = f"NumericalFailure: {str(err)[:60]}..."
     finally:
         interp.close()
     seconds = time.perf_counter() - t0
@@ -85,7 +88,7 @@ def main():
             folder.mkdir()
             rows, status, seconds = run_variant(line, folder)
             marks, phi_max, pen, sweeps = summary(rows)
-            end = "P/E >= 1" if float(rows[-1]["PE"]) >= 1.0 else f"stopped (status {status})"
+            end = "P/E >= 1" if float(rows[-1]["PE"]) >= 1.0 else f"stopped ({status})"
             print(f"| {label} | " + " | ".join(f"{m:.4f}" for m in marks)
                   + f" | {phi_max:.4f} | {pen:.2e} | {sweeps:,} | {int(rows[-1]['step'])} | "
                     f"{seconds:.1f} s | {end} |", flush=True)
