@@ -63,6 +63,11 @@ class StepParams:
     raise_inertia: bool = False
     #: NLGS sweep cap per solve (None: the settings' max_sweeps)
     max_sweeps: int | None = None
+    #: (k, ratio) or None: fail the attempt at once when, from Newton
+    #: iteration k on, the residual has not fallen below ratio x its value
+    #: three iterations earlier (a stalled Newton, which newton_max would
+    #: only give up on after all its iterations); None: never
+    newton_stall: tuple[int, float] | None = None
 
 
 @dataclass
@@ -306,11 +311,19 @@ def newton(engine, ss: StepState, r, params: StepParams, stats):
     alert = engine.alert()
     newton_ok = False
     res_err = 0.0
+    history = []
+    stalled = False
     for k in range(s.newton_max + 1):
         res_err = residuals(engine, ss, k, params, stats)
         if k > 0 and res_err <= s.newton_tol:
             newton_ok = True
             break
+        history.append(res_err)
+        if params.newton_stall is not None:
+            k_stall, ratio = params.newton_stall
+            if k >= k_stall and res_err > ratio * history[k - 3]:
+                stalled = True
+                break
         if k == s.newton_max:
             break
         reassemble_tangents(engine, ss, stats)
@@ -325,6 +338,12 @@ def newton(engine, ss: StepState, r, params: StepParams, stats):
             break
         stats.newton_iterations = k + 1
     stats.newton_error = res_err
+    if stalled:
+        raise NumericalFailure(
+            f"Newton stalled at step {stats.step} (t = {engine.time:.6g} s, h = {ss.h:.3g} s): "
+            f"relative residual {res_err:.3g} after {k} iterations, not below "
+            f"{params.newton_stall[1]:g} x its value three iterations earlier "
+            f"({history[k - 3]:.3g}); newton_tol = {s.newton_tol:g}")
     if not newton_ok:
         raise NumericalFailure(
             f"Newton did not converge in newton_max = {s.newton_max} iterations at step "

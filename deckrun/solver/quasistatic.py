@@ -29,7 +29,8 @@ the memory the same stretch runs at the full increment but for a few
 rearrangements (P/E 0.2 -> 0.29 in 145 steps).
 
 Step control (``advance``): the step starts at the one asked for, is cut
-by 2 on a failure (Newton, a factorisation, an NLGS solve reaching
+by 2 on a failure (Newton -- failed as soon as its residual stalls,
+``NEWTON_STALL``, not after ``newton_max`` iterations --, a factorisation, an NLGS solve reaching
 ``sweep_cap`` sweeps -- failed at once, not after the remaining Newton
 iterations --, an overlap) down to ``h_min``; it grows by sqrt 2 after a
 step that was easy (at most ``EASY_NEWTON`` Newton iterations and a final
@@ -74,6 +75,15 @@ TRIGGER = -1e-3
 #: pentagons mu 0.1 and 0.4 identical (<= 4 iterations). Session 16's
 #: opposite result at mu 0.1 was measured with the contact-law bug
 EASY_NEWTON = 6
+#: a Newton attempt whose residual, from this iteration on, has not halved
+#: over the last three iterations is failed at once (cut) instead of after
+#: newton_max (20) iterations. Measured (session 18, N = 100 pentagons,
+#: mu 0.4, from one jammed state to P/E 0.3, two runs side by side): 18-28
+#: attempts failed on newton_max near P/E 0.003, each after 20 iterations
+#: with the residual stuck at 1.5-2x newton_tol; with the exit the cut
+#: attempts cost 23 s instead of 80 s, the answer unchanged (phi 0.9741,
+#: Z 5.21, Gamma 0.830)
+NEWTON_STALL = (8, 0.5)
 #: the fastest body may travel at most this fraction of the alert distance per step
 ALERT_FRACTION = 0.5
 #: an NLGS solve that needs SWEEP_CAP_FACTOR x the typical sweeps per solve
@@ -110,7 +120,7 @@ class QuasiStatic(MoreauJean):
 
     def params(self, engine, retries=0) -> StepParams:
         return StepParams(theta=1.0, follower_trigger=TRIGGER, raise_inertia=True,
-                          max_sweeps=self.sweep_cap(engine, retries))
+                          max_sweeps=self.sweep_cap(engine, retries), newton_stall=NEWTON_STALL)
 
     @staticmethod
     def sweep_cap(engine, retries=0):
