@@ -433,7 +433,7 @@ def nlgs_loop_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
     one with ``scramble``) until a checked sweep (every ``check_every``-th,
     and the last) has its norm ``norm`` <= ``tol`` and no contact ending
     the step deeper inside than ``penetration_rate_tol`` (m/s, the
-    penetration over theta h; inf: not checked), or ``max_sweeps`` are
+    penetration over theta h; inf: not required, still computed), or ``max_sweeps`` are
     done: the solver loop in one compiled call (as a Python loop it cost
     ~3 us a sweep: 9.0 against 5.7 us a sweep of 82 contacts).
 
