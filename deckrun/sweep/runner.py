@@ -348,9 +348,14 @@ def _cluster(client, scheduler, workers, threads, n_cases, stream):
           f"({available_cores()} cores)", file=stream, flush=True)
     import dask
 
+    # silence_logs CRITICAL: a case's failure is the sweep's own report (its
+    # exit status and error); dask's ERROR records are its connections, e.g.
+    # a worker whose heartbeat meets the scheduler closing at the end of a
+    # sweep on a busy machine, logged with a traceback (seen in the test
+    # suite, session 18) that would read as a crash of the sweep
     with dask.config.set(QUIET_CLUSTER):      # the nannies pass it on to the workers
         cluster = LocalCluster(n_workers=w, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.ERROR,
+                               dashboard_address=None, silence_logs=logging.CRITICAL,
                                env=thread_environment(1))
         c = Client(cluster)
         try:
