@@ -142,6 +142,45 @@ class SolverSettings:
               "displacements stay physical)", gt=0.0, le=0.1)
 
 
+@dataclass(frozen=True)
+class FidelityPreset:
+    """One ``fidelity`` preset: the values the fidelity knobs take where the
+    deck names none (a ``mesh`` or ``solver`` keyword the deck gives wins).
+
+    triangles, formulation: the reference mesh (MeshSettings); tol: NLGS
+    tolerance (SolverSettings.tol); strain_scale: multiplies the
+    quasi-static default strain step (1e-4, 3e-5 above mu = 0.4); doc: what
+    it costs and errs, measured (docs/speed_accuracy.md, "The front").
+    """
+
+    name: str
+    triangles: int
+    formulation: str
+    tol: float
+    strain_scale: float
+    doc: str
+
+    def mesh_values(self) -> dict:
+        return {"triangles": self.triangles, "formulation": self.formulation}
+
+    def solver_values(self) -> dict:
+        return {"tol": self.tol}
+
+
+#: the ``fidelity`` presets, chosen from the measured speed/accuracy front
+#: (benchmarks/fidelity_front.py, docs/speed_accuracy.md)
+FIDELITY_PRESETS: dict[str, FidelityPreset] = {p.name: p for p in (
+    FidelityPreset("fast", 40, "T3-ANP", 1e-3, 3.0,
+                   "T3-ANP, 40 triangles, NLGS tol 1e-3, 3x the quasi-static strain step"),
+    FidelityPreset("paper", 92, "T3-ANP", 1e-4, 1.0,
+                   "the paper's resolution: T3-ANP (locking-free), 92 triangles, tol 1e-4, "
+                   "the default strain step (the defaults of every knob)"),
+    FidelityPreset("accurate", 92, "T6", 1e-4, 1.0,
+                   "T6 (quadratic, mean dilatation), 92 triangles, tol 1e-4, the default "
+                   "strain step"),
+)}
+
+
 @dataclass
 class ThermoSettings:
     """Thermo output: every ``every`` steps, these columns (THERMO_KEYWORDS)."""
@@ -209,6 +248,13 @@ class RunSettings:
     thermo_settings: ThermoSettings = field(default_factory=ThermoSettings)
     timestep: float | None = None
     gravity: tuple[float, float] = (0.0, 0.0)
+    #: the ``fidelity`` preset (a FIDELITY_PRESETS name), None: the defaults
+    fidelity: str | None = None
+    #: the keywords the deck's latest ``mesh`` / ``solver`` line gave
+    #: explicitly: they win over the preset (mesh_settings and
+    #: solver_settings are these over the preset over the defaults)
+    mesh_given: dict = field(default_factory=dict)
+    solver_given: dict = field(default_factory=dict)
     dumps: list[DumpSpec] = field(default_factory=list)
     computes: dict[str, ComputeSpec] = field(default_factory=dict)
     stdout: object = field(default=None, repr=False)

@@ -23,9 +23,9 @@ from typing import Mapping
 from deckrun.errors import DeckError
 # the settings dataclasses live in deckrun.settings; the names stay importable here
 from deckrun.settings import (  # noqa: F401
-    DEFAULT_THERMO_COLUMNS, THERMO_DESCRIPTIONS, THERMO_KEYWORDS, ComputeSpec, Condition,
-    DumpSpec, FrictionSettings, MaterialSpec, MeshSettings, RunSettings, SolverSettings,
-    ThermoSettings)
+    DEFAULT_THERMO_COLUMNS, FIDELITY_PRESETS, THERMO_DESCRIPTIONS, THERMO_KEYWORDS, ComputeSpec,
+    Condition, DumpSpec, FrictionSettings, MaterialSpec, MeshSettings, RunSettings,
+    SolverSettings, ThermoSettings)
 
 
 @dataclass
@@ -53,12 +53,39 @@ class Simulation(RunSettings):
         """Define (or redefine) material ``name``: E in Pa, nu in [0, 0.5), density in kg/m^3."""
         self.materials[name] = MaterialSpec(name, model, E, nu, density)
 
-    def set_mesh(self, triangles: int, formulation: str, min_angle: float,
-                 boundary: int | None = None) -> None:
+    def set_mesh(self, triangles: int | None = None, formulation: str | None = None,
+                 min_angle: float | None = None, boundary: int | None = None) -> None:
         """Reference mesh: target triangles per particle, element formulation
         T3|T3-ANP|T6, min angle (deg), boundary nodes of a graded mesh (None:
-        uniform)."""
-        self.mesh_settings = MeshSettings(triangles, formulation, min_angle, boundary)
+        uniform). A value left None takes the ``fidelity`` preset's, else the
+        default (MeshSettings)."""
+        given = dict(triangles=triangles, formulation=formulation, min_angle=min_angle,
+                     boundary=boundary)
+        self.mesh_given = {k: v for k, v in given.items() if v is not None}
+        self._apply_fidelity()
+
+    def set_fidelity(self, name: str) -> None:
+        """Fidelity preset ``name`` (FIDELITY_PRESETS: fast, paper, accurate):
+        the values the mesh and solver knobs take where the deck's ``mesh`` /
+        ``solver`` lines name none, before or after this call."""
+        if name not in FIDELITY_PRESETS:
+            raise DeckError(f"fidelity: unknown preset '{name}' "
+                            f"(one of {', '.join(FIDELITY_PRESETS)})")
+        self.fidelity = name
+        self._apply_fidelity()
+
+    def fidelity_preset(self):
+        """The FidelityPreset in force, or None."""
+        return FIDELITY_PRESETS.get(self.fidelity) if self.fidelity else None
+
+    def _apply_fidelity(self) -> None:
+        """mesh_settings / solver_settings = the explicit keywords over the
+        preset over the defaults."""
+        preset = self.fidelity_preset()
+        mesh = dict(preset.mesh_values()) if preset else {}
+        solver = dict(preset.solver_values()) if preset else {}
+        self.mesh_settings = MeshSettings(**{**mesh, **self.mesh_given})
+        self.solver_settings = SolverSettings(**{**solver, **self.solver_given})
 
     def read_mesh(self, path: Path, name: str | None = None):
         """Read a grain shape from a 2D triangle mesh file (any format meshio
@@ -87,8 +114,13 @@ class Simulation(RunSettings):
 
     def set_solver(self, **settings) -> None:
         """Contact solver settings: keywords of :class:`SolverSettings` (which
-        has the meaning and default of each); unnamed ones take their default."""
-        self.solver_settings = SolverSettings(**settings)
+        has the meaning and default of each); unnamed ones take the
+        ``fidelity`` preset's value, else their default."""
+        unknown = set(settings) - set(SolverSettings.__dataclass_fields__)
+        if unknown:
+            raise TypeError(f"set_solver: unknown settings {sorted(unknown)}")
+        self.solver_given = dict(settings)
+        self._apply_fidelity()
 
     def set_thermo(self, every: int, columns: tuple[str, ...]) -> None:
         """Print and record the thermo columns every ``every`` steps."""

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from deckrun.fem.elements import FORMULATIONS
 from deckrun.fem.material import MODELS
-from deckrun.settings import MeshSettings, SolverSettings
+from deckrun.settings import FIDELITY_PRESETS, MeshSettings, SolverSettings
 
 from .registry import Command, command
 from .schema import Bool, Choice, ConversionError, Float, Int, Keyword, Param, PathArg, Schema, Str
@@ -175,8 +175,11 @@ class Mesh(Command):
         if args.subcommand != "read":
             if args.boundary is not None:
                 _check_graded_boundary(args, ctx)
-            ctx.sim.set_mesh(triangles=args.triangles, formulation=args.formulation,
-                             min_angle=args.min_angle, boundary=args.boundary)
+            # only the keywords this line gives: the rest take the fidelity
+            # preset's value or the default
+            ctx.sim.set_mesh(**{k: getattr(args, k) for k in
+                                ("triangles", "formulation", "min_angle", "boundary")
+                                if k in args.given})
             return
         from deckrun.mesh.reference import MeshError
         from deckrun.mesh.user_shape import read_user_shape
@@ -247,7 +250,46 @@ class Solver(Command):
     lmgc90 = "nlgs_ExSolver('Stored_Delassus_Loops', 'Quad', tol, relax, ...), TimeEvolution theta"
 
     def run(self, args, ctx):
-        ctx.sim.set_solver(**{f.name: getattr(args, f.name) for f in fields(SolverSettings)})
+        # the keywords this line gives; the others take the fidelity preset's
+        # value or their default (a solver line resets what it does not name)
+        ctx.sim.set_solver(**{f.name: getattr(args, f.name) for f in fields(SolverSettings)
+                              if f.name in args.given or f.name == "name"})
+
+
+def _fidelity_doc() -> str:
+    """The presets' paragraph of the fidelity docstring (indented like it)."""
+    return "\n\n    ".join(f"``{p.name}``: {p.doc}." for p in FIDELITY_PRESETS.values())
+
+
+@command("fidelity")
+class Fidelity(Command):
+    """Choose speed or accuracy with one word: a preset of the fidelity knobs.
+
+    A preset sets the knobs a deck does not set itself: the element
+    formulation and triangles per particle (``mesh``), the NLGS tolerance
+    and the quasi-static strain step (``solver``). A keyword the deck's
+    ``mesh`` or ``solver`` line gives wins over the preset, wherever the
+    ``fidelity`` line stands, so ``fidelity fast`` with ``mesh triangles
+    92`` is the fast preset at 92 triangles. Each preset's cost and error
+    were measured on the paper's quasi-static compaction, pentagons and
+    disks, mu = 0 and 0.4 (docs/speed_accuracy.md, "The speed/accuracy
+    front", and docs/img/front.png). Like ``mesh``, it must come before
+    the particles are meshed (a particle meshed already keeps its mesh).
+
+    {presets}
+    """
+
+    schema = Schema(positional=[Param("preset", Choice(tuple(FIDELITY_PRESETS)),
+                                      doc="preset: " + " | ".join(FIDELITY_PRESETS))])
+    example = "fidelity fast"
+    lammps = "none (the nearest: a package's accuracy keyword, e.g. kspace_style ... accuracy)"
+    lmgc90 = "none (each knob is set in the generation and computation scripts)"
+
+    def run(self, args, ctx):
+        ctx.sim.set_fidelity(args.preset)
+
+
+Fidelity.__doc__ = Fidelity.__doc__.replace("{presets}", _fidelity_doc())
 
 
 @command("timestep")

@@ -96,6 +96,9 @@ RUN_INFO_KEYS: dict[str, RunInfoKey] = {
     "seed": RunInfoKey((int,), "", "seed of every random choice"),
     "formulation": RunInfoKey((str,), "", "element formulation of the soft particles"),
     "triangles": RunInfoKey((int,), "", "target triangles per particle mesh"),
+    "fidelity": RunInfoKey((str,), "", 'the fidelity preset ("fast", "paper", "accurate"); '
+                                       "null: none named"),
+    "nlgs_tol": RunInfoKey(_NUM, "", "NLGS convergence tolerance of the run"),
     "versions": RunInfoKey((dict,), "", "versions of deckrun, numpy, numba, python"),
 }
 

@@ -20,6 +20,7 @@ import numpy as np
 from deckrun.errors import DeckError, NumericalFailure
 from deckrun.run import observe, protocol
 from deckrun.run.outputs import Progress, RunOutput
+from deckrun.settings import FIDELITY_PRESETS
 
 #: NLGS norm names of restarts written before the engine used the deck's words
 _LEGACY_NORMS = {"Quad": "quad", "Maxm": "maxm", "QM/16": "qm16"}
@@ -348,12 +349,14 @@ class Scene:
     def strain_step(self):
         """The quasi-static load increment: ``solver strain_step``, else
         DEFAULT_STRAIN_STEP, or FRICTIONAL_STRAIN_STEP above a particle
-        friction of 0.4."""
+        friction of 0.4, times the ``fidelity`` preset's strain_scale."""
         given = self.settings.solver_settings.strain_step
         if given is not None:
             return float(given)
         frictional = self.settings.friction.particle_particle > 0.4
-        return FRICTIONAL_STRAIN_STEP if frictional else DEFAULT_STRAIN_STEP
+        step = FRICTIONAL_STRAIN_STEP if frictional else DEFAULT_STRAIN_STEP
+        preset = FIDELITY_PRESETS.get(self.settings.fidelity or "")
+        return step * (preset.strain_scale if preset else 1.0)
 
     # ------------------------------------------------------------ particles
     def _add_rigid(self, p: Particle, centre, velocity=(0.0, 0.0)):
@@ -673,6 +676,7 @@ class Scene:
             strain_step=self.strain_step() if self.engine.integrator.name == "quasistatic" else None,
             seed=self.settings.seed, formulation=self.settings.mesh_settings.formulation,
             triangles=self.settings.mesh_settings.triangles,
+            fidelity=self.settings.fidelity, nlgs_tol=self.settings.solver_settings.tol,
             versions={"deckrun": __version__, "numpy": np.__version__, "numba": numba.__version__,
                       "python": platform.python_version()})
         path = Path(self.settings.output_dir) / "run.json"

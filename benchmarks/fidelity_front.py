@@ -1,0 +1,397 @@
+"""The speed/accuracy front: every fidelity knob, measured on the paper's
+quasi-static protocol, with and without friction, pentagons and disks.
+
+Scene (one per shape x mu): N soft particles (default 16, seed 11),
+d = 1 mm, spread 0.8-1.2, neo-Hookean E = 1 MPa, nu = 0.495,
+rho = 1000 kg/m^3, friction mu between particles and none at the walls,
+jammed rigid under S = 1e-4 E (``prepare jam``: the same for every variant
+with the same mesh geometry), then compressed by the four walls. Each
+variant changes knobs of that deck (element, triangles per particle, a
+graded mesh, the integrator and its step, the NLGS tolerance, or a
+``fidelity`` preset) and runs to the same box strain from its jammed state,
+e_box = ln(phi_initial / phi_initial at jamming) (the box area relative to
+the jammed one; phi_initial uses the particles' undeformed areas, so it
+measures the box, not the particles). The strains compared are those at
+which the reference run passes P/E = ``--pe`` / 2 and ``--pe`` (default
+0.01, the end of every run).
+
+The reference is T6 (92 triangles, P2 with mean dilatation), quasi-static
+at a third of the default strain step, NLGS tol 1e-5 (``--ref``). Errors:
+d phi and d Z absolute, d(P/E) relative, at both strains (linear
+interpolation in e_box between the thermo rows of each step). Cost: the
+wall time of the compression run (``run``, after the preparation) per unit
+of box strain, and the steps.
+
+Every variant runs in its own process, two at a time (``--jobs``), so the
+costs are per core on a shared machine: compare ratios measured in one
+invocation.
+
+    python benchmarks/fidelity_front.py                       # 4 scenes, N = 16
+    python benchmarks/fidelity_front.py --scenes pentagon:0 --only 'T3-ANP 92'
+    python benchmarks/fidelity_front.py --report /tmp/front/results.json   # table + PNG only
+
+Writes ``results.json`` in the work folder, the markdown table to stdout,
+and ``docs/img/front.png`` (``--png``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+SHAPES = {"pentagon": "polygon 5", "disk": "disk"}
+
+DECK = """units      si
+seed       {seed}
+variable   E equal 1.0e6
+material   rubber neohookean E ${{E}} nu 0.495 density 1000
+particles  create {n} shape {shape} diameter 1.0e-3 spread 0.8 1.2 material rubber
+{mesh}
+friction   particle-particle {mu} particle-wall 0.0
+walls      box
+{fidelity}
+solver     nlgs tol 1e-4 theta 0.5
+prepare    jam stress $(1.0e-4*v_E)
+{solver}
+{timestep}
+compress   isotropic inertial {inertial}
+thermo     1 step time phi phi_initial PE Z newton_iters nlgs_sweeps
+"""
+
+#: variant name -> deck pieces. ``solver`` is the line after the jam (the
+#: compression's); ``h`` a multiple of the default dynamic step; ``preset``
+#: a ``fidelity`` preset given before the settings (its knobs then apply
+#: where the deck names none).
+VARIANTS: dict[str, dict] = {
+    "T3-ANP 92 (paper)": dict(),
+    "T3-ANP 40": dict(tri=40),
+    "T3-ANP 200": dict(tri=200),
+    "T3-ANP 92 graded 40": dict(boundary=40),
+    "T3 92": dict(element="T3"),
+    "T6 92": dict(element="T6"),
+    "strain step x3": dict(strain_scale=3.0),
+    "strain step /3": dict(strain_scale=1 / 3),
+    "tol 1e-3": dict(tol=1e-3),
+    "tol 1e-5": dict(tol=1e-5),
+    "dynamic h0, I0 1e-2": dict(integrator="dynamic", inertial=1e-2),
+    "dynamic 4 h0 theta 0.6, I0 1e-2": dict(integrator="dynamic", inertial=1e-2, h=4.0,
+                                            theta=0.6),
+    "preset fast": dict(preset="fast"),
+    "preset paper": dict(preset="paper"),
+    "preset accurate": dict(preset="accurate"),
+    "REF T6 92 strain /3 tol 1e-5": dict(element="T6", strain_scale=1 / 3, tol=1e-5),
+}
+REF = "REF T6 92 strain /3 tol 1e-5"
+BASELINE = "T3-ANP 92 (paper)"
+
+
+def default_strain_step(mu: float) -> float:
+    """The quasi-static integrator's default strain step (deckrun.run.scene)."""
+    return 3e-5 if mu > 0.4 else 1e-4
+
+
+def deck_text(v: dict, shape: str, mu: float, n: int, seed: int) -> str:
+    """The deck of variant ``v`` (a VARIANTS entry) for one scene."""
+    preset = v.get("preset")
+    mesh = []
+    if not preset or any(k in v for k in ("tri", "element", "boundary")):
+        mesh = [f"mesh       triangles {v.get('tri', 92)} formulation {v.get('element', 'T3-ANP')}"
+                + (f" boundary {v['boundary']}" if "boundary" in v else "")]
+    integrator = v.get("integrator", "quasistatic")
+    solver = f"solver     nlgs theta {v.get('theta', 0.5):g} integrator {integrator}"
+    if not preset:
+        solver += f" tol {v.get('tol', 1e-4):g}"
+    if "strain_scale" in v:
+        solver += f" strain_step {v['strain_scale'] * default_strain_step(mu):.6g}"
+    timestep = ""
+    if "h" in v:
+        timestep = "timestep   $({h:g}*v_h0)".format(h=v["h"])
+    return DECK.format(seed=seed, n=n, shape=SHAPES[shape], mu=mu, mesh="\n".join(mesh),
+                       fidelity=f"fidelity   {preset}" if preset else "",
+                       solver=solver, timestep=timestep, inertial=v.get("inertial", 1e-4))
+
+
+# ------------------------------------------------------------ one variant (child process)
+
+def run_one(spec: dict) -> dict:
+    """Run one variant in this process: prepare, then compress until the
+    box strain ``spec['e_end']`` (or P/E >= spec['pe'] when e_end is None).
+    Returns the thermo columns of the compression and its wall time."""
+    from deckrun.errors import DeckrunError
+    from deckrun.interpreter import Interpreter
+
+    folder = Path(spec["folder"])
+    folder.mkdir(parents=True, exist_ok=True)
+    it = Interpreter(output_dir=folder, stdout=io.StringIO())
+    text = spec["deck"]
+    if "$(" in text and "v_h0" in text:
+        pre, post = text.split("timestep", 1)
+        it.run_text(pre, folder=folder)
+        h0 = it.sim.scene.default_timestep(soft=True)
+        it.run_text(f"variable h0 equal {h0:.17g}\ntimestep" + post, folder=folder)
+    else:
+        it.run_text(text, folder=folder)
+    scene = it.sim.scene
+    pi0 = float(it.sim.thermo_value("phi_initial"))
+    if spec["e_end"] is None:
+        cond = f"PE >= {spec['pe']:g}"
+    else:
+        cond = f"phi_initial >= {pi0 * math.exp(spec['e_end']) * (1 + 2e-4):.12g}"
+    msg = ""
+    t = time.perf_counter()
+    try:
+        it.run_text(f"run until {cond} max_steps 400000\n", folder=folder)
+    except DeckrunError as err:           # a failure is part of the answer
+        msg = f"{type(err).__name__}: {err}".splitlines()[0][:300]
+    wall = time.perf_counter() - t
+    with open(folder / "thermo.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    cols = {k: [float(r[k]) if r[k] != "" else float("nan") for r in rows] for k in rows[0]}
+    return dict(cols=cols, wall=wall, msg=msg, phi_initial_jam=pi0,
+                formulation=scene.settings.mesh_settings.formulation,
+                triangles=scene.settings.mesh_settings.triangles,
+                tol=scene.settings.solver_settings.tol)
+
+
+# ------------------------------------------------------------ analysis
+
+def box_strain(cols: dict) -> np.ndarray:
+    pi = np.asarray(cols["phi_initial"])
+    return np.log(pi / pi[0])
+
+
+def at_strain(cols: dict, e: float) -> dict | None:
+    """phi, P/E, Z at box strain e (linear in e between the two rows around it;
+    Z of the row past it)."""
+    eb = box_strain(cols)
+    hits = np.flatnonzero(eb >= e)
+    if not hits.size or hits[0] == 0:
+        return None
+    i = hits[0]
+    j = i - 1
+    w = (e - eb[j]) / (eb[i] - eb[j]) if eb[i] != eb[j] else 1.0
+    out = {k: cols[k][j] + w * (cols[k][i] - cols[k][j]) for k in ("phi", "PE")}
+    out["Z"] = cols["Z"][i]
+    return out
+
+
+def marks_of(ref: dict, pe_marks) -> list[float]:
+    """Box strains at which the reference passes each P/E mark."""
+    eb, pe = box_strain(ref["cols"]), np.asarray(ref["cols"]["PE"])
+    out = []
+    for m in pe_marks:
+        hits = np.flatnonzero((pe >= m) & (np.arange(pe.size) > 3))
+        if hits.size:
+            i = hits[0]
+            w = (m - pe[i - 1]) / (pe[i] - pe[i - 1])
+            out.append(float(eb[i - 1] + w * (eb[i] - eb[i - 1])))
+    return out
+
+
+def summarise(results: dict, pe_marks) -> list[dict]:
+    """One row per (scene, variant): cost and errors against the scene's reference."""
+    rows = []
+    for scene, variants in results.items():
+        ref = variants.get(REF)
+        if ref is None:
+            continue
+        marks = marks_of(ref, pe_marks)
+        refs = [at_strain(ref["cols"], e) for e in marks]
+        for name, r in variants.items():
+            eb = box_strain(r["cols"])
+            steps = len(eb) - 1
+            e_reached = float(eb[-1])
+            row = dict(scene=scene, name=name, steps=steps, wall=r["wall"], msg=r["msg"],
+                       e_end=marks[-1], e_reached=e_reached,
+                       cost=r["wall"] / max(e_reached, 1e-12),
+                       newton=float(np.nanmedian(r["cols"]["newton_iters"][1:] or [np.nan])),
+                       sweeps=float(np.nanmedian(r["cols"]["nlgs_sweeps"][1:] or [np.nan])))
+            for k, (e, rv) in enumerate(zip(marks, refs)):
+                v = at_strain(r["cols"], e)
+                tag = f"{pe_marks[k]:g}"
+                if v is None or rv is None:
+                    row[tag] = None
+                    continue
+                row[tag] = dict(phi=v["phi"], PE=v["PE"], Z=v["Z"],
+                                dphi=v["phi"] - rv["phi"], dpe=v["PE"] / rv["PE"] - 1,
+                                dZ=v["Z"] - rv["Z"])
+            rows.append(row)
+    return rows
+
+
+def table(rows: list[dict], pe_marks) -> str:
+    m0, m1 = (f"{m:g}" for m in pe_marks)
+    out = [f"| scene | variant | steps | wall (s) | s per unit strain | Newton / sweeps (median) | "
+           f"P/E at {m0} | d(P/E) | d phi | d Z | P/E at {m1} | d(P/E) | d phi | d Z |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        cells = []
+        for tag in (m0, m1):
+            v = r.get(tag)
+            if v is None:
+                cells += ["—"] * 4
+            elif r["name"] == REF:
+                cells += [f"{v['PE']:.5f}", "(ref)", f"{v['phi']:.4f}", f"{v['Z']:.2f}"]
+            else:
+                cells += [f"{v['PE']:.5f}", f"{100 * v['dpe']:+.1f} %", f"{v['dphi']:+.4f}",
+                          f"{v['dZ']:+.2f}"]
+        name = r["name"] + (" **FAILED**" if r["msg"] else "")
+        out.append(f"| {r['scene']} | {name} | {r['steps']} | {r['wall']:.1f} | {r['cost']:.0f} | "
+                   f"{r['newton']:.0f} / {r['sweeps']:.0f} | " + " | ".join(cells) + " |")
+    fails = [r for r in rows if r["msg"]]
+    if fails:
+        out.append("\nFailures:\n")
+        out += [f"- {r['scene']}, {r['name']} (at box strain {r['e_reached']:.4f} of "
+                f"{r['e_end']:.4f}): `{r['msg']}`" for r in fails]
+    return "\n".join(out)
+
+
+def plot(rows: list[dict], pe_marks, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    scenes = list(dict.fromkeys(r["scene"] for r in rows))
+    tag = f"{pe_marks[-1]:g}"
+    fig, axes = plt.subplots(2, len(scenes), figsize=(4.2 * len(scenes), 7.4), squeeze=False)
+    names = [n for n in VARIANTS if n != REF]
+    cmap = plt.get_cmap("tab20")
+    style = {n: dict(color=cmap(i % 20), marker="o") for i, n in enumerate(names)}
+    for n in names:
+        if n.startswith("preset"):
+            style[n] = dict(color="k", marker={"preset fast": "v", "preset paper": "s",
+                                               "preset accurate": "^"}[n], ms=11,
+                            mfc="none", mew=2)
+    for c, scene in enumerate(scenes):
+        for rr, (key, label, scale) in enumerate(
+                (("dpe", f"|d(P/E)| / (P/E) at P/E = {tag}", 1.0),
+                 ("dphi", f"|d phi| at P/E = {tag}", 1.0))):
+            ax = axes[rr][c]
+            for r in rows:
+                if r["scene"] != scene or r["name"] == REF or r["msg"] or not r.get(tag):
+                    continue
+                err = max(abs(r[tag][key]) * scale, 1e-5 if key == "dpe" else 1e-6)
+                st = dict(style[r["name"]])
+                ms = st.pop("ms", 7)
+                ax.loglog(r["cost"], err, ls="none", ms=ms, label=r["name"], **st)
+            ax.set_xlabel("wall s per unit of box strain (one core)")
+            ax.set_ylabel(label)
+            ax.set_title(scene)
+            ax.grid(True, which="both", alpha=0.3)
+    handles, labels = {}, {}
+    for ax in axes.flat:
+        for h, l in zip(*ax.get_legend_handles_labels()):
+            handles.setdefault(l, h)
+    fig.legend(list(handles.values()), list(handles.keys()), loc="lower center",
+               ncol=5, fontsize=8, frameon=False)
+    fig.suptitle("deckrun speed/accuracy front: error against T6 (strain step / 3, tol 1e-5) "
+                 "vs cost", fontsize=11)
+    fig.tight_layout(rect=(0, 0.1, 1, 0.97))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp.png")
+    fig.savefig(tmp, dpi=110)
+    os.replace(tmp, path)
+    plt.close(fig)
+
+
+# ------------------------------------------------------------ driver
+
+def child(spec_path: str) -> None:
+    spec = json.loads(Path(spec_path).read_text())
+    out = run_one(spec)
+    Path(spec["folder"], "result.json").write_text(json.dumps(out))
+
+
+def launch(spec: dict) -> dict:
+    folder = Path(spec["folder"])
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "spec.json").write_text(json.dumps(spec))
+    proc = subprocess.run([sys.executable, __file__, "--child", str(folder / "spec.json")],
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        return dict(cols={"phi_initial": [1.0], "phi": [0], "PE": [0], "Z": [0],
+                          "newton_iters": [0], "nlgs_sweeps": [0]},
+                    wall=0.0, msg="crashed: " + proc.stderr.strip().splitlines()[-1][:300])
+    return json.loads((folder / "result.json").read_text())
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--child", help=argparse.SUPPRESS)
+    ap.add_argument("--n", type=int, default=16)
+    ap.add_argument("--seed", type=int, default=11)
+    ap.add_argument("--pe", type=float, default=0.01, help="end mark: the reference's P/E "
+                                                            "(the first mark is half of it)")
+    ap.add_argument("--scenes", default="pentagon:0,pentagon:0.4,disk:0,disk:0.4",
+                    help="comma list of shape:mu")
+    ap.add_argument("--only", default=None, help="comma list of variant names (the reference "
+                                                 "always runs)")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--work", default=None)
+    ap.add_argument("--report", default=None, help="results.json of an earlier run: table + PNG")
+    ap.add_argument("--png", default=str(REPO / "docs" / "img" / "front.png"))
+    args = ap.parse_args(argv)
+    if args.child:
+        return child(args.child)
+    pe_marks = (args.pe / 2, args.pe)
+    if args.report:
+        results = json.loads(Path(args.report).read_text())
+    else:
+        work = Path(args.work or tempfile.mkdtemp(prefix="fidelity_front_"))
+        names = list(VARIANTS) if not args.only else \
+            [REF] + [n for n in args.only.split(",") if n != REF]
+        results = {}
+        t0 = time.perf_counter()
+        print(f"work folder {work}; N = {args.n}, seed {args.seed}", flush=True)
+        scenes = [s.split(":") for s in args.scenes.split(",")]
+
+        def scene_spec(shape, mu, name, e_end):
+            return dict(folder=str(work / f"{shape}_mu{mu}" / name.replace(" ", "_").replace("/", "d")),
+                        deck=deck_text(VARIANTS[name], shape, float(mu), args.n, args.seed),
+                        e_end=e_end, pe=args.pe)
+
+        with ThreadPoolExecutor(args.jobs) as pool:
+            refs = {f"{s} mu {m}": pool.submit(launch, scene_spec(s, m, REF, None))
+                    for s, m in scenes}
+            futures = {}
+            for (s, m) in scenes:
+                key = f"{s} mu {m}"
+                ref = refs[key].result()
+                results[key] = {REF: ref}
+                e_end = float(box_strain(ref["cols"])[-1])
+                print(f"{key}: reference {len(ref['cols']['PE']) - 1} steps, {ref['wall']:.0f} s, "
+                      f"box strain {e_end:.4f} {ref['msg']}", flush=True)
+                for n in names:
+                    if n != REF:
+                        futures[(key, n)] = pool.submit(launch, scene_spec(s, m, n, e_end))
+            for (key, n), f in futures.items():
+                r = f.result()
+                results[key][n] = r
+                print(f"  {key} | {n}: {len(r['cols']['PE']) - 1} steps, {r['wall']:.1f} s "
+                      f"{r['msg']}", flush=True)
+        (work / "results.json").write_text(json.dumps(results))
+        print(f"all in {time.perf_counter() - t0:.0f} s; {work / 'results.json'}")
+    rows = summarise(results, pe_marks)
+    print(table(rows, pe_marks))
+    plot(rows, pe_marks, Path(args.png))
+    print(f"wrote {args.png}")
+
+
+if __name__ == "__main__":
+    main()
