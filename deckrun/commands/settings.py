@@ -105,7 +105,12 @@ class Mesh(Command):
     per shape is made with gmsh and shared (scaled and rotated) by every
     particle of that shape.  ``T3-ANP`` (default) averages the volumetric
     term at the nodes and does not lock at nu near 0.5; ``T3`` is the plain
-    linear triangle the paper used; ``T6`` is quadratic with mean dilatation.
+    linear triangle the paper used; ``T6`` is quadratic with mean dilatation
+    (P2/P0: one pressure per element, which cannot carry a pressure
+    gradient at nu near 0.5); ``T6-ANP`` is the quadratic triangle with a
+    continuous piecewise-linear dilatation (the pressure space of
+    Taylor-Hood P2/P1), locking-free and exact for a linear pressure
+    gradient.
     ``boundary M`` grades the mesh toward the boundary, where the contacts
     are: exactly M boundary nodes (a multiple of a polygon's sides) and an
     interior that coarsens away from them, the element count still
@@ -118,7 +123,7 @@ class Mesh(Command):
     without its extension) for ``particles create ... shape mesh NAME`` and
     ``particle add shape mesh NAME``.  The file's triangles are the
     particle's T3 mesh as they are (``triangles`` and ``min_angle`` do not
-    apply); ``formulation T6`` adds a mid-side node on every edge, and
+    apply); ``formulation T6`` (or ``T6-ANP``) adds a mid-side node on every edge, and
     ``T3-ANP`` uses the T3 mesh.  Diameter: a particle's ``diameter`` is
     twice its circumradius about its area centroid (the farthest node from
     the centroid is at d/2: for a regular polygon its circumdiameter); the
@@ -141,7 +146,8 @@ class Mesh(Command):
             Keyword("triangles", Int(min=1), default=_MESH_DEFAULTS.triangles,
                     doc="target number of triangles per particle (±10%)"),
             Keyword("formulation", Choice(FORMULATIONS), default=_MESH_DEFAULTS.formulation,
-                    doc="element formulation: T3, T3-ANP (nodal-averaged volume) or T6"),
+                    doc="element formulation: T3, T3-ANP (nodal-averaged volume), T6 "
+                        "(P2/P0) or T6-ANP (P2 with a P1 dilatation)"),
             Keyword("min_angle", Float(gt=0, lt=60), default=_MESH_DEFAULTS.min_angle,
                     units="deg", doc="smallest angle allowed"),
             Keyword("boundary", Int(min=3), default=_MESH_DEFAULTS.boundary,

@@ -19,7 +19,7 @@ import numpy as np
 from ..errors import NumericalFailure
 from . import assembly_kernels as kern
 from . import reference
-from .elements import formulation_data, quadrature, shape_functions
+from .elements import VOLUME_PER_VERTEX_WEIGHTED, formulation_data, quadrature, shape_functions
 from .material import Material
 
 
@@ -75,46 +75,51 @@ def _check_elements(fd, elements, n):
     return elements
 
 
-def node_adjacency(elements: np.ndarray, n: int):
-    """Node -> element adjacency in CSR form: (ptr (n+1,), elems (m*k,)).
+def node_adjacency(elements: np.ndarray, n: int, corners: int | None = None):
+    """Node -> element adjacency in CSR form: (ptr (n+1,), elems).
 
+    ``corners``: only the first ``corners`` columns of ``elements`` count
+    (a T6's vertices); the other nodes then have no adjacent element.
     Raises ValueError when a node belongs to no element (it would have no
     volume for the nodal average and no stiffness).
     """
     m, k = elements.shape
-    flat = elements.ravel()
+    if np.any(np.bincount(elements.ravel(), minlength=n) == 0):
+        counts = np.bincount(elements.ravel(), minlength=n)
+        raise ValueError(f"node {int(np.argmin(counts))} belongs to no element")
+    kc = k if corners is None else corners
+    flat = np.ascontiguousarray(elements[:, :kc]).ravel()
     order = np.argsort(flat, kind="stable")
     counts = np.bincount(flat, minlength=n)
-    if np.any(counts == 0):
-        raise ValueError(f"node {int(np.argmin(counts))} belongs to no element")
     ptr = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(counts, out=ptr[1:])
-    return ptr, (order // k).astype(np.int64)
+    return ptr, (order // kc).astype(np.int64)
 
 
 _PATCH_CACHE: dict = {}
 
 
-def node_patches(elements: np.ndarray, n: int):
+def node_patches(elements: np.ndarray, n: int, corners: int | None = None):
     """Adjacency and element patches of every node (cached per mesh).
 
     Returns (node_ptr (n+1,), node_elems, patch_ptr (n+1,), patch_nodes,
-    patch_pos (len(node_elems), k)): the elements around each node, the
-    nodes of those elements, and where each corner of each adjacent element
-    sits in the node's patch.
+    patch_pos (len(node_elems), k)): the elements around each node (a node
+    in the first ``corners`` columns of an element, default all), the
+    nodes of those elements (all k), and where each node of each adjacent
+    element sits in the node's patch.
     """
-    key = (elements.shape, n, elements.tobytes())
+    key = (elements.shape, n, corners, elements.tobytes())
     hit = _PATCH_CACHE.get(key)
     if hit is not None:
         return hit
-    ptr, adj = node_adjacency(elements, n)
+    ptr, adj = node_adjacency(elements, n, corners)
     k = elements.shape[1]
     patch_ptr = np.zeros(n + 1, dtype=np.int64)
     patch_nodes = []
     patch_pos = np.empty((adj.size, k), dtype=np.int64)
     for a in range(n):
         elems = adj[ptr[a]:ptr[a + 1]]
-        nodes = np.unique(elements[elems])
+        nodes = np.unique(elements[elems]) if elems.size else np.array([a])
         patch_nodes.append(nodes)
         patch_ptr[a + 1] = patch_ptr[a] + nodes.size
         patch_pos[ptr[a]:ptr[a + 1]] = np.searchsorted(nodes, elements[elems])
@@ -123,6 +128,17 @@ def node_patches(elements: np.ndarray, n: int):
         _PATCH_CACHE.clear()
     _PATCH_CACHE[key] = out
     return out
+
+
+_NO_WEIGHTS = (np.zeros((1, 3)), np.zeros((3, 1, 1)))
+
+
+def _vertex_weight_data(fd):
+    """(Lw (q, 3), Hw (3, 2k, 2k)) of a VOLUME_PER_VERTEX_WEIGHTED
+    formulation, else placeholders of the kernels' array ranks."""
+    if fd.volume_mode == VOLUME_PER_VERTEX_WEIGHTED:
+        return fd.vertex_weights, fd.vertex_area_hessians
+    return _NO_WEIGHTS
 
 
 def _law_code(material: Material) -> int:
@@ -137,7 +153,7 @@ def internal_force_and_tangent(formulation: str, material: Material, X, elements
 
     Parameters
     ----------
-    formulation : "T3", "T3-ANP" or "T6"
+    formulation : "T3", "T3-ANP", "T6" or "T6-ANP"
     material : Material (linear or neohookean)
     X : (B, n, 2) or (n, 2) reference coordinates, m
     elements : (m, 3) or (m, 6) int connectivity (ReferenceMesh order)
@@ -170,7 +186,7 @@ def internal_force_and_tangent(formulation: str, material: Material, X, elements
             raise ValueError(f"out_K must have shape {(B, 2 * n, 2 * n)}, got {K.shape}")
     else:
         K = np.empty((1, 1, 1))
-    ptr, adj, pptr, pnodes, ppos = node_patches(elements, n)
+    ptr, adj, pptr, pnodes, ppos = node_patches(elements, n, fd.volume_corners)
     g = np.empty((B, m, 2 * k))
     ve = np.empty((B, m))
     Ve = np.empty((B, m))
@@ -178,9 +194,15 @@ def internal_force_and_tangent(formulation: str, material: Material, X, elements
     cnode = np.empty((B, n))
     status = np.empty(B, dtype=np.int64)
     status_J = np.zeros(B)
+    Lw, Hw = _vertex_weight_data(fd)
+    if fd.volume_mode == VOLUME_PER_VERTEX_WEIGHTED:
+        g3, ve3, Ve3 = np.empty((B, m, 3, 2 * k)), np.empty((B, m, 3)), np.empty((B, m, 3))
+    else:
+        g3, ve3, Ve3 = np.empty((1, 1, 1, 1)), np.empty((1, 1, 1)), np.empty((1, 1, 1))
     kern.force_tangent_kernel(X, u, elements, fd.dN, fd.w, fd.area_hessian, fd.volume_mode,
-                              ptr, adj, pptr, pnodes, ppos, law, material.mu, material.lam,
-                              need_tangent, f, K, g, ve, Ve, pnode, cnode, status, status_J)
+                              fd.volume_corners, ptr, adj, pptr, pnodes, ppos, Lw, Hw, law,
+                              material.mu, material.lam, need_tangent, f, K, g, ve, Ve,
+                              pnode, cnode, status, status_J, g3, ve3, Ve3)
     bad = np.flatnonzero(status >= 0)
     if bad.size:
         b = bad[0]
@@ -198,11 +220,12 @@ def strain_energy(formulation: str, material: Material, X, elements, u) -> np.nd
     B, n, _ = X.shape
     elements = _check_elements(fd, elements, n)
     law = _law_code(material)
-    ptr, adj, _, _, _ = node_patches(elements, n)
+    ptr, adj, _, _, _ = node_patches(elements, n, fd.volume_corners)
     energy = np.empty(B)
     status = np.empty(B, dtype=np.int64)
     status_J = np.zeros(B)
-    kern.energy_kernel(X, u, elements, fd.dN, fd.w, fd.volume_mode, ptr, adj,
+    kern.energy_kernel(X, u, elements, fd.dN, fd.w, fd.volume_mode, fd.volume_corners, ptr, adj,
+                       _vertex_weight_data(fd)[0],
                        law, material.mu, material.lam, energy, status, status_J)
     bad = np.flatnonzero(status >= 0)
     if bad.size:

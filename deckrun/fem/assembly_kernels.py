@@ -6,8 +6,9 @@ Energy evaluated (see ``material.py`` and ``elements.py``)::
 
     Pi(u) = sum_e sum_q w_q jX_q W_mu(F_q) + sum_g V_g U(v_g / V_g)
 
-g runs over volumetric groups: elements (T3, T6) or nodes (T3-ANP), with
-v_g, V_g the current and reference group areas (linearised current area
+g runs over volumetric groups: elements (T3, T6) or nodes (T3-ANP: every
+node; T6-ANP: the vertex nodes, each with a third of the area of the
+elements around it), with v_g, V_g the current and reference group areas (linearised current area
 V + int div u for the linear law).  The force is dPi/du and the tangent
 d^2Pi/du^2, so the tangent is symmetric for every formulation.
 
@@ -47,9 +48,13 @@ def _U(law, lam, J):
 
 @njit(cache=True, inline="always")
 def _shear_and_volume(Xb, ub, conn, dN, w, law, mu, need_tangent,
-                      dNdX, cvec, fe, Ke, ge):
+                      dNdX, cvec, fe, Ke, ge, weighted, Lw, va, Va, ga):
     """Shear part (force fe (2k,), tangent Ke (2k,2k)) and the current /
     reference area of one element with its gradient ge (2k,).
+
+    With ``weighted`` also the areas weighted by the vertex hat functions
+    Lw (q, 3) at the quadrature points: va, Va (3,) current / reference,
+    ga (3, 2k) the gradients of va (T6-ANP).
 
     Returns (v, V, Jmin): current area (or its linearisation), reference
     area, smallest det F over the quadrature points.
@@ -62,6 +67,12 @@ def _shear_and_volume(Xb, ub, conn, dN, w, law, mu, need_tangent,
     for a in range(2 * k):
         fe[a] = 0.0
         ge[a] = 0.0
+    if weighted:
+        for c in range(3):
+            va[c] = 0.0
+            Va[c] = 0.0
+            for a in range(2 * k):
+                ga[c, a] = 0.0
     if need_tangent:
         for a in range(2 * k):
             for c in range(2 * k):
@@ -102,6 +113,9 @@ def _shear_and_volume(Xb, ub, conn, dN, w, law, mu, need_tangent,
             Jmin = J
         wq = w[q] * jX
         V += wq
+        if weighted:
+            for c in range(3):
+                Va[c] += Lw[q, c] * wq
         if law == LAW_NEOHOOKEAN and J <= 0.0:
             # inverted: the caller stops; skip the (undefined) rest
             continue
@@ -122,6 +136,13 @@ def _shear_and_volume(Xb, ub, conn, dN, w, law, mu, need_tangent,
                 cvec[I, 1] = t10 * dNdX[I, 0] + t11 * dNdX[I, 1]
                 ge[2 * I] += wq * J * cvec[I, 0]
                 ge[2 * I + 1] += wq * J * cvec[I, 1]
+            if weighted:
+                for c in range(3):
+                    s = Lw[q, c] * wq * J
+                    va[c] += s
+                    for I in range(k):
+                        ga[c, 2 * I] += s * cvec[I, 0]
+                        ga[c, 2 * I + 1] += s * cvec[I, 1]
         else:
             e01 = 0.5 * (F01 + F10)
             P00 = 2.0 * mu * (F00 - 1.0)
@@ -134,6 +155,13 @@ def _shear_and_volume(Xb, ub, conn, dN, w, law, mu, need_tangent,
                 cvec[I, 1] = dNdX[I, 1]
                 ge[2 * I] += wq * dNdX[I, 0]
                 ge[2 * I + 1] += wq * dNdX[I, 1]
+            if weighted:
+                for c in range(3):
+                    s = Lw[q, c] * wq
+                    va[c] += s * (F00 + F11 - 1.0)
+                    for I in range(k):
+                        ga[c, 2 * I] += s * dNdX[I, 0]
+                        ga[c, 2 * I + 1] += s * dNdX[I, 1]
         for I in range(k):
             fe[2 * I] += wq * (P00 * dNdX[I, 0] + P01 * dNdX[I, 1])
             fe[2 * I + 1] += wq * (P10 * dNdX[I, 0] + P11 * dNdX[I, 1])
@@ -151,19 +179,93 @@ def _shear_and_volume(Xb, ub, conn, dN, w, law, mu, need_tangent,
     return v, V, Jmin
 
 
+@njit(cache=True)
+def _vertex_of(conn, a):
+    """Position (0..2) of vertex node a in element connectivity conn."""
+    for c in range(3):
+        if conn[c] == a:
+            return c
+    return -1
+
+
+@njit(cache=True)
+def _vertex_weighted_volume(b, elements, node_ptr, node_elems, patch_ptr, patch_nodes, patch_pos,
+                            Hw, law, lam, need_tangent, f, K, g3, ve3, Ve3, pnode, cnode, dva):
+    """Volumetric force and tangent of body b for VOLUME_PER_VERTEX_WEIGHTED:
+    v_a = sum over the elements e around vertex a of int_e L_a J dA (ve3),
+    U(v_a / V_a) per vertex; f += sum_a U'(J_a) dv_a/du, K += sum_a
+    U''/V_a dv_a dv_a^T + U'(J_a) d2v_a/du2 (neo-Hookean only)."""
+    m, k = elements.shape
+    n = node_ptr.shape[0] - 1
+    for a in range(n):
+        pnode[b, a] = 0.0
+        cnode[b, a] = 0.0
+        if node_ptr[a + 1] == node_ptr[a]:
+            continue
+        vn = 0.0
+        Vn = 0.0
+        for p in range(node_ptr[a], node_ptr[a + 1]):
+            e = node_elems[p]
+            c = _vertex_of(elements[e], a)
+            vn += ve3[b, e, c]
+            Vn += Ve3[b, e, c]
+        dU, d2U = _U_derivatives(law, lam, vn / Vn)
+        pnode[b, a] = dU
+        cnode[b, a] = d2U / Vn
+    for e in range(m):
+        conn = elements[e]
+        for c in range(3):
+            pa = pnode[b, conn[c]]
+            for r in range(2 * k):
+                f[b, 2 * conn[r // 2] + r % 2] += pa * g3[b, e, c, r]
+            if need_tangent and law == LAW_NEOHOOKEAN:
+                for r in range(2 * k):
+                    row = 2 * conn[r // 2] + r % 2
+                    for s in range(2 * k):
+                        K[b, row, 2 * conn[s // 2] + s % 2] += pa * Hw[c, r, s]
+    if not need_tangent:
+        return
+    for a in range(n):
+        if node_ptr[a + 1] == node_ptr[a]:
+            continue
+        p0 = patch_ptr[a]
+        npat = patch_ptr[a + 1] - p0
+        for r in range(2 * npat):
+            dva[r] = 0.0
+        for p in range(node_ptr[a], node_ptr[a + 1]):
+            e = node_elems[p]
+            c = _vertex_of(elements[e], a)
+            for I in range(k):
+                q = patch_pos[p, I]
+                dva[2 * q] += g3[b, e, c, 2 * I]
+                dva[2 * q + 1] += g3[b, e, c, 2 * I + 1]
+        sc = cnode[b, a]
+        for r in range(2 * npat):
+            row = 2 * patch_nodes[p0 + r // 2] + r % 2
+            sr = sc * dva[r]
+            for c2 in range(2 * npat):
+                K[b, row, 2 * patch_nodes[p0 + c2 // 2] + c2 % 2] += sr * dva[c2]
+
+
 @njit(parallel=True, cache=True)
-def force_tangent_kernel(X, u, elements, dN, w, Hv, volume_mode,
+def force_tangent_kernel(X, u, elements, dN, w, Hv, volume_mode, kv,
                          node_ptr, node_elems, patch_ptr, patch_nodes, patch_pos,
-                         law, mu, lam, need_tangent,
-                         f, K, g, ve, Ve, pnode, cnode, status, status_J):
+                         Lw, Hw, law, mu, lam, need_tangent,
+                         f, K, g, ve, Ve, pnode, cnode, status, status_J, g3, ve3, Ve3):
     """Internal force f (B, 2n) and tangent K (B, 2n, 2n) of B bodies.
 
     g (B, m, 2k), ve/Ve (B, m), pnode/cnode (B, n) are work arrays.
-    Nodal volumetric average (volume_mode 1) only: node_ptr (n+1,),
-    node_elems: node -> adjacent elements (CSR); patch_ptr (n+1,),
+    Nodal volumetric average (volume_mode 1) only: the first kv nodes of
+    an element (its vertices) share its area, 1/kv each; node_ptr (n+1,),
+    node_elems: node -> elements it is a vertex of (CSR; empty for a T6's
+    mid-side node, which is no volumetric group); patch_ptr (n+1,),
     patch_nodes: the nodes of each node's element patch (CSR);
     patch_pos (len(node_elems), k): position in the patch of node a of
     each corner of each adjacent element.
+    Vertex-weighted average (volume_mode 2, T6-ANP): Lw (q, 3) the vertex
+    hat functions at the quadrature points, Hw (3, 2k, 2k) the Hessians of
+    the weighted areas; g3 (B, m, 3, 2k), ve3/Ve3 (B, m, 3) work arrays
+    (else any (1, 1, 1, 1) / (1, 1, 1) arrays).
     """
     B = X.shape[0]
     m, k = elements.shape
@@ -171,12 +273,16 @@ def force_tangent_kernel(X, u, elements, dN, w, Hv, volume_mode,
     max_patch = 1
     for a in range(n):
         max_patch = max(max_patch, patch_ptr[a + 1] - patch_ptr[a])
+    weighted = volume_mode == 2
     for b in prange(B):
         dNdX = np.empty((k, 2))
         cvec = np.empty((k, 2))
         fe = np.empty(2 * k)
         Ke = np.empty((2 * k, 2 * k))
         dva = np.empty(2 * max_patch)
+        va = np.empty(3)
+        Va = np.empty(3)
+        ga = np.empty((3, 2 * k))
         status[b] = -1
         for a in range(2 * n):
             f[b, a] = 0.0
@@ -190,13 +296,19 @@ def force_tangent_kernel(X, u, elements, dN, w, Hv, volume_mode,
             conn = elements[e]
             ge = g[b, e]
             v, V, Jmin = _shear_and_volume(Xb, ub, conn, dN, w, law, mu, need_tangent,
-                                           dNdX, cvec, fe, Ke, ge)
+                                           dNdX, cvec, fe, Ke, ge, weighted, Lw, va, Va, ga)
             if law == LAW_NEOHOOKEAN and Jmin <= 0.0:
                 status[b] = e
                 status_J[b] = Jmin
                 break
             ve[b, e] = v
             Ve[b, e] = V
+            if weighted:
+                for c in range(3):
+                    ve3[b, e, c] = va[c]
+                    Ve3[b, e, c] = Va[c]
+                    for a in range(2 * k):
+                        g3[b, e, c, a] = ga[c, a]
             if volume_mode == 0:
                 # element-mean J: the volumetric term is local to the element
                 dU, d2U = _U_derivatives(law, lam, v / V)
@@ -220,14 +332,23 @@ def force_tangent_kernel(X, u, elements, dN, w, Hv, volume_mode,
                         K[b, r, 2 * conn[c // 2] + c % 2] += Ke[a, c]
         if status[b] >= 0 or volume_mode == 0:
             continue
-        # nodal areas: one k-th of each adjacent element
+        if weighted:
+            _vertex_weighted_volume(b, elements, node_ptr, node_elems, patch_ptr, patch_nodes,
+                                    patch_pos, Hw, law, lam, need_tangent, f, K, g3, ve3, Ve3,
+                                    pnode, cnode, dva)
+            continue
+        # nodal areas: one kv-th of each element the node is a vertex of
         for a in range(n):
+            if node_ptr[a + 1] == node_ptr[a]:
+                pnode[b, a] = 0.0
+                cnode[b, a] = 0.0
+                continue
             vn = 0.0
             Vn = 0.0
             for p in range(node_ptr[a], node_ptr[a + 1]):
                 e = node_elems[p]
-                vn += ve[b, e] / k
-                Vn += Ve[b, e] / k
+                vn += ve[b, e] / kv
+                Vn += Ve[b, e] / kv
             dU, d2U = _U_derivatives(law, lam, vn / Vn)
             pnode[b, a] = dU
             cnode[b, a] = d2U / Vn
@@ -235,9 +356,9 @@ def force_tangent_kernel(X, u, elements, dN, w, Hv, volume_mode,
         for e in range(m):
             conn = elements[e]
             pbar = 0.0
-            for I in range(k):
+            for I in range(kv):
                 pbar += pnode[b, conn[I]]
-            pbar /= k
+            pbar /= kv
             ge = g[b, e]
             for a in range(2 * k):
                 f[b, 2 * conn[a // 2] + a % 2] += pbar * ge[a]
@@ -247,9 +368,11 @@ def force_tangent_kernel(X, u, elements, dN, w, Hv, volume_mode,
                     for c in range(2 * k):
                         K[b, r, 2 * conn[c // 2] + c % 2] += pbar * Hv[a, c]
         if need_tangent:
-            # sum_a c_a (dv_a/du)(dv_a/du)^T, dv_a/du = sum_{e ni a} g_e / k,
+            # sum_a c_a (dv_a/du)(dv_a/du)^T, dv_a/du = sum_{e ni a} g_e / kv,
             # gathered on node a's patch first (one outer product per node)
             for a in range(n):
+                if node_ptr[a + 1] == node_ptr[a]:
+                    continue
                 p0 = patch_ptr[a]
                 npat = patch_ptr[a + 1] - p0
                 for r in range(2 * npat):
@@ -258,8 +381,8 @@ def force_tangent_kernel(X, u, elements, dN, w, Hv, volume_mode,
                     ge = g[b, node_elems[p]]
                     for I in range(k):
                         q = patch_pos[p, I]
-                        dva[2 * q] += ge[2 * I] / k
-                        dva[2 * q + 1] += ge[2 * I + 1] / k
+                        dva[2 * q] += ge[2 * I] / kv
+                        dva[2 * q + 1] += ge[2 * I + 1] / kv
                 s = cnode[b, a]
                 for r in range(2 * npat):
                     row = 2 * patch_nodes[p0 + r // 2] + r % 2
@@ -269,9 +392,10 @@ def force_tangent_kernel(X, u, elements, dN, w, Hv, volume_mode,
 
 
 @njit(parallel=True, cache=True)
-def energy_kernel(X, u, elements, dN, w, volume_mode, node_ptr, node_elems,
-                  law, mu, lam, energy, status, status_J):
-    """Strain energy per unit thickness energy (B,), J/m, of B bodies."""
+def energy_kernel(X, u, elements, dN, w, volume_mode, kv, node_ptr, node_elems,
+                  Lw, law, mu, lam, energy, status, status_J):
+    """Strain energy per unit thickness energy (B,), J/m, of B bodies
+    (Lw: the vertex hat functions at the quadrature points, volume_mode 2)."""
     B = X.shape[0]
     m, k = elements.shape
     n = X.shape[1]
@@ -280,6 +404,8 @@ def energy_kernel(X, u, elements, dN, w, volume_mode, node_ptr, node_elems,
         status[b] = -1
         ve = np.zeros(m)
         Ve = np.zeros(m)
+        ve3 = np.zeros((m, 3))
+        Ve3 = np.zeros((m, 3))
         Wsum = 0.0
         Xb = X[b]
         ub = u[b]
@@ -313,6 +439,9 @@ def energy_kernel(X, u, elements, dN, w, volume_mode, node_ptr, node_elems,
                 H11 = (-F10 * g01 + F11 * g00) / jX
                 wq = w[q] * jX
                 Ve[e] += wq
+                if volume_mode == 2:
+                    for c in range(3):
+                        Ve3[e, c] += Lw[q, c] * wq
                 if law == LAW_NEOHOOKEAN:
                     a00 = 1.0 + H00
                     a11 = 1.0 + H11
@@ -324,10 +453,16 @@ def energy_kernel(X, u, elements, dN, w, volume_mode, node_ptr, node_elems,
                     I1 = a00 * a00 + H01 * H01 + H10 * H10 + a11 * a11 + 1.0
                     Wsum += wq * (0.5 * mu * (I1 - 3.0) - mu * np.log(J))
                     ve[e] += wq * J
+                    if volume_mode == 2:
+                        for c in range(3):
+                            ve3[e, c] += Lw[q, c] * wq * J
                 else:
                     e01 = 0.5 * (H01 + H10)
                     Wsum += wq * mu * (H00 * H00 + H11 * H11 + 2.0 * e01 * e01)
                     ve[e] += wq * (1.0 + H00 + H11)
+                    if volume_mode == 2:
+                        for c in range(3):
+                            ve3[e, c] += Lw[q, c] * wq * (1.0 + H00 + H11)
             if bad:
                 status[b] = e
                 break
@@ -337,12 +472,25 @@ def energy_kernel(X, u, elements, dN, w, volume_mode, node_ptr, node_elems,
         if volume_mode == 0:
             for e in range(m):
                 Wsum += Ve[e] * _U(law, lam, ve[e] / Ve[e])
-        else:
+        elif volume_mode == 2:
             for a in range(n):
                 vn = 0.0
                 Vn = 0.0
                 for p in range(node_ptr[a], node_ptr[a + 1]):
-                    vn += ve[node_elems[p]] / k
-                    Vn += Ve[node_elems[p]] / k
+                    e = node_elems[p]
+                    c = _vertex_of(elements[e], a)
+                    vn += ve3[e, c]
+                    Vn += Ve3[e, c]
+                if Vn > 0.0:
+                    Wsum += Vn * _U(law, lam, vn / Vn)
+        else:
+            for a in range(n):
+                if node_ptr[a + 1] == node_ptr[a]:
+                    continue
+                vn = 0.0
+                Vn = 0.0
+                for p in range(node_ptr[a], node_ptr[a + 1]):
+                    vn += ve[node_elems[p]] / kv
+                    Vn += Ve[node_elems[p]] / kv
                 Wsum += Vn * _U(law, lam, vn / Vn)
         energy[b] = Wsum

@@ -12,6 +12,15 @@ Formulations (``FORMULATIONS``):
   areas of the elements around node a; Bonet & Burton 1998).
 * ``T6``     quadratic isoparametric triangle, mean dilatation (P2/P0):
   ``U`` uses the element-mean J = v_e / V_e, shear part by a 3-point rule.
+* ``T6-ANP`` the quadratic triangle with a continuous, piecewise-linear
+  volumetric field (the pressure space of Taylor-Hood P2/P1): ``U`` at each
+  vertex node a with J_a = v_a / V_a, v_a = sum_e int_e L_a J dA and
+  V_a = sum_e int_e L_a dA (L_a the linear hat function of vertex a: a
+  lumped L2 projection of J onto P1; mid-side nodes carry no group). The
+  virtual work of the pressure is then int p_h div(du) with p_h linear in
+  each element, so a linear pressure gradient is carried exactly (P2/P0
+  cannot: docs/validation.md, self-weight). The mere one-third split of
+  T3-ANP would test the pressure by its element mean, i.e. P2/P0 again.
 """
 
 from __future__ import annotations
@@ -20,11 +29,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-FORMULATIONS = ("T3", "T3-ANP", "T6")
+FORMULATIONS = ("T3", "T3-ANP", "T6", "T6-ANP")
 
 # volumetric grouping used by the kernels
 VOLUME_PER_ELEMENT = 0
 VOLUME_PER_NODE = 1
+#: per vertex node, each element's area weighted by the vertex's hat function
+VOLUME_PER_VERTEX_WEIGHTED = 2
 
 
 def shape_functions(element_type: str, xi: np.ndarray):
@@ -119,13 +130,21 @@ class FormulationData:
     volume_mode: int           # VOLUME_PER_ELEMENT or VOLUME_PER_NODE
     area_hessian: np.ndarray   # (2k, 2k)
     mass_rule: str             # quadrature used for the consistent mass
+    #: VOLUME_PER_NODE: the first ``volume_corners`` nodes of an element (its
+    #: vertices) share its area, one ``volume_corners``-th each
+    volume_corners: int = 3
+    #: VOLUME_PER_VERTEX_WEIGHTED: (q, 3) hat functions of the vertices at
+    #: the quadrature points, and (3, 2k, 2k) the Hessians of the weighted
+    #: areas int L_a J dA (constant, like area_hessian)
+    vertex_weights: np.ndarray = None
+    vertex_area_hessians: np.ndarray = None
 
 
 _CACHE: dict = {}
 
 
 def formulation_data(name: str) -> FormulationData:
-    """Parent data of formulation ``name`` ("T3", "T3-ANP" or "T6")."""
+    """Parent data of formulation ``name`` ("T3", "T3-ANP", "T6" or "T6-ANP")."""
     if name in _CACHE:
         return _CACHE[name]
     if name in ("T3", "T3-ANP"):
@@ -134,13 +153,22 @@ def formulation_data(name: str) -> FormulationData:
         data = FormulationData(name, "T3", 3, dN, w,
                                VOLUME_PER_NODE if name == "T3-ANP" else VOLUME_PER_ELEMENT,
                                area_hessian(dN, w), "3")
-    elif name == "T6":
+    elif name in ("T6", "T6-ANP"):
         # 3-point rule: exact for the current area (det of a linear map is
         # quadratic) and for the linear shear energy; full rank for P2.
         pts, w = quadrature("3")
         _, dN = shape_functions("T6", pts)
-        data = FormulationData(name, "T6", 6, dN, w, VOLUME_PER_ELEMENT,
-                               area_hessian(dN, w), "6")
+        if name == "T6":
+            data = FormulationData(name, "T6", 6, dN, w, VOLUME_PER_ELEMENT,
+                                   area_hessian(dN, w), "6")
+        else:
+            L, _ = shape_functions("T3", pts)            # vertex hat functions (q, 3)
+            Hw = np.stack([sum(L[q, a] * area_hessian(dN[q:q + 1], w[q:q + 1])
+                               for q in range(len(w))) for a in range(3)])
+            data = FormulationData(name, "T6", 6, dN, w, VOLUME_PER_VERTEX_WEIGHTED,
+                                   area_hessian(dN, w), "6",
+                                   vertex_weights=np.ascontiguousarray(L),
+                                   vertex_area_hessians=np.ascontiguousarray(Hw))
     else:
         raise ValueError(
             f"unknown element formulation {name!r}; expected one of {', '.join(FORMULATIONS)}")

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .elements import VOLUME_PER_NODE, FormulationData
+from .elements import VOLUME_PER_NODE, VOLUME_PER_VERTEX_WEIGHTED, FormulationData
 
 _I2 = np.eye(2)
 
@@ -33,14 +33,22 @@ def kinematics(fd: FormulationData, X: np.ndarray, elements: np.ndarray, u: np.n
 
 
 def _group_matrix(fd: FormulationData, n: int, elements: np.ndarray) -> np.ndarray:
-    """C (ng, m): group area = C @ element areas (elements or nodes)."""
-    m, k = elements.shape
-    if fd.volume_mode == VOLUME_PER_NODE:
-        C = np.zeros((n, m))
+    """C (ng, parts): group area = C @ part areas (the groups: elements or
+    nodes; the parts: elements, or for VOLUME_PER_VERTEX_WEIGHTED the
+    (element, vertex) pairs in element-major order)."""
+    if fd.volume_mode == VOLUME_PER_VERTEX_WEIGHTED:
+        m = elements.shape[0]
+        C = np.zeros((n, 3 * m))
         for e in range(m):
-            C[elements[e], e] += 1.0 / k
-        return C
-    return np.eye(m)
+            C[elements[e, :3], 3 * e + np.arange(3)] = 1.0
+        return C[C.sum(axis=1) > 0]             # mid-side nodes are no group
+    if fd.volume_mode == VOLUME_PER_NODE:
+        kv = fd.volume_corners
+        C = np.zeros((n, elements.shape[0]))
+        for e in range(elements.shape[0]):
+            C[elements[e, :kv], e] += 1.0 / kv
+        return C[C.sum(axis=1) > 0]             # T6-ANP: mid-side nodes are no group
+    return np.eye(elements.shape[0])
 
 
 def _law(law: str, mu: float, lam: float, F: np.ndarray):
@@ -85,32 +93,42 @@ def energy_force_tangent(fd: FormulationData, law: str, mu: float, lam: float,
     fe = np.einsum("mq,mqiJ,mqkJ->mki", wq, P, dNdX)
     Ke = np.einsum("mq,mqIJ,mqiJkL,mqKL->mIiKk", wq, dNdX, A, dNdX)
     J = np.linalg.det(F)
+    # "parts": the areas the volumetric groups are sums of -- whole elements,
+    # or (VOLUME_PER_VERTEX_WEIGHTED) each element's area weighted by the
+    # hat function of each of its vertices, int_e L_c J dA
+    weights = (np.ones((fd.w.size, 1)) if fd.volume_mode != VOLUME_PER_VERTEX_WEIGHTED
+               else fd.vertex_weights)                           # (q, parts per element)
+    npart = weights.shape[1]
+    wqc = wq[:, :, None] * weights[None]                        # (m, q, c)
     if law == "neohookean":
-        ve = np.sum(wq * J, axis=1)
+        ve = np.einsum("mqc,mq->mc", wqc, J)
         FiT = np.swapaxes(np.linalg.inv(F), -1, -2)
-        ge = np.einsum("mq,mqiJ,mqkJ->mki", wq * J, FiT, dNdX)
+        ge = np.einsum("mqc,mq,mqiJ,mqkJ->mcki", wqc, J, FiT, dNdX)
     else:
-        ve = np.sum(wq * (1.0 + np.trace(F - _I2, axis1=-2, axis2=-1)), axis=1)
-        ge = np.einsum("mq,mqki->mki", wq, dNdX)
-    Ve = np.sum(wq, axis=1)
+        ve = np.einsum("mqc,mq->mc", wqc, 1.0 + np.trace(F - _I2, axis1=-2, axis2=-1))
+        ge = np.einsum("mqc,mqki->mcki", wqc, dNdX)
+    Ve = wqc.sum(axis=1)
     dofs = (2 * elements[:, :, None] + np.arange(2)).reshape(m, 2 * k)
     f = np.zeros(2 * n)
     K = np.zeros((2 * n, 2 * n))
     np.add.at(f, dofs, fe.reshape(m, 2 * k))
     np.add.at(K, (dofs[:, :, None], dofs[:, None, :]), Ke.reshape(m, 2 * k, 2 * k))
-    C = _group_matrix(fd, n, elements)
-    vg, Vg = C @ ve, C @ Ve
-    Dg = np.zeros((m, 2 * n))                                   # element area gradients
-    np.add.at(Dg, (np.arange(m)[:, None], dofs), ge.reshape(m, 2 * k))
-    D = C @ Dg                                                  # (ng, 2n)
+    C = _group_matrix(fd, n, elements)                          # (ng, m * npart)
+    vg, Vg = C @ ve.ravel(), C @ Ve.ravel()
+    Dg = np.zeros((m, npart, 2 * n))                            # part area gradients
+    for c in range(npart):
+        np.add.at(Dg[:, c], (np.arange(m)[:, None], dofs), ge[:, c].reshape(m, 2 * k))
+    D = C @ Dg.reshape(m * npart, 2 * n)                        # (ng, 2n)
     Ug, dU, d2U = _U(law, lam, vg / Vg)
     energy += np.sum(Vg * Ug)
     f += D.T @ dU
     K += D.T @ ((d2U / Vg)[:, None] * D)
     if law == "neohookean":
-        pe = C.T @ dU                                           # weight of each element's area Hessian
+        pe = (C.T @ dU).reshape(m, npart)                       # weight of each part's area Hessian
+        hess = (fd.area_hessian[None] if npart == 1 else fd.vertex_area_hessians)
         Hfull = np.zeros((2 * n, 2 * n))
         for e in range(m):
-            Hfull[np.ix_(dofs[e], dofs[e])] += pe[e] * fd.area_hessian
+            for c in range(npart):
+                Hfull[np.ix_(dofs[e], dofs[e])] += pe[e, c] * hess[c]
         K += Hfull
     return energy, f, K

@@ -96,7 +96,8 @@ def reference_mesh(shape: str = "polygon", n_sides: int = 5, n_elements: int = 9
     shape, n_sides : ``"disk"``, or ``"polygon"`` with ``n_sides >= 3``
     n_elements : target number of triangles (the paper: 92); the result is
         within ``tolerance`` (relative, default 10%) of it
-    element_type : ``"T3"``, ``"T3-ANP"`` (same mesh as T3) or ``"T6"``
+    element_type : ``"T3"``, ``"T3-ANP"`` (same mesh as T3), ``"T6"`` or ``"T6-ANP"``
+        (same mesh as T6)
     min_angle : every element corner angle is at least this (degrees)
     boundary_nodes : None for a uniform mesh; else the number of boundary
         (corner) nodes of a mesh graded toward the boundary

@@ -31,13 +31,13 @@ class MeshError(DeckrunError):
 
 def normalise_element_type(element_type: str) -> str:
     """Mesh element type for a FEM element name: ``T3``, ``T3-ANP`` -> ``"T3"``
-    (the ANP element uses the plain T3 mesh), ``T6`` -> ``"T6"``."""
+    (the ANP element uses the plain T3 mesh), ``T6``, ``T6-ANP`` -> ``"T6"``."""
     name = str(element_type).upper()
     if name in ("T3", "T3-ANP"):
         return "T3"
-    if name == "T6":
+    if name in ("T6", "T6-ANP"):
         return "T6"
-    raise MeshError(f"unknown element type {element_type!r}; expected T3, T3-ANP or T6")
+    raise MeshError(f"unknown element type {element_type!r}; expected T3, T3-ANP, T6 or T6-ANP")
 
 
 @dataclass(frozen=True, eq=False)

@@ -420,7 +420,7 @@ class Scene:
         from deckrun.mesh import reference_mesh
 
         m = self.settings.mesh_settings
-        element = "T6" if m.formulation == "T6" else "T3"
+        element = "T6" if m.formulation.startswith("T6") else "T3"
         if p.shape == "mesh":
             from deckrun.mesh.user_shape import user_reference_mesh
             return user_reference_mesh(self.settings.user_shape(p.mesh), element)
@@ -574,7 +574,7 @@ class Scene:
                                             graded) for shape, sides in shapes), default=1.0)
             # T6: mid-side nodes halve the node spacing (measured: the T3-ANP
             # default step fails after ~2200 steps with T6, half of it runs)
-            return float(h / 2 if self.settings.mesh_settings.formulation == "T6" else h)
+            return float(h / 2 if self.settings.mesh_settings.formulation.startswith("T6") else h)
         stress = self.stress or 1.0
         fraction = RIGID_STEP_FRACTION if rigid_fraction is None else rigid_fraction
         return float(fraction * d.mean() * math.sqrt(rho / stress))

@@ -204,7 +204,7 @@ class SoftGroup:
     Attributes
     ----------
     mesh : ReferenceMesh-like (``nodes (n, 2)``, ``elements (m, k)``, ``boundary (nb,)``)
-    formulation : str, ``"T3"``, ``"T3-ANP"`` or ``"T6"``
+    formulation : str, ``"T3"``, ``"T3-ANP"``, ``"T6"`` or ``"T6-ANP"``
     material : deckrun.fem.material.Material
     ids : (B,) int64 global body indices
     X : (B, n, 2) m reference coordinates

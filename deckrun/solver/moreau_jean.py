@@ -396,7 +396,8 @@ def residuals(engine, ss: StepState, k, params, stats):
             resid = R - ss.P_full[gi]
             scale = (np.abs(M2 * ss.v_k[gi].reshape(len(grp), -1)).max(1)
                      + h * np.abs(f_k).max(1) + h * np.abs(grp.f_int).max(1)
-                     + h * np.abs(ss.fext[gi]).max(1) + np.abs(ss.P_full[gi]).max(1) + 1e-300)
+                     + h * np.abs(ss.fext[gi]).max(1) + np.abs(ss.P_full[gi]).max(1)
+                     + h * residual_floor(grp))
             e = np.abs(resid).max(1) / scale
             res_err = max(res_err, float(e.max()))
             # per-body Newton: only bodies not yet converged get a new
@@ -408,6 +409,25 @@ def residuals(engine, ss: StepState, k, params, stats):
         c.needs_factor = need_K
         c.needs_K = need_K and k > 0
     return res_err
+
+
+#: the smallest force scale of a body's Newton residual, as a strain of its
+#: stiffest modulus over its diameter (see residual_floor)
+RESIDUAL_STRAIN_FLOOR = 1e-11
+
+
+def residual_floor(grp) -> np.ndarray:
+    """(B,) N/m: the force below which a body's residual counts as zero,
+    RESIDUAL_STRAIN_FLOOR (lambda + 2 mu) d. A body with (almost) no load
+    and no velocity -- a rattler -- has a momentum scale at the roundoff of
+    its internal force (~1e-16 (lambda + 2 mu) d: the sums of a T6's
+    quadrature points do not cancel exactly), and a relative residual
+    against that scale is roundoff divided by roundoff: it wandered at
+    1e-3-1e-2 and failed the first soft step of T6 packings (issue 10).
+    The floor is 1e5 above that roundoff and 1e6 below the stresses of the
+    smallest pressure the compactions report (P/E = 1e-5)."""
+    mat = grp.material
+    return RESIDUAL_STRAIN_FLOOR * (mat.lam + 2.0 * mat.mu) * grp.diameter
 
 
 def reassemble_tangents(engine, ss: StepState, stats):

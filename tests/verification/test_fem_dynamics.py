@@ -10,7 +10,7 @@ from deckrun.fem import Material, internal_force_and_tangent, lumped_mass, consi
 from deckrun.testing.theta_step import theta_step
 from deckrun.testing.meshes import unit_square
 
-FORMS = [("T3", "T3"), ("T3-ANP", "T3"), ("T6", "T6")]
+FORMS = [("T3", "T3"), ("T3-ANP", "T3"), ("T6", "T6"), ("T6-ANP", "T6")]
 
 
 @pytest.mark.parametrize("form,et", FORMS)
@@ -22,7 +22,7 @@ def test_energy_ratio_on_a_mode(form, et, theta, expected):
     n = X.shape[0]
     fixed = np.concatenate([2 * m.sides["bottom"], 2 * m.sides["bottom"] + 1])
     free = np.setdiff1d(np.arange(2 * n), fixed)
-    M = consistent_mass(form, X, el, mat.density) if form == "T6" else np.diag(
+    M = consistent_mass(form, X, el, mat.density) if form.startswith("T6") else np.diag(
         np.repeat(lumped_mass(form, X, el, mat.density), 2))
     _, K = internal_force_and_tangent(form, mat, X, el, np.zeros((1, n, 2)))
     w2, modes = eigh(K[0][np.ix_(free, free)], M[np.ix_(free, free)])

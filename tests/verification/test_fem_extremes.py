@@ -18,7 +18,7 @@ from deckrun.fem.statics import solve_static
 from deckrun.testing.theta_step import theta_step
 from deckrun.testing.meshes import unit_square
 
-FORMS = [("T3", "T3"), ("T3-ANP", "T3"), ("T6", "T6")]
+FORMS = [("T3", "T3"), ("T3-ANP", "T3"), ("T6", "T6"), ("T6-ANP", "T6")]
 
 
 @pytest.mark.parametrize("form,et", FORMS)

@@ -10,7 +10,7 @@ from deckrun.fem import Material, element_fields
 from deckrun.fem.statics import solve_static
 from deckrun.testing.meshes import unit_square
 
-FORMS = [("T3", "T3"), ("T3-ANP", "T3"), ("T6", "T6")]
+FORMS = [("T3", "T3"), ("T3-ANP", "T3"), ("T6", "T6"), ("T6-ANP", "T6")]
 
 # REFERENCE §D, E = 1, nu = 0.495: l1 -> (l2, J, P_11, sigma_11, sigma_33)
 UNIAXIAL_TABLE = {

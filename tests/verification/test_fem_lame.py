@@ -33,7 +33,7 @@ def u_r_exact(nu, r, E=1.0):
 
 
 def lame_errors(form, nu):
-    et = "T6" if form == "T6" else "T3"
+    et = "T6" if form.startswith("T6") else "T3"
     nr, nt = (8, 16) if et == "T6" else (16, 32)
     m = ring_sector(A, B, nr, nt, element_type=et, pattern="uniform")
     mat = Material("linear", 1.0, nu, 1.0)
@@ -54,10 +54,10 @@ def test_closed_form_matches_reference_table():
 
 
 @pytest.mark.parametrize("nu", NU_CASES)
-@pytest.mark.parametrize("form", ["T3-ANP", "T6"])
+@pytest.mark.parametrize("form", ["T3-ANP", "T6", "T6-ANP"])
 def test_lame_ring_no_locking(form, nu):
     ea, eb = lame_errors(form, nu)
-    # 1 %: the brief's bound; measured T3-ANP <= 0.27 %, T6 <= 0.001 %
+    # 1 %: the brief's bound; measured T3-ANP <= 0.27 %, T6 and T6-ANP <= 0.001 %
     assert abs(ea) < 0.01 and abs(eb) < 0.01
 
 

@@ -15,7 +15,7 @@ from deckrun.fem.elements import formulation_data
 from deckrun.fem.statics import solve_static
 from deckrun.testing.meshes import unit_square
 
-FORMS = [("T3", "T3"), ("T3-ANP", "T3"), ("T6", "T6")]
+FORMS = [("T3", "T3"), ("T3-ANP", "T3"), ("T6", "T6"), ("T6-ANP", "T6")]
 
 
 def distorted_patch(element_type, seed=7):

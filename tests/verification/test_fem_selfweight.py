@@ -4,7 +4,9 @@ a volumetric-dominated inhomogeneous state with a linear pressure profile.
 Closed form (rollers on the sides and the bottom, top free, body force b
 downward, height H = 1): u_y(top) = -b H^2 / (2 (lambda + 2 mu)).  T3 and
 T3-ANP (continuous nodal pressure) represent the linear pressure exactly up
-to quadrature of the load; T6 with P2/P0 has a piecewise-constant pressure,
+to quadrature of the load, and so does T6-ANP (P2 displacement with a
+continuous piecewise-linear dilatation, Taylor-Hood's pressure space) up
+to its h^3 interpolation of the quadratic u_y; T6 with P2/P0 has a piecewise-constant pressure,
 so the unbalanced part of the weight (~ b h) is carried by the shear
 stiffness: an error ~ (lambda / mu) (h / H)^2 of the (tiny) volumetric
 displacement that converges as h^2 but is large at nu -> 0.5 on coarse
@@ -20,7 +22,7 @@ from deckrun.testing.meshes import unit_square
 
 
 def top_error(form, nu, N):
-    et = "T6" if form == "T6" else "T3"
+    et = "T6" if form.startswith("T6") else "T3"
     mat = Material("linear", 1.0, nu, 1.0)
     m = unit_square(N, element_type=et)
     fixed = np.concatenate([2 * m.sides["left"], 2 * m.sides["right"], 2 * m.sides["bottom"] + 1])
@@ -43,3 +45,14 @@ def test_t6_p2p0_pressure_gradient_error_converges(nu, max_err_n8):
     # measured nu = 0.495: 7.4e-2 (N = 4) -> 1.3e-2 (N = 8), order ~2.5
     assert e8 < max_err_n8
     assert e4 / e8 > 3.5
+
+
+@pytest.mark.parametrize("nu", [0.3, 0.495, 0.4999])
+def test_t6_anp_carries_the_gradient_within_one_percent(nu):
+    # issue 10 item 1: the accurate element within 1 % at nu = 0.4999.
+    # measured N = 4: -1.9e-4 / -9.7e-4 / -1.0e-3 (nu 0.3 / 0.495 / 0.4999),
+    # N = 8: -2.5e-5 / -1.3e-4 / -1.4e-4 (order ~2.9); P2/P0 at N = 8 and
+    # nu = 0.4999 is 65 % off
+    e4, e8 = abs(top_error("T6-ANP", nu, 4)), abs(top_error("T6-ANP", nu, 8))
+    assert e4 < 1e-2 and e8 < 1e-3
+    assert e4 / e8 > 4.0
