@@ -1,4 +1,4 @@
-"""Mesh convergence and volumetric locking of T3, T3-ANP and T6 (P2/P0).
+"""Mesh convergence and volumetric locking of T3, T3-ANP, T6 (P2/P0) and T6-ANP (P2 with a P1 dilatation).
 
 Measures (linear material, E = 1):
   1. the H1-seminorm (and L2) error on the divergence-free manufactured
@@ -37,11 +37,12 @@ from deckrun.fem.statics import solve_static  # noqa: E402
 from deckrun.testing.meshes import ring_sector, unit_square  # noqa: E402
 
 NUS = (0.3, 0.495, 0.4999)
-LEVELS = {"T3": (4, 8, 16, 32), "T3-ANP": (4, 8, 16, 32), "T6": (2, 4, 8, 16)}
+LEVELS = {"T3": (4, 8, 16, 32), "T3-ANP": (4, 8, 16, 32), "T6": (2, 4, 8, 16),
+          "T6-ANP": (2, 4, 8, 16)}
 
 
 def manufactured_errors(form, nu, pattern="uniform"):
-    et = "T6" if form == "T6" else "T3"
+    et = "T6" if form.startswith("T6") else "T3"
     mat = Material("linear", 1.0, nu, 1.0)
     rows = []
     for N in LEVELS[form]:
@@ -57,7 +58,7 @@ def manufactured_errors(form, nu, pattern="uniform"):
 
 def lame_error(form, nu, pattern, cells_t3=(16, 32)):
     a, b, p = 0.5, 1.0, 1e-3
-    et = "T6" if form == "T6" else "T3"
+    et = "T6" if form.startswith("T6") else "T3"
     nr, nt = cells_t3 if et == "T3" else (cells_t3[0] // 2, cells_t3[1] // 2)
     m = ring_sector(a, b, nr, nt, element_type=et, pattern=pattern)
     mat = Material("linear", 1.0, nu, 1.0)
@@ -105,7 +106,7 @@ def main(out_png="docs/img/convergence.png"):
             print(f"| {pattern} | {f} | " + " | ".join(cells) + " |")
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5), sharey=True)
-    colors = {"T3": "tab:red", "T3-ANP": "tab:blue", "T6": "tab:green"}
+    colors = {"T3": "tab:red", "T3-ANP": "tab:blue", "T6": "tab:green", "T6-ANP": "tab:purple"}
     styles = {0.3: "-o", 0.495: "--s", 0.4999: ":^"}
     for ax, xkey, xlabel in ((axes[0], 0, "element size h (1 / cells per side)"),
                              (axes[1], 1, "number of nodes")):
@@ -127,7 +128,7 @@ def main(out_png="docs/img/convergence.png"):
     axes[0].xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     axes[0].set_ylabel("H1-seminorm error")
     axes[0].set_title("Divergence-free manufactured solution (uniform diagonals)")
-    axes[1].set_title("Same data vs node count (the three T6 curves coincide)")
+    axes[1].set_title("Same data vs node count (T6, T6-ANP coincide)")
     axes[1].legend(fontsize=7, ncol=1, loc="lower left")
     fig.tight_layout()
     Path(out_png).parent.mkdir(parents=True, exist_ok=True)

@@ -15,8 +15,9 @@ measures the box, not the particles). The strains compared are those at
 which the reference run passes P/E = ``--pe`` / 2 and ``--pe`` (default
 0.01, the end of every run).
 
-The reference is T6 (92 triangles, P2 with mean dilatation), quasi-static
-at a third of the default strain step, NLGS tol 1e-5 (``--ref``). Errors:
+The reference is T6-ANP (92 triangles, P2 with a continuous P1
+dilatation), quasi-static at a third of the default strain step, NLGS tol
+1e-5. Errors:
 d phi and d Z absolute, d(P/E) relative, at both strains (linear
 interpolation in e_box between the thermo rows of each step). Cost: the
 wall time of the compression run (``run``, after the preparation) per unit
@@ -84,7 +85,9 @@ VARIANTS: dict[str, dict] = {
     "T3-ANP 200": dict(tri=200),
     "T3-ANP 92 graded 40": dict(boundary=40),
     "T3 92": dict(element="T3"),
-    "T6 92": dict(element="T6"),
+    "T6 92 (P2/P0)": dict(element="T6"),
+    "T6-ANP 92": dict(element="T6-ANP"),
+    "T6-ANP 40": dict(element="T6-ANP", tri=40),
     "strain step x3": dict(strain_scale=3.0),
     "strain step /3": dict(strain_scale=1 / 3),
     "tol 1e-3": dict(tol=1e-3),
@@ -95,9 +98,9 @@ VARIANTS: dict[str, dict] = {
     "preset fast": dict(preset="fast"),
     "preset paper": dict(preset="paper"),
     "preset accurate": dict(preset="accurate"),
-    "REF T6 92 strain /3 tol 1e-5": dict(element="T6", strain_scale=1 / 3, tol=1e-5),
+    "REF T6-ANP 92 strain /3 tol 1e-5": dict(element="T6-ANP", strain_scale=1 / 3, tol=1e-5),
 }
-REF = "REF T6 92 strain /3 tol 1e-5"
+REF = "REF T6-ANP 92 strain /3 tol 1e-5"
 BASELINE = "T3-ANP 92 (paper)"
 
 
@@ -300,8 +303,8 @@ def plot(rows: list[dict], pe_marks, path: Path) -> None:
             handles.setdefault(l, h)
     fig.legend(list(handles.values()), list(handles.keys()), loc="lower center",
                ncol=5, fontsize=8, frameon=False)
-    fig.suptitle("deckrun speed/accuracy front: error against T6 (strain step / 3, tol 1e-5) "
-                 "vs cost", fontsize=11)
+    fig.suptitle("deckrun speed/accuracy front: error against T6-ANP 92 (strain step / 3, "
+                 "tol 1e-5) vs cost", fontsize=11)
     fig.tight_layout(rect=(0, 0.1, 1, 0.97))
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp.png")

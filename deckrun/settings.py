@@ -175,9 +175,9 @@ FIDELITY_PRESETS: dict[str, FidelityPreset] = {p.name: p for p in (
     FidelityPreset("paper", 92, "T3-ANP", 1e-4, 1.0,
                    "the paper's resolution: T3-ANP (locking-free), 92 triangles, tol 1e-4, "
                    "the default strain step (the defaults of every knob)"),
-    FidelityPreset("accurate", 92, "T6", 1e-4, 1.0,
-                   "T6 (quadratic, mean dilatation), 92 triangles, tol 1e-4, the default "
-                   "strain step"),
+    FidelityPreset("accurate", 92, "T6-ANP", 1e-4, 1.0,
+                   "T6-ANP (quadratic, continuous linear dilatation), 92 triangles, tol "
+                   "1e-4, the default strain step"),
 )}
 
 

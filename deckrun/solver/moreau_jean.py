@@ -424,8 +424,10 @@ def residual_floor(grp) -> np.ndarray:
     quadrature points do not cancel exactly), and a relative residual
     against that scale is roundoff divided by roundoff: it wandered at
     1e-3-1e-2 and failed the first soft step of T6 packings (issue 10).
-    The floor is 1e5 above that roundoff and 1e6 below the stresses of the
-    smallest pressure the compactions report (P/E = 1e-5)."""
+    The floor is 1e5 above that roundoff; for a loaded body it is
+    negligible: at nu = 0.495 (lambda + 2 mu = 34 E) it is 3.4e-5 of the
+    force P d of the smallest pressure the compactions report (P/E =
+    1e-5), below newton_tol itself."""
     mat = grp.material
     return RESIDUAL_STRAIN_FLOOR * (mat.lam + 2.0 * mat.mu) * grp.diameter
 
