@@ -56,7 +56,7 @@ class Simulation(RunSettings):
     def set_mesh(self, triangles: int | None = None, formulation: str | None = None,
                  min_angle: float | None = None, boundary: int | None = None) -> None:
         """Reference mesh: target triangles per particle, element formulation
-        T3|T3-ANP|T6, min angle (deg), boundary nodes of a graded mesh (None:
+        T3|T3-ANP|T6|T6-ANP, min angle (deg), boundary nodes of a graded mesh (None:
         uniform). A value left None takes the ``fidelity`` preset's, else the
         default (MeshSettings)."""
         given = dict(triangles=triangles, formulation=formulation, min_angle=min_angle,

@@ -179,13 +179,13 @@ class Mesh(Command):
 
     def run(self, args, ctx):
         if args.subcommand != "read":
-            if args.boundary is not None:
-                _check_graded_boundary(args, ctx)
             # only the keywords this line gives: the rest take the fidelity
             # preset's value or the default
             ctx.sim.set_mesh(**{k: getattr(args, k) for k in
                                 ("triangles", "formulation", "min_angle", "boundary")
                                 if k in args.given})
+            if args.boundary is not None:
+                _check_graded_boundary(args, ctx, ctx.sim.mesh_settings.triangles)
             return
         from deckrun.mesh.reference import MeshError
         from deckrun.mesh.user_shape import read_user_shape
@@ -201,17 +201,18 @@ class Mesh(Command):
                   f"order was reversed", file=ctx.stdout)
 
 
-def _check_graded_boundary(args, ctx):
+def _check_graded_boundary(args, ctx, triangles):
     """``mesh ... boundary M`` against the particles made so far: an error at
     this line (not at the line that meshes them) when M cannot divide a
-    polygon's sides equally or exceeds what ``triangles`` can span."""
+    polygon's sides equally or exceeds what ``triangles`` (the line's, else
+    the fidelity preset's or the default) can span."""
     from deckrun.mesh.gmsh_mesher import boundary_divisions, check_graded_counts
     from deckrun.mesh.reference import MeshError
 
     scene = getattr(ctx.sim, "scene", None)
     shapes = {(p.shape, p.n_sides) for p in getattr(scene, "particles", ()) if p.shape != "mesh"}
     try:
-        check_graded_counts(args.triangles, args.boundary)
+        check_graded_counts(triangles, args.boundary)
         for shape, n_sides in sorted(shapes):
             boundary_divisions(shape, n_sides, args.boundary)
     except MeshError as exc:
