@@ -1,11 +1,17 @@
 """The speed/accuracy front: every fidelity knob, measured on the paper's
 quasi-static protocol, with and without friction, pentagons and disks.
 
-Scene (one per shape x mu): N soft particles (default 16, seed 11),
+Scene (one per shape x mu): N soft particles (default 16, seed 11 for
+pentagons and 12 for disks: 16 frictionless disks of seed 11 as the 44-gons
+of the T6 mesh never met the jamming criterion, the walls creeping at
+I ~ 2e-4 for 5000 steps),
 d = 1 mm, spread 0.8-1.2, neo-Hookean E = 1 MPa, nu = 0.495,
 rho = 1000 kg/m^3, friction mu between particles and none at the walls,
 jammed rigid under S = 1e-4 E (``prepare jam``: the same for every variant
-with the same mesh geometry), then compressed by the four walls. Each
+with the same particle outline -- every pentagon variant; a disk jams as
+the polygon of its mesh's boundary, 14 to 44 sides here, so disk variants
+that change the mesh start from another packing), then compressed by the
+four walls. Each
 variant changes knobs of that deck (element, triangles per particle, a
 graded mesh, the integrator and its step, the NLGS tolerance, or a
 ``fidelity`` preset) and runs to the same box strain from its jammed state,
@@ -68,7 +74,7 @@ friction   particle-particle {mu} particle-wall 0.0
 walls      box
 {fidelity}
 solver     nlgs tol 1e-4 theta 0.5
-prepare    jam stress $(1.0e-4*v_E)
+prepare    jam stress $(1.0e-4*v_E) max_steps 6000
 {solver}
 {timestep}
 compress   isotropic inertial {inertial}
@@ -322,8 +328,14 @@ def child(spec_path: str) -> None:
 
 
 def launch(spec: dict) -> dict:
+    """Run one variant in a child process; a folder holding the result of
+    the same spec already (an interrupted invocation) is reused."""
     folder = Path(spec["folder"])
     folder.mkdir(parents=True, exist_ok=True)
+    done = folder / "result.json"
+    if done.exists() and json.loads((folder / "spec.json").read_text()) == spec:
+        return json.loads(done.read_text())
+    done.unlink(missing_ok=True)
     (folder / "spec.json").write_text(json.dumps(spec))
     proc = subprocess.run([sys.executable, __file__, "--child", str(folder / "spec.json")],
                           capture_output=True, text=True)
@@ -341,8 +353,8 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=11)
     ap.add_argument("--pe", type=float, default=0.01, help="end mark: the reference's P/E "
                                                             "(the first mark is half of it)")
-    ap.add_argument("--scenes", default="pentagon:0,pentagon:0.4,disk:0,disk:0.4",
-                    help="comma list of shape:mu")
+    ap.add_argument("--scenes", default="pentagon:0,pentagon:0.4,disk:0:12,disk:0.4:12",
+                    help="comma list of shape:mu[:seed] (default seed --seed)")
     ap.add_argument("--only", default=None, help="comma list of variant names (the reference "
                                                  "always runs)")
     ap.add_argument("--jobs", type=int, default=2)
@@ -364,16 +376,18 @@ def main(argv=None):
         print(f"work folder {work}; N = {args.n}, seed {args.seed}", flush=True)
         scenes = [s.split(":") for s in args.scenes.split(",")]
 
-        def scene_spec(shape, mu, name, e_end):
-            return dict(folder=str(work / f"{shape}_mu{mu}" / name.replace(" ", "_").replace("/", "d")),
-                        deck=deck_text(VARIANTS[name], shape, float(mu), args.n, args.seed),
+        def scene_spec(shape, mu, seed, name, e_end):
+            return dict(folder=str(work / f"{shape}_mu{mu}_seed{seed}"
+                                   / name.replace(" ", "_").replace("/", "d")),
+                        deck=deck_text(VARIANTS[name], shape, float(mu), args.n, seed),
                         e_end=e_end, pe=args.pe)
 
+        scenes = [(sc[0], sc[1], int(sc[2]) if len(sc) > 2 else args.seed) for sc in scenes]
         with ThreadPoolExecutor(args.jobs) as pool:
-            refs = {f"{s} mu {m}": pool.submit(launch, scene_spec(s, m, REF, None))
-                    for s, m in scenes}
+            refs = {f"{s} mu {m}": pool.submit(launch, scene_spec(s, m, seed, REF, None))
+                    for s, m, seed in scenes}
             futures = {}
-            for (s, m) in scenes:
+            for (s, m, seed) in scenes:
                 key = f"{s} mu {m}"
                 ref = refs[key].result()
                 results[key] = {REF: ref}
@@ -382,7 +396,7 @@ def main(argv=None):
                       f"box strain {e_end:.4f} {ref['msg']}", flush=True)
                 for n in names:
                     if n != REF:
-                        futures[(key, n)] = pool.submit(launch, scene_spec(s, m, n, e_end))
+                        futures[(key, n)] = pool.submit(launch, scene_spec(s, m, seed, n, e_end))
             for (key, n), f in futures.items():
                 r = f.result()
                 results[key][n] = r
