@@ -1,4 +1,4 @@
-"""2D Hertz: a soft disk (linear, nu = 0.3) pressed on a rigid frictionless
+"""2D Hertz: a soft disk (linear, nu = 0.3; T3 and T6-ANP) pressed on a rigid frictionless
 wall (REFERENCE.md §B "2D Hertz"; the §D table is for nu = 0.495, here the
 same formula at nu = 0.3): half-width b and peak pressure p_0 within 5 %.
 
@@ -14,7 +14,7 @@ import pytest
 
 from deckrun.fem.material import Material
 from deckrun.solver.engine import Engine
-from deckrun.testing.meshes import graded_disk
+from deckrun.testing.meshes import FixtureMesh, boundary_loop, graded_disk, to_quadratic
 
 NU = 0.3
 E = 1.0
@@ -27,12 +27,36 @@ def hertz(F):
     return b, 2 * F / (np.pi * b)
 
 
-@pytest.mark.parametrize("F_over_E, h_fine, fine_radius", [(1e-3, 0.003, 0.05), (1e-2, 0.006, 0.1)])
-def test_hertz_half_width_and_peak_pressure(F_over_E, h_fine, fine_radius):
-    mesh = graded_disk(h_fine=h_fine, h_coarse=0.08, fine_radius=fine_radius, grading=0.3)
+def hertz_mesh(form, h_fine, fine_radius):
+    """The graded disk; for T6-ANP its T3 mesh made quadratic (straight
+    mid-sides: the same polygon as the T3 boundary), twice as coarse for
+    the same node spacing on the boundary."""
+    if form == "T3":
+        return graded_disk(h_fine=h_fine, h_coarse=0.08, fine_radius=fine_radius, grading=0.3)
+    m3 = graded_disk(h_fine=h_fine, h_coarse=0.16, fine_radius=fine_radius, grading=0.3)
+    nodes, elements = to_quadratic(m3.nodes, m3.elements)
+    corners = boundary_loop(nodes, elements)
+    # every boundary edge's mid-side node after its first corner (the
+    # contact boundary of a T6 body, as in deckrun.mesh)
+    mid = {}
+    for el in elements:
+        for (a, b), c in zip(((0, 1), (1, 2), (2, 0)), (3, 4, 5)):
+            mid[(el[a], el[b])] = el[c]
+    loop = np.ravel([(a, mid[(a, b)]) for a, b in zip(corners, np.roll(corners, -1))])
+    return FixtureMesh(nodes, elements, "T6", loop.astype(np.int64))
+
+
+@pytest.mark.parametrize("form, F_over_E, h_fine, fine_radius", [
+    ("T3", 1e-3, 0.003, 0.05), ("T3", 1e-2, 0.006, 0.1),
+    # T6-ANP (issue 10 item 1: the accurate element passes the closed forms);
+    # measured b -1.0 % / -3.4 %, p0 -2.2 % / +0.6 % (25 / 27 loaded nodes)
+    pytest.param("T6-ANP", 1e-3, 0.004, 0.05, marks=pytest.mark.slow),
+    ("T6-ANP", 1e-2, 0.012, 0.1)])
+def test_hertz_half_width_and_peak_pressure(form, F_over_E, h_fine, fine_radius):
+    mesh = hertz_mesh(form, h_fine, fine_radius)
     eng = Engine(theta=1.0, tol=1e-6, max_sweeps=20000, alert=0.05)
     eng.add_wall((-1, 0), (1, 0), (0, 1))
-    eng.add_soft_group(mesh, Material("linear", E, NU, 1.0), "T3", [(0.0, R)], 1.0)
+    eng.add_soft_group(mesh, Material("linear", E, NU, 1.0), form, [(0.0, R)], 1.0)
     F = F_over_E * E
     eng.set_gravity((0.0, -F / eng.store.groups[0].mass.sum()))
     for _ in range(6):
@@ -56,10 +80,19 @@ def test_hertz_half_width_and_peak_pressure(F_over_E, h_fine, fine_radius):
     seg = np.linalg.norm(np.roll(xb, -1, 0) - xb, axis=1)
     k = cf.node_a
     assert abs(np.abs(x[active]).max() - b_ref) <= seg[k[active]].max() + 0.05 * b_ref
-    # peak pressure: nodal force over tributary length at the pole
+    # peak pressure: nodal force over tributary length at the pole. On a
+    # quadratic edge of length L a smooth pressure p gives the mid-side node
+    # 2/3 L p; node-to-segment contact does not split the rest as the
+    # consistent 1/6 L p per corner (measured mid / corner force 1.83, not
+    # 2: the corners carry 10 % more), so for T6 p0 is read at the mid-side
+    # nodes (odd loop positions), where it is within 1 % at the pole
     nb = mesh.boundary.size
     trib = 0.5 * (seg[k] + seg[(k - 1) % nb])
-    p0 = (fn / trib).max()
+    if form.startswith("T6"):
+        mids = k % 2 == 1
+        p0 = (fn[mids] / (4.0 / 3.0 * trib[mids])).max()
+    else:
+        p0 = (fn / trib).max()
     assert p0 == pytest.approx(p0_ref, rel=0.05)
     # no interpenetration beyond 1e-6 of the diameter
     assert cf.gap_end.min() > -1e-6
