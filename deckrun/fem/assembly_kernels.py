@@ -179,6 +179,17 @@ def _shear_and_volume(Xb, ub, conn, dN, w, law, mu, need_tangent,
     return v, V, Jmin
 
 
+@njit(cache=True, inline="always")
+def _add_patch_outer(K, b, patch_nodes, p0, npat, s, dva):
+    """K[b] += s dva dva^T on the dofs of one node's patch (patch_nodes[p0:
+    p0 + npat]): the volumetric stiffness of one nodal group."""
+    for r in range(2 * npat):
+        row = 2 * patch_nodes[p0 + r // 2] + r % 2
+        sr = s * dva[r]
+        for c in range(2 * npat):
+            K[b, row, 2 * patch_nodes[p0 + c // 2] + c % 2] += sr * dva[c]
+
+
 @njit(cache=True)
 def _vertex_of(conn, a):
     """Position (0..2) of vertex node a in element connectivity conn."""
@@ -239,12 +250,7 @@ def _vertex_weighted_volume(b, elements, node_ptr, node_elems, patch_ptr, patch_
                 q = patch_pos[p, I]
                 dva[2 * q] += g3[b, e, c, 2 * I]
                 dva[2 * q + 1] += g3[b, e, c, 2 * I + 1]
-        sc = cnode[b, a]
-        for r in range(2 * npat):
-            row = 2 * patch_nodes[p0 + r // 2] + r % 2
-            sr = sc * dva[r]
-            for c2 in range(2 * npat):
-                K[b, row, 2 * patch_nodes[p0 + c2 // 2] + c2 % 2] += sr * dva[c2]
+        _add_patch_outer(K, b, patch_nodes, p0, npat, cnode[b, a], dva)
 
 
 @njit(parallel=True, cache=True)
@@ -383,12 +389,7 @@ def force_tangent_kernel(X, u, elements, dN, w, Hv, volume_mode, kv,
                         q = patch_pos[p, I]
                         dva[2 * q] += ge[2 * I] / kv
                         dva[2 * q + 1] += ge[2 * I + 1] / kv
-                s = cnode[b, a]
-                for r in range(2 * npat):
-                    row = 2 * patch_nodes[p0 + r // 2] + r % 2
-                    sr = s * dva[r]
-                    for c in range(2 * npat):
-                        K[b, row, 2 * patch_nodes[p0 + c // 2] + c % 2] += sr * dva[c]
+                _add_patch_outer(K, b, patch_nodes, p0, npat, cnode[b, a], dva)
 
 
 @njit(parallel=True, cache=True)
