@@ -26,7 +26,9 @@ dilatation), quasi-static at a third of the default strain step, NLGS tol
 1e-5. Errors:
 d phi and d Z absolute, d(P/E) relative, at both strains (linear
 interpolation in e_box between the thermo rows of each step). Cost: the
-wall time of the compression run (``run``, after the preparation) per unit
+CPU time of the compression run (``run``, after the preparation; one
+thread, so CPU time is the single-core time without the waits of a shared
+machine, whose wall times of two identical runs differed by 1.4x) per unit
 of box strain, and the steps.
 
 Every variant runs in its own process, two at a time (``--jobs``), so the
@@ -163,16 +165,16 @@ def run_one(spec: dict) -> dict:
     else:
         cond = f"phi_initial >= {pi0 * math.exp(spec['e_end']) * (1 + 2e-4):.12g}"
     msg = ""
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     try:
         it.run_text(f"run until {cond} max_steps 400000\n", folder=folder)
     except DeckrunError as err:           # a failure is part of the answer
         msg = f"{type(err).__name__}: {err}".splitlines()[0][:300]
-    wall = time.perf_counter() - t
+    wall, cpu = time.perf_counter() - t, time.process_time() - c
     with open(folder / "thermo.csv", newline="") as handle:
         rows = list(csv.DictReader(handle))
     cols = {k: [float(r[k]) if r[k] != "" else float("nan") for r in rows] for k in rows[0]}
-    return dict(cols=cols, wall=wall, msg=msg, phi_initial_jam=pi0,
+    return dict(cols=cols, wall=wall, cpu=cpu, msg=msg, phi_initial_jam=pi0,
                 formulation=scene.settings.mesh_settings.formulation,
                 triangles=scene.settings.mesh_settings.triangles,
                 tol=scene.settings.solver_settings.tol)
@@ -226,9 +228,10 @@ def summarise(results: dict, pe_marks) -> list[dict]:
             eb = box_strain(r["cols"])
             steps = len(eb) - 1
             e_reached = float(eb[-1])
-            row = dict(scene=scene, name=name, steps=steps, wall=r["wall"], msg=r["msg"],
+            cpu = r.get("cpu")                  # absent in results of before 2026-12-17 11:30
+            row = dict(scene=scene, name=name, steps=steps, wall=r["wall"], cpu=cpu, msg=r["msg"],
                        e_end=marks[-1], e_reached=e_reached,
-                       cost=r["wall"] / max(e_reached, 1e-12),
+                       cost=(r["wall"] if cpu is None else cpu) / max(e_reached, 1e-12),
                        newton=float(np.nanmedian(r["cols"]["newton_iters"][1:] or [np.nan])),
                        sweeps=float(np.nanmedian(r["cols"]["nlgs_sweeps"][1:] or [np.nan])))
             for k, (e, rv) in enumerate(zip(marks, refs)):
@@ -246,9 +249,10 @@ def summarise(results: dict, pe_marks) -> list[dict]:
 
 def table(rows: list[dict], pe_marks) -> str:
     m0, m1 = (f"{m:g}" for m in pe_marks)
-    out = [f"| scene | variant | steps | wall (s) | s per unit strain | Newton / sweeps (median) | "
+    out = [f"| scene | variant | steps | wall (s) | CPU (s) | CPU s per unit strain | "
+           f"Newton / sweeps (median) | "
            f"P/E at {m0} | d(P/E) | d phi | d Z | P/E at {m1} | d(P/E) | d phi | d Z |",
-           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         cells = []
         for tag in (m0, m1):
@@ -261,7 +265,8 @@ def table(rows: list[dict], pe_marks) -> str:
                 cells += [f"{v['PE']:.5f}", f"{100 * v['dpe']:+.1f} %", f"{v['dphi']:+.4f}",
                           f"{v['dZ']:+.2f}"]
         name = r["name"] + (" **FAILED**" if r["msg"] else "")
-        out.append(f"| {r['scene']} | {name} | {r['steps']} | {r['wall']:.1f} | {r['cost']:.0f} | "
+        cpu = "—" if r["cpu"] is None else f"{r['cpu']:.1f}"
+        out.append(f"| {r['scene']} | {name} | {r['steps']} | {r['wall']:.1f} | {cpu} | {r['cost']:.0f} | "
                    f"{r['newton']:.0f} / {r['sweeps']:.0f} | " + " | ".join(cells) + " |")
     fails = [r for r in rows if r["msg"]]
     if fails:
@@ -277,16 +282,26 @@ def plot(rows: list[dict], pe_marks, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     scenes = list(dict.fromkeys(r["scene"] for r in rows))
+    scenes.sort(key=lambda sc: (not sc.startswith("pentagon"), sc))
     tag = f"{pe_marks[-1]:g}"
-    fig, axes = plt.subplots(2, len(scenes), figsize=(4.2 * len(scenes), 7.4), squeeze=False)
+    fig, axes = plt.subplots(2, len(scenes), figsize=(4.2 * len(scenes), 8.4), squeeze=False)
     names = [n for n in VARIANTS if n != REF]
-    cmap = plt.get_cmap("tab20")
-    style = {n: dict(color=cmap(i % 20), marker="o") for i, n in enumerate(names)}
+    # one marker per kind of knob, one colour per variant within it
+    kinds = {"o": ("T3-ANP 40", "T3-ANP 200", "T3-ANP 92 graded 40"),
+             "s": ("T3 92", "T6 92 (P2/P0)", "T6-ANP 92", "T6-ANP 40"),
+             "^": ("strain step x3", "strain step /3", "dynamic h0, I0 1e-2",
+                   "dynamic 4 h0 theta 0.6, I0 1e-2"),
+             "D": ("tol 1e-3", "tol 1e-5")}
+    cmap = plt.get_cmap("tab10")
+    style = {}
+    for marker, group in kinds.items():
+        for i, n in enumerate(group):
+            style[n] = dict(color=cmap(i), marker=marker)
+    style[BASELINE] = dict(color="0.3", marker="*", ms=13)
+    for n, m in (("preset fast", "v"), ("preset paper", "s"), ("preset accurate", "^")):
+        style[n] = dict(color="k", marker=m, ms=13, mfc="none", mew=2)
     for n in names:
-        if n.startswith("preset"):
-            style[n] = dict(color="k", marker={"preset fast": "v", "preset paper": "s",
-                                               "preset accurate": "^"}[n], ms=11,
-                            mfc="none", mew=2)
+        style.setdefault(n, dict(color="0.5", marker="x"))
     for c, scene in enumerate(scenes):
         for rr, (key, label, scale) in enumerate(
                 (("dpe", f"|d(P/E)| / (P/E) at P/E = {tag}", 1.0),
@@ -299,7 +314,8 @@ def plot(rows: list[dict], pe_marks, path: Path) -> None:
                 st = dict(style[r["name"]])
                 ms = st.pop("ms", 7)
                 ax.loglog(r["cost"], err, ls="none", ms=ms, label=r["name"], **st)
-            ax.set_xlabel("wall s per unit of box strain (one core)")
+            ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+            ax.set_xlabel("CPU s per unit of box strain")
             ax.set_ylabel(label)
             ax.set_title(scene)
             ax.grid(True, which="both", alpha=0.3)
@@ -307,11 +323,12 @@ def plot(rows: list[dict], pe_marks, path: Path) -> None:
     for ax in axes.flat:
         for h, l in zip(*ax.get_legend_handles_labels()):
             handles.setdefault(l, h)
-    fig.legend(list(handles.values()), list(handles.keys()), loc="lower center",
-               ncol=5, fontsize=8, frameon=False)
+    order = [n for n in names if n in handles]
+    fig.legend([handles[n] for n in order], order, loc="lower center", ncol=4, fontsize=8,
+               frameon=False, numpoints=1)
     fig.suptitle("deckrun speed/accuracy front: error against T6-ANP 92 (strain step / 3, "
                  "tol 1e-5) vs cost", fontsize=11)
-    fig.tight_layout(rect=(0, 0.1, 1, 0.97))
+    fig.tight_layout(rect=(0, 0.14, 1, 0.97))
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp.png")
     fig.savefig(tmp, dpi=110)
@@ -327,6 +344,10 @@ def child(spec_path: str) -> None:
     Path(spec["folder"], "result.json").write_text(json.dumps(out))
 
 
+def _folder_name(name: str) -> str:
+    return name.replace(" ", "_").replace("/", "d")
+
+
 def launch(spec: dict) -> dict:
     """Run one variant in a child process; a folder holding the result of
     the same spec already (an interrupted invocation) is reused."""
@@ -334,7 +355,11 @@ def launch(spec: dict) -> dict:
     folder.mkdir(parents=True, exist_ok=True)
     done = folder / "result.json"
     if done.exists() and json.loads((folder / "spec.json").read_text()) == spec:
-        return json.loads(done.read_text())
+        cached = json.loads(done.read_text())
+        # a variant's CPU time is its cost on the plot (runs before it was
+        # recorded are redone); the reference's cost is not plotted
+        if "cpu" in cached or Path(spec["folder"]).name == _folder_name(REF):
+            return cached
     done.unlink(missing_ok=True)
     (folder / "spec.json").write_text(json.dumps(spec))
     proc = subprocess.run([sys.executable, __file__, "--child", str(folder / "spec.json")],
@@ -378,7 +403,7 @@ def main(argv=None):
 
         def scene_spec(shape, mu, seed, name, e_end):
             return dict(folder=str(work / f"{shape}_mu{mu}_seed{seed}"
-                                   / name.replace(" ", "_").replace("/", "d")),
+                                   / _folder_name(name)),
                         deck=deck_text(VARIANTS[name], shape, float(mu), args.n, seed),
                         e_end=e_end, pe=args.pe)
 
