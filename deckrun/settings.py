@@ -170,8 +170,10 @@ class FidelityPreset:
 #: the ``fidelity`` presets, chosen from the measured speed/accuracy front
 #: (benchmarks/fidelity_front.py, docs/speed_accuracy.md)
 FIDELITY_PRESETS: dict[str, FidelityPreset] = {p.name: p for p in (
-    FidelityPreset("fast", 92, "T3-ANP", 1e-3, 3.0,
-                   "T3-ANP, 92 triangles, NLGS tol 1e-3, 3x the quasi-static strain step"),
+    FidelityPreset("fast", 92, "T3-ANP", 1e-4, 3.0,
+                   "T3-ANP, 92 triangles, tol 1e-4, 3x the quasi-static strain step (a coarser "
+                   "mesh or NLGS tolerance was measured too: 40-triangle disks never jammed "
+                   "frictionless, and tol 1e-3 never meets the jamming criterion)"),
     FidelityPreset("paper", 92, "T3-ANP", 1e-4, 1.0,
                    "the paper's resolution: T3-ANP (locking-free), 92 triangles, tol 1e-4, "
                    "the default strain step (the defaults of every knob)"),
