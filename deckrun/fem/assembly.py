@@ -301,7 +301,8 @@ def element_fields(formulation: str, material: Material, X, elements, u) -> dict
       ``cauchy`` (B, m, 3, 3) Cauchy stress, Pa, incl. sigma_33 (plane strain);
          T6: average over the element's quadrature points; the volumetric
          part is the one the formulation uses (element, nodal average for
-         T3-ANP = mean of the element's nodal pressures, element mean J for T6).
+         T3-ANP = mean of the element's nodal pressures, element mean J for
+         T6, mean of the element's vertex pressures for T6-ANP).
       ``J`` (B, m) det F (T3, T3-ANP), element-mean J = v_e / V_e (T6);
          for the linear law 1 + div u.
       ``pressure`` (B, m) -tr(sigma)/3, Pa;  ``von_mises`` (B, m), Pa.
@@ -337,6 +338,21 @@ def element_fields(formulation: str, material: Material, X, elements, u) -> dict
         Jg = ve / Ve
         _, dU, _ = reference._U(material.model, lam, Jg)
         p_vol = dU
+    elif fd.volume_mode == VOLUME_PER_VERTEX_WEIGHTED:
+        # T6-ANP: the vertex pressures of the formulation (hat-weighted
+        # areas); p is linear over the element, its mean the vertices' mean
+        Lw = fd.vertex_weights                                 # (q, 3)
+        jq = detF if neo else 1.0 + np.trace(F - np.eye(2), axis1=-2, axis2=-1)
+        ve3 = np.einsum("bmq,qc,bmq->bmc", wq, Lw, jq)
+        Ve3 = np.einsum("bmq,qc->bmc", wq, Lw)
+        vn = np.zeros((B, n))
+        Vn = np.zeros((B, n))
+        for c in range(3):
+            np.add.at(vn, (slice(None), elements[:, c]), ve3[:, :, c])
+            np.add.at(Vn, (slice(None), elements[:, c]), Ve3[:, :, c])
+        corners = elements[:, :3]
+        _, dUn, _ = reference._U(material.model, lam, vn[:, corners] / Vn[:, corners])
+        p_vol = dUn.mean(axis=2)
     else:
         vn = np.zeros((B, n))
         Vn = np.zeros((B, n))

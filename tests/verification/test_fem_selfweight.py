@@ -56,3 +56,19 @@ def test_t6_anp_carries_the_gradient_within_one_percent(nu):
     e4, e8 = abs(top_error("T6-ANP", nu, 4)), abs(top_error("T6-ANP", nu, 8))
     assert e4 < 1e-2 and e8 < 1e-3
     assert e4 / e8 > 4.0
+
+
+@pytest.mark.parametrize("form", ["T3-ANP", "T6-ANP"])
+def test_element_stress_carries_the_gradient(form):
+    # the dumps' stress (element_fields) uses the formulation's own volumetric
+    # field: sigma_yy = -b (H - y) at the element centroids, nu = 0.4999;
+    # measured max error / b H: T3-ANP 8e-6, T6-ANP 3e-6 (P2/P0: 1e-2)
+    from deckrun.fem.assembly import element_fields
+    et = "T6" if form.startswith("T6") else "T3"
+    mat = Material("linear", 1.0, 0.4999, 1.0)
+    m = unit_square(8 if et == "T6" else 16, element_type=et)
+    fixed = np.concatenate([2 * m.sides["left"], 2 * m.sides["right"], 2 * m.sides["bottom"] + 1])
+    r = solve_static(form, mat, m.nodes, m.elements, fixed_dofs=fixed, body_force=(0.0, -3.0))
+    syy = element_fields(form, mat, m.nodes, m.elements, r.u[None])["cauchy"][0, :, 1, 1]
+    y = m.nodes[m.elements[:, :3]].mean(axis=1)[:, 1]
+    assert np.abs(syy + 3.0 * (1.0 - y)).max() < 1e-4 * 3.0
