@@ -127,7 +127,7 @@ class FormulationData:
     nodes_per_element: int
     dN: np.ndarray             # (q, k, 2) parent derivatives at the stiffness points
     w: np.ndarray              # (q,) stiffness quadrature weights
-    volume_mode: int           # VOLUME_PER_ELEMENT or VOLUME_PER_NODE
+    volume_mode: int           # VOLUME_PER_ELEMENT, VOLUME_PER_NODE or VOLUME_PER_VERTEX_WEIGHTED
     area_hessian: np.ndarray   # (2k, 2k)
     mass_rule: str             # quadrature used for the consistent mass
     #: VOLUME_PER_NODE: the first ``volume_corners`` nodes of an element (its
