@@ -43,6 +43,7 @@ def main():
     ap.add_argument("--out", default=None, help="output folder (default: a temporary one)")
     ap.add_argument("--restart", default=None,
                     help="start from this jammed state (written as OUT/jammed.restart by a previous run)")
+    ap.add_argument("--fidelity", default="paper", help="the deck's fidelity preset")
     ap.add_argument("--solver", default="",
                     help="keywords appended to the deck's solver line, e.g. 'check_every 1' "
                          "(an A/B of one setting on one code version)")
@@ -54,7 +55,10 @@ def main():
     text = DECK.read_text()
     text = re.sub(r"(?m)^run\s.*$", "", text)            # the benchmark drives the run itself
     if args.solver:
-        text = re.sub(r"(?m)^(solver\s.*)$", lambda m: f"{m.group(1)} {args.solver}", text)
+        if re.search(r"(?m)^solver\s", text):
+            text = re.sub(r"(?m)^(solver\s.*)$", lambda m: f"{m.group(1)} {args.solver}", text)
+        else:      # the canonical deck sets its knobs by `fidelity`: add a solver line
+            text = re.sub(r"(?m)^(prepare\s)", f"solver     nlgs {args.solver}\n\\1", text, count=1)
     out = Path(args.out or tempfile.mkdtemp(prefix="paper_scene_"))
     out.mkdir(parents=True, exist_ok=True)
     deck = out / "in.pentagons.bench"
@@ -66,7 +70,7 @@ def main():
                       f"read_restart {Path(args.restart).resolve()}\n"
                       + (solver.group(0) + "\n" if solver else ""), text)
         deck.write_text(text)
-    variables = {"N": [str(args.n)], "mu": [str(args.mu)]}
+    variables = {"N": [str(args.n)], "mu": [str(args.mu)], "fidelity": [args.fidelity]}
     if args.inertial is not None:
         variables["I0"] = [repr(args.inertial)]
     interp = Interpreter(variables=variables,
