@@ -28,7 +28,9 @@ def prep_deck(step, relax, tol, seed):
     text = DECK.read_text()
     text = re.sub(r"(?m)^seed\s.*$", f"seed       {seed}", text)
     head = text[:text.index("\nprepare")]
-    head = re.sub(r"(?m)^solver\s.*$", f"solver     nlgs tol {tol} theta 0.5 relax {relax}", head)
+    # the canonical deck has no solver line (its knobs come from `fidelity`)
+    head = re.sub(r"(?m)^solver\s.*$\n?", "", head)
+    head += f"\nsolver     nlgs tol {tol} theta 0.5 relax {relax}"
     prepare = re.search(r"(?m)^prepare\s.*$", text).group(0)
     return head + "\n" + prepare + f" step {step}\n"
 
