@@ -171,9 +171,10 @@ class FidelityPreset:
 #: (benchmarks/fidelity_front.py, docs/speed_accuracy.md)
 FIDELITY_PRESETS: dict[str, FidelityPreset] = {p.name: p for p in (
     FidelityPreset("fast", 92, "T3-ANP", 1e-4, 3.0,
-                   "T3-ANP, 92 triangles, tol 1e-4, 3x the quasi-static strain step (a coarser "
-                   "mesh or NLGS tolerance was measured too: 40-triangle disks never jammed "
-                   "frictionless, and tol 1e-3 never meets the jamming criterion)"),
+                   "T3-ANP, 92 triangles, tol 1e-4, 3x the quasi-static strain step: 0.6x the "
+                   "CPU of paper for 16 pentagons, but 1.4x the wall time of paper for 100 "
+                   "pentagons at mu 0.4 (340 NLGS sweeps per step instead of 50) and slower for "
+                   "frictionless disks: a small-scene setting only"),
     FidelityPreset("paper", 92, "T3-ANP", 1e-4, 1.0,
                    "the paper's resolution: T3-ANP (locking-free), 92 triangles, tol 1e-4, "
                    "the default strain step (the defaults of every knob)"),
