@@ -110,6 +110,10 @@ class SolverSettings:
     check_every: int = _setting(10, "check the NLGS convergence every k sweeps", min=1)
     relax: float = _setting(1.0, "NLGS relaxation omega: < 1 under-, > 1 over-relaxed "
                             "(projected back onto the friction cone)", gt=0.0, le=1.9)
+    anderson: int = _setting(
+        0, "NLGS Anderson acceleration: 0 off, or the number m of past sweeps mixed into "
+           "each new iterate (the contact order is then shuffled once per solve, not every "
+           "sweep)", min=0, max=20)
     penetration_tol: float = _setting(
         1e-3, "NLGS: deepest end-of-step penetration a converged contact solve may leave, in "
               "mean diameters, checked besides tol (whose relative impulse change can be "
@@ -332,6 +336,7 @@ class EngineSettings:
     max_sweeps: int = _deck_default("max_sweeps")
     check_every: int = _deck_default("check_every")
     relax: float = _deck_default("relax")
+    anderson: int = _deck_default("anderson")
     newton_tol: float = _deck_default("newton_tol")
     newton_max: int = _deck_default("newton_max")
     detect_every: int = _deck_default("detect_every")

@@ -311,7 +311,7 @@ class Scene:
         try:
             self.engine.configure(theta=s.theta, tol=s.tol, norm=s.norm,
                                   max_sweeps=s.max_sweeps, check_every=s.check_every,
-                                  relax=s.relax, newton_tol=s.newton_tol,
+                                  relax=s.relax, anderson=s.anderson, newton_tol=s.newton_tol,
                                   newton_max=s.newton_max, detect_every=s.detect_every,
                                   alert=alert, penetration_tol=s.penetration_tol * self.mean_diameter(),
                                   adaptive=s.adaptive, seed=int(self.settings.seed),

@@ -91,7 +91,8 @@ class NLGSResult:
 
 
 def solve_nlgs(prob: ContactProblem, r0=None, tol=1e-4, norm="quad", max_sweeps=1000,
-               check_every=10, relax=1.0, scramble=True, rng_state=None, penetration_tol=None):
+               check_every=10, relax=1.0, scramble=True, rng_state=None, penetration_tol=None,
+               anderson=0):
     """Solve the contact problem by NLGS.
 
     Parameters
@@ -110,6 +111,10 @@ def solve_nlgs(prob: ContactProblem, r0=None, tol=1e-4, norm="quad", max_sweeps=
         requires that no contact ends the step deeper inside than this
         (checked once the norm is below tol; see
         :func:`deckrun.solver.nlgs_kernels.nlgs_loop_kernel` for why).
+    anderson : 0, or the memory m of Anderson mixing over the sweeps
+        (:func:`deckrun.solver.nlgs_kernels.anderson_loop_kernel`); the
+        contact order is then shuffled once per solve (with ``scramble``)
+        instead of before every sweep.
     """
     nc = prob.nc
     frictionless = bool(np.all(prob.mu == 0.0))
@@ -137,11 +142,20 @@ def solve_nlgs(prob: ContactProblem, r0=None, tol=1e-4, norm="quad", max_sweeps=
         rate_tol = float(penetration_tol) / float(prob.theta_h)
     order = np.arange(nc, dtype=np.int64)
     state = np.array([0x9E3779B97F4A7C15], np.uint64) if rng_state is None else rng_state
-    sweeps, err, converged, n_t, pen_rate = K.nlgs_loop_kernel(
-        order, prob.sb, prob.ld, prob.cn, prob.ct, prob.ukn, prob.ukt, prob.gap_rate, W, prob.mu,
-        float(relax), prob.nd, prob.dof_off, prob.g_off, prob.G, vc, r, status, frictionless,
-        NORMS[norm], float(tol), int(max_sweeps), int(check_every), bool(scramble), state,
-        rate_tol)
+    if anderson:
+        if scramble:
+            K.scramble_kernel(order, state)
+        sweeps, err, converged, n_t, pen_rate, _ = K.anderson_loop_kernel(
+            order, prob.sb, prob.ld, prob.cn, prob.ct, prob.ukn, prob.ukt, prob.gap_rate, W,
+            prob.mu, float(relax), prob.nd, prob.dof_off, prob.g_off, prob.G, vc, r, status,
+            frictionless, NORMS[norm], float(tol), int(max_sweeps), int(check_every), rate_tol,
+            int(anderson))
+    else:
+        sweeps, err, converged, n_t, pen_rate = K.nlgs_loop_kernel(
+            order, prob.sb, prob.ld, prob.cn, prob.ct, prob.ukn, prob.ukt, prob.gap_rate, W,
+            prob.mu, float(relax), prob.nd, prob.dof_off, prob.g_off, prob.G, vc, r, status,
+            frictionless, NORMS[norm], float(tol), int(max_sweeps), int(check_every),
+            bool(scramble), state, rate_tol)
     pen = float(pen_rate) * float(prob.theta_h) if prob.theta_h and np.isfinite(pen_rate) \
         else float("nan")
     return NLGSResult(r, status, vc, sweeps, float(err), converged, n_t, pen)

@@ -474,6 +474,150 @@ def nlgs_loop_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
     return sweeps, err, converged, n_t, pen
 
 
+@njit(cache=True)
+def anderson_coefficients(dF, nh, f, reg):
+    """gamma (nh,) minimising ||f - sum_a gamma_a dF[a]||_2 by the normal
+    equations, with a Tikhonov term ``reg`` times their mean diagonal (the
+    differences of successive residuals become nearly parallel as the
+    iteration converges); dF (memory, n), f (n,)."""
+    A = np.zeros((nh, nh))
+    b = np.zeros(nh)
+    for a in range(nh):
+        for q in range(a, nh):
+            s = 0.0
+            for i in range(f.shape[0]):
+                s += dF[a, i] * dF[q, i]
+            A[a, q] = s
+            A[q, a] = s
+        s = 0.0
+        for i in range(f.shape[0]):
+            s += dF[a, i] * f[i]
+        b[a] = s
+    trace = 0.0
+    for a in range(nh):
+        trace += A[a, a]
+    for a in range(nh):
+        A[a, a] += reg * trace / nh + 1e-300
+    return np.linalg.solve(A, b)
+
+
+@njit(cache=True)
+def anderson_loop_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
+                         nd, dof_off, g_off, G, vc, r, status, frictionless,
+                         norm, tol, max_sweeps, check_every, penetration_rate_tol, memory):
+    """NLGS sweeps in the fixed ``order``, Anderson-accelerated: the solver
+    loop of :func:`nlgs_loop_kernel` (same stop test, same returns, plus
+    the number of mixed iterates last) with each sweep's result mixed with
+    the last ``memory`` ones.
+
+    Why: Gauss-Seidel damps the smooth, packing-wide mode of a contact
+    problem last (a load increment, a jammed rigid network), and its error
+    then falls by a nearly constant factor per sweep: the regime where a
+    few past iterates predict the limit well. With x the impulses before a
+    sweep, g(x) after it and f = g(x) - x (weighted by sqrt(W_nn),
+    sqrt(W_tt), the norm of LMGC90's Quad measure), the next iterate is
+    ``g_k - sum_a gamma_a (g_a+1 - g_a)``, gamma minimising the mixed
+    residual (type-II Anderson mixing, Walker & Ni 2011), projected back
+    onto the friction cone; ``vc`` follows by ``G H^T`` of the change. The
+    map must be the same every sweep, so the order is fixed (the caller
+    shuffles it once). Safeguard: a sweep whose residual grew restarts the
+    memory and is taken unmixed. The stop test is on the plain sweep's
+    change, as without acceleration, so ``tol`` means the same; the
+    returned impulses are the last sweep's, which every contact's local law
+    holds exactly.
+    """
+    nc = order.shape[0]
+    n = 2 * nc
+    sums = np.zeros(4)
+    w = np.empty(n)
+    for c in range(nc):
+        w[2 * c] = np.sqrt(W[c, 0])
+        w[2 * c + 1] = 0.0 if frictionless else np.sqrt(max(W[c, 2], 0.0))
+    dF = np.zeros((memory, n))
+    dG = np.zeros((memory, n))
+    f = np.empty(n)
+    f_prev = np.zeros(n)
+    g_prev = np.zeros(n)
+    x = np.empty(n)
+    nh = 0
+    head = 0
+    fnorm_prev = np.inf
+    have_prev = False
+    sweeps = 0
+    err = np.inf
+    pen = -np.inf
+    n_t = 0
+    n_mixed = 0
+    converged = False
+    while sweeps < max_sweeps:
+        for c in range(nc):
+            x[2 * c] = r[c, 0]
+            x[2 * c + 1] = r[c, 1]
+        nlgs_sweep_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
+                          nd, dof_off, g_off, G, vc, r, status, frictionless, sums)
+        sweeps += 1
+        n_t += int(sums[3])
+        if sweeps % check_every == 0 or sweeps == max_sweeps:
+            err = convergence_error(norm, sums, nc)
+            if err <= tol:
+                pen = deepest_penetration_rate(sb, ld, cn, ct, ukn, ukt, gap_rate, dof_off, vc)
+                if pen <= penetration_rate_tol:
+                    converged = True
+                    break
+        if sweeps == max_sweeps:
+            break
+        fnorm = 0.0
+        for i in range(n):
+            f[i] = w[i] * (r[i // 2, i % 2] - x[i])
+            fnorm += f[i] * f[i]
+        if have_prev:
+            if fnorm > fnorm_prev:
+                nh = 0                      # the residual grew: restart the memory
+                head = 0
+            else:
+                for i in range(n):
+                    dF[head, i] = f[i] - f_prev[i]
+                    dG[head, i] = r[i // 2, i % 2] - g_prev[i]
+                head = (head + 1) % memory
+                nh = min(nh + 1, memory)
+        for i in range(n):
+            f_prev[i] = f[i]
+            g_prev[i] = r[i // 2, i % 2]
+        fnorm_prev = fnorm
+        have_prev = True
+        if nh == 0:
+            continue
+        gamma = anderson_coefficients(dF, nh, f, 1e-10)
+        finite = True
+        for a in range(nh):
+            if not np.isfinite(gamma[a]):
+                finite = False
+        if not finite:
+            nh = 0
+            head = 0
+            continue
+        n_mixed += 1
+        for c in range(nc):
+            rn = r[c, 0]
+            rt = r[c, 1]
+            for a in range(nh):
+                rn -= gamma[a] * dG[a, 2 * c]
+                rt -= gamma[a] * dG[a, 2 * c + 1]
+            rn = max(rn, 0.0)
+            if frictionless:
+                rt = 0.0
+            else:
+                rt = min(max(rt, -mu[c] * rn), mu[c] * rn)
+            drn = rn - r[c, 0]
+            drt = rt - r[c, 1]
+            if drn != 0.0 or drt != 0.0:
+                apply_impulse(c, drn, drt, sb, ld, cn, ct, nd, dof_off, g_off, G, vc,
+                              not frictionless)
+                r[c, 0] = rn
+                r[c, 1] = rt
+    return sweeps, err, converged, n_t, pen, n_mixed
+
+
 contact_map_kernel = njit(parallel=True, cache=True)(_contact_map_kernel)
 contact_map_serial = njit(cache=True)(_contact_map_kernel)
 

@@ -280,3 +280,73 @@ def test_penetration_test_keeps_sweeping_until_no_contact_ends_deep_inside(mu):
     prob.theta_h = None
     assert solve_nlgs(prob, tol=0.3, check_every=1, scramble=False,
                       penetration_tol=tol_pen).sweeps == loose.sweeps
+
+
+# ------------------------------------------------------------------ Anderson acceleration
+@pytest.mark.parametrize("memory", [1, 5])
+@pytest.mark.parametrize("mu", [0.0, 0.4, 5.0])
+def test_anderson_nlgs_converges_to_the_same_solution(mu, memory):
+    # the mixed iterates leave the cone before they are projected back; the
+    # fixed point must be the Signorini-Coulomb solution of plain NLGS and
+    # the velocities must follow the impulses exactly
+    prob, H, Gd, W, r_ref = problem_with_reference(mu)
+    out = solve_nlgs(prob, tol=1e-12, max_sweeps=20000, check_every=1, anderson=memory)
+    assert out.converged
+    assert np.all(out.r[:, 0] >= 0.0)
+    assert np.all(np.abs(out.r[:, 1]) <= mu * out.r[:, 0] * (1 + 1e-12) + 1e-300)
+    np.testing.assert_allclose(out.r, r_ref, atol=1e-7 * np.abs(r_ref).max())
+    np.testing.assert_allclose(out.vc, prob.vfree + Gd @ H.T @ out.r.ravel(), atol=1e-10)
+    if mu == 0.0:
+        assert np.all(out.r[:, 1] == 0.0)
+
+
+def compressed_chain(n, stiffness):
+    """n two-node bodies in a row between a wall pushing at 1 m/s (left)
+    and a fixed wall (right), frictionless: the elastic network on which
+    Gauss-Seidel is slowest (its smooth mode), with a closed-form solution,
+    every contact closed: r = W^-1 (-u_free).
+
+    Each body's effective stiffness is [[1 + k, -k], [-k, 1 + k]] (unit
+    mass per node, k = ``stiffness``); contact c = 0 is the pushing wall on
+    body 0's left node, c = 1..n-1 joins body c-1's right node to body c's
+    left node, c = n is body n-1's right node on the fixed wall."""
+    nd = np.full(n, 2, np.int64)
+    dof_off = np.concatenate([[0], np.cumsum(nd)]).astype(np.int64)
+    g_off = np.concatenate([[0], np.cumsum(nd ** 2)]).astype(np.int64)
+    compliance = np.linalg.inv(np.array([[1.0 + stiffness, -stiffness],
+                                         [-stiffness, 1.0 + stiffness]]))
+    nc = n + 1
+    sb = np.full((nc, NK.MAX_ENTRIES), -1, np.int64)
+    ld = np.zeros((nc, NK.MAX_ENTRIES), np.int64)
+    cn = np.zeros((nc, NK.MAX_ENTRIES))
+    ukn = np.zeros(nc)
+    sb[0, 0], ld[0, 0], cn[0, 0], ukn[0] = 0, 0, 1.0, -1.0
+    for c in range(1, n):
+        sb[c, :2], ld[c, :2], cn[c, :2] = (c, c - 1), (0, 1), (1.0, -1.0)
+    sb[n, 0], ld[n, 0], cn[n, 0] = n - 1, 1, -1.0
+    prob = ContactProblem(sb, ld, cn, np.zeros_like(cn), ukn, np.zeros(nc), np.zeros(nc),
+                          np.zeros(nc), nd, dof_off, g_off, np.tile(compliance.ravel(), n),
+                          np.zeros(dof_off[-1]))
+    H = np.zeros((nc, dof_off[-1]))
+    for c in range(nc):
+        for e in range(NK.MAX_ENTRIES):
+            if sb[c, e] >= 0:
+                H[c, dof_off[sb[c, e]] + ld[c, e]] += cn[c, e]
+    W = H @ np.kron(np.eye(n), compliance) @ H.T
+    return prob, np.linalg.solve(W, -ukn)
+
+
+def test_anderson_nlgs_solves_the_smooth_mode_gauss_seidel_damps_last():
+    # a compressed chain of 30 stiff bodies: plain NLGS needs ~1200 sweeps
+    # to tol 1e-10 (its error falls by a near-constant factor per sweep,
+    # the regime mixing is for); Anderson(5) reaches the same tol in < 100
+    # and is closer to the closed form
+    prob, r_exact = compressed_chain(30, 100.0)
+    assert np.all(r_exact > 0.0)
+    plain = solve_nlgs(prob, tol=1e-10, max_sweeps=100000, check_every=1)
+    mixed = solve_nlgs(prob, tol=1e-10, max_sweeps=100000, check_every=1, anderson=5)
+    assert plain.converged and mixed.converged
+    assert mixed.sweeps * 10 < plain.sweeps
+    err = lambda r: np.abs(r[:, 0] - r_exact).max() / r_exact.max()
+    assert err(plain.r) < 1e-8 and err(mixed.r) < 1e-8
+    assert err(mixed.r) <= err(plain.r)
