@@ -475,30 +475,11 @@ def nlgs_loop_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
 
 
 @njit(cache=True)
-def anderson_coefficients(dF, nh, f, reg):
-    """gamma (nh,) minimising ||f - sum_a gamma_a dF[a]||_2 by the normal
-    equations, with a Tikhonov term ``reg`` times their mean diagonal (the
-    differences of successive residuals become nearly parallel as the
-    iteration converges); dF (memory, n), f (n,)."""
-    A = np.zeros((nh, nh))
-    b = np.zeros(nh)
-    for a in range(nh):
-        for q in range(a, nh):
-            s = 0.0
-            for i in range(f.shape[0]):
-                s += dF[a, i] * dF[q, i]
-            A[a, q] = s
-            A[q, a] = s
-        s = 0.0
-        for i in range(f.shape[0]):
-            s += dF[a, i] * f[i]
-        b[a] = s
-    trace = 0.0
-    for a in range(nh):
-        trace += A[a, a]
-    for a in range(nh):
-        A[a, a] += reg * trace / nh + 1e-300
-    return np.linalg.solve(A, b)
+def _dot(a, b):
+    s = 0.0
+    for i in range(a.shape[0]):
+        s += a[i] * b[i]
+    return s
 
 
 @njit(cache=True)
@@ -516,29 +497,38 @@ def anderson_loop_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax
     few past iterates predict the limit well. With x the impulses before a
     sweep, g(x) after it and f = g(x) - x (weighted by sqrt(W_nn),
     sqrt(W_tt), the norm of LMGC90's Quad measure), the next iterate is
-    ``g_k - sum_a gamma_a (g_a+1 - g_a)``, gamma minimising the mixed
-    residual (type-II Anderson mixing, Walker & Ni 2011), projected back
-    onto the friction cone; ``vc`` follows by ``G H^T`` of the change. The
-    map must be the same every sweep, so the order is fixed (the caller
-    shuffles it once). Safeguard: a sweep whose residual grew restarts the
-    memory and is taken unmixed. The stop test is on the plain sweep's
-    change, as without acceleration, so ``tol`` means the same; the
-    returned impulses are the last sweep's, which every contact's local law
-    holds exactly.
+    ``g_k - sum_a gamma_a (g_a+1 - g_a)``, gamma minimising
+    ``|f_k - sum_a gamma_a (f_a+1 - f_a)|`` (type-II Anderson mixing,
+    Walker & Ni 2011), projected back onto the friction cone.
+
+    The velocities are affine in the impulses (vc = vfree + G H^T r), so
+    they are mixed with the same gamma from a history of their own
+    differences, and only the contacts the projection moved are applied
+    through ``G H^T`` again: the mixing costs a few vector operations over
+    r and vc, not a second sweep. The map must be the same every sweep,
+    so the order is fixed (the caller shuffles it once). Safeguard: a
+    sweep whose weighted change grew restarts the memory and is taken
+    unmixed. The stop test is on the plain sweep's change, as without
+    acceleration, so ``tol`` means the same; the returned impulses are the
+    last sweep's, which every contact's local law holds exactly.
     """
     nc = order.shape[0]
     n = 2 * nc
+    nv = vc.shape[0]
     sums = np.zeros(4)
     w = np.empty(n)
     for c in range(nc):
         w[2 * c] = np.sqrt(W[c, 0])
         w[2 * c + 1] = 0.0 if frictionless else np.sqrt(max(W[c, 2], 0.0))
-    dF = np.zeros((memory, n))
-    dG = np.zeros((memory, n))
+    dF = np.zeros((memory, n))              # weighted residual differences
+    dG = np.zeros((memory, n))              # sweep-result differences (impulses)
+    dV = np.zeros((memory, nv))             # the same in velocities
+    gram = np.zeros((memory, memory))       # dF[a] . dF[q]
     f = np.empty(n)
+    x = np.empty(n)
     f_prev = np.zeros(n)
     g_prev = np.zeros(n)
-    x = np.empty(n)
+    v_prev = np.zeros(nv)
     nh = 0
     head = 0
     fnorm_prev = np.inf
@@ -567,27 +557,48 @@ def anderson_loop_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax
         if sweeps == max_sweeps:
             break
         fnorm = 0.0
-        for i in range(n):
-            f[i] = w[i] * (r[i // 2, i % 2] - x[i])
-            fnorm += f[i] * f[i]
+        for c in range(nc):
+            for k in range(2):
+                i = 2 * c + k
+                f[i] = w[i] * (r[c, k] - x[i])
+                fnorm += f[i] * f[i]
         if have_prev:
             if fnorm > fnorm_prev:
-                nh = 0                      # the residual grew: restart the memory
+                nh = 0                      # the change grew: restart the memory
                 head = 0
             else:
-                for i in range(n):
-                    dF[head, i] = f[i] - f_prev[i]
-                    dG[head, i] = r[i // 2, i % 2] - g_prev[i]
-                head = (head + 1) % memory
+                for c in range(nc):
+                    for k in range(2):
+                        i = 2 * c + k
+                        dF[head, i] = f[i] - f_prev[i]
+                        dG[head, i] = r[c, k] - g_prev[i]
+                for i in range(nv):
+                    dV[head, i] = vc[i] - v_prev[i]
                 nh = min(nh + 1, memory)
-        for i in range(n):
-            f_prev[i] = f[i]
-            g_prev[i] = r[i // 2, i % 2]
+                for a in range(nh):
+                    gram[head, a] = _dot(dF[head], dF[a])
+                    gram[a, head] = gram[head, a]
+                head = (head + 1) % memory
+        for c in range(nc):
+            g_prev[2 * c] = r[c, 0]
+            g_prev[2 * c + 1] = r[c, 1]
+        f_prev[:] = f
+        v_prev[:] = vc
         fnorm_prev = fnorm
         have_prev = True
         if nh == 0:
             continue
-        gamma = anderson_coefficients(dF, nh, f, 1e-10)
+        # gamma = argmin |f - dF^T gamma|: the normal equations, with a
+        # Tikhonov term (successive differences turn nearly parallel)
+        A = gram[:nh, :nh].copy()
+        b = np.empty(nh)
+        trace = 0.0
+        for a in range(nh):
+            b[a] = _dot(dF[a], f)
+            trace += A[a, a]
+        for a in range(nh):
+            A[a, a] += 1e-10 * trace / nh + 1e-300
+        gamma = np.linalg.solve(A, b)
         finite = True
         for a in range(nh):
             if not np.isfinite(gamma[a]):
@@ -597,24 +608,26 @@ def anderson_loop_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax
             head = 0
             continue
         n_mixed += 1
+        for a in range(nh):
+            ga = gamma[a]
+            for i in range(nv):
+                vc[i] -= ga * dV[a, i]
         for c in range(nc):
             rn = r[c, 0]
             rt = r[c, 1]
             for a in range(nh):
                 rn -= gamma[a] * dG[a, 2 * c]
                 rt -= gamma[a] * dG[a, 2 * c + 1]
-            rn = max(rn, 0.0)
             if frictionless:
                 rt = 0.0
-            else:
-                rt = min(max(rt, -mu[c] * rn), mu[c] * rn)
-            drn = rn - r[c, 0]
-            drt = rt - r[c, 1]
-            if drn != 0.0 or drt != 0.0:
-                apply_impulse(c, drn, drt, sb, ld, cn, ct, nd, dof_off, g_off, G, vc,
+            # vc now holds the mixed, unprojected impulses' velocities
+            pn = max(rn, 0.0)
+            pt = 0.0 if frictionless else min(max(rt, -mu[c] * pn), mu[c] * pn)
+            if pn != rn or pt != rt:
+                apply_impulse(c, pn - rn, pt - rt, sb, ld, cn, ct, nd, dof_off, g_off, G, vc,
                               not frictionless)
-                r[c, 0] = rn
-                r[c, 1] = rt
+            r[c, 0] = pn
+            r[c, 1] = pt
     return sweeps, err, converged, n_t, pen, n_mixed
 
 
