@@ -111,9 +111,9 @@ class SolverSettings:
     relax: float = _setting(1.0, "NLGS relaxation omega: < 1 under-, > 1 over-relaxed "
                             "(projected back onto the friction cone)", gt=0.0, le=1.9)
     anderson: int = _setting(
-        0, "NLGS Anderson acceleration: 0 off, or the number m of past sweeps mixed into "
-           "each new iterate (the contact order is then shuffled once per solve, not every "
-           "sweep)", min=0, max=20)
+        0, "NLGS Anderson acceleration: 0 off (the contact order reshuffled every sweep), "
+           "or the number m of past sweeps mixed into each new iterate (the sweeps then run "
+           "in the detection order)", min=0, max=20)
     penetration_tol: float = _setting(
         1e-3, "NLGS: deepest end-of-step penetration a converged contact solve may leave, in "
               "mean diameters, checked besides tol (whose relative impulse change can be "

@@ -113,8 +113,7 @@ def solve_nlgs(prob: ContactProblem, r0=None, tol=1e-4, norm="quad", max_sweeps=
         :func:`deckrun.solver.nlgs_kernels.nlgs_loop_kernel` for why).
     anderson : 0, or the memory m of Anderson mixing over the sweeps
         (:func:`deckrun.solver.nlgs_kernels.anderson_loop_kernel`); the
-        contact order is then shuffled once per solve (with ``scramble``)
-        instead of before every sweep.
+        sweeps then run in the detection order (``scramble`` is not used).
     """
     nc = prob.nc
     frictionless = bool(np.all(prob.mu == 0.0))
@@ -143,8 +142,10 @@ def solve_nlgs(prob: ContactProblem, r0=None, tol=1e-4, norm="quad", max_sweeps=
     order = np.arange(nc, dtype=np.int64)
     state = np.array([0x9E3779B97F4A7C15], np.uint64) if rng_state is None else rng_state
     if anderson:
-        if scramble:
-            K.scramble_kernel(order, state)
+        # the detection order, fixed: Anderson needs the same map every
+        # sweep, and consecutive contacts then share bodies, whose
+        # compliance rows stay in cache (at N = 500 a sweep in a random
+        # order costs twice one in detection order: docs/speed_accuracy.md)
         sweeps, err, converged, n_t, pen_rate, _ = K.anderson_loop_kernel(
             order, prob.sb, prob.ld, prob.cn, prob.ct, prob.ukn, prob.ukt, prob.gap_rate, W,
             prob.mu, float(relax), prob.nd, prob.dof_off, prob.g_off, prob.G, vc, r, status,

@@ -506,7 +506,7 @@ def anderson_loop_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax
     differences, and only the contacts the projection moved are applied
     through ``G H^T`` again: the mixing costs a few vector operations over
     r and vc, not a second sweep. The map must be the same every sweep,
-    so the order is fixed (the caller shuffles it once). Safeguard: a
+    so the order is fixed (the caller passes the detection order). Safeguard: a
     sweep whose weighted change grew restarts the memory and is taken
     unmixed. The stop test is on the plain sweep's change, as without
     acceleration, so ``tol`` means the same; the returned impulses are the
