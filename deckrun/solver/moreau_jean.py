@@ -189,6 +189,18 @@ class MoreauJean:
 
 
 # ---------------------------------------------------------------- one attempt
+def cap_reason(engine, error, penetration):
+    """Why an NLGS solve ran to its sweep cap, for the failure message: the
+    norm short of tol, or the norm met and the penetration test not (at
+    N = 500, P/E 0.2 every cap hit was the second: a few loaded contacts
+    ending the step 1.2-14e-6 m inside against 1e-6 m)."""
+    tol = engine.settings.tol
+    if error <= tol:
+        return (f"error {error:.3g} <= tol {tol:g}, but a contact ends the step "
+                f"{penetration:.3g} m inside, > penetration_tol {engine.penetration_tol():.3g} m")
+    return f"error {error:.3g} > tol {tol:g}"
+
+
 def try_step(engine, h, retries, params, attempt):
     """``attempt(engine, h, retries, params)`` with the state saved first: a
     failure -- or an NLGS sweep-cap hit when ``cap_is_failure`` -- restores
@@ -199,8 +211,8 @@ def try_step(engine, h, retries, params, attempt):
         st = attempt(engine, h, retries, params)
         if st.cap_hit and s.cap_is_failure:
             raise NumericalFailure(
-                f"NLGS hit max_sweeps = {s.max_sweeps} (error {st.error:.3g} > tol "
-                f"{s.tol:g}) at step {engine.step_count}")
+                f"NLGS hit max_sweeps = {s.max_sweeps} "
+                f"({cap_reason(engine, st.error, st.penetration)}) at step {engine.step_count}")
         return st
     except NumericalFailure:
         engine._restore(saved)
@@ -564,9 +576,9 @@ def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None):
     if not out.converged:
         stats.cap_hit = True
         if max_sweeps is not None and s.cap_is_failure:
-            raise SweepCapHit(
-                f"NLGS hit max_sweeps = {cap} (error {out.error:.3g} > tol {s.tol:g}) at step "
-                f"{stats.step}")
+            raise SweepCapHit(f"NLGS hit max_sweeps = {cap} "
+                              f"({cap_reason(engine, out.error, out.penetration)}) at step "
+                              f"{stats.step}")
     t0 = time.perf_counter()
     p = np.zeros_like(lay.vfree)
     if prob.nc:

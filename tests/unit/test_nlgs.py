@@ -350,3 +350,15 @@ def test_anderson_nlgs_solves_the_smooth_mode_gauss_seidel_damps_last():
     err = lambda r: np.abs(r[:, 0] - r_exact).max() / r_exact.max()
     assert err(plain.r) < 1e-8 and err(mixed.r) < 1e-8
     assert err(mixed.r) <= err(plain.r)
+
+
+def test_a_sweep_cap_hit_names_what_held_the_solve():
+    # at N = 500 every cap hit had its norm met and was held by the
+    # penetration test; the message used to claim "error > tol" regardless
+    from deckrun.solver.moreau_jean import cap_reason
+
+    eng = Engine(tol=1e-4, penetration_tol=1e-6)
+    assert cap_reason(eng, 3e-4, float("nan")) == "error 0.0003 > tol 0.0001"
+    held = cap_reason(eng, 3.2e-5, 1.12e-5)
+    assert "error 3.2e-05 <= tol 0.0001" in held
+    assert "1.12e-05 m inside, > penetration_tol 1e-06 m" in held
