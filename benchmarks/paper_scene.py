@@ -121,8 +121,10 @@ def main():
     sweeps = statistics.median(s.sweeps for s in stats) if stats else 0
     newton = statistics.median(s.newton_iterations for s in stats) if stats else 0
     retries = sum(s.retries for s in stats)
+    graced = sum(getattr(s, "penetration_graced", 0) for s in stats)
     print(f"integrator {engine.integrator.name}: median step {statistics.median(s.h for s in stats):.3g} s, "
-          f"{retries} step cuts, Newton iterations per step (median) {newton}, "
+          f"{retries} step cuts, {graced} capped solves kept (penetration grace), "
+          f"Newton iterations per step (median) {newton}, "
           f"total engine time {engine_total:.1f} s (detection {sum(s.t_detection for s in stats):.1f}, "
           f"FEM {sum(s.t_fem for s in stats):.1f}, condensation {sum(s.t_condensation for s in stats):.1f}, "
           f"NLGS {sum(s.t_nlgs for s in stats):.1f}); cut attempts {failed:.1f} s more")

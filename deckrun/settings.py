@@ -111,9 +111,10 @@ class SolverSettings:
     relax: float = _setting(1.0, "NLGS relaxation omega: < 1 under-, > 1 over-relaxed "
                             "(projected back onto the friction cone)", gt=0.0, le=1.9)
     anderson: int = _setting(
-        0, "NLGS Anderson acceleration: 0 off (the contact order reshuffled every sweep), "
-           "or the number m of past sweeps mixed into each new iterate (the sweeps then run "
-           "in the detection order)", min=0, max=20)
+        0, "NLGS Anderson acceleration: 0 off (plain NLGS, the contact order reshuffled every "
+           "sweep), or the number m of past sweeps mixed into each new iterate, the sweeps in "
+           "the detection order: 2-4x faster contact solves at N >= 100, but at the same tol "
+           "not always as close to the solution (docs/speed_accuracy.md)", min=0, max=20)
     penetration_tol: float = _setting(
         1e-3, "NLGS: deepest end-of-step penetration a converged contact solve may leave, in "
               "mean diameters, checked besides tol (whose relative impulse change can be "
@@ -163,22 +164,24 @@ class FidelityPreset:
     tol: float
     strain_scale: float
     doc: str
+    anderson: int = 0
 
     def mesh_values(self) -> dict:
         return {"triangles": self.triangles, "formulation": self.formulation}
 
     def solver_values(self) -> dict:
-        return {"tol": self.tol}
+        return {"tol": self.tol, "anderson": self.anderson}
 
 
 #: the ``fidelity`` presets, chosen from the measured speed/accuracy front
 #: (benchmarks/fidelity_front.py, docs/speed_accuracy.md)
 FIDELITY_PRESETS: dict[str, FidelityPreset] = {p.name: p for p in (
     FidelityPreset("fast", 92, "T3-ANP", 1e-4, 3.0,
-                   "T3-ANP, 92 triangles, tol 1e-4, 3x the quasi-static strain step: 0.6x the "
-                   "CPU of paper for 16 pentagons, but 1.4x the wall time of paper for 100 "
-                   "pentagons at mu 0.4 (340 NLGS sweeps per step instead of 50) and slower for "
-                   "frictionless disks: a small-scene setting only"),
+                   "T3-ANP, 92 triangles, tol 1e-4, 3x the quasi-static strain step, Anderson "
+                   "NLGS (anderson 5): 0.6x the CPU of paper for 16 pentagons (measured with "
+                   "plain NLGS); 100 pentagons at mu 0.4 from particles create to P/E 0.3 in "
+                   "224 s against paper's 251 s (plain NLGS 325 s: 340 sweeps per step); "
+                   "slower for frictionless disks", anderson=5),
     FidelityPreset("paper", 92, "T3-ANP", 1e-4, 1.0,
                    "the paper's resolution: T3-ANP (locking-free), 92 triangles, tol 1e-4, "
                    "the default strain step (the defaults of every knob)"),
@@ -315,7 +318,8 @@ class EngineSettings:
         to the requested h); ``h_min`` (s) stops the cutting (default the
         requested h / 1000).
     cap_is_failure : with ``adaptive``, a sweep-cap hit also cuts the step.
-    scramble, seed : shuffle the contact order every sweep (seeded).
+    scramble, seed : shuffle the contact order every sweep (seeded), for plain
+        NLGS (anderson 0); Anderson sweeps in the detection order.
     max_overlap : fraction of the smaller particle diameter (see
         MAX_OVERLAP) beyond which a detected penetration raises
         NumericalFailure naming the pair; None: no guard.

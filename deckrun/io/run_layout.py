@@ -99,6 +99,7 @@ RUN_INFO_KEYS: dict[str, RunInfoKey] = {
     "fidelity": RunInfoKey((str,), "", 'the fidelity preset ("fast", "paper", "accurate"); '
                                        "null: none named"),
     "nlgs_tol": RunInfoKey(_NUM, "", "NLGS convergence tolerance of the run"),
+    "nlgs_anderson": RunInfoKey((int,), "", "NLGS Anderson memory (0: plain NLGS)"),
     "versions": RunInfoKey((dict,), "", "versions of deckrun, numpy, numba, python"),
 }
 

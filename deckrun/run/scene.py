@@ -677,6 +677,7 @@ class Scene:
             seed=self.settings.seed, formulation=self.settings.mesh_settings.formulation,
             triangles=self.settings.mesh_settings.triangles,
             fidelity=self.settings.fidelity, nlgs_tol=self.settings.solver_settings.tol,
+            nlgs_anderson=self.settings.solver_settings.anderson,
             versions={"deckrun": __version__, "numpy": np.__version__, "numba": numba.__version__,
                       "python": platform.python_version()})
         path = Path(self.settings.output_dir) / "run.json"

@@ -68,6 +68,11 @@ class StepParams:
     #: three iterations earlier (a stalled Newton, which newton_max would
     #: only give up on after all its iterations); None: never
     newton_stall: tuple[int, float] | None = None
+    #: g or None: an NLGS solve that reaches ``max_sweeps`` with its norm met
+    #: and its deepest end-of-step penetration within g x penetration_tol is
+    #: accepted (counted in StepStats.penetration_graced) instead of failing
+    #: the attempt; None: never
+    penetration_grace: float | None = None
 
 
 @dataclass
@@ -199,6 +204,16 @@ def cap_reason(engine, error, penetration):
         return (f"error {error:.3g} <= tol {tol:g}, but a contact ends the step "
                 f"{penetration:.3g} m inside, > penetration_tol {engine.penetration_tol():.3g} m")
     return f"error {error:.3g} > tol {tol:g}"
+
+
+def within_grace(error, penetration, tol, penetration_tol, grace):
+    """Whether a capped NLGS solve is kept (StepParams.penetration_grace):
+    its norm met tol and its deepest end-of-step penetration (m; NaN when
+    the norm never met tol) is at most grace x penetration_tol (m; None:
+    no penetration test, so nothing to grace)."""
+    if grace is None or penetration_tol is None or not error <= tol:
+        return False
+    return bool(penetration <= grace * penetration_tol)
 
 
 def try_step(engine, h, retries, params, attempt):
@@ -340,10 +355,10 @@ def newton(engine, ss: StepState, r, params: StepParams, stats):
             break
         reassemble_tangents(engine, ss, stats)
         condense(engine, ss, params, stats)
-        r, move = contact_solve(engine, ss, r, stats, params.max_sweeps)
+        r, move = contact_solve(engine, ss, r, stats, params.max_sweeps, params.penetration_grace)
         if move > alert and stats.redetections < 3:
             alert = 2.0 * move
-            r = redetect(engine, ss, r, alert, stats, params.max_sweeps)
+            r = redetect(engine, ss, r, alert, stats, params.max_sweeps, params.penetration_grace)
         if not st.groups or all(len(gr) == 0 for gr in st.groups):
             newton_ok = True
             stats.newton_iterations = k + 1
@@ -546,14 +561,18 @@ def condense(engine, ss: StepState, params: StepParams, stats):
         stats.t_condensation += time.perf_counter() - t0
 
 
-def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None):
+def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None):
     """NLGS on the current problem (at most ``max_sweeps``, default the
     settings' cap), then the soft bodies' velocities
     ``v = v_free + K_eff^-1 H^T r`` (ss.v_k, ss.P_full updated).
     Returns (r, largest theta h |v| over the bodies, m). With a
     ``max_sweeps`` of its own (the quasi-static integrator's), a cap hit
     under ``cap_is_failure`` raises SweepCapHit at once: the step will be
-    refused anyway, and the remaining Newton iterations would be wasted."""
+    refused anyway, and the remaining Newton iterations would be wasted.
+    With ``grace`` (see StepParams.penetration_grace) a capped solve whose
+    norm is met and whose penetration is within grace x penetration_tol is
+    kept: the next step's Signorini condition (its gap starts negative)
+    pushes the contact out."""
     s = engine.settings
     cap = s.max_sweeps if max_sweeps is None else min(max_sweeps, s.max_sweeps)
     st = engine.store
@@ -573,7 +592,10 @@ def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None):
     stats.penetration = out.penetration
     stats.converged = out.converged
     stats.tangential_updates += out.tangential_updates
-    if not out.converged:
+    if not out.converged and within_grace(out.error, out.penetration, s.tol,
+                                          engine.penetration_tol(), grace):
+        stats.penetration_graced += 1
+    elif not out.converged:
         stats.cap_hit = True
         if max_sweeps is not None and s.cap_is_failure:
             raise SweepCapHit(f"NLGS hit max_sweeps = {cap} "
@@ -611,7 +633,7 @@ def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None):
     return r, move
 
 
-def redetect(engine, ss: StepState, r, alert, stats, max_sweeps=None):
+def redetect(engine, ss: StepState, r, alert, stats, max_sweeps=None, grace=None):
     """A pair farther than alert at q_m could close within the step: detect
     again at q_m with the larger ``alert``, carry the reactions of the
     contacts found again, and re-solve."""
@@ -630,7 +652,7 @@ def redetect(engine, ss: StepState, r, alert, stats, max_sweeps=None):
                                     theta=ss.theta)
     stats.redetections += 1
     stats.t_detection += time.perf_counter() - t0
-    r, _ = contact_solve(engine, ss, r_new, stats, max_sweeps)
+    r, _ = contact_solve(engine, ss, r_new, stats, max_sweeps, grace)
     return r
 
 

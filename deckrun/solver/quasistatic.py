@@ -97,6 +97,14 @@ SWEEP_CAP_MIN = 500
 #: fixed cap of 10x failed one N = 100 step at P/E 0.21 down to h_min, the
 #: contact state needing ~1200-2000 sweeps at every step size)
 SWEEP_CAP_GROWTH = 4.0
+#: an NLGS solve that reaches its cap with the norm met and no contact
+#: ending the step deeper than PENETRATION_GRACE x penetration_tol is kept
+#: rather than the step cut (the next step's Signorini condition starts from
+#: that small overlap and pushes it out). Measured (session 20, N = 500
+#: pentagons, mu 0.4, P/E 0.2): every cut was such a solve -- norm met, 5-12
+#: loaded contacts 1.2e-6 to 1.4e-5 m inside against 1e-6 m -- and the cuts
+#: took 2/3 of the wall time
+PENETRATION_GRACE = 3.0
 #: weight of the last step in the running typical sweeps per solve
 SWEEP_MEMORY = 0.2
 
@@ -120,7 +128,8 @@ class QuasiStatic(MoreauJean):
 
     def params(self, engine, retries=0) -> StepParams:
         return StepParams(theta=1.0, follower_trigger=TRIGGER, raise_inertia=True,
-                          max_sweeps=self.sweep_cap(engine, retries), newton_stall=NEWTON_STALL)
+                          max_sweeps=self.sweep_cap(engine, retries), newton_stall=NEWTON_STALL,
+                          penetration_grace=PENETRATION_GRACE)
 
     @staticmethod
     def sweep_cap(engine, retries=0):

@@ -32,7 +32,10 @@ class StepStats:
     over Newton iterations: bodies already converged keep theirs);
     newton_restarts (1 when Newton was restarted from q_n after its start
     from q_n + h v_n failed); inertia_raised (quasi-static: times a body's
-    inertia was raised for the step to keep its K_eff definite); timings in s: t_detection, t_fem (internal forces and
+    inertia was raised for the step to keep its K_eff definite);
+    penetration_graced (quasi-static: NLGS solves kept at their sweep cap
+    with the norm met and the penetration within the integrator's grace,
+    ``StepParams.penetration_grace``); timings in s: t_detection, t_fem (internal forces and
     tangents), t_condensation (K_eff, Cholesky, G_b, free velocities),
     t_nlgs, t_total; penetration (m): the deepest end-of-step penetration
     the final NLGS solve left (<= 0: every contact ends open or touching;
@@ -59,6 +62,7 @@ class StepStats:
     bodies_factored: int = 0
     newton_restarts: int = 0
     inertia_raised: int = 0
+    penetration_graced: int = 0
     penetration: float = float("nan")
     t_detection: float = 0.0
     t_fem: float = 0.0

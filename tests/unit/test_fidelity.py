@@ -23,6 +23,7 @@ def test_each_preset_sets_mesh_element_and_tolerance():
         assert sim.mesh_settings.triangles == preset.triangles
         assert sim.mesh_settings.formulation == preset.formulation
         assert sim.solver_settings.tol == preset.tol
+        assert sim.solver_settings.anderson == preset.anderson
         # the knobs a preset does not set keep their defaults
         assert sim.mesh_settings.min_angle == MeshSettings().min_angle
         assert sim.solver_settings.theta == SolverSettings().theta
@@ -81,3 +82,9 @@ def test_python_api_rejects_an_unknown_preset():
     sim = settings_after("units si\n")
     with pytest.raises(DeckError, match="unknown preset 'best'"):
         sim.set_fidelity("best")
+
+
+def test_fast_uses_the_anderson_nlgs_and_a_solver_line_can_turn_it_off():
+    assert settings_after("fidelity fast\n").solver_settings.anderson == 5
+    assert settings_after("fidelity fast\nsolver nlgs anderson 0\n").solver_settings.anderson == 0
+    assert settings_after("units si\n").solver_settings.anderson == 0

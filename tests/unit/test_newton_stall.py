@@ -35,7 +35,7 @@ def _run(monkeypatch, residual_of_k, newton_stall):
     monkeypatch.setattr(MJ, "residuals", lambda engine, ss, k, params, stats: residual_of_k(k))
     monkeypatch.setattr(MJ, "reassemble_tangents", lambda *a: None)
     monkeypatch.setattr(MJ, "condense", lambda *a: None)
-    monkeypatch.setattr(MJ, "contact_solve", lambda engine, ss, r, stats, cap: (r, 0.0))
+    monkeypatch.setattr(MJ, "contact_solve", lambda engine, ss, r, stats, *caps: (r, 0.0))
     ss = SimpleNamespace(h=1e-3)
     stats = SimpleNamespace(redetections=0, newton_iterations=0, step=7, newton_error=0.0)
     params = MJ.StepParams(theta=1.0, newton_stall=newton_stall)

@@ -362,3 +362,14 @@ def test_a_sweep_cap_hit_names_what_held_the_solve():
     held = cap_reason(eng, 3.2e-5, 1.12e-5)
     assert "error 3.2e-05 <= tol 0.0001" in held
     assert "1.12e-05 m inside, > penetration_tol 1e-06 m" in held
+
+
+def test_a_capped_solve_is_kept_only_with_its_norm_met_and_a_shallow_penetration():
+    from deckrun.solver.moreau_jean import within_grace
+
+    assert within_grace(3e-5, 2.9e-6, 1e-4, 1e-6, 3.0)
+    assert not within_grace(3e-5, 3.1e-6, 1e-4, 1e-6, 3.0)      # too deep
+    assert not within_grace(2e-4, 1e-7, 1e-4, 1e-6, 3.0)        # norm not met
+    assert not within_grace(3e-5, float("nan"), 1e-4, 1e-6, 3.0)
+    assert not within_grace(3e-5, 2e-6, 1e-4, 1e-6, None)       # the dynamic integrator
+    assert not within_grace(3e-5, 2e-6, 1e-4, None, 3.0)        # no penetration test

@@ -169,8 +169,12 @@ def test_adaptive_step_cuts_then_grows_back():
     assert all(s.h <= H0 * 1e4 for s in later)
 
 
-def test_warm_start_reduces_sweeps_in_a_steady_state():
-    eng = three_disks(0.3)
+@pytest.mark.parametrize("anderson", [0, 5])
+def test_warm_start_reduces_sweeps_in_a_steady_state(anderson):
+    # checked every sweep: with Anderson mixing the cold solve of this small
+    # scene needs fewer than 10 sweeps (measured 9 cold against 5 warm;
+    # plain NLGS 107 against 25)
+    eng = three_disks(0.3, check_every=1, anderson=anderson)
     for _ in range(40):
         eng.step(H0)
     settled = eng.step(H0).sweeps_last
