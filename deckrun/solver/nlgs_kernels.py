@@ -425,6 +425,29 @@ def deepest_penetration_rate(sb, ld, cn, ct, ukn, ukt, gap_rate, dof_off, vc):
 
 
 @njit(cache=True)
+def checked_sweep(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax, nd, dof_off, g_off,
+                  G, vc, r, status, frictionless, sums, sweeps, max_sweeps, check_every, norm,
+                  tol, penetration_rate_tol, err, pen):
+    """Sweep number ``sweeps`` (:func:`nlgs_sweep_kernel`, its sums in
+    ``sums``) and, when it is a checked one (every ``check_every``-th and
+    the last), the stop test of the solver loops: the norm <= tol and then
+    no contact ending the step deeper than ``penetration_rate_tol``.
+    Returns (err, pen, converged), err and pen unchanged from the
+    arguments when not checked (see :func:`nlgs_loop_kernel`)."""
+    nlgs_sweep_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
+                      nd, dof_off, g_off, G, vc, r, status, frictionless, sums)
+    if sweeps % check_every == 0 or sweeps == max_sweeps:
+        err = convergence_error(norm, sums, order.shape[0])
+        if err <= tol:
+            # one pass over the contacts (a fraction of a sweep) once the
+            # norm is met; also what thermo's penetration reports
+            pen = deepest_penetration_rate(sb, ld, cn, ct, ukn, ukt, gap_rate, dof_off, vc)
+            if pen <= penetration_rate_tol:
+                return err, pen, True
+    return err, pen, False
+
+
+@njit(cache=True)
 def nlgs_loop_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
                      nd, dof_off, g_off, G, vc, r, status, frictionless,
                      norm, tol, max_sweeps, check_every, scramble, state,
@@ -448,7 +471,6 @@ def nlgs_loop_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
     Returns (sweeps, error at the last check (inf if none), converged,
     tangential updates, deepest penetration rate at the last check whose
     norm met tol (m/s; -inf if none did))."""
-    nc = order.shape[0]
     sums = np.zeros(4)
     sweeps = 0
     err = np.inf
@@ -458,19 +480,14 @@ def nlgs_loop_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
     while sweeps < max_sweeps:
         if scramble:
             scramble_kernel(order, state)
-        nlgs_sweep_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
-                          nd, dof_off, g_off, G, vc, r, status, frictionless, sums)
         sweeps += 1
+        err, pen, converged = checked_sweep(
+            order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax, nd, dof_off, g_off, G, vc,
+            r, status, frictionless, sums, sweeps, max_sweeps, check_every, norm, tol,
+            penetration_rate_tol, err, pen)
         n_t += int(sums[3])
-        if sweeps % check_every == 0 or sweeps == max_sweeps:
-            err = convergence_error(norm, sums, nc)
-            if err <= tol:
-                # one pass over the contacts (a fraction of a sweep) once
-                # the norm is met; also what thermo's penetration reports
-                pen = deepest_penetration_rate(sb, ld, cn, ct, ukn, ukt, gap_rate, dof_off, vc)
-                if pen <= penetration_rate_tol:
-                    converged = True
-                    break
+        if converged:
+            break
     return sweeps, err, converged, n_t, pen
 
 
@@ -543,18 +560,13 @@ def anderson_loop_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax
         for c in range(nc):
             x[2 * c] = r[c, 0]
             x[2 * c + 1] = r[c, 1]
-        nlgs_sweep_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
-                          nd, dof_off, g_off, G, vc, r, status, frictionless, sums)
         sweeps += 1
+        err, pen, converged = checked_sweep(
+            order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax, nd, dof_off, g_off, G, vc,
+            r, status, frictionless, sums, sweeps, max_sweeps, check_every, norm, tol,
+            penetration_rate_tol, err, pen)
         n_t += int(sums[3])
-        if sweeps % check_every == 0 or sweeps == max_sweeps:
-            err = convergence_error(norm, sums, nc)
-            if err <= tol:
-                pen = deepest_penetration_rate(sb, ld, cn, ct, ukn, ukt, gap_rate, dof_off, vc)
-                if pen <= penetration_rate_tol:
-                    converged = True
-                    break
-        if sweeps == max_sweeps:
+        if converged or sweeps == max_sweeps:
             break
         fnorm = 0.0
         for c in range(nc):
