@@ -582,8 +582,9 @@ def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None):
     prob.G = lay.G
     prob.vfree = lay.vfree
     out = solve_nlgs(prob, r, tol=s.tol, norm=s.norm, max_sweeps=cap,
-                     check_every=s.check_every, relax=s.relax, scramble=s.scramble, anderson=s.anderson,
-                     rng_state=engine._rng, penetration_tol=engine.penetration_tol())
+                     check_every=s.check_every, relax=s.relax, scramble=s.scramble,
+                     anderson=s.anderson, rng_state=engine._rng,
+                     penetration_tol=engine.penetration_tol())
     stats.t_nlgs += time.perf_counter() - t0
     r = out.r
     stats.sweeps += out.sweeps
