@@ -197,8 +197,8 @@ class MoreauJean:
 def cap_reason(engine, error, penetration):
     """Why an NLGS solve ran to its sweep cap, for the failure message: the
     norm short of tol, or the norm met and the penetration test not (at
-    N = 500, P/E 0.2 every cap hit was the second: a few loaded contacts
-    ending the step 1.2-14e-6 m inside against 1e-6 m)."""
+    N = 500, P/E 0.2, a third of the cap hits: a few loaded contacts
+    ending the step 1.2-11e-6 m inside against 1e-6 m)."""
     tol = engine.settings.tol
     if error <= tol:
         return (f"error {error:.3g} <= tol {tol:g}, but a contact ends the step "

@@ -101,9 +101,10 @@ SWEEP_CAP_GROWTH = 4.0
 #: ending the step deeper than PENETRATION_GRACE x penetration_tol is kept
 #: rather than the step cut (the next step's Signorini condition starts from
 #: that small overlap and pushes it out). Measured (session 20, N = 500
-#: pentagons, mu 0.4, P/E 0.2): every cut was such a solve -- norm met, 5-12
-#: loaded contacts 1.2e-6 to 1.4e-5 m inside against 1e-6 m -- and the cuts
-#: took 2/3 of the wall time
+#: pentagons, mu 0.4, P/E 0.2, Anderson NLGS): the cuts took 2/3 of the wall
+#: time, a third of them such solves (norm met, 5-12 loaded contacts 1.2e-6
+#: to 1.1e-5 m inside against 1e-6 m); over 240 s from one checkpoint 2
+#: solves kept, 58 -> 76 steps (plain NLGS: none kept, no gain)
 PENETRATION_GRACE = 3.0
 #: weight of the last step in the running typical sweeps per solve
 SWEEP_MEMORY = 0.2
