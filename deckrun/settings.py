@@ -113,8 +113,9 @@ class SolverSettings:
     anderson: int = _setting(
         0, "NLGS Anderson acceleration: 0 off (plain NLGS, the contact order reshuffled every "
            "sweep), or the number m of past sweeps mixed into each new iterate, the sweeps in "
-           "the detection order: 2-4x faster contact solves at N >= 100, but at the same tol "
-           "not always as close to the solution (docs/speed_accuracy.md)", min=0, max=20)
+           "the detection order: 2-4x faster contact solves at N >= 100; its results are "
+           "not yet measured against plain NLGS's over a whole compaction "
+           "(docs/speed_accuracy.md)", min=0, max=20)
     penetration_tol: float = _setting(
         1e-3, "NLGS: deepest end-of-step penetration a converged contact solve may leave, in "
               "mean diameters, checked besides tol (whose relative impulse change can be "
