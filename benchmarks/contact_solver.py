@@ -15,7 +15,7 @@ contact updates per second, and the whole step, against LMGC90 on the same
 kind of 2-core machine: 500 soft disks (65,710 dofs) take 2.79 s per step
 single-threaded, 1.52 s of it in detection.
 
-Usage:  python benchmarks/contact_solver.py [N ...] [--warmup 15] [--measure 5]
+Usage:  python benchmarks/contact_solver.py [N ...] [--warmup 15] [--measure 5] [--anderson 0 5]
 Set OPENBLAS_NUM_THREADS=1 (done below) and NUMBA_NUM_THREADS as wanted.
 """
 
@@ -49,7 +49,7 @@ def pentagon_strips(n, d, gap):
     return centres, angles, (lo[0], lo[1], hi[0], hi[1])
 
 
-def build(n, gap=0.002, warmup=20, seed=0):
+def build(n, gap=0.002, warmup=20, seed=0, anderson=0):
     from deckrun.fem.material import Material
     from deckrun.mesh.cache import reference_mesh
     from deckrun.solver.engine import Engine
@@ -64,7 +64,7 @@ def build(n, gap=0.002, warmup=20, seed=0):
     angles = angles + rng.uniform(-0.01, 0.01, n)
     # fixed step and sweep cap: the figure is the cost of one step as it comes
     eng = Engine(theta=0.5, tol=1e-4, max_sweeps=1000, check_every=10, alert=0.05 * d,
-                 adaptive=False)
+                 adaptive=False, anderson=anderson)
     eng.add_box(*box)
     eng.set_friction(0.4, 0.0)
     centre = 0.5 * (np.array(box[:2]) + np.array(box[2:]))
@@ -76,8 +76,8 @@ def build(n, gap=0.002, warmup=20, seed=0):
     return eng, h, mesh
 
 
-def run(n, warmup, measure):
-    eng, h, mesh = build(n, warmup=warmup)
+def run(n, warmup, measure, anderson=0):
+    eng, h, mesh = build(n, warmup=warmup, anderson=anderson)
     t0 = time.perf_counter()
     for _ in range(warmup):
         eng.step(h)
@@ -92,7 +92,7 @@ def run(n, warmup, measure):
     per_sweep = med(lambda s: s.t_nlgs / max(s.sweeps, 1))
     updates = med(lambda s: s.n_contacts * s.sweeps / max(s.t_nlgs, 1e-12))
     print(f"\nN = {n} soft pentagons ({mesh.elements.shape[0]} T3-ANP each, {dofs} dofs), "
-          f"h = {h:.3g} s, warm-up {warmup} steps in {t_warm:.1f} s")
+          f"h = {h:.3g} s, NLGS anderson {anderson}, warm-up {warmup} steps in {t_warm:.1f} s")
     print(f"  contacts (nodal)        {med(lambda s: s.n_contacts):10.0f}   active "
           f"{med(lambda s: s.n_active):.0f}, per particle {med(lambda s: s.n_active) / n:.2f}")
     print(f"  detection               {med(lambda s: s.t_detection):10.4f} s")
@@ -116,12 +116,15 @@ def main():
     ap.add_argument("n", nargs="*", type=int, default=[50, 500, 2000])
     ap.add_argument("--warmup", type=int, default=15)
     ap.add_argument("--measure", type=int, default=5)
+    ap.add_argument("--anderson", type=int, nargs="+", default=[0],
+                    help="NLGS Anderson memories to run each N with (0: plain NLGS)")
     args = ap.parse_args()
     import numba
     print(f"numba threads: {numba.config.NUMBA_NUM_THREADS}, "
           f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}")
     for n in args.n:
-        run(n, args.warmup, args.measure)
+        for m in args.anderson:
+            run(n, args.warmup, args.measure, m)
 
 
 if __name__ == "__main__":

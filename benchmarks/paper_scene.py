@@ -121,7 +121,7 @@ def main():
     sweeps = statistics.median(s.sweeps for s in stats) if stats else 0
     newton = statistics.median(s.newton_iterations for s in stats) if stats else 0
     retries = sum(s.retries for s in stats)
-    graced = sum(getattr(s, "penetration_graced", 0) for s in stats)
+    graced = sum(s.penetration_graced for s in stats)
     print(f"integrator {engine.integrator.name}: median step {statistics.median(s.h for s in stats):.3g} s, "
           f"{retries} step cuts, {graced} capped solves kept (penetration grace), "
           f"Newton iterations per step (median) {newton}, "

@@ -294,6 +294,15 @@ def consistent_mass(formulation: str, X, elements, density: float) -> np.ndarray
     return out
 
 
+def _nodal_sum(per_node, nodes, n):
+    """(B, n): the sum over elements of ``per_node`` (B, m, c), the share of
+    each element's c nodes ``nodes`` (m, c), at those nodes."""
+    out = np.zeros((per_node.shape[0], n))
+    for c in range(nodes.shape[1]):
+        np.add.at(out, (slice(None), nodes[:, c]), per_node[:, :, c])
+    return out
+
+
 def element_fields(formulation: str, material: Material, X, elements, u) -> dict:
     """Per-element stress and strain measures of B bodies.
 
@@ -325,14 +334,15 @@ def element_fields(formulation: str, material: Material, X, elements, u) -> dict
         if bad.size:
             b, e, q = bad[0]
             raise ElementInversion(b, e, detF[b, e, q], formulation)
-        ve = np.sum(wq * detF, axis=2)
+        jq = detF
         # shear part (mu/J)(F F^T - I) in-plane, zero sigma_33
         s_mu = mu / detF[..., None, None] * (np.einsum("...iJ,...kJ->...ik", F, F) - np.eye(2))
     else:
         H = F - np.eye(2)
         eps = 0.5 * (H + np.swapaxes(H, -1, -2))
-        ve = np.sum(wq * (1.0 + np.trace(H, axis1=-2, axis2=-1)), axis=2)
+        jq = 1.0 + np.trace(H, axis1=-2, axis2=-1)        # the linear law's J
         s_mu = 2.0 * mu * eps
+    ve = np.sum(wq * jq, axis=2)
     s_mu = np.einsum("bmq,bmqij->bmij", wq, s_mu) / Ve[..., None, None]
     if fd.volume_mode == 0:
         Jg = ve / Ve
@@ -342,23 +352,15 @@ def element_fields(formulation: str, material: Material, X, elements, u) -> dict
         # T6-ANP: the vertex pressures of the formulation (hat-weighted
         # areas); p is linear over the element, its mean the vertices' mean
         Lw = fd.vertex_weights                                 # (q, 3)
-        jq = detF if neo else 1.0 + np.trace(F - np.eye(2), axis1=-2, axis2=-1)
-        ve3 = np.einsum("bmq,qc,bmq->bmc", wq, Lw, jq)
-        Ve3 = np.einsum("bmq,qc->bmc", wq, Lw)
-        vn = np.zeros((B, n))
-        Vn = np.zeros((B, n))
-        for c in range(3):
-            np.add.at(vn, (slice(None), elements[:, c]), ve3[:, :, c])
-            np.add.at(Vn, (slice(None), elements[:, c]), Ve3[:, :, c])
         corners = elements[:, :3]
+        vn = _nodal_sum(np.einsum("bmq,qc,bmq->bmc", wq, Lw, jq), corners, n)
+        Vn = _nodal_sum(np.einsum("bmq,qc->bmc", wq, Lw), corners, n)
         _, dUn, _ = reference._U(material.model, lam, vn[:, corners] / Vn[:, corners])
         p_vol = dUn.mean(axis=2)
     else:
-        vn = np.zeros((B, n))
-        Vn = np.zeros((B, n))
-        for c in range(k):
-            np.add.at(vn, (slice(None), elements[:, c]), ve / k)
-            np.add.at(Vn, (slice(None), elements[:, c]), Ve / k)
+        # T3-ANP: a third of each element's area to each of its nodes
+        vn = _nodal_sum(np.repeat(ve[..., None] / k, k, axis=2), elements, n)
+        Vn = _nodal_sum(np.repeat(Ve[..., None] / k, k, axis=2), elements, n)
         _, dUn, _ = reference._U(material.model, lam, vn / Vn)
         p_vol = dUn[:, elements].mean(axis=2)
     sigma = np.zeros((B, m, 3, 3))

@@ -581,10 +581,10 @@ def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None):
     t0 = time.perf_counter()
     prob.G = lay.G
     prob.vfree = lay.vfree
+    pen_tol = engine.penetration_tol()
     out = solve_nlgs(prob, r, tol=s.tol, norm=s.norm, max_sweeps=cap,
                      check_every=s.check_every, relax=s.relax, scramble=s.scramble,
-                     anderson=s.anderson, rng_state=engine._rng,
-                     penetration_tol=engine.penetration_tol())
+                     anderson=s.anderson, rng_state=engine._rng, penetration_tol=pen_tol)
     stats.t_nlgs += time.perf_counter() - t0
     r = out.r
     stats.sweeps += out.sweeps
@@ -593,8 +593,7 @@ def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None):
     stats.penetration = out.penetration
     stats.converged = out.converged
     stats.tangential_updates += out.tangential_updates
-    if not out.converged and within_grace(out.error, out.penetration, s.tol,
-                                          engine.penetration_tol(), grace):
+    if not out.converged and within_grace(out.error, out.penetration, s.tol, pen_tol, grace):
         stats.penetration_graced += 1
     elif not out.converged:
         stats.cap_hit = True
