@@ -11,6 +11,11 @@ step on 500 soft disks (1.52 s of it in detection); our target is a tenth.
 
     python benchmarks/paper_scene.py                 # N = 500, one hour
     python benchmarks/paper_scene.py --n 100 --budget 300 --inertial 1e-2
+    python benchmarks/paper_scene.py --n 2000 --restart OUT/jammed.restart --strain 0.01
+
+It also prints the box strain the soft stage covered and the wall time per
+unit of it (issue 9's cost per strain at N = 100, 500, 2000: ``--strain``
+runs the same strain window at each N).
 
 The deck is decks/in.pentagons itself, run up to its final ``run`` line;
 the benchmark then runs until P/E >= target or the budget's deadline.
@@ -40,6 +45,10 @@ def main():
     ap.add_argument("--inertial", type=float, default=None,
                     help="override the deck's I0 (1e-4) to see a whole compaction sooner")
     ap.add_argument("--target", type=float, default=0.3, help="stop at P/E >= target")
+    ap.add_argument("--strain", type=float, default=None,
+                    help="stop instead once the box side has shrunk by this strain since the "
+                         "soft stage began (a window of equal strain for the cost per strain "
+                         "at several N)")
     ap.add_argument("--out", default=None, help="output folder (default: a temporary one)")
     ap.add_argument("--restart", default=None,
                     help="start from this jammed state (written as OUT/jammed.restart by a previous run)")
@@ -50,6 +59,7 @@ def main():
     args = ap.parse_args()
 
     from deckrun.interpreter import Interpreter
+    from deckrun.run.protocol import box_of
     from deckrun.simulation import Condition
 
     text = DECK.read_text()
@@ -103,11 +113,23 @@ def main():
 
     engine.step = recording_step
     target = args.target
-    until = Condition(f"PE >= {target}", frozenset({"PE"}), lambda v: v["PE"] >= target)
+
+    def box_side():
+        box = box_of(engine, scene.box_walls)
+        return float(min(box[1] - box[0], box[3] - box[2]))
+
+    side0 = box_side()
+    if args.strain is None:
+        until = Condition(f"PE >= {target}", frozenset({"PE"}), lambda v: v["PE"] >= target)
+    else:
+        until = Condition(f"box strain >= {args.strain}", frozenset({"PE"}),
+                          lambda v: 1.0 - box_side() / side0 >= args.strain)
     t_start = time.perf_counter()
     scene.run(condition=until, max_steps=10**9, deadline=t_start + args.budget)
     wall = time.perf_counter() - t_start
     pe = sim.thermo_value("PE")
+    strain = 1.0 - box_side() / side0
+    reached = pe >= args.target if args.strain is None else strain >= args.strain
     vals = scene.output.values(["phi", "PE", "Z", "gamma", "P_stress", "P"])
     steps = len(stats)
     parts = {k: [getattr(s, k) for s in stats[5:]] or [0.0]
@@ -128,11 +150,14 @@ def main():
           f"total engine time {engine_total:.1f} s (detection {sum(s.t_detection for s in stats):.1f}, "
           f"FEM {sum(s.t_fem for s in stats):.1f}, condensation {sum(s.t_condensation for s in stats):.1f}, "
           f"NLGS {sum(s.t_nlgs for s in stats):.1f}); cut attempts {failed:.1f} s more")
-    print(f"soft stage: {steps} steps in {wall:.1f} s ({'reached' if pe >= args.target else 'budget hit at'} "
+    print(f"soft stage: {steps} steps in {wall:.1f} s ({'reached' if reached else 'budget hit at'} "
           f"P/E = {pe:.4g}); time per step (median, s): detection {med['t_detection']:.4f}, "
           f"FEM {med['t_fem']:.4f}, G_b/condensation {med['t_condensation']:.4f}, "
           f"NLGS {med['t_nlgs']:.4f}, engine total {med['t_total']:.4f}, "
           f"output+analysis (mean) {other:.4f}; NLGS sweeps per step (median) {sweeps}")
+    print(f"box strain of the soft stage {strain:.4g} (side {side0:.5g} -> {box_side():.5g} m): "
+          f"{wall / max(strain, 1e-300):.4g} s of wall time per unit strain, "
+          f"{steps / max(strain, 1e-300):.4g} steps per unit strain")
     print(f"state: phi = {vals['phi']:.4f}, P/E = {vals['PE']:.4g}, Z = {vals['Z']:.3f}, "
           f"Gamma = {vals['gamma']:.3f}, P_stress/P = {vals['P_stress'] / vals['P']:.3f}")
     if med["t_total"] > 0:

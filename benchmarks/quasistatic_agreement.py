@@ -12,6 +12,13 @@ the steps and wall time of each run.
     python benchmarks/quasistatic_agreement.py                    # 4 cases, N = 16
     python benchmarks/quasistatic_agreement.py --shape "polygon 5" --mu 0.8 \\
         --ref-inertial 1e-3 --strain-step 3e-5
+    python benchmarks/quasistatic_agreement.py --anderson 5    # + QS with Anderson NLGS
+
+With ``--anderson M`` each case also runs the quasi-static compaction with
+the Anderson-accelerated NLGS (``solver ... anderson M``) from the same
+jammed state (the rigid preparation keeps plain NLGS) and the table gains
+its columns: the agreement of plain and accelerated NLGS, each against the
+same dynamic reference.
 """
 
 from __future__ import annotations
@@ -35,6 +42,7 @@ variable   integ  index quasistatic
 variable   hx     index 0
 variable   target index 0.1
 variable   ss     index 1e-4
+variable   nlgsacc index 0
 variable   E      equal 1.0e6
 units      si
 seed       ${seed}
@@ -43,9 +51,9 @@ particles  create ${N} shape ${shape} diameter 1.0e-3 spread 0.8 1.2 material ru
 mesh       triangles 92 formulation T3-ANP
 friction   particle-particle ${mu} particle-wall 0.0
 walls      box
-solver     nlgs tol 1e-4 theta 0.5
+solver     nlgs tol 1e-4 theta 0.5 anderson 0
 prepare    jam stress $(1.0e-4*v_E)
-solver     nlgs tol 1e-4 theta 1.0 integrator ${integ} strain_step ${ss}
+solver     nlgs tol 1e-4 theta 1.0 integrator ${integ} strain_step ${ss} anderson ${nlgsacc}
 if "${hx} > 0" then "timestep $(v_hx*4.55e-6)"
 compress   isotropic inertial ${I0}
 thermo     1 step time dt phi P P_stress PE Z gamma
@@ -95,6 +103,8 @@ def main():
     ap.add_argument("--target", type=float, default=0.1)
     ap.add_argument("--strain-step", type=float, default=1e-4)
     ap.add_argument("--ref-inertial", type=float, default=1e-2)
+    ap.add_argument("--anderson", type=int, default=0,
+                    help="also run the quasi-static case with Anderson NLGS of this memory")
     ap.add_argument("--out", default=None)
     args = ap.parse_args()
     shapes = args.shape or ["polygon 5", "disk"]
@@ -102,9 +112,11 @@ def main():
     root = Path(args.out or tempfile.mkdtemp(prefix="qs_agreement_"))
     print(f"N = {args.n}, seed {args.seed}; QS: I0 = 1e-4, strain_step {args.strain_step:g}; "
           f"reference: dynamic theta 1, 10 h0, I0 = {args.ref_inertial:g}; runs in {root}")
+    extra = (" phi QS-A | dphi A | Z QS-A | Gamma QS-A | P_stress/P QS-A |" if args.anderson
+             else "")
     print("| case | P/E | phi QS | phi dyn | dphi | Z QS | Z dyn | Gamma QS | Gamma dyn | "
-          "P_stress/P QS |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          "P_stress/P QS |" + extra)
+    print("|---|---|---|---|---|---|---|---|---|---|" + "---|" * (5 if args.anderson else 0))
     costs = []
     for shape in shapes:
         for mu in mus:
@@ -116,18 +128,32 @@ def main():
                                       ss=args.strain_step, **common)
             dyn, t_dyn, n_dyn = run_case(root / f"dyn_{tag}", integ="dynamic",
                                          I0=args.ref_inertial, hx=10, **common)
-            costs.append((tag, n_qs, t_qs, n_dyn, t_dyn))
+            acc = None
+            if args.anderson:
+                (root / f"qsA_{tag}").mkdir(parents=True, exist_ok=True)
+                acc, t_acc, n_acc = run_case(root / f"qsA_{tag}", integ="quasistatic", I0=1e-4,
+                                             ss=args.strain_step, nlgsacc=args.anderson,
+                                             **common)
+            costs.append((tag, n_qs, t_qs, n_dyn, t_dyn) + ((n_acc, t_acc) if acc else ()))
             for mark in MARKS:
                 a, b = at_mark(qs, mark), at_mark(dyn, mark)
                 if a is None or b is None:
                     continue
-                print(f"| {shape} mu {mu:g} | {mark:g} | {a['phi']:.4f} | {b['phi']:.4f} | "
-                      f"{a['phi'] - b['phi']:+.4f} | {a['Z']:.3f} | {b['Z']:.3f} | "
-                      f"{a['gamma']:.3f} | {b['gamma']:.3f} | {a['ratio']:.4f} |")
+                row = (f"| {shape} mu {mu:g} | {mark:g} | {a['phi']:.4f} | {b['phi']:.4f} | "
+                       f"{a['phi'] - b['phi']:+.4f} | {a['Z']:.3f} | {b['Z']:.3f} | "
+                       f"{a['gamma']:.3f} | {b['gamma']:.3f} | {a['ratio']:.4f} |")
+                c = at_mark(acc, mark) if acc else None
+                if acc and c is None:
+                    row += " - | - | - | - | - |"
+                elif c is not None:
+                    row += (f" {c['phi']:.4f} | {c['phi'] - b['phi']:+.4f} | {c['Z']:.3f} | "
+                            f"{c['gamma']:.3f} | {c['ratio']:.4f} |")
+                print(row, flush=True)
     print("\ncost (steps from jamming to the target, wall s including the preparation):")
-    for tag, n_qs, t_qs, n_dyn, t_dyn in costs:
+    for tag, n_qs, t_qs, n_dyn, t_dyn, *acc in costs:
         print(f"  {tag}: quasi-static {n_qs} steps {t_qs:.0f} s; dynamic reference "
-              f"{n_dyn} steps {t_dyn:.0f} s")
+              f"{n_dyn} steps {t_dyn:.0f} s"
+              + (f"; quasi-static with Anderson {acc[0]} steps {acc[1]:.0f} s" if acc else ""))
 
 
 if __name__ == "__main__":
