@@ -111,11 +111,11 @@ class SolverSettings:
     relax: float = _setting(1.0, "NLGS relaxation omega: < 1 under-, > 1 over-relaxed "
                             "(projected back onto the friction cone)", gt=0.0, le=1.9)
     anderson: int = _setting(
-        0, "NLGS Anderson acceleration: 0 off (plain NLGS, the contact order reshuffled every "
-           "sweep), or the number m of past sweeps mixed into each new iterate, the sweeps in "
-           "the detection order: 2-4x faster contact solves at N >= 100; its results are "
-           "not yet measured against plain NLGS's over a whole compaction "
-           "(docs/speed_accuracy.md)", min=0, max=20)
+        5, "NLGS Anderson acceleration: the number m of past sweeps mixed into each new "
+           "iterate, the sweeps in the detection order (2-4x faster contact solves at "
+           "N >= 100, the same compactions to issue 9's agreement targets: "
+           "docs/speed_accuracy.md), or 0: plain NLGS, the contact order reshuffled every "
+           "sweep", min=0, max=20)
     penetration_tol: float = _setting(
         1e-3, "NLGS: deepest end-of-step penetration a converged contact solve may leave, in "
               "mean diameters, checked besides tol (whose relative impulse change can be "
@@ -165,7 +165,7 @@ class FidelityPreset:
     tol: float
     strain_scale: float
     doc: str
-    anderson: int = 0
+    anderson: int = SolverSettings.anderson
 
     def mesh_values(self) -> dict:
         return {"triangles": self.triangles, "formulation": self.formulation}
@@ -178,11 +178,11 @@ class FidelityPreset:
 #: (benchmarks/fidelity_front.py, docs/speed_accuracy.md)
 FIDELITY_PRESETS: dict[str, FidelityPreset] = {p.name: p for p in (
     FidelityPreset("fast", 92, "T3-ANP", 1e-4, 3.0,
-                   "T3-ANP, 92 triangles, tol 1e-4, 3x the quasi-static strain step, Anderson "
-                   "NLGS (anderson 5): 0.6x the CPU of paper for 16 pentagons (measured with "
-                   "plain NLGS); 100 pentagons at mu 0.4 from particles create to P/E 0.3 in "
-                   "224 s against paper's 251 s (plain NLGS 325 s: 340 sweeps per step); "
-                   "slower for frictionless disks", anderson=5),
+                   "T3-ANP, 92 triangles, tol 1e-4, 3x the quasi-static strain step: 0.6x "
+                   "the CPU of paper for 16 pentagons (measured with plain NLGS); 100 "
+                   "pentagons at mu 0.4 from particles create to P/E 0.3 no cheaper than "
+                   "paper (224 s against 218 s, both with the Anderson NLGS: 3x the sweeps "
+                   "per step); slower for frictionless disks"),
     FidelityPreset("paper", 92, "T3-ANP", 1e-4, 1.0,
                    "the paper's resolution: T3-ANP (locking-free), 92 triangles, tol 1e-4, "
                    "the default strain step (the defaults of every knob)"),

@@ -240,12 +240,13 @@ class Simulation(RunSettings):
         self.scene.add_wall(x1, y1, x2, y2, velocity, force)
 
     def prepare_jam(self, stress: float, max_steps: int, ke_tol: float,
-                    step: float | None = None) -> None:
+                    step: float | None = None, anderson: int = 0) -> None:
         """Rigid isotropic compaction under wall stress ``stress`` (Pa) to the
         jammed state (kinetic energy per particle / (stress d^2) < ke_tol),
         then the particles become soft; records L0 and phi_0. ``step``: the
-        rigid step as a fraction of <d> sqrt(rho/S) (None: the default)."""
-        jam = self.scene.prepare_jam(stress, max_steps, ke_tol, step)
+        rigid step as a fraction of <d> sqrt(rho/S) (None: the default);
+        ``anderson``: the preparation's NLGS Anderson memory (0: plain)."""
+        jam = self.scene.prepare_jam(stress, max_steps, ke_tol, step, anderson)
         print(f"jammed after {jam.steps} rigid steps: phi_0 = {jam.phi0:.4f}, "
               f"L0 = {jam.L0:.6g} m", file=self.stdout)
 

@@ -30,6 +30,13 @@ class Prepare(Command):
                     doc="rigid step as a fraction of the confinement time <d> sqrt(rho/S) "
                         "(default 0.02; benchmarks/rigid_prep.py measures the others); "
                         "a 'timestep' command overrides it"),
+            Keyword("anderson", Int(min=0, max=20), default=0,
+                    doc="Anderson memory of the preparation's NLGS (0: plain NLGS, the default; "
+                        "the solver line's anderson is the soft stage's). 5 jams N = 500 "
+                        "3-4x faster, but its jammed networks come out with Z_0 0.07-0.13 "
+                        "higher at N = 100 (the rigid frictional forces are not unique) and "
+                        "16 frictionless disks crept for 24000 steps instead of jamming in "
+                        "~1000: docs/speed_accuracy.md"),
         ])
     example = "prepare jam stress $(1.0e-4*v_E)"
     lammps = "fix deform / fix press/berendsen + minimize"
@@ -38,7 +45,7 @@ class Prepare(Command):
 
     def run(self, args, ctx):
         ctx.sim.prepare_jam(stress=args.stress, max_steps=args.max_steps, ke_tol=args.ke_tol,
-                            step=args.step)
+                            step=args.step, anderson=args.anderson)
 
 
 @command("compress")

@@ -100,6 +100,8 @@ RUN_INFO_KEYS: dict[str, RunInfoKey] = {
                                        "null: none named"),
     "nlgs_tol": RunInfoKey(_NUM, "", "NLGS convergence tolerance of the run"),
     "nlgs_anderson": RunInfoKey((int,), "", "NLGS Anderson memory (0: plain NLGS)"),
+    "jam_nlgs_anderson": RunInfoKey((int,), "", "NLGS Anderson memory of the rigid preparation "
+                                                "(prepare jam ... anderson); null: no preparation"),
     "versions": RunInfoKey((dict,), "", "versions of deckrun, numpy, numba, python"),
 }
 

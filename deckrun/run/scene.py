@@ -126,6 +126,7 @@ class Scene:
         self.output = None
         self.configured = False
         self.jam_Z = None             # Z of the rigid jammed network (before softening)
+        self.jam_anderson = None      # NLGS Anderson memory of the preparation (prepare jam)
         self.compression_speed = None     # inward wall speed of `compress`, m/s
         self.compression_inertial = None  # its inertial number I0 (given or implied)
 
@@ -579,7 +580,7 @@ class Scene:
         fraction = RIGID_STEP_FRACTION if rigid_fraction is None else rigid_fraction
         return float(fraction * d.mean() * math.sqrt(rho / stress))
 
-    def prepare_jam(self, stress, max_steps, ke_tol, step=None):
+    def prepare_jam(self, stress, max_steps, ke_tol, step=None, anderson=0):
         if self.box_walls is None:
             raise DeckError("prepare jam: needs the box walls ('walls box') first")
         if not self.configured:
@@ -593,8 +594,11 @@ class Scene:
         # disks, mu = 0: P fell from S to 3e-3 S, and the packing needed
         # delta phi = 0.014 of compaction to carry S again)
         self._disks_as_their_meshes()
-        # the rigid preparation is dynamics (free flight, impacts): Moreau-Jean
-        self.engine.configure(integrator="moreau_jean")
+        # the rigid preparation is dynamics (free flight, impacts): Moreau-Jean;
+        # its NLGS is plain unless the prepare line asks (the soft stage's
+        # Anderson default changes the jammed network: Z_0 higher by ~0.1)
+        anderson_soft = self.engine.settings.anderson
+        self.engine.configure(integrator="moreau_jean", anderson=int(anderson))
         report = JamProgress(None, ke_tol, 1e-4)
         try:
             self.jam = protocol.jam(self.engine, self.box_walls, self.stress, h,
@@ -602,6 +606,8 @@ class Scene:
                                     on_step=report)
         finally:
             report.close()
+            self.engine.configure(anderson=anderson_soft)
+        self.jam_anderson = int(anderson)
         # Z_0 of the rigid jammed network, before the particles soften
         self.make_reference()
         self.jam_Z = self.output.values(["Z"])["Z"]
@@ -678,6 +684,8 @@ class Scene:
             triangles=self.settings.mesh_settings.triangles,
             fidelity=self.settings.fidelity, nlgs_tol=self.settings.solver_settings.tol,
             nlgs_anderson=self.settings.solver_settings.anderson,
+            # restarts written before the keyword have no jam_anderson
+            jam_nlgs_anderson=None if self.jam is None else getattr(self, "jam_anderson", None),
             versions={"deckrun": __version__, "numpy": np.__version__, "numba": numba.__version__,
                       "python": platform.python_version()})
         path = Path(self.settings.output_dir) / "run.json"

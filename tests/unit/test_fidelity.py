@@ -84,7 +84,10 @@ def test_python_api_rejects_an_unknown_preset():
         sim.set_fidelity("best")
 
 
-def test_fast_uses_the_anderson_nlgs_and_a_solver_line_can_turn_it_off():
-    assert settings_after("fidelity fast\n").solver_settings.anderson == 5
+def test_every_preset_uses_the_anderson_nlgs_and_a_solver_line_can_turn_it_off():
+    # Anderson NLGS is the default (issue 9); a preset does not undo it
+    assert settings_after("units si\n").solver_settings.anderson == 5
+    for name in FIDELITY_PRESETS:
+        assert settings_after(f"fidelity {name}\n").solver_settings.anderson == 5
     assert settings_after("fidelity fast\nsolver nlgs anderson 0\n").solver_settings.anderson == 0
-    assert settings_after("units si\n").solver_settings.anderson == 0
+    assert settings_after("solver nlgs anderson 0\nfidelity paper\n").solver_settings.anderson == 0

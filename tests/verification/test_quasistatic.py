@@ -54,12 +54,19 @@ def squeezed_square(nu, stretch, mu_wall=0.0, steps=60, theta=0.5, record=None):
     (top wall force per side length / E, engine). ``theta``: the settings'
     theta, which the quasi-static integrator must ignore (it steps with 1);
     ``record``: a list that gets each step's largest |gap| of the loaded
-    contacts at detection (m)."""
+    contacts at detection (m).
+
+    The contact solves are converged (Anderson NLGS, tol 1e-8), so what is
+    measured is the integrator's error alone: at tol 1e-6 this regime (the
+    sway held by the raised inertia, from a stretch of 0.8 on) is
+    sensitive to the solver's path -- plain and Anderson NLGS landed
+    anywhere in +0.01 to +1.45 % at 0.7 and 0.8 -- and plain NLGS cannot
+    reach 1e-8 within the load steps (docs/speed_accuracy.md)."""
     d = 1.0e-3                                   # circumdiameter
     a = d / math.sqrt(2.0)                       # side
     mesh = reference_mesh("polygon", 4, n_elements=92)
-    eng = Engine(integrator="quasistatic", tol=1e-6, newton_tol=1e-6, max_sweeps=20000,
-                 theta=theta)
+    eng = Engine(integrator="quasistatic", tol=1e-8, anderson=5, newton_tol=1e-6,
+                 max_sweeps=20000, theta=theta)
     # corners at pi/2 + k pi/2: turn by pi/4 to put faces on the walls
     eng.add_soft_group(mesh, Material("neohookean", E, nu, RHO), "T3-ANP", [(0.0, 0.0)], d,
                        angles=[math.pi / 4])
@@ -96,11 +103,11 @@ def test_square_uniaxial_closed_form(stretch, steps, balance):
     # a viscous regulariser, whose force is of the order of the negative
     # stiffness times the displacement of one step: the error is first
     # order in the load step (test below), so these stretches take finer
-    # steps. Measured (after the contact law got the step's theta, session
-    # 17): 0.9 / 60 steps -0.14 % (walls balance to 6e-7), 0.8 / 240 +0.17 %
-    # (1.6e-3), 0.8 / 480 +0.03 % (3e-4), 0.7 / 480 +0.22 % (1.7e-3); with
-    # the old law (gap term with the settings' theta 0.5) 0.8 / 240 had
-    # balanced to 2e-4. At 0.6 and 0.5: the next test.
+    # steps. Measured with converged solves (tol 1e-8, session 21): 0.9 / 60
+    # steps +0.001 % (walls balance to 4e-9), 0.85 / 60 -0.000 % (3e-10),
+    # 0.8 / 480 +0.033 % (3.1e-4), 0.7 / 480 +0.219 % (1.7e-3); at tol 1e-6
+    # with plain NLGS (session 17) 0.9 / 60 was -0.14 %, 0.8 / 480 +0.03 %,
+    # 0.7 / 480 +0.22 %. At 0.6 and 0.5: the next test.
     p11, eng = squeezed_square(0.495, stretch, steps=steps)
     # the closed form against REFERENCE.md §D's table at 0.9
     assert uniaxial_nominal_stress(0.9, 0.495) == pytest.approx(-0.15566, abs=2e-5)
@@ -116,10 +123,12 @@ def test_square_squeezed_to_half_its_height():
     # past |sigma_11| ~ G the sway is held by the raised inertia, whose
     # viscous error falls with the load step but not monotonically (the
     # sway is triggered at some steps and not at others). Measured after
-    # the contact-law fix: 480 / 960 / 1920 / 3840 steps +5.9 / +1.4 /
-    # +2.4 / +0.48 %, walls balanced to 1.9e-2 / 5.0e-3 / 7.9e-3 / 1.6e-3;
-    # 40 % strain (0.6): 480 / 960 steps +0.85 / +1.7 %. Asserted: the
-    # 960-step run gets there, finite, within 2 % and balanced to 1 %.
+    # the contact-law fix (plain NLGS, tol 1e-6): 480 / 960 / 1920 / 3840
+    # steps +5.9 / +1.4 / +2.4 / +0.48 %, walls balanced to 1.9e-2 /
+    # 5.0e-3 / 7.9e-3 / 1.6e-3; 40 % strain (0.6): 480 / 960 steps +0.85 /
+    # +1.7 %; converged (tol 1e-8, session 21) 960 steps +1.19 %, balanced
+    # to 4.0e-3. Asserted: the 960-step run gets there, finite, within 2 %
+    # and balanced to 1 %.
     p11, eng = squeezed_square(0.495, 0.5, steps=960)
     assert np.all(np.isfinite(eng.soft_positions(0)))
     assert -p11 == pytest.approx(uniaxial_nominal_stress(0.5, 0.495), rel=0.02)
@@ -150,8 +159,9 @@ def test_settings_theta_does_not_enter_the_quasistatic_contact_law():
 def test_raised_inertia_error_is_first_order_in_the_load_step():
     # the square at 0.8 in 60 and 120 load steps: the raised inertia's
     # viscous force makes the wall stress high by an amount that shrinks
-    # with the step (measured +0.51 % and +0.08 %; the walls balance to
-    # 4.8e-3 and 7.9e-4; with the old contact law +0.65 % and +0.31 %)
+    # with the step (measured with converged solves +0.42 % and +0.084 %,
+    # the walls balanced to 4.0e-3 and 7.9e-4; plain NLGS at tol 1e-6
+    # gave +0.51 % and +0.08 %)
     exact = -uniaxial_nominal_stress(0.8, 0.495)
     errors, imbalance = [], []
     for steps in (60, 120):
