@@ -56,6 +56,9 @@ def main():
     ap.add_argument("--solver", default="",
                     help="keywords appended to the deck's solver line, e.g. 'check_every 1' "
                          "(an A/B of one setting on one code version)")
+    ap.add_argument("--prepare", default="",
+                    help="keywords appended to the deck's prepare line, e.g. 'anderson 5' (the "
+                         "rigid preparation's NLGS acceleration; --solver's is the soft stage's)")
     args = ap.parse_args()
 
     from deckrun.interpreter import Interpreter
@@ -69,6 +72,8 @@ def main():
             text = re.sub(r"(?m)^(solver\s.*)$", lambda m: f"{m.group(1)} {args.solver}", text)
         else:      # the canonical deck sets its knobs by `fidelity`: add a solver line
             text = re.sub(r"(?m)^(prepare\s)", f"solver     nlgs {args.solver}\n\\1", text, count=1)
+    if args.prepare:
+        text = re.sub(r"(?m)^(prepare\s.*)$", lambda m: f"{m.group(1)} {args.prepare}", text)
     out = Path(args.out or tempfile.mkdtemp(prefix="paper_scene_"))
     out.mkdir(parents=True, exist_ok=True)
     deck = out / "in.pentagons.bench"

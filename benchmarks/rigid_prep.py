@@ -31,9 +31,10 @@ def prep_deck(step, relax, tol, seed, anderson=0):
     head = text[:text.index("\nprepare")]
     # the canonical deck has no solver line (its knobs come from `fidelity`)
     head = re.sub(r"(?m)^solver\s.*$\n?", "", head)
-    head += f"\nsolver     nlgs tol {tol} theta 0.5 relax {relax} anderson {anderson}"
+    head += f"\nsolver     nlgs tol {tol} theta 0.5 relax {relax}"
     prepare = re.search(r"(?m)^prepare\s.*$", text).group(0)
-    return head + "\n" + prepare + f" step {step}\n"
+    # the preparation's own NLGS acceleration (the solver line's is the soft stage's)
+    return head + "\n" + prepare + f" step {step} anderson {anderson}\n"
 
 
 def main():
