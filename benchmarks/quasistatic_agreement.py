@@ -14,11 +14,14 @@ the steps and wall time of each run.
         --ref-inertial 1e-3 --strain-step 3e-5
     python benchmarks/quasistatic_agreement.py --anderson 5    # + QS with Anderson NLGS
 
-With ``--anderson M`` each case also runs the quasi-static compaction with
-the Anderson-accelerated NLGS (``solver ... anderson M``) from the same
-jammed state (the rigid preparation keeps plain NLGS) and the table gains
-its columns: the agreement of plain and accelerated NLGS, each against the
-same dynamic reference.
+Every run here uses plain NLGS (the "QS" columns: how the tables of
+docs/speed_accuracy.md were made), though the decks' default for the
+soft stage is Anderson(5) since session 21. With ``--anderson M`` each
+case also runs the quasi-static compaction with the Anderson-accelerated
+NLGS (``solver ... anderson M``) from the same jammed state (the rigid
+preparation is plain either way) and the table gains its columns: the
+agreement of plain and accelerated NLGS, each against the same dynamic
+reference.
 """
 
 from __future__ import annotations
