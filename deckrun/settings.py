@@ -165,13 +165,12 @@ class FidelityPreset:
     tol: float
     strain_scale: float
     doc: str
-    anderson: int = SolverSettings.anderson
 
     def mesh_values(self) -> dict:
         return {"triangles": self.triangles, "formulation": self.formulation}
 
     def solver_values(self) -> dict:
-        return {"tol": self.tol, "anderson": self.anderson}
+        return {"tol": self.tol}
 
 
 #: the ``fidelity`` presets, chosen from the measured speed/accuracy front

@@ -101,7 +101,8 @@ RUN_INFO_KEYS: dict[str, RunInfoKey] = {
     "nlgs_tol": RunInfoKey(_NUM, "", "NLGS convergence tolerance of the run"),
     "nlgs_anderson": RunInfoKey((int,), "", "NLGS Anderson memory (0: plain NLGS)"),
     "jam_nlgs_anderson": RunInfoKey((int,), "", "NLGS Anderson memory of the rigid preparation "
-                                                "(prepare jam ... anderson); null: no preparation"),
+                                                "(prepare jam ... anderson); null: no preparation, or "
+                                                "one restarted from before it was recorded"),
     "versions": RunInfoKey((dict,), "", "versions of deckrun, numpy, numba, python"),
 }
 

@@ -83,8 +83,10 @@ def set_confining_force(engine, walls, stress, wall_mass):
 @dataclass
 class JamResult:
     """Outcome of :func:`jam`: steps taken, final time (s), box (4,) m, side
-    L0 = sqrt of the box area (m), packing fraction phi_0, and the final
-    kinetic energy per particle over S <d>^2 (-)."""
+    L0 = sqrt of the box area (m), packing fraction phi_0, the final
+    kinetic energy per particle over S <d>^2 (-), and the NLGS Anderson
+    memory the preparation ran with (None: a restart from before it was
+    recorded)."""
 
     steps: int
     time: float
@@ -92,10 +94,11 @@ class JamResult:
     L0: float
     phi0: float
     kinetic: float
+    anderson: int | None = None
 
 
 def jam(engine, walls, stress, h, mean_diameter, density, max_steps=200000,
-        ke_tol=1e-6, inertial_tol=1e-4, settle_steps=20, on_step=None):
+        ke_tol=1e-6, inertial_tol=1e-4, settle_steps=20, on_step=None, anderson=0):
     """Rigid isotropic compaction under ``stress`` (Pa) until jammed.
 
     Jammed means, for ``settle_steps`` consecutive steps, both
@@ -112,18 +115,24 @@ def jam(engine, walls, stress, h, mean_diameter, density, max_steps=200000,
     (a force-driven wall keeps a creep of order the NLGS tolerance times
     the per-step velocity increment S h / (rho <d>), so a much tighter bound
     is never met). Raises NumericalFailure after ``max_steps`` steps without jamming.
+    ``anderson``: the NLGS Anderson memory of the preparation (0: plain
+    NLGS; the engine's own setting, the soft stage's, is restored after).
     """
     # theta = 1 for the rigid preparation: with theta = 0.5 persistent rigid
     # contacts under a constant force chatter (end-of-step velocities
     # alternate in sign while the positions stand still), so the kinetic
     # energy never decays and the jammed state is never detected.
-    theta_user = engine.settings.theta
-    engine.configure(theta=1.0)
+    # Plain NLGS unless asked: the soft stage's Anderson default changes the
+    # jammed network (Z_0 higher by ~0.1 at N = 100, docs/speed_accuracy.md).
+    user = dict(theta=engine.settings.theta, anderson=engine.settings.anderson)
+    engine.configure(theta=1.0, anderson=int(anderson))
     try:
-        return _jam(engine, walls, stress, h, mean_diameter, density, max_steps, ke_tol,
-                    inertial_tol, settle_steps, on_step)
+        result = _jam(engine, walls, stress, h, mean_diameter, density, max_steps, ke_tol,
+                      inertial_tol, settle_steps, on_step)
     finally:
-        engine.configure(theta=theta_user)
+        engine.configure(**user)
+    result.anderson = int(anderson)
+    return result
 
 
 def translational_kinetic_energy(engine):

@@ -126,7 +126,6 @@ class Scene:
         self.output = None
         self.configured = False
         self.jam_Z = None             # Z of the rigid jammed network (before softening)
-        self.jam_anderson = None      # NLGS Anderson memory of the preparation (prepare jam)
         self.compression_speed = None     # inward wall speed of `compress`, m/s
         self.compression_inertial = None  # its inertial number I0 (given or implied)
 
@@ -594,20 +593,15 @@ class Scene:
         # disks, mu = 0: P fell from S to 3e-3 S, and the packing needed
         # delta phi = 0.014 of compaction to carry S again)
         self._disks_as_their_meshes()
-        # the rigid preparation is dynamics (free flight, impacts): Moreau-Jean;
-        # its NLGS is plain unless the prepare line asks (the soft stage's
-        # Anderson default changes the jammed network: Z_0 higher by ~0.1)
-        anderson_soft = self.engine.settings.anderson
-        self.engine.configure(integrator="moreau_jean", anderson=int(anderson))
+        # the rigid preparation is dynamics (free flight, impacts): Moreau-Jean
+        self.engine.configure(integrator="moreau_jean")
         report = JamProgress(None, ke_tol, 1e-4)
         try:
             self.jam = protocol.jam(self.engine, self.box_walls, self.stress, h,
                                     self.mean_diameter(), rho, max_steps=max_steps, ke_tol=ke_tol,
-                                    on_step=report)
+                                    on_step=report, anderson=anderson)
         finally:
             report.close()
-            self.engine.configure(anderson=anderson_soft)
-        self.jam_anderson = int(anderson)
         # Z_0 of the rigid jammed network, before the particles soften
         self.make_reference()
         self.jam_Z = self.output.values(["Z"])["Z"]
@@ -684,8 +678,7 @@ class Scene:
             triangles=self.settings.mesh_settings.triangles,
             fidelity=self.settings.fidelity, nlgs_tol=self.settings.solver_settings.tol,
             nlgs_anderson=self.settings.solver_settings.anderson,
-            # restarts written before the keyword have no jam_anderson
-            jam_nlgs_anderson=None if self.jam is None else getattr(self, "jam_anderson", None),
+            jam_nlgs_anderson=None if self.jam is None else self.jam.anderson,
             versions={"deckrun": __version__, "numpy": np.__version__, "numba": numba.__version__,
                       "python": platform.python_version()})
         path = Path(self.settings.output_dir) / "run.json"

@@ -23,7 +23,6 @@ def test_each_preset_sets_mesh_element_and_tolerance():
         assert sim.mesh_settings.triangles == preset.triangles
         assert sim.mesh_settings.formulation == preset.formulation
         assert sim.solver_settings.tol == preset.tol
-        assert sim.solver_settings.anderson == preset.anderson
         # the knobs a preset does not set keep their defaults
         assert sim.mesh_settings.min_angle == MeshSettings().min_angle
         assert sim.solver_settings.theta == SolverSettings().theta
