@@ -49,7 +49,7 @@ def pentagon_strips(n, d, gap):
     return centres, angles, (lo[0], lo[1], hi[0], hi[1])
 
 
-def build(n, gap=0.002, warmup=20, seed=0, anderson=0):
+def build(n, gap=0.002, warmup=20, seed=0, anderson=5):
     from deckrun.fem.material import Material
     from deckrun.mesh.cache import reference_mesh
     from deckrun.solver.engine import Engine
@@ -76,7 +76,7 @@ def build(n, gap=0.002, warmup=20, seed=0, anderson=0):
     return eng, h, mesh
 
 
-def run(n, warmup, measure, anderson=0):
+def run(n, warmup, measure, anderson=5):
     eng, h, mesh = build(n, warmup=warmup, anderson=anderson)
     t0 = time.perf_counter()
     for _ in range(warmup):
@@ -116,9 +116,13 @@ def main():
     ap.add_argument("n", nargs="*", type=int, default=[50, 500, 2000])
     ap.add_argument("--warmup", type=int, default=15)
     ap.add_argument("--measure", type=int, default=5)
-    ap.add_argument("--anderson", type=int, nargs="+", default=[0],
-                    help="NLGS Anderson memories to run each N with (0: plain NLGS)")
+    ap.add_argument("--anderson", type=int, nargs="+", default=None,
+                    help="NLGS Anderson memories to run each N with (0: plain NLGS; "
+                         "default: the engine's default)")
     args = ap.parse_args()
+    if args.anderson is None:
+        from deckrun.settings import EngineSettings
+        args.anderson = [EngineSettings().anderson]
     import numba
     print(f"numba threads: {numba.config.NUMBA_NUM_THREADS}, "
           f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}")
