@@ -486,6 +486,31 @@ INERTIA_RAISE = 10.0
 INERTIA_RAISES = 6
 
 
+#: a body whose boundary compliance G_ii, times the lumped mass m_i of its
+#: node, exceeds this at some dof is treated like one whose K_eff is
+#: indefinite (its inertia raised, see factor_keff). With inertia alone
+#: G_ii m_i = 1, and a stiffness that is positive keeps it below 1; above
+#: NEAR_SINGULAR the dead loads' negative geometric stiffness cancels more
+#: than 90 % of the inertia along some mode. Why (measured, N = 500
+#: pentagons, mu 0.4, P/E 0.2-0.26): the NLGS solves that no sweep cap
+#: converged (error stuck at 3e-4-1e-2 after 3000-10000 sweeps, while the
+#: same problem frictionless converged in 420) had 99 % of their impulse
+#: change in a few sticking contacts on one or two such bodies, their
+#: compliance 70-500 x the other bodies'
+NEAR_SINGULAR = 10.0
+
+
+def near_singular(grp, G, which, scale, info):
+    """(len(which),) bool: members whose factorisation succeeded (info < 0)
+    with max_i G_ii m_i > NEAR_SINGULAR (m_i the lumped mass of the
+    boundary dof i, raised by ``scale``); G (len(which), 2nb, 2nb) in the
+    boundary order of :func:`boundary_last_permutation`."""
+    m_b = grp.mass[which][:, grp.boundary] * scale[which, None]
+    d = np.diagonal(G, axis1=1, axis2=2).reshape(len(which), grp.nb, 2)
+    ratio = (d * m_b[..., None]).max(axis=(1, 2))
+    return (info < 0) & (ratio > NEAR_SINGULAR)
+
+
 def factor_keff(grp, K, which, scale, c2, perm, A, G, info, stats, raise_inertia, work=None):
     """K_eff = M + c2 K of the group members ``which`` (K, A, G, info hold
     only them), Cholesky and boundary compliance. With ``raise_inertia`` a
@@ -499,7 +524,7 @@ def factor_keff(grp, K, which, scale, c2, perm, A, G, info, stats, raise_inertia
     CK.build_keff(K, grp.mass[which] * scale[which, None], c2, perm, A)
     CK.factor_boundary_compliance(A, 2 * grp.nb, G, info, work=work)
     for _ in range(INERTIA_RAISES if raise_inertia else 0):
-        bad = np.flatnonzero(info >= 0)
+        bad = np.flatnonzero((info >= 0) | near_singular(grp, G, which, scale, info))
         if not bad.size:
             break
         scale[which[bad]] *= INERTIA_RAISE

@@ -20,7 +20,9 @@ positive definite at load-increment steps and Newton quadratic. A body
 that its dead loads leave free to sway, beyond |sigma| ~ G, is negative
 along that shear too: its inertia is raised for the step
 (``StepParams.raise_inertia``, :func:`deckrun.solver.moreau_jean.factor_keff`)
-rather than the step cut for every body. The raised part has no memory of
+rather than the step cut for every body; so is one whose K_eff is still
+definite but nearly singular (``moreau_jean.near_singular``: its contacts
+stalled NLGS at N = 500 beyond P/E 0.2). The raised part has no memory of
 the last step's velocity (a viscous regulariser, ``(s - 1) M v / h``): as
 a mass it carried the unstable sway from step to step, and from P/E ~ 0.2
 on (N = 100 pentagons, mu = 0.4) node speeds of 40-5000 x the wall speed

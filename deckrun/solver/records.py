@@ -32,7 +32,8 @@ class StepStats:
     over Newton iterations: bodies already converged keep theirs);
     newton_restarts (1 when Newton was restarted from q_n after its start
     from q_n + h v_n failed); inertia_raised (quasi-static: times a body's
-    inertia was raised for the step to keep its K_eff definite);
+    inertia was raised for the step to keep its K_eff definite, or away from
+    singular: moreau_jean.near_singular);
     penetration_graced (quasi-static: NLGS solves kept at their sweep cap
     with the norm met and the penetration within the integrator's grace,
     ``StepParams.penetration_grace``); timings in s: t_detection, t_fem (internal forces and
