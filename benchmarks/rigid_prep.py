@@ -23,10 +23,10 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 DECK = Path(__file__).resolve().parents[1] / "decks" / "in.pentagons"
 
 
-def prep_deck(step, relax, tol, seed, anderson=0):
+def prep_deck(step, relax, tol, seed, anderson=0, deck=DECK):
     """decks/in.pentagons up to its ``prepare`` line, with the rigid step,
     the NLGS relaxation, Anderson memory and tolerance and the seed given."""
-    text = DECK.read_text()
+    text = Path(deck).read_text()
     text = re.sub(r"(?m)^seed\s.*$", f"seed       {seed}", text)
     head = text[:text.index("\nprepare")]
     # the canonical deck has no solver line (its knobs come from `fidelity`)
@@ -47,6 +47,8 @@ def main():
                     help="NLGS Anderson memories to compare (0: plain NLGS)")
     ap.add_argument("--tol", type=float, default=1e-4)
     ap.add_argument("--seed", type=int, nargs="+", default=[2026])
+    ap.add_argument("--deck", default=str(DECK),
+                    help="the deck whose preparation is run (default decks/in.pentagons)")
     args = ap.parse_args()
 
     from deckrun.interpreter import Interpreter
@@ -59,7 +61,7 @@ def main():
     for seed, relax, step, m in cases:
         out = Path(tempfile.mkdtemp(prefix="rigid_prep_"))
         deck = out / "prep.deck"
-        deck.write_text(prep_deck(step, relax, args.tol, seed, m))
+        deck.write_text(prep_deck(step, relax, args.tol, seed, m, args.deck))
         interp = Interpreter(variables={"N": [str(args.n)], "mu": [str(args.mu)]},
                              output_dir=out, stdout=io.StringIO())
         sweeps = []

@@ -320,6 +320,14 @@ class EngineSettings:
     cap_is_failure : with ``adaptive``, a sweep-cap hit also cuts the step.
     scramble, seed : shuffle the contact order every sweep (seeded), for plain
         NLGS (anderson 0); Anderson sweeps in the detection order.
+    anderson_order : "detection" (Anderson's sweeps in the detection order)
+        or "varied": each solve's order the detection order cyclically
+        shifted by a random offset and reversed every other draw (with
+        ``scramble``; :func:`deckrun.solver.nlgs_kernels.vary_order`). The
+        rigid preparation's: a fixed order biases every solve's error the
+        same way, and 16 frictionless disks, their solves meeting tol at
+        the first check, crept for 24950 steps instead of jamming (964 with
+        the order varied, plain NLGS 899).
     max_overlap : fraction of the smaller particle diameter (see
         MAX_OVERLAP) beyond which a detected penetration raises
         NumericalFailure naming the pair; None: no guard.
@@ -351,6 +359,7 @@ class EngineSettings:
     h_min: float | None = None
     cap_is_failure: bool = True
     scramble: bool = True
+    anderson_order: str = "detection"
     seed: int = 2026
     max_overlap: float | None = MAX_OVERLAP
     recovery_speed: float | None = None
@@ -373,5 +382,8 @@ class EngineSettings:
         if self.integrator not in integrator_names():
             raise ValueError(f"integrator must be one of {', '.join(integrator_names())}, "
                              f"got {self.integrator!r}")
+        if self.anderson_order not in ("detection", "varied"):
+            raise ValueError(f"anderson_order must be detection or varied, got "
+                             f"{self.anderson_order!r}")
         if self.detect_every != 1:
             raise ValueError("detect_every other than 1 is not supported yet")

@@ -124,8 +124,11 @@ def jam(engine, walls, stress, h, mean_diameter, density, max_steps=200000,
     # energy never decays and the jammed state is never detected.
     # Plain NLGS unless asked: the soft stage's Anderson default changes the
     # jammed network (Z_0 higher by ~0.1 at N = 100, docs/speed_accuracy.md).
-    user = dict(theta=engine.settings.theta, anderson=engine.settings.anderson)
-    engine.configure(theta=1.0, anderson=int(anderson))
+    user = dict(theta=engine.settings.theta, anderson=engine.settings.anderson,
+                anderson_order=engine.settings.anderson_order)
+    # with Anderson, each solve's sweep order is varied (a fixed one made 16
+    # frictionless disks creep: EngineSettings.anderson_order)
+    engine.configure(theta=1.0, anderson=int(anderson), anderson_order="varied")
     try:
         result = _jam(engine, walls, stress, h, mean_diameter, density, max_steps, ke_tol,
                       inertial_tol, settle_steps, on_step)

@@ -609,7 +609,8 @@ def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None):
     pen_tol = engine.penetration_tol()
     out = solve_nlgs(prob, r, tol=s.tol, norm=s.norm, max_sweeps=cap,
                      check_every=s.check_every, relax=s.relax, scramble=s.scramble,
-                     anderson=s.anderson, rng_state=engine._rng, penetration_tol=pen_tol)
+                     anderson=s.anderson, rng_state=engine._rng, penetration_tol=pen_tol,
+                     vary_order=s.anderson_order == "varied")
     stats.t_nlgs += time.perf_counter() - t0
     r = out.r
     stats.sweeps += out.sweeps

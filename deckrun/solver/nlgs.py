@@ -92,7 +92,7 @@ class NLGSResult:
 
 def solve_nlgs(prob: ContactProblem, r0=None, tol=1e-4, norm="quad", max_sweeps=1000,
                check_every=10, relax=1.0, scramble=True, rng_state=None, penetration_tol=None,
-               anderson=0):
+               anderson=0, vary_order=False):
     """Solve the contact problem by NLGS.
 
     Parameters
@@ -141,9 +141,11 @@ def solve_nlgs(prob: ContactProblem, r0=None, tol=1e-4, norm="quad", max_sweeps=
         rate_tol = float(penetration_tol) / float(prob.theta_h)
     order = np.arange(nc, dtype=np.int64)
     state = np.array([0x9E3779B97F4A7C15], np.uint64) if rng_state is None else rng_state
+    if anderson and scramble and vary_order:
+        K.vary_order(order, state)
     if anderson:
-        # the detection order, fixed: Anderson needs the same map every
-        # sweep, and consecutive contacts then share bodies, whose
+        # the detection order (or a shift of it), fixed: Anderson needs the
+        # same map every sweep, and consecutive contacts then share bodies, whose
         # compliance rows stay in cache (at N = 500 a sweep in a random
         # order costs twice one in detection order: docs/speed_accuracy.md)
         sweeps, err, converged, n_t, pen_rate, _ = K.anderson_loop_kernel(

@@ -254,6 +254,28 @@ def scramble_kernel(order, state):
 
 
 @njit(cache=True)
+def vary_order(order, state):
+    """Fill ``order`` (n,) with the detection order 0..n-1 cyclically shifted
+    by a random offset and, on every other draw, reversed; ``state[0]`` the
+    xorshift64 state of :func:`scramble_kernel` (updated). Neighbours in
+    the detection order stay neighbours (their bodies' compliances stay in
+    cache), but the sweep starts elsewhere and runs either way."""
+    x = state[0]
+    x ^= (x << np.uint64(13))
+    x ^= (x >> np.uint64(7))
+    x ^= (x << np.uint64(17))
+    state[0] = x
+    n = order.shape[0]
+    if n == 0:
+        return
+    k = np.int64(x % np.uint64(n))
+    backward = ((x >> np.uint64(40)) & np.uint64(1)) == np.uint64(1)
+    for i in range(n):
+        j = n - 1 - i if backward else i
+        order[i] = (j + k) % n
+
+
+@njit(cache=True)
 def apply_impulse(c, drn, drt, sb, ld, cn, ct, nd, dof_off, g_off, G, vc, use_t):
     """vc += G_s H_s^T dr for the bodies of contact c (in place)."""
     for e in range(sb.shape[1]):

@@ -373,3 +373,23 @@ def test_a_capped_solve_is_kept_only_with_its_norm_met_and_a_shallow_penetration
     assert not within_grace(3e-5, float("nan"), 1e-4, 1e-6, 3.0)
     assert not within_grace(3e-5, 2e-6, 1e-4, 1e-6, None)       # the dynamic integrator
     assert not within_grace(3e-5, 2e-6, 1e-4, None, 3.0)        # no penetration test
+
+
+def test_vary_order_is_a_shifted_or_reversed_detection_order():
+    # the rigid preparation's Anderson sweeps (EngineSettings.anderson_order
+    # "varied"): each solve a cyclic shift of the detection order, forward
+    # or backward, so that neighbours stay neighbours but no two solves
+    # share a bias
+    n = 37
+    state = np.array([0x9E3779B97F4A7C15], np.uint64)
+    seen = set()
+    for _ in range(40):
+        order = np.empty(n, np.int64)
+        NK.vary_order(order, state)
+        assert sorted(order.tolist()) == list(range(n))
+        step = (order[1] - order[0]) % n
+        assert step in (1, n - 1)
+        assert np.all((np.diff(order) % n) == step)
+        seen.add((int(order[0]), int(step)))
+    assert len(seen) > 20
+    assert {s for _, s in seen} == {1, n - 1}
