@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Mapping
 
 from deckrun.errors import DeckError
+from deckrun.run.protocol import JAM_ANDERSON
 # the settings dataclasses live in deckrun.settings; the names stay importable here
 from deckrun.settings import (  # noqa: F401
     DEFAULT_THERMO_COLUMNS, FIDELITY_PRESETS, THERMO_DESCRIPTIONS, THERMO_KEYWORDS, ComputeSpec,
@@ -240,7 +241,7 @@ class Simulation(RunSettings):
         self.scene.add_wall(x1, y1, x2, y2, velocity, force)
 
     def prepare_jam(self, stress: float, max_steps: int, ke_tol: float,
-                    step: float | None = None, anderson: int = 0) -> None:
+                    step: float | None = None, anderson: int = JAM_ANDERSON) -> None:
         """Rigid isotropic compaction under wall stress ``stress`` (Pa) to the
         jammed state (kinetic energy per particle / (stress d^2) < ke_tol),
         then the particles become soft; records L0 and phi_0. ``step``: the

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from deckrun.run.protocol import JAM_ANDERSON
 from deckrun.simulation import THERMO_KEYWORDS, Condition
 from .registry import Command, command
 from .schema import Choice, Expr, Float, Int, Keyword, Param, Schema
@@ -30,13 +31,13 @@ class Prepare(Command):
                     doc="rigid step as a fraction of the confinement time <d> sqrt(rho/S) "
                         "(default 0.02; benchmarks/rigid_prep.py measures the others); "
                         "a 'timestep' command overrides it"),
-            Keyword("anderson", Int(min=0, max=20), default=0,
-                    doc="Anderson memory of the preparation's NLGS (0: plain NLGS, the default; "
-                        "the solver line's anderson is the soft stage's). 5 jams N = 500 "
-                        "3-4x faster, but its jammed networks come out with Z_0 0.07-0.13 "
-                        "higher at N = 100 (the rigid frictional forces are not unique) and "
-                        "16 frictionless disks crept for 24000 steps instead of jamming in "
-                        "~1000: docs/speed_accuracy.md"),
+            Keyword("anderson", Int(min=0, max=20), default=JAM_ANDERSON,
+                    doc="Anderson memory of the preparation's NLGS (the solver line's anderson "
+                        "is the soft stage's), its sweep order varied solve by solve; 0: plain "
+                        "NLGS, LMGC90's solver. N = 500 jams 3-5x faster than plain (42-55 s "
+                        "against 129-272 s), phi_0 and Z_0 within the seed-to-seed spread; at "
+                        "N = 100 its Z_0 came out 0.09-0.18 higher in four seeds (the rigid "
+                        "frictional forces are not unique): docs/speed_accuracy.md"),
         ])
     example = "prepare jam stress $(1.0e-4*v_E)"
     lammps = "fix deform / fix press/berendsen + minimize"

@@ -97,8 +97,17 @@ class JamResult:
     anderson: int | None = None
 
 
+#: the rigid preparation's NLGS Anderson memory by default (``prepare jam
+#: ... anderson M``). Measured (docs/speed_accuracy.md, session 22): N = 500
+#: pentagons, mu 0.4, seeds 1, 2, 2026: 42-55 s against 129-272 s with plain
+#: NLGS, phi_0 within 0.0021 and Z_0 +0.10 / 0.00 / -0.04 (at N = 100 Z_0
+#: came out 0.09-0.18 higher in four seeds: the rigid frictional forces
+#: are not unique at tol 1e-4); 0 is plain NLGS, LMGC90's solver
+JAM_ANDERSON = 5
+
+
 def jam(engine, walls, stress, h, mean_diameter, density, max_steps=200000,
-        ke_tol=1e-6, inertial_tol=1e-4, settle_steps=20, on_step=None, anderson=0):
+        ke_tol=1e-6, inertial_tol=1e-4, settle_steps=20, on_step=None, anderson=JAM_ANDERSON):
     """Rigid isotropic compaction under ``stress`` (Pa) until jammed.
 
     Jammed means, for ``settle_steps`` consecutive steps, both
@@ -122,8 +131,8 @@ def jam(engine, walls, stress, h, mean_diameter, density, max_steps=200000,
     # contacts under a constant force chatter (end-of-step velocities
     # alternate in sign while the positions stand still), so the kinetic
     # energy never decays and the jammed state is never detected.
-    # Plain NLGS unless asked: the soft stage's Anderson default changes the
-    # jammed network (Z_0 higher by ~0.1 at N = 100, docs/speed_accuracy.md).
+    # The preparation's own NLGS memory (JAM_ANDERSON unless asked), not the
+    # soft stage's: it is the preparation's speed/fidelity knob.
     user = dict(theta=engine.settings.theta, anderson=engine.settings.anderson,
                 anderson_order=engine.settings.anderson_order)
     # with Anderson, each solve's sweep order is varied (a fixed one made 16

@@ -579,7 +579,7 @@ class Scene:
         fraction = RIGID_STEP_FRACTION if rigid_fraction is None else rigid_fraction
         return float(fraction * d.mean() * math.sqrt(rho / stress))
 
-    def prepare_jam(self, stress, max_steps, ke_tol, step=None, anderson=0):
+    def prepare_jam(self, stress, max_steps, ke_tol, step=None, anderson=protocol.JAM_ANDERSON):
         if self.box_walls is None:
             raise DeckError("prepare jam: needs the box walls ('walls box') first")
         if not self.configured:
