@@ -54,8 +54,9 @@ class StepParams:
     """What distinguishes one integrator's step from another's: theta, the
     rotation trigger of :class:`FollowerRotation` (0: correct every body
     whose rotational stiffness is negative), and ``raise_inertia``: a body
-    whose K_eff is still indefinite gets INERTIA_RAISE x its mass for the
-    step (in its residual and K_eff alike) instead of failing the step;
+    whose K_eff is still indefinite, or nearly singular (:func:`near_singular`),
+    gets INERTIA_RAISE x its mass for the step (in its residual and K_eff
+    alike) instead of failing the step;
     ``max_sweeps`` caps each NLGS solve below the settings' cap."""
 
     theta: float
@@ -515,7 +516,8 @@ def factor_keff(grp, K, which, scale, c2, perm, A, G, info, stats, raise_inertia
     """K_eff = M + c2 K of the group members ``which`` (K, A, G, info hold
     only them), Cholesky and boundary compliance. With ``raise_inertia`` a
     member whose K_eff is not positive definite (a mode its dead loads
-    destabilise beyond the rotation, e.g. a sway at |sigma| ~ G) has its
+    destabilise beyond the rotation, e.g. a sway at |sigma| ~ G), or is
+    nearly singular (:func:`near_singular`), has its
     inertia ``scale`` raised and is refactored: only the inertial forces of
     that body change (its residual uses the same scale, the raised part as
     a viscous term without the last step's velocity, see
