@@ -221,9 +221,17 @@ def test_a_case_whose_parent_dies_stops_with_a_checkpoint(tmp_path):
     """deckrun sweep runs its cases with DECKRUN_WATCH_PARENT=1: when the
     worker dies, the case writes a checkpoint and stops (it does not run on
     alone, and a re-run resumes it)."""
+    # a scene that runs on for minutes: in.resume squeezed with 10^6 steps
+    # inverts an element near step 160, about a second in, and ended with
+    # that error before the watcher (polling every second) saw the parent go
+    deck = tmp_path / "in.long"
+    deck.write_text("units si\nmaterial steel rigid E 2e11 nu 0.3 density 7800\n"
+                    "particle add shape disk x 0 y 0 diameter 1e-3 material steel\n"
+                    "particle add shape disk x 2e-3 y 0 diameter 1e-3 material steel\n"
+                    "walls box\ntimestep 1e-6\nrestart every 10 file ck/state\nrun 100000000\n")
     script = ("import os, subprocess, sys\n"
-              f"p = subprocess.Popen([sys.executable, '-m', 'deckrun', {str(DECK)!r}, '-o', "
-              f"{str(tmp_path)!r}, '-var', 'steps', '1000000'], stdout=subprocess.DEVNULL, "
+              f"p = subprocess.Popen([sys.executable, '-m', 'deckrun', {str(deck)!r}, '-o', "
+              f"{str(tmp_path)!r}], stdout=subprocess.DEVNULL, "
               "stderr=subprocess.DEVNULL, env=dict(os.environ, DECKRUN_WATCH_PARENT='1'))\n"
               "print(p.pid, flush=True)\np.wait()\n")
     parent = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
