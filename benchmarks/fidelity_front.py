@@ -76,7 +76,8 @@ friction   particle-particle {mu} particle-wall 0.0
 walls      box
 {fidelity}
 solver     nlgs tol 1e-4 theta 0.5
-prepare    jam stress $(1.0e-4*v_E) max_steps 6000
+# plain NLGS jams as when docs/speed_accuracy.md's tables were made
+prepare    jam stress $(1.0e-4*v_E) max_steps 6000 anderson 0
 {solver}
 {timestep}
 compress   isotropic inertial {inertial}

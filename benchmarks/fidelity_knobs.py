@@ -83,7 +83,8 @@ mesh       triangles {tri} formulation {element}
 friction   particle-particle {mu} particle-wall 0.0
 walls      box
 solver     nlgs tol 1e-4 theta 0.5
-prepare    jam stress $(1.0e-4*v_E)
+# plain NLGS jams as when docs/speed_accuracy.md's tables were made
+prepare    jam stress $(1.0e-4*v_E) anderson 0
 compress   isotropic inertial 1.0e-2
 thermo     1000000 step time dt phi PE Z eps nlgs_sweeps
 """

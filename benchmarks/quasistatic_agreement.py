@@ -19,7 +19,8 @@ docs/speed_accuracy.md were made), though the decks' default for the
 soft stage is Anderson(5) since session 21. With ``--anderson M`` each
 case also runs the quasi-static compaction with the Anderson-accelerated
 NLGS (``solver ... anderson M``) from the same jammed state (the rigid
-preparation is plain either way) and the table gains its columns: the
+preparation is plain either way: ``prepare jam ... anderson 0``, since
+the preparation's default is Anderson(5) from session 22) and the table gains its columns: the
 agreement of plain and accelerated NLGS, each against the same dynamic
 reference.
 """
@@ -55,7 +56,7 @@ mesh       triangles 92 formulation T3-ANP
 friction   particle-particle ${mu} particle-wall 0.0
 walls      box
 solver     nlgs tol 1e-4 theta 0.5 anderson 0
-prepare    jam stress $(1.0e-4*v_E)
+prepare    jam stress $(1.0e-4*v_E) anderson 0
 solver     nlgs tol 1e-4 theta 1.0 integrator ${integ} strain_step ${ss} anderson ${nlgsacc}
 if "${hx} > 0" then "timestep $(v_hx*4.55e-6)"
 compress   isotropic inertial ${I0}
