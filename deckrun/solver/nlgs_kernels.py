@@ -237,15 +237,22 @@ def local_solve(ufn, uft, wnn, wnt, wtt, mu):
 
 
 @njit(cache=True)
+def xorshift64(x):
+    """The next state (uint64) of the xorshift64 generator after ``x``."""
+    x ^= (x << np.uint64(13))
+    x ^= (x >> np.uint64(7))
+    x ^= (x << np.uint64(17))
+    return x
+
+
+@njit(cache=True)
 def scramble_kernel(order, state):
     """Fisher-Yates shuffle of ``order`` in place with a xorshift64 generator
     whose state is ``state[0]`` (uint64, updated)."""
     x = state[0]
     n = order.shape[0]
     for i in range(n - 1, 0, -1):
-        x ^= (x << np.uint64(13))
-        x ^= (x >> np.uint64(7))
-        x ^= (x << np.uint64(17))
+        x = xorshift64(x)
         j = np.int64(x % np.uint64(i + 1))
         tmp = order[i]
         order[i] = order[j]
@@ -260,10 +267,7 @@ def vary_order(order, state):
     xorshift64 state of :func:`scramble_kernel` (updated). Neighbours in
     the detection order stay neighbours (their bodies' compliances stay in
     cache), but the sweep starts elsewhere and runs either way."""
-    x = state[0]
-    x ^= (x << np.uint64(13))
-    x ^= (x >> np.uint64(7))
-    x ^= (x << np.uint64(17))
+    x = xorshift64(state[0])
     state[0] = x
     n = order.shape[0]
     if n == 0:
