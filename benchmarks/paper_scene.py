@@ -149,12 +149,16 @@ def main():
     newton = statistics.median(s.newton_iterations for s in stats) if stats else 0
     retries = sum(s.retries for s in stats)
     graced = sum(s.penetration_graced for s in stats)
+    factored = sum(s.bodies_factored for s in stats)
+    kept = sum(s.bodies_kept for s in stats)
     print(f"integrator {engine.integrator.name}: median step {statistics.median(s.h for s in stats):.3g} s, "
           f"{retries} step cuts, {graced} capped solves kept (penetration grace), "
           f"Newton iterations per step (median) {newton}, "
           f"total engine time {engine_total:.1f} s (detection {sum(s.t_detection for s in stats):.1f}, "
           f"FEM {sum(s.t_fem for s in stats):.1f}, condensation {sum(s.t_condensation for s in stats):.1f}, "
-          f"NLGS {sum(s.t_nlgs for s in stats):.1f}); cut attempts {failed:.1f} s more")
+          f"NLGS {sum(s.t_nlgs for s in stats):.1f}); cut attempts {failed:.1f} s more; "
+          f"K_eff factorisations {factored}, kept from an earlier step {kept} "
+          f"(accepted attempts)")
     print(f"soft stage: {steps} steps in {wall:.1f} s ({'reached' if reached else 'budget hit at'} "
           f"P/E = {pe:.4g}); time per step (median, s): detection {med['t_detection']:.4f}, "
           f"FEM {med['t_fem']:.4f}, G_b/condensation {med['t_condensation']:.4f}, "

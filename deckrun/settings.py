@@ -142,6 +142,11 @@ class SolverSettings:
                    "reach of one step, then turns soft before that step) or start (every "
                    "soft particle is meshed from the first run)",
         choices=("contact", "start"))
+    tangent_reuse: float = _setting(
+        1e-2, "quasistatic: a particle keeps its K_eff factorisation of an earlier step for a "
+              "step's first Newton iteration while the diagonal of its K_eff changed by at "
+              "most this (relative; a modified Newton step, the same end state to "
+              "newton_tol; docs/speed_accuracy.md); 0: factorised again every step", ge=0.0, le=0.5)
     qs_inertial: float = _setting(
         1e-3, "quasistatic: inertial number at which the inertia that regularises the steps "
               "is taken (density scaling when the loading is slower; forces, time and "
@@ -352,6 +357,7 @@ class EngineSettings:
     newton_tol: float = _deck_default("newton_tol")
     newton_max: int = _deck_default("newton_max")
     detect_every: int = _deck_default("detect_every")
+    tangent_reuse: float = _deck_default("tangent_reuse")
     alert: float | None = None
     penetration_tol: float | None = None
     adaptive: bool = _deck_default("adaptive")
@@ -387,3 +393,6 @@ class EngineSettings:
                              f"{self.anderson_order!r}")
         if self.detect_every != 1:
             raise ValueError("detect_every other than 1 is not supported yet")
+        if not 0.0 <= self.tangent_reuse <= _deck_bound("tangent_reuse", "le"):
+            raise ValueError(f"tangent_reuse must be in [0, {_deck_bound('tangent_reuse', 'le')}], "
+                             f"got {self.tangent_reuse}")

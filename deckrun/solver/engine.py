@@ -97,6 +97,8 @@ class Engine:
         self._h_last = None
         self._keys = np.zeros(0, np.int64)
         self._cache = {}              # GroupWork per (group, size), rebuilt on demand
+        # (group, size) -> FactorRecord state of a restart, rebuilt at the next step
+        self._factor_pending = {}
         self._h_request = None        # the last step asked for, s
         self._body_force = None       # (nbody, 2) net contact force of the last step, N/m
         self.last_stats = None
@@ -105,9 +107,14 @@ class Engine:
     # ------------------------------------------------------------ scene setup
     def configure(self, **kw):
         """Change solver settings (fields of :class:`~deckrun.settings.EngineSettings`)."""
-        self.settings = replace(self.settings, **kw)
-        self.settings.validate()
-        self._cache.clear()
+        new = replace(self.settings, **kw)
+        new.validate()
+        # unchanged settings keep the work arrays and the factorisations a
+        # quasi-static run keeps across steps: a run resumed from a
+        # checkpoint configures the engine again, the run it continues did not
+        if new != self.settings:
+            self._forget_work()
+        self.settings = new
         if self.integrator.name != self.settings.integrator:
             self.integrator = make_integrator(self.settings.integrator)
 
@@ -155,7 +162,7 @@ class Engine:
         vel = np.zeros((B, 2)) if velocities is None else np.asarray(velocities, float).reshape(B, 2)
         ids = [self.store.add_soft(mesh, material, formulation, centres[i], d[i], a[i], vel[i])
                for i in range(B)]
-        self._cache.clear()
+        self._forget_work()
         self._forget_warm_start()
         return np.array(ids, np.int64)
 
@@ -217,7 +224,7 @@ class Engine:
         for g, (c, d, a, v) in zip(ids, info):
             st.add_soft(mesh, material, formulation, c, d, a + angle_offset, v[:2], v[2], gid=int(g))
         st.reindex()
-        self._cache.clear()
+        self._forget_work()
         self._forget_warm_start()
 
     def reshape_rigid(self, ids, outlines):
@@ -414,7 +421,8 @@ class Engine:
     def solver_state(self) -> dict:
         """Everything besides :attr:`store` needed to continue bit for bit
         (counters, adaptive step, RNG state, last contacts and reactions for
-        the warm start), as plain numpy arrays and numbers."""
+        the warm start, what the kept K_eff factorisations were built from:
+        :mod:`deckrun.solver.factor_reuse`), as plain numpy arrays and numbers."""
         c = self._contacts
         contacts = None if c is None else {k: getattr(c, k).copy() for k in (
             "body_a", "body_b", "node_a", "seg_b", "xi_b", "point", "normal", "gap")}
@@ -424,7 +432,8 @@ class Engine:
                     rng=self._rng.copy(), contacts=contacts,
                     r=self._r.copy(), status=self._status.copy(), gap_end=self._gap_end.copy(),
                     keys=self._keys.copy(), h_last=self._h_last, mu=(self.mu_pp, self.mu_pw),
-                    gravity=self.store.gravity.copy())
+                    gravity=self.store.gravity.copy(),
+                    factorisations=self._factorisation_state())
 
     def load_solver_state(self, state: dict):
         """Restore what :meth:`solver_state` returned (the bodies and walls
@@ -448,7 +457,11 @@ class Engine:
         self._h_last = state["h_last"]
         self.mu_pp, self.mu_pw = state["mu"]
         self.store.gravity = np.array(state["gravity"])
-        self._cache.clear()
+        self._forget_work()
+        # absent in restarts of deckrun before kept factorisations
+        for rec in state.get("factorisations", []):
+            rec = dict(rec)
+            self._factor_pending[(int(rec.pop("group")), int(rec.pop("size")))] = rec
 
     # ------------------------------------------------------------ stepping
     def step(self, h=None) -> StepStats:
@@ -467,6 +480,23 @@ class Engine:
             raise ValueError(f"time step must be > 0, got {h}")
         self._h_request = float(h)
         return self.integrator.advance(self, float(h))
+
+    def _forget_work(self):
+        """Drop the soft groups' work arrays and kept factorisations (the
+        bodies or the settings changed)."""
+        self._cache.clear()
+        self._factor_pending.clear()
+
+    def _factorisation_state(self):
+        """The kept K_eff factorisations of the soft groups as restart data:
+        a list of ``{"group", "size"}`` plus :meth:`FactorRecord.state`
+        (those not rebuilt yet since a restart included)."""
+        out = {key: rec for key, rec in self._factor_pending.items()}
+        for (gi, size), gw in self._cache.items():
+            if gw.kept is not None and gi < len(self.store.groups) \
+                    and len(self.store.groups[gi]) == size:
+                out[(gi, size)] = gw.kept.state()
+        return [dict(group=gi, size=size, **rec) for (gi, size), rec in sorted(out.items())]
 
     def _save(self):
         st = self.store

@@ -38,6 +38,7 @@ import numpy as np
 from deckrun.errors import NumericalFailure
 from deckrun.solver import condensation_kernels as CK
 from deckrun.solver import nlgs_kernels as NK
+from deckrun.solver.factor_reuse import FactorRecord, keff_diagonal, rebuild, stale
 from deckrun.solver.integrator import register
 from deckrun.solver.layout import DofLayout
 from deckrun.solver.nlgs import ContactProblem, solve_nlgs
@@ -74,6 +75,11 @@ class StepParams:
     #: accepted (counted in StepStats.penetration_graced) instead of failing
     #: the attempt; None: never
     penetration_grace: float | None = None
+    #: a body keeps its K_eff factorisation from an earlier step while its
+    #: new K_eff differs from the factored one by at most this (relative
+    #: Frobenius norm; :mod:`deckrun.solver.factor_reuse`); 0: every body
+    #: is factorised again at every step's first Newton iteration
+    tangent_reuse: float = 0.0
 
 
 @dataclass
@@ -109,6 +115,9 @@ class GroupWork:
     needs_K: bool = False
     follow: FollowerRotation | None = None
     mass_scale: np.ndarray | None = None   # (B,) inertia factor of each body in this step
+    # what A's factorisations were built from, while they may be kept
+    # across steps (StepParams.tangent_reuse); None: A holds this step's only
+    kept: FactorRecord | None = None
 
     @classmethod
     def new(cls, grp):
@@ -282,6 +291,12 @@ def prepare_groups(engine, stats):
             gw = GroupWork.new(grp)
             engine._cache[key] = gw
         work.append(gw)
+        pending = engine._factor_pending.pop(key, None)
+        if pending is not None and len(grp):
+            t0 = time.perf_counter()
+            gw.kept, gw.A[...], gw.G = rebuild(
+                grp, pending, gw.perm, lambda u: tangent_subset(engine, grp, np.arange(len(grp)), u))
+            stats.t_condensation += time.perf_counter() - t0
         if grp.f_int is None and len(grp):
             t0 = time.perf_counter()
             f, _ = internal_forces(engine, grp, grp.u, False, gw)
@@ -541,6 +556,26 @@ def factor_keff(grp, K, which, scale, c2, perm, A, G, info, stats, raise_inertia
     check_factor(grp, info, which, stats)
 
 
+def refactor(grp, c: GroupWork, K_sub, which, c2, stats, raise_inertia):
+    """Factorise K_eff of the group members ``which`` (K_sub (len(which),
+    2n, 2n) their tangents, rotation correction added) into c.A[which],
+    c.G[which]; while their factorisations are kept across steps
+    (``c.kept``), record what these are built from. c.A is only written
+    once every factorisation succeeded."""
+    A_sub = np.empty((which.size,) + c.A.shape[1:])
+    G_sub = np.empty((which.size,) + c.G.shape[1:])
+    info = np.empty(which.size, np.int64)
+    factor_keff(grp, K_sub, which, c.mass_scale, c2, c.perm, A_sub, G_sub, info, stats,
+                raise_inertia)
+    c.A[which] = A_sub
+    c.G[which] = G_sub
+    stats.bodies_factored += which.size
+    if c.kept is not None:
+        scale = c.mass_scale[which]
+        c.kept.note(which, c.u_k[which], c.follow, c2, scale,
+                    keff_diagonal(K_sub, grp.mass[which] * scale[:, None], c2))
+
+
 def condense(engine, ss: StepState, params: StepParams, stats):
     """Factorise K_eff where needed, fill the boundary compliances G_b and
     the free velocities of every soft group."""
@@ -553,27 +588,42 @@ def condense(engine, ss: StepState, params: StepParams, stats):
         c = ss.work[gi]
         t0 = time.perf_counter()
         w = c.which
+        c2 = (th * h) ** 2
+        keep = params.tangent_reuse > 0.0 and grp.material.model != "linear"
         if c.needs_factor and w is None:
             if c.follow:
                 c.follow.add_tangent(c.K)
-            G = lay.group_G(gi, grp)
-            factor_keff(grp, c.K, np.arange(B), c.mass_scale, (th * h) ** 2, c.perm, c.A, G,
-                        c.info, stats, params.raise_inertia, work=c.T)
-            c.G = G.copy()
+            redo = None
+            if keep and c.kept is not None:
+                diag = keff_diagonal(c.K, grp.mass * c.mass_scale[:, None], c2)
+                redo = stale(c.kept, diag, c.mass_scale, params.tangent_reuse)
+            if redo is None:
+                # A is overwritten in place: until it is whole again it
+                # factors nothing a later step could keep
+                c.kept = None
+                G = lay.group_G(gi, grp)
+                factor_keff(grp, c.K, np.arange(B), c.mass_scale, c2, c.perm, c.A, G,
+                            c.info, stats, params.raise_inertia, work=c.T)
+                c.G = G.copy()
+                stats.bodies_factored += B
+                if keep:
+                    c.kept = FactorRecord.empty(B, grp.n)
+                    c.kept.note(np.arange(B), c.u_k, c.follow, c2, c.mass_scale,
+                                keff_diagonal(c.K, grp.mass * c.mass_scale[:, None], c2))
+            else:
+                if redo.size:
+                    refactor(grp, c, np.ascontiguousarray(c.K[redo]), redo, c2, stats,
+                             params.raise_inertia)
+                stats.bodies_kept += B - redo.size
+                lay.group_G(gi, grp)[...] = c.G
             c.h_linear = (h, th) if grp.material.model == "linear" else None
-            stats.bodies_factored += B
         elif c.needs_factor and w.size:
             if c.follow:
                 c.follow.add_tangent(c.K_sub, w)
-            A_sub = np.empty((w.size,) + c.A.shape[1:])
-            G_sub = np.empty((w.size,) + c.G.shape[1:])
-            info = np.empty(w.size, np.int64)
-            factor_keff(grp, c.K_sub, w, c.mass_scale, (th * h) ** 2, c.perm, A_sub, G_sub, info,
-                        stats, params.raise_inertia)
-            c.A[w] = A_sub
-            c.G[w] = G_sub
+            if not keep:
+                c.kept = None
+            refactor(grp, c, c.K_sub, w, c2, stats, params.raise_inertia)
             lay.group_G(gi, grp)[...] = c.G
-            stats.bodies_factored += w.size
         else:
             lay.group_G(gi, grp)[...] = c.G
         c.needs_factor = False

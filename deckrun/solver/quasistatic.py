@@ -30,6 +30,12 @@ held the step at 2-10 % of the load increment by the alert bound; without
 the memory the same stretch runs at the full increment but for a few
 rearrangements (P/E 0.2 -> 0.29 in 145 steps).
 
+A loaded body's K_eff changes little from one load increment to the
+next, so a step's first Newton iteration keeps the factorisation of an
+earlier step for every body whose K_eff diagonal changed by at most
+``tangent_reuse`` of the settings (:mod:`deckrun.solver.factor_reuse`;
+restarts rebuild the kept factorisations bit for bit).
+
 Step control (``advance``): the step starts at the one asked for, is cut
 by 2 on a failure (Newton -- failed as soon as its residual stalls,
 ``NEWTON_STALL``, not after ``newton_max`` iterations --, a factorisation, an NLGS solve reaching
@@ -132,7 +138,8 @@ class QuasiStatic(MoreauJean):
     def params(self, engine, retries=0) -> StepParams:
         return StepParams(theta=1.0, follower_trigger=TRIGGER, raise_inertia=True,
                           max_sweeps=self.sweep_cap(engine, retries), newton_stall=NEWTON_STALL,
-                          penetration_grace=PENETRATION_GRACE)
+                          penetration_grace=PENETRATION_GRACE,
+                          tangent_reuse=engine.settings.tangent_reuse)
 
     @staticmethod
     def sweep_cap(engine, retries=0):

@@ -30,6 +30,9 @@ class StepStats:
     tangential_updates (local updates that changed a tangential impulse,
     0 when mu = 0); bodies_factored (soft-body K_eff factorisations, summed
     over Newton iterations: bodies already converged keep theirs);
+    bodies_kept (quasi-static: bodies whose factorisation of an earlier
+    step was kept for this step's first Newton iteration, see
+    :mod:`deckrun.solver.factor_reuse`);
     newton_restarts (1 when Newton was restarted from q_n after its start
     from q_n + h v_n failed); inertia_raised (quasi-static: times a body's
     inertia was raised for the step to keep its K_eff definite, or away from
@@ -61,6 +64,7 @@ class StepStats:
     retries: int = 0
     tangential_updates: int = 0
     bodies_factored: int = 0
+    bodies_kept: int = 0
     newton_restarts: int = 0
     inertia_raised: int = 0
     penetration_graced: int = 0

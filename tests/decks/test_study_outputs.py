@@ -89,11 +89,15 @@ def test_every_compute_style_writes_its_csv(tmp_path, packing_file):
     assert 0.5 < info["phi_jam"] < 0.9
 
 
-def test_restart_continues_bit_for_bit(tmp_path, packing_file):
+@pytest.mark.parametrize("inertial", ["1e-2", "1e-4"], ids=["dynamic", "quasistatic"])
+def test_restart_continues_bit_for_bit(tmp_path, packing_file, inertial):
+    """Dynamic and quasi-static (whose K_eff factorisations are kept across
+    steps, and rebuilt from the restart: tests/unit/test_factor_reuse.py)."""
     path, _ = packing_file
     (tmp_path / "a").mkdir()
     (tmp_path / "b").mkdir()
-    a = run(HEADER.format(packing=path) + "run 10\nwrite_restart state.bin\nrun 15\n"
+    header = HEADER.format(packing=path).replace("inertial 1e-2", f"inertial {inertial}")
+    a = run(header + "run 10\nwrite_restart state.bin\nrun 15\n"
             "write_restart final.bin\n", tmp_path / "a")
     b = run(f"read_restart {tmp_path / 'a' / 'state.bin'}\nrun 15\nwrite_restart final.bin\n",
             tmp_path / "b")
@@ -104,6 +108,8 @@ def test_restart_continues_bit_for_bit(tmp_path, packing_file):
     # happen to exist on both sides)
     assert len(ea.store.groups) == len(eb.store.groups) and ea.store.nbody == eb.store.nbody
     assert restart_differences(tmp_path / "a" / "final.bin", tmp_path / "b" / "final.bin") == []
+    if inertial == "1e-4":
+        assert ea.integrator.name == "quasistatic" and eb.last_stats.bodies_kept > 0
 
 
 def test_progress_follows_the_until_quantity():
