@@ -118,6 +118,7 @@ class GroupWork:
     # what A's factorisations were built from, while they may be kept
     # across steps (StepParams.tangent_reuse); None: A holds this step's only
     kept: FactorRecord | None = None
+    first: bool = False   # the step's first Newton iteration: the only one that keeps
 
     @classmethod
     def new(cls, grp):
@@ -451,6 +452,7 @@ def residuals(engine, ss: StepState, k, params, stats):
             c.which = None
         c.needs_factor = need_K
         c.needs_K = need_K and k > 0
+        c.first = k == 0
     return res_err
 
 
@@ -594,7 +596,9 @@ def condense(engine, ss: StepState, params: StepParams, stats):
             if c.follow:
                 c.follow.add_tangent(c.K)
             redo = None
-            if keep and c.kept is not None:
+            # later iterations refactor the bodies not yet converged
+            # (per-body Newton): a kept factorisation is for the first only
+            if keep and c.first and c.kept is not None:
                 diag = keff_diagonal(c.K, grp.mass * c.mass_scale[:, None], c2)
                 redo = stale(c.kept, diag, c.mass_scale, params.tangent_reuse)
             if redo is None:

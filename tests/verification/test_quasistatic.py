@@ -48,13 +48,15 @@ def uniaxial_nominal_stress(l1, nu):
     return mu * (l1 ** 2 - l2 ** 2) / l1 / E
 
 
-def squeezed_square(nu, stretch, mu_wall=0.0, steps=60, theta=0.5, record=None):
+def squeezed_square(nu, stretch, mu_wall=0.0, steps=60, theta=0.5, record=None,
+                    tangent_reuse=None):
     """A square (side a) between a fixed bottom wall and a top wall moving
     down quasi-statically until the height is ``stretch * a``. Returns
     (top wall force per side length / E, engine). ``theta``: the settings'
     theta, which the quasi-static integrator must ignore (it steps with 1);
     ``record``: a list that gets each step's largest |gap| of the loaded
-    contacts at detection (m).
+    contacts at detection (m); ``tangent_reuse``: the setting (None: its
+    default).
 
     The contact solves are converged (Anderson NLGS, tol 1e-8), so what is
     measured is the integrator's error alone: at tol 1e-6 this regime (the
@@ -65,8 +67,9 @@ def squeezed_square(nu, stretch, mu_wall=0.0, steps=60, theta=0.5, record=None):
     d = 1.0e-3                                   # circumdiameter
     a = d / math.sqrt(2.0)                       # side
     mesh = reference_mesh("polygon", 4, n_elements=92)
+    kept = {} if tangent_reuse is None else {"tangent_reuse": tangent_reuse}
     eng = Engine(integrator="quasistatic", tol=1e-8, anderson=5, newton_tol=1e-6,
-                 max_sweeps=20000, theta=theta)
+                 max_sweeps=20000, theta=theta, **kept)
     # corners at pi/2 + k pi/2: turn by pi/4 to put faces on the walls
     eng.add_soft_group(mesh, Material("neohookean", E, nu, RHO), "T3-ANP", [(0.0, 0.0)], d,
                        angles=[math.pi / 4])
@@ -95,6 +98,14 @@ def squeezed_square(nu, stretch, mu_wall=0.0, steps=60, theta=0.5, record=None):
 @pytest.mark.parametrize("stretch, steps, balance", [
     (0.9, 60, 1e-4), (0.85, 60, 1e-4), (0.8, 480, 1e-3), (0.7, 480, 5e-3)])
 def test_square_uniaxial_closed_form(stretch, steps, balance):
+    # Newton as converged as the solves at 0.7 (tangent_reuse 0, the
+    # integrator's error alone), where the sway held by the raised inertia
+    # amplifies a step's residual: a kept factorisation ends each step's
+    # Newton just under newton_tol (1e-6) instead of far below it, and the
+    # square lands at +1.45 % (session 23; the +0.01 to +1.45 % of NLGS at
+    # tol 1e-6 below). With the default tangent_reuse 0.9 / 60 is +0.001 %,
+    # 0.8 / 480 +0.042 % (+0.033 % without), 0.6 / 480 +0.849 % (the same)
+    reuse = 0.0 if stretch <= 0.7 else None
     # from 0.8 on (|sigma_11| = 0.30 E ~ G = 0.33 E) the square's dead-load
     # tangent is negative along its sway (simple shear between the
     # frictionless walls) as well as its rotation: the quasi-static
@@ -108,7 +119,7 @@ def test_square_uniaxial_closed_form(stretch, steps, balance):
     # 0.8 / 480 +0.033 % (3.1e-4), 0.7 / 480 +0.219 % (1.7e-3); at tol 1e-6
     # with plain NLGS (session 17) 0.9 / 60 was -0.14 %, 0.8 / 480 +0.03 %,
     # 0.7 / 480 +0.22 %. At 0.6 and 0.5: the next test.
-    p11, eng = squeezed_square(0.495, stretch, steps=steps)
+    p11, eng = squeezed_square(0.495, stretch, steps=steps, tangent_reuse=reuse)
     # the closed form against REFERENCE.md §D's table at 0.9
     assert uniaxial_nominal_stress(0.9, 0.495) == pytest.approx(-0.15566, abs=2e-5)
     assert -p11 == pytest.approx(uniaxial_nominal_stress(stretch, 0.495), rel=5e-3)
@@ -161,11 +172,16 @@ def test_raised_inertia_error_is_first_order_in_the_load_step():
     # viscous force makes the wall stress high by an amount that shrinks
     # with the step (measured with converged solves +0.42 % and +0.084 %,
     # the walls balanced to 4.0e-3 and 7.9e-4; plain NLGS at tol 1e-6
-    # gave +0.51 % and +0.08 %)
+    # gave +0.51 % and +0.08 %). Every step factorised (tangent_reuse 0):
+    # a body that keeps an earlier step's factorisation is not tested for
+    # definiteness in that iteration, and where Newton converges on it the
+    # step is taken without the raise (with the default reuse: +0.074 % and
+    # +0.084 %, session 23 -- closer to the closed form, but not this
+    # regulariser's error)
     exact = -uniaxial_nominal_stress(0.8, 0.495)
     errors, imbalance = [], []
     for steps in (60, 120):
-        p11, eng = squeezed_square(0.495, 0.8, steps=steps)
+        p11, eng = squeezed_square(0.495, 0.8, steps=steps, tangent_reuse=0.0)
         errors.append(p11 / exact - 1.0)
         F = eng.wall_normal_forces()
         imbalance.append(abs(F[0] / F[1] - 1.0))
