@@ -1,23 +1,23 @@
 """Keeping a soft body's K_eff factorisation from one quasi-static step to the next.
 
-Why (measured, ``docs/speed_accuracy.md``, "Kept factorisations"): at
-load-increment steps a loaded body's ``K_eff = M + h^2 K_t`` changes by
-about 1e-3 (median, relative) from one step to the next, yet every step
-factorised every body again: the Cholesky and the boundary compliance were
-a quarter of the N = 500 soft stage. A body whose new K_eff differs from
-the one its factorisation holds by at most ``StepParams.tangent_reuse``
-(relative Frobenius norm) keeps that factorisation for the first Newton
-iteration of the step: a modified Newton step for it. The residual is
-exact, so the converged state is the same to newton_tol; a body that has
-not converged after that iteration gets its own new tangent and
-factorisation, as it always did (per-body Newton, ``moreau_jean.residuals``).
+Why (measured, ``docs/speed_accuracy.md``, "Kept factorisations across
+steps"): at load-increment steps a loaded body's ``K_eff = M + h^2 K_t``
+changes little from one step to the next, yet every step factorised every
+body again: the Cholesky and the boundary compliance were half the
+condensation of the N = 500 soft stage. A body whose K_eff is close to the
+one its factorisation holds (:func:`stale`) keeps that factorisation for
+the step's first Newton iteration: a modified Newton step for it. The
+residual is exact, so the converged state is the same to newton_tol; a
+body that has not converged after that iteration gets its own new tangent
+and factorisation, as it always did (per-body Newton,
+``moreau_jean.residuals``).
 
-What a kept factorisation depends on is held per body in a
-:class:`FactorRecord`: the displacement at which its tangent was assembled,
-the rotation correction added to that tangent
-(:mod:`deckrun.solver.rotation_stabilisation`), ``c2 = (theta h)^2`` and
-the inertia factor. That is what a restart stores (a (B, n, 2) and a
-(B, 2n) array per group, 1 MB at N = 500, instead of the 55 MB factors):
+What a kept factorisation was built from is held per body in a
+:class:`FactorRecord`: the displacement at which its tangent was
+assembled, the rotation correction added to that tangent
+(:mod:`deckrun.solver.rotation_stabilisation`), ``c2 = (theta h)^2``, the
+inertia factor, and the two summaries :func:`stale` compares. That is what
+a restart stores (1-2 MB at N = 500, instead of the 55 MB of factors):
 :func:`rebuild` assembles the same tangents and factorises them again, bit
 for bit, so a resumed run takes the same path as one never interrupted.
 """
@@ -41,8 +41,10 @@ class FactorRecord:
     kappa (B,) and w (B, 2n): its rotation correction ``kappa w w^T``
     (kappa 0: none); c2 (B,) s^2: ``(theta h)^2``; scale (B,): its inertia
     factor; diag (B, 2n) kg/m: the diagonal of the K_eff its factor holds
-    (dof order), what :func:`stale` compares -- derived, so restarts leave
-    it out and :func:`rebuild` makes it again.
+    (dof order, :func:`keff_diagonal`); rot (B,) kg m^2/m: that K_eff along
+    the body's rigid rotation (``FollowerRotation.rotation_stiffness``);
+    backoff (B,) int: steps for which the body is factorised afresh
+    (:meth:`note_missed`).
     """
 
     u: np.ndarray
@@ -51,33 +53,48 @@ class FactorRecord:
     c2: np.ndarray
     scale: np.ndarray
     diag: np.ndarray
+    rot: np.ndarray
+    backoff: np.ndarray
 
-    #: the fields a restart stores
-    STATE_FIELDS = ("u", "kappa", "w", "c2", "scale")
+    #: every field, as a restart stores them
+    STATE_FIELDS = ("u", "kappa", "w", "c2", "scale", "diag", "rot", "backoff")
 
     @classmethod
     def empty(cls, B, n):
         return cls(u=np.zeros((B, n, 2)), kappa=np.zeros(B), w=np.zeros((B, 2 * n)),
-                   c2=np.zeros(B), scale=np.ones(B), diag=np.zeros((B, 2 * n)))
+                   c2=np.zeros(B), scale=np.ones(B), diag=np.zeros((B, 2 * n)),
+                   rot=np.zeros(B), backoff=np.zeros(B, np.int64))
 
     def note(self, which, u, follow, c2, scale, diag):
         """Record that the members ``which`` (int array) now factor a K_eff
-        of diagonal ``diag`` (len(which), 2n; :func:`keff_diagonal`), built
-        from tangents at ``u`` (len(which), n, 2) with the rotation
-        correction of ``follow`` (a FollowerRotation of the whole group, or
-        None), ``c2`` and their inertia factors ``scale`` (len(which),)."""
+        of diagonal ``diag`` (len(which), 2n), built from tangents at ``u``
+        (len(which), n, 2) with the rotation correction of ``follow`` (the
+        group's FollowerRotation, updated from these very tangents), ``c2``
+        and their inertia factors ``scale`` (len(which),)."""
         self.u[which] = u
-        if follow is None:
-            self.kappa[which] = 0.0
-        else:
-            self.kappa[which] = follow.kappa[which]
-            self.w[which] = follow.w[which]
+        self.kappa[which] = follow.kappa[which]
+        self.w[which] = follow.w[which]
         self.c2[which] = c2
         self.scale[which] = scale
         self.diag[which] = diag
+        self.rot[which] = follow.rotation_stiffness(c2)[which]
+
+    def note_missed(self, which):
+        """The members ``which`` kept a factorisation in this step's first
+        iteration and were not within newton_tol after it: the kept one
+        cost them an iteration and saved nothing (they are factorised
+        afresh now anyway), so they are not kept for KEEP_BACKOFF steps.
+        Measured (N = 500, 30 steps each): just after jamming 44 % of the
+        kept bodies converged in that iteration (67 % of the refactorised
+        ones), at P/E 0.2 97 %."""
+        self.backoff[which] = KEEP_BACKOFF
+
+    def tick(self):
+        """One step's first iteration has passed: count the backoffs down."""
+        np.subtract(self.backoff, 1, out=self.backoff, where=self.backoff > 0)
 
     def state(self) -> dict:
-        """The record as plain arrays (restart files), without ``diag``."""
+        """The record as plain arrays (restart files)."""
         return {k: getattr(self, k).copy() for k in self.STATE_FIELDS}
 
 
@@ -88,27 +105,49 @@ def keff_diagonal(K, mass, c2):
     return np.repeat(mass, 2, axis=1) + c2 * np.diagonal(K, axis1=1, axis2=2)
 
 
-def stale(record: FactorRecord, diag_new, scale, tol):
-    """Members (int array) whose kept factorisation must be redone: the
-    diagonal ``diag_new`` (B, 2n) of their new K_eff differs from the
-    kept one's by more than ``tol`` (relative 2-norm), or their inertia
-    factor ``scale`` (B,) is not the one it was built with (a raised
-    inertia is decided step by step, from 1).
+#: a kept factorisation may differ from the new K_eff along the rigid
+#: rotation by this much (relative): the rotation correction switches on
+#: once a body is loaded, and a factorisation without it holds almost no
+#: stiffness there; a smaller change only slows the rotation's convergence
+#: by that factor per iteration
+ROTATION_TOL = 0.25
+#: a body that a kept factorisation did not bring to newton_tol in the
+#: first iteration is factorised afresh for this many steps after (see
+#: FactorRecord.note_missed)
+KEEP_BACKOFF = 4
 
-    Why the diagonal: reading the whole K_eff of every body to compare it
+
+def stale(record: FactorRecord, diag_new, rot_new, scale, tol):
+    """Members (int array) whose kept factorisation must be redone: the
+    diagonal ``diag_new`` (B, 2n) of their new K_eff differs from the kept
+    one's by more than ``tol`` (relative 2-norm), or their new K_eff along
+    the rigid rotation ``rot_new`` (B,) from the kept one's by more than
+    ``tol`` relative, or their inertia factor ``scale`` (B,) is not the one
+    the factorisation was built with (a raised inertia is decided step by
+    step, from 1).
+
+    Why these two: reading the whole K_eff of every body to compare it
     cost as much as factorising it again (measured, N = 100: the
     comparison took 2.5 s and its K_eff build 2.9 s against 1.1 s of
-    factorisations kept). The diagonal sees what changes a tangent
-    between steps -- the strain (the stiffness of every node), a rigid
-    rotation (the nodal 2 x 2 blocks turn), the step (c2), the rotation
-    correction -- and the choice only decides how soon a factorisation is
-    redone: a body that the kept one does not bring to newton_tol in the
-    step's first iteration gets a new tangent and factorisation then."""
+    factorisations kept). The diagonal sees what changes the stiff part of
+    a tangent between steps (the strain at every node, the step through
+    c2); but a modified Newton step converges at the rate of the relative
+    error along the *softest* mode, which the diagonal does not see: a
+    compressed body's rigid rotation, whose stiffness the rotation
+    correction sets from the load and switches on once the load is large
+    enough (measured, N = 500 just after jamming, the diagonal alone:
+    every body kept, the step's first residual 0.8 against 0.3 and 5
+    Newton iterations against 3). Either way the choice only decides how
+    soon a factorisation is redone: a body the kept one does not bring to
+    newton_tol in the first iteration gets a new tangent and
+    factorisation in the second."""
     num = np.sqrt(((diag_new - record.diag) ** 2).sum(1))
     den = np.sqrt((record.diag ** 2).sum(1))
     with np.errstate(divide="ignore", invalid="ignore"):
         change = np.where(den > 0.0, num / den, np.inf)
-    return np.flatnonzero((change > tol) | (record.scale != scale))
+        turn = np.abs(rot_new - record.rot) / np.abs(record.rot)
+    return np.flatnonzero((change > tol) | ~(turn <= ROTATION_TOL) | (record.scale != scale)
+                          | (record.backoff > 0))
 
 
 def rebuild(grp, state: dict, perm, tangents):
@@ -122,8 +161,8 @@ def rebuild(grp, state: dict, perm, tangents):
     each bit for bit what the writing run held, since every kernel here
     works body by body."""
     B = len(grp)
-    record = FactorRecord(diag=np.zeros((B, 2 * grp.n)),
-                          **{k: np.array(state[k], float) for k in FactorRecord.STATE_FIELDS})
+    record = FactorRecord(**{k: np.array(state[k], np.int64 if k == "backoff" else float)
+                             for k in FactorRecord.STATE_FIELDS})
     K = tangents(record.u)
     idx = np.flatnonzero(record.kappa > 0)
     if idx.size:
@@ -133,10 +172,9 @@ def rebuild(grp, state: dict, perm, tangents):
     for c2 in np.unique(record.c2):
         sel = np.flatnonzero(record.c2 == c2)
         keff = np.zeros((sel.size, 2 * grp.n, 2 * grp.n))
-        K_sel = np.ascontiguousarray(K[sel])
-        CK.build_keff(K_sel, np.ascontiguousarray(mass[sel]), float(c2), perm, keff)
+        CK.build_keff(np.ascontiguousarray(K[sel]), np.ascontiguousarray(mass[sel]), float(c2),
+                      perm, keff)
         A[sel] = keff
-        record.diag[sel] = keff_diagonal(K_sel, mass[sel], float(c2))
     G = np.empty((B, 2 * grp.nb, 2 * grp.nb))
     info = np.empty(B, np.int64)
     CK.factor_boundary_compliance(A, 2 * grp.nb, G, info)

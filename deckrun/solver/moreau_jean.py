@@ -119,6 +119,7 @@ class GroupWork:
     # across steps (StepParams.tangent_reuse); None: A holds this step's only
     kept: FactorRecord | None = None
     first: bool = False   # the step's first Newton iteration: the only one that keeps
+    kept_now: np.ndarray | None = None   # (B,) bool: kept a factorisation in this step's first
 
     @classmethod
     def new(cls, grp):
@@ -448,6 +449,9 @@ def residuals(engine, ss: StepState, k, params, stats):
             # tangent; the others keep their factorisation (a
             # modified Newton step for them)
             c.which = np.flatnonzero(e > s.newton_tol) if need_K else None
+            if k == 1 and c.kept_now is not None and c.kept is not None:
+                c.kept.note_missed(c.which[c.kept_now[c.which]])
+            c.kept_now = None
         else:
             c.which = None
         c.needs_factor = need_K
@@ -600,10 +604,15 @@ def condense(engine, ss: StepState, params: StepParams, stats):
             # (per-body Newton): a kept factorisation is for the first only
             if keep and c.first and c.kept is not None:
                 diag = keff_diagonal(c.K, grp.mass * c.mass_scale[:, None], c2)
-                redo = stale(c.kept, diag, c.mass_scale, params.tangent_reuse)
+                redo = stale(c.kept, diag, c.follow.rotation_stiffness(c2), c.mass_scale,
+                             params.tangent_reuse)
+                c.kept.tick()
+                c.kept_now = np.ones(B, bool)
+                c.kept_now[redo] = False
             if redo is None:
                 # A is overwritten in place: until it is whole again it
                 # factors nothing a later step could keep
+                backoff = None if c.kept is None else c.kept.backoff
                 c.kept = None
                 G = lay.group_G(gi, grp)
                 factor_keff(grp, c.K, np.arange(B), c.mass_scale, c2, c.perm, c.A, G,
@@ -614,6 +623,8 @@ def condense(engine, ss: StepState, params: StepParams, stats):
                     c.kept = FactorRecord.empty(B, grp.n)
                     c.kept.note(np.arange(B), c.u_k, c.follow, c2, c.mass_scale,
                                 keff_diagonal(c.K, grp.mass * c.mass_scale[:, None], c2))
+                    if backoff is not None:
+                        c.kept.backoff[...] = backoff
             else:
                 if redo.size:
                     refactor(grp, c, np.ascontiguousarray(c.K[redo]), redo, c2, stats,

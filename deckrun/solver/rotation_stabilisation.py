@@ -73,6 +73,8 @@ class FollowerRotation:
         self.margin = margin
         self.w = np.zeros((x.shape[0], 2 * x.shape[1]))
         self.kappa = np.zeros(x.shape[0])
+        self.rMr = np.zeros(x.shape[0])      # r^T M r, kg m^2 / m
+        self.rKr = np.zeros(x.shape[0])      # r^T K r of the tangent (uncorrected), N m / m
         self.active = np.zeros(0, np.int64)
         self.update(K, x, mass, c2)
 
@@ -88,13 +90,21 @@ class FollowerRotation:
         need = (rKr < 0.0) & (c2 * rKr < self.trigger * rMr)
         kappa = np.where(need, -(1.0 + self.margin) * rKr / rMr ** 2, 0.0)
         if which is None:
-            self.w, self.kappa = w, kappa
+            self.w, self.kappa, self.rMr, self.rKr = w, kappa, rMr, rKr
         else:
             self.w[which], self.kappa[which] = w, kappa
+            self.rMr[which], self.rKr[which] = rMr, rKr
         self.active = np.flatnonzero(self.kappa > 0)
 
     def __bool__(self):
         return self.active.size > 0
+
+    def rotation_stiffness(self, c2):
+        """(B,) ``r^T K_eff r`` with the correction, kg m^2 / m: what each
+        body's K_eff holds along its rigid rotation -- its softest mode
+        once compressed, which a factorisation kept across steps
+        (:mod:`deckrun.solver.factor_reuse`) must still hold closely."""
+        return self.rMr + c2 * (self.rKr + self.kappa * self.rMr ** 2)
 
     def force(self, du):
         """Correction force (B, 2n), N/m, for step displacements du (B, 2n), m."""

@@ -19,14 +19,14 @@ from deckrun.geometry import random_packing, write_packing_csv
 from deckrun.interpreter import Interpreter
 from deckrun.io.restart import read_restart
 from deckrun.simulation import Simulation
-from deckrun.solver.factor_reuse import FactorRecord, keff_diagonal, stale
+from deckrun.solver.factor_reuse import KEEP_BACKOFF, FactorRecord, keff_diagonal, stale
 from deckrun.solver.moreau_jean import prepare_groups
 from deckrun.solver.records import StepStats
 
 
-def test_stale_members_are_those_changed_beyond_tol_or_rescaled():
+def test_stale_members_are_those_changed_beyond_tol_rescaled_or_backed_off():
     rng = np.random.default_rng(1)
-    B, n = 5, 3
+    B, n = 7, 3
     K = rng.standard_normal((B, 2 * n, 2 * n))
     K = K @ K.transpose(0, 2, 1)
     mass = np.full((B, n), 2.0)
@@ -34,19 +34,38 @@ def test_stale_members_are_those_changed_beyond_tol_or_rescaled():
     record.diag[...] = keff_diagonal(K, mass, 0.5)
     np.testing.assert_array_equal(record.diag, np.repeat(mass, 2, 1)
                                   + 0.5 * np.einsum("bii->bi", K))
+    record.rot[...] = 3.0
     # body 1: its K_eff 0.5 % stiffer, body 2: 2 %, body 3: unchanged but
     # its inertia raised since (the kept factor holds another K_eff), body
-    # 4: off-diagonal terms changed only
+    # 4: off-diagonal terms changed only, body 5: 30 % stiffer along its
+    # rotation (the correction switched on), body 6: backed off
     K_new = K.copy()
     K_new[4] += 0.3 * (1 - np.eye(2 * n))
     diag = keff_diagonal(K_new, mass, 0.5)
     diag[1] *= 1.005
     diag[2] *= 1.02
+    rot = record.rot.copy()
+    rot[5] *= 1.3
+    rot[1] *= 1.2             # within ROTATION_TOL: a slower rotation only
     scale = np.ones(B)
     scale[3] = 10.0
-    assert stale(record, diag, scale, 1e-2).tolist() == [2, 3]
-    assert stale(record, diag, scale, 1e-3).tolist() == [1, 2, 3]
-    assert stale(record, record.diag, np.ones(B), 0.0).tolist() == []
+    record.backoff[6] = 1
+    assert stale(record, diag, rot, scale, 1e-2).tolist() == [2, 3, 5, 6]
+    assert stale(record, diag, rot, scale, 1e-3).tolist() == [1, 2, 3, 5, 6]
+    record.tick()
+    assert stale(record, record.diag, record.rot, np.ones(B), 0.0).tolist() == []
+
+
+def test_a_body_the_kept_factorisation_missed_is_factorised_afresh_for_a_while():
+    record = FactorRecord.empty(4, 3)
+    record.diag[...] = 1.0
+    record.rot[...] = 1.0
+    record.note_missed(np.array([1, 3]))
+    counts = []
+    for _ in range(KEEP_BACKOFF + 1):
+        counts.append(stale(record, record.diag, record.rot, np.ones(4), 1e-2).tolist())
+        record.tick()
+    assert counts == [[1, 3]] * KEEP_BACKOFF + [[]]
 
 
 HEADER = """units      si
@@ -99,7 +118,7 @@ def test_a_restart_rebuilds_the_kept_factorisations_bit_for_bit(compacted):
     assert not resumed._factor_pending
     np.testing.assert_array_equal(np.tril(rebuilt.A), np.tril(gw.A))
     np.testing.assert_array_equal(rebuilt.G, gw.G)
-    for name in FactorRecord.STATE_FIELDS + ("diag",):
+    for name in FactorRecord.STATE_FIELDS:
         np.testing.assert_array_equal(getattr(rebuilt.kept, name), getattr(gw.kept, name))
 
 
