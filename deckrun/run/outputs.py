@@ -33,6 +33,10 @@ _SIMPLE_CONDITION = re.compile(
 PROGRESS_FILE_EVERY = 10.0
 
 
+#: the fraction a run must advance before its ETA is shown
+ETA_AFTER = 0.01
+
+
 class Progress:
     """Fraction done and ETA of a run: from the until-condition's quantity
     when the condition is ``NAME op NUMBER`` (linear in that quantity from
@@ -53,6 +57,10 @@ class Progress:
         self.start_value = None
         self.t0 = time.perf_counter()
         self.fraction = 0.0
+        # (time, fraction) at the first update: the ETA's origin, so that
+        # what came before the first step (numba compiling the soft
+        # kernels, 37 s on a fresh install) does not count as progress time
+        self._origin = None
 
     def update(self, steps_done, values):
         f = steps_done / self.max_steps if self.max_steps else 0.0
@@ -64,6 +72,8 @@ class Progress:
             if self.start_value is not None and math.isfinite(v) and self.target != self.start_value:
                 f = max(f, self._condition_fraction(v))
         self.fraction = min(max(f, 0.0), 1.0)
+        if self._origin is None:
+            self._origin = (time.perf_counter(), self.fraction)
         self._report()
         return self.fraction
 
@@ -85,21 +95,34 @@ class Progress:
     def _condition_fraction(self, v):
         """Fraction of the way from the start value to the target. A positive
         quantity that must grow by more than a decade (P/E from jamming)
-        grows about exponentially at first and slower later; the square of
-        its log-fraction tracks the fraction of the steps of a compaction to
-        within ~0.1 (measured on 16 pentagons, jamming to P/E = 0.1: 0.17,
-        0.32, 0.52, 0.68, 0.83 at 7, 20, 40, 60, 80 % of the steps), where
-        the linear fraction is 0.02 at 7 % (an ETA 50x too long)."""
+        grows about exponentially at first and slower later, and the steps
+        cost more as it grows: the fraction of the *time* tracks the mean
+        of the square of its log-fraction and its linear fraction. Measured
+        (the paper's scene, N = 500 pentagons to P/E = 0.3, session 23,
+        the start-up excluded): at 10, 20, 50, 90 % of the time the
+        log-fraction was 0.448, 0.627, 0.838, 0.983, where this mean is
+        0.106, 0.22, 0.485, 0.918; the square alone (the rule before, from
+        the steps of 16 pentagons to P/E = 0.1) gave ETAs at half the
+        time left, and the linear fraction alone is 0.02 at 7 % of the
+        steps (an ETA 50x too long)."""
         v0, target = self.start_value, self.target
+        linear = (v - v0) / (target - v0)
         if v0 > 0 and v > 0 and target / v0 > 10.0:
-            return (math.log(max(v, v0) / v0) / math.log(target / v0)) ** 2
-        return (v - v0) / (target - v0)
+            log = math.log(max(v, v0) / v0) / math.log(target / v0)
+            return 0.5 * (log ** 2 + max(linear, 0.0))
+        return linear
 
     def eta(self):
-        elapsed = time.perf_counter() - self.t0
-        if self.fraction <= 0:
+        """Seconds left, from the progress since the first update; NaN
+        (drawn "--") until the fraction has moved ETA_AFTER from there:
+        an ETA from a fraction of 1e-7 once read 144 hours."""
+        if self._origin is None:
             return float("nan")
-        return elapsed * (1 - self.fraction) / self.fraction
+        t1, f1 = self._origin
+        done = self.fraction - f1
+        if done < ETA_AFTER:
+            return float("nan")
+        return (time.perf_counter() - t1) * (1 - self.fraction) / done
 
     def text(self):
         width = 30

@@ -117,10 +117,13 @@ def test_progress_follows_the_until_quantity():
     p.update(0, {"PE": 0.0})
     assert p.update(10, {"PE": 0.15}) == pytest.approx(0.5)
     assert "50.0%" in p.text()
-    # P/E from a jammed state spans decades: the square of the log-fraction
+    # P/E from a jammed state spans decades: the mean of the square of the
+    # log-fraction and the linear fraction
     r = Progress("PE >= 0.3", max_steps=10 ** 6, stream=io.StringIO())
     r.update(0, {"PE": 1e-4})
     r.update(1, {"PE": 2e-5})                 # the lowest value is the start
-    assert r.update(2, {"PE": (2e-5 * 0.3) ** 0.5}) == pytest.approx(0.25)
+    half_way = (2e-5 * 0.3) ** 0.5            # half the decades
+    assert r.update(2, {"PE": half_way}) == pytest.approx(
+        0.5 * (0.25 + (half_way - 2e-5) / (0.3 - 2e-5)))
     q = Progress("phi > 0.5 && PE < 1", max_steps=200, stream=io.StringIO())
     assert q.update(50, {}) == pytest.approx(0.25)        # not NAME op NUMBER: steps

@@ -22,12 +22,14 @@ def test_a_run_writes_its_progress_file(tmp_path, monkeypatch):
     run = RunProgress("PE >= 0.3", 10000, stream=io.StringIO())
     run.update(1, {"PE": 1e-4})                       # the start value: nothing known yet
     first = json.loads(path.read_text())
-    assert first["fraction"] == pytest.approx(1e-4) and first["eta_s"] is not None
+    assert first["fraction"] == pytest.approx(1e-4) and first["eta_s"] is None
     run._reported = -math.inf                         # past the write interval
     run.update(500, {"PE": 3e-3})
     data = json.loads(path.read_text())
-    # a log-type quantity over 3 decades: ((log 30) / (log 3000))^2
-    assert data["fraction"] == pytest.approx((math.log(30) / math.log(3000)) ** 2)
+    # a log-type quantity over 3 decades: the mean of the log-fraction
+    # squared, ((log 30) / (log 3000))^2, and the linear one
+    assert data["fraction"] == pytest.approx(
+        0.5 * ((math.log(30) / math.log(3000)) ** 2 + (3e-3 - 1e-4) / (0.3 - 1e-4)))
     assert data["eta_s"] > 0 and abs(data["written"] - time.time()) < 60
     assert not list(tmp_path.glob(".*.tmp"))          # written atomically
 
