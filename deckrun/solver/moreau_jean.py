@@ -75,10 +75,11 @@ class StepParams:
     #: accepted (counted in StepStats.penetration_graced) instead of failing
     #: the attempt; None: never
     penetration_grace: float | None = None
-    #: a body keeps its K_eff factorisation from an earlier step while its
-    #: new K_eff differs from the factored one by at most this (relative
-    #: Frobenius norm; :mod:`deckrun.solver.factor_reuse`); 0: every body
-    #: is factorised again at every step's first Newton iteration
+    #: a body keeps its K_eff factorisation from an earlier step for the
+    #: step's first Newton iteration while the diagonal of its new K_eff
+    #: differs from the factored one's by at most this (relative;
+    #: :func:`deckrun.solver.factor_reuse.stale`); 0: every body is
+    #: factorised again at every step's first Newton iteration
     tangent_reuse: float = 0.0
 
 
@@ -119,7 +120,7 @@ class GroupWork:
     # across steps (StepParams.tangent_reuse); None: A holds this step's only
     kept: FactorRecord | None = None
     first: bool = False   # the step's first Newton iteration: the only one that keeps
-    kept_now: np.ndarray | None = None   # (B,) bool: kept a factorisation in this step's first
+    kept_now: np.ndarray | None = None   # (B,) bool: kept one in this step's first iteration
 
     @classmethod
     def new(cls, grp):
@@ -454,6 +455,7 @@ def residuals(engine, ss: StepState, k, params, stats):
             c.kept_now = None
         else:
             c.which = None
+            c.kept_now = None
         c.needs_factor = need_K
         c.needs_K = need_K and k > 0
         c.first = k == 0
