@@ -491,7 +491,7 @@ class Engine:
         """The kept K_eff factorisations of the soft groups as restart data:
         a list of ``{"group", "size"}`` plus :meth:`FactorRecord.state`
         (those not rebuilt yet since a restart included)."""
-        out = {key: rec for key, rec in self._factor_pending.items()}
+        out = dict(self._factor_pending)
         for (gi, size), gw in self._cache.items():
             if gw.kept is not None and gi < len(self.store.groups) \
                     and len(self.store.groups[gi]) == size:

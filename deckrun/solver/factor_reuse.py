@@ -122,23 +122,26 @@ def stale(record: FactorRecord, diag_new, rot_new, scale, tol):
     diagonal ``diag_new`` (B, 2n) of their new K_eff differs from the kept
     one's by more than ``tol`` (relative 2-norm), or their new K_eff along
     the rigid rotation ``rot_new`` (B,) from the kept one's by more than
-    ``tol`` relative, or their inertia factor ``scale`` (B,) is not the one
-    the factorisation was built with (a raised inertia is decided step by
-    step, from 1).
+    ROTATION_TOL (relative), or their inertia factor ``scale`` (B,) is not
+    the one the factorisation was built with (a raised inertia is decided
+    step by step, from 1), or they are backed off (:meth:`FactorRecord.note_missed`).
 
-    Why these two: reading the whole K_eff of every body to compare it
+    Why the diagonal: reading the whole K_eff of every body to compare it
     cost as much as factorising it again (measured, N = 100: the
     comparison took 2.5 s and its K_eff build 2.9 s against 1.1 s of
-    factorisations kept). The diagonal sees what changes the stiff part of
-    a tangent between steps (the strain at every node, the step through
-    c2); but a modified Newton step converges at the rate of the relative
-    error along the *softest* mode, which the diagonal does not see: a
-    compressed body's rigid rotation, whose stiffness the rotation
-    correction sets from the load and switches on once the load is large
-    enough (measured, N = 500 just after jamming, the diagonal alone:
-    every body kept, the step's first residual 0.8 against 0.3 and 5
-    Newton iterations against 3). Either way the choice only decides how
-    soon a factorisation is redone: a body the kept one does not bring to
+    factorisations kept). It sees what changes the stiff part of a
+    tangent between steps (the strain at every node, the step through
+    c2). Why the rotation too: a modified Newton step converges at the
+    rate of its relative error along the softest mode, which the diagonal
+    does not weigh -- a compressed body's rigid rotation, whose stiffness
+    the rotation correction sets from the load and switches on once the
+    load passes its trigger; at 25 % only that switch is caught (at 1e-2
+    a quarter fewer factorisations were kept and condensation took
+    longer). Neither predicts which bodies a kept factorisation misses:
+    just after jamming the diagonal alone kept every body and the steps
+    took 5 Newton iterations against 3, with the rotation test still 5;
+    the backoff brought it to 4. The choice only decides how soon a
+    factorisation is redone: a body the kept one does not bring to
     newton_tol in the first iteration gets a new tangent and
     factorisation in the second."""
     num = np.sqrt(((diag_new - record.diag) ** 2).sum(1))
