@@ -147,6 +147,11 @@ class SolverSettings:
               "step's first Newton iteration while the diagonal of its K_eff changed by at "
               "most this (relative; a modified Newton step, the same end state to "
               "newton_tol; docs/speed_accuracy.md); 0: factorised again every step", ge=0.0, le=0.5)
+    nlgs_parts: int = _setting(
+        2, "NLGS sweeps split the packing into this many stripes whose contacts are updated "
+           "at the same time, one core each, the contacts between stripes after them (a "
+           "Gauss-Seidel order that depends on this, not on the number of cores; problems "
+           "under 2000 contacts are swept whole); 1: one sequential sweep", min=1, max=64)
     qs_inertial: float = _setting(
         1e-3, "quasistatic: inertial number at which the inertia that regularises the steps "
               "is taken (density scaling when the loading is slower; forces, time and "
@@ -358,6 +363,7 @@ class EngineSettings:
     newton_max: int = _deck_default("newton_max")
     detect_every: int = _deck_default("detect_every")
     tangent_reuse: float = _deck_default("tangent_reuse")
+    nlgs_parts: int = _deck_default("nlgs_parts")
     alert: float | None = None
     penetration_tol: float | None = None
     adaptive: bool = _deck_default("adaptive")
@@ -393,6 +399,9 @@ class EngineSettings:
                              f"{self.anderson_order!r}")
         if self.detect_every != 1:
             raise ValueError("detect_every other than 1 is not supported yet")
+        if not 1 <= self.nlgs_parts <= _deck_bound("nlgs_parts", "max"):
+            raise ValueError(f"nlgs_parts must be in [1, {_deck_bound('nlgs_parts', 'max')}], "
+                             f"got {self.nlgs_parts}")
         if not 0.0 <= self.tangent_reuse <= _deck_bound("tangent_reuse", "le"):
             raise ValueError(f"tangent_reuse must be in [0, {_deck_bound('tangent_reuse', 'le')}], "
                              f"got {self.tangent_reuse}")

@@ -313,7 +313,7 @@ class Scene:
                                   max_sweeps=s.max_sweeps, check_every=s.check_every,
                                   relax=s.relax, anderson=s.anderson, newton_tol=s.newton_tol,
                                   newton_max=s.newton_max, detect_every=s.detect_every,
-                                  tangent_reuse=s.tangent_reuse,
+                                  tangent_reuse=s.tangent_reuse, nlgs_parts=s.nlgs_parts,
                                   alert=alert, penetration_tol=s.penetration_tol * self.mean_diameter(),
                                   adaptive=s.adaptive, seed=int(self.settings.seed),
                                   integrator=self.integrator_name())

@@ -23,6 +23,7 @@ import numpy as np
 from deckrun.solver.bodies import RIGID, SOFT, BodyStore, Wall
 from deckrun.errors import NumericalFailure
 from deckrun.solver import nlgs_kernels as NK
+from deckrun.solver.partition import PARTITION_MIN_CONTACTS, body_parts
 from deckrun.solver.integrator import make_integrator
 from deckrun.solver.layout import _Layout  # noqa: F401  (tests import the layout from here)
 from deckrun.solver.nlgs import ContactProblem
@@ -590,8 +591,30 @@ class Engine:
         gap_rate = contacts.gap / (theta * h)
         if self.settings.recovery_speed is not None:
             gap_rate = np.maximum(gap_rate, -float(self.settings.recovery_speed))
+        parts = self.settings.nlgs_parts
+        body_part = self._body_parts(lay, rp_m, parts) if parts > 1 and nc >= PARTITION_MIN_CONTACTS \
+            else None
         return ContactProblem(sb, ld, cn, ct, ukn, ukt, gap_rate, mu, lay.nd, lay.dof_off,
-                              lay.g_off, lay.G, lay.vfree, theta_h=theta * h)
+                              lay.g_off, lay.G, lay.vfree, theta_h=theta * h,
+                              body_part=body_part, nparts=parts)
+
+    def _body_parts(self, lay, rp_m, nparts):
+        """Stripe of every solver body for the parallel sweeps
+        (:func:`deckrun.solver.partition.body_parts`): soft bodies by their
+        node centroid at the step start, rigid ones by their centre at
+        q_m (rp_m, (nr, 2) m); force-driven walls are shared."""
+        st = self.store
+        centres = np.zeros((lay.ns, 2))
+        shared = np.zeros(lay.ns, bool)
+        for gi, grp in enumerate(st.groups):
+            if len(grp):
+                s0 = lay.group_sbody0[gi]
+                centres[s0:s0 + len(grp)] = (grp.X + grp.u).mean(axis=1)
+        nr = len(st.rigid)
+        if nr:
+            centres[lay.rigid_sbody0:lay.rigid_sbody0 + nr] = rp_m
+        shared[lay.wall_sbody[lay.wall_sbody >= 0]] = True
+        return body_parts(centres, shared, nparts)
 
     def _warm_start(self, contacts, h):
         nc = contacts.nc

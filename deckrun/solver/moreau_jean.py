@@ -81,6 +81,11 @@ class StepParams:
     #: :func:`deckrun.solver.factor_reuse.stale`); 0: every body is
     #: factorised again at every step's first Newton iteration
     tangent_reuse: float = 0.0
+    #: the NLGS solve of a step's first Newton iteration stops on its norm
+    #: alone, without the penetration test (penetration_tol); Newton then
+    #: converges only once a solve meets that test too, or reports a
+    #: deepest penetration within it (:func:`newton`)
+    defer_penetration: bool = False
 
 
 @dataclass
@@ -359,9 +364,14 @@ def newton(engine, ss: StepState, r, params: StepParams, stats):
     res_err = 0.0
     history = []
     stalled = False
+    pen_tol = engine.penetration_tol()
+    # True while the last solve's answer meets the penetration test (or
+    # none is asked for): with params.defer_penetration the first solve
+    # does not apply it, and Newton may only stop once one that does has run
+    pen_met = True
     for k in range(s.newton_max + 1):
         res_err = residuals(engine, ss, k, params, stats)
-        if k > 0 and res_err <= s.newton_tol:
+        if k > 0 and res_err <= s.newton_tol and pen_met:
             newton_ok = True
             break
         history.append(res_err)
@@ -374,10 +384,14 @@ def newton(engine, ss: StepState, r, params: StepParams, stats):
             break
         reassemble_tangents(engine, ss, stats)
         condense(engine, ss, params, stats)
-        r, move = contact_solve(engine, ss, r, stats, params.max_sweeps, params.penetration_grace)
+        check = not (params.defer_penetration and k == 0)
+        r, move = contact_solve(engine, ss, r, stats, params.max_sweeps, params.penetration_grace,
+                                check_penetration=check)
         if move > alert and stats.redetections < 3:
             alert = 2.0 * move
-            r = redetect(engine, ss, r, alert, stats, params.max_sweeps, params.penetration_grace)
+            r = redetect(engine, ss, r, alert, stats, params.max_sweeps, params.penetration_grace,
+                         check_penetration=check)
+        pen_met = check or pen_tol is None or ss.prob.nc == 0 or stats.penetration <= pen_tol
         if not st.groups or all(len(gr) == 0 for gr in st.groups):
             newton_ok = True
             stats.newton_iterations = k + 1
@@ -655,7 +669,8 @@ def condense(engine, ss: StepState, params: StepParams, stats):
         stats.t_condensation += time.perf_counter() - t0
 
 
-def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None):
+def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None,
+                  check_penetration=True):
     """NLGS on the current problem (at most ``max_sweeps``, default the
     settings' cap), then the soft bodies' velocities
     ``v = v_free + K_eff^-1 H^T r`` (ss.v_k, ss.P_full updated).
@@ -666,7 +681,9 @@ def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None):
     With ``grace`` (see StepParams.penetration_grace) a capped solve whose
     norm is met and whose penetration is within grace x penetration_tol is
     kept: the next step's Signorini condition (its gap starts negative)
-    pushes the contact out."""
+    pushes the contact out. ``check_penetration`` False: the solve stops on
+    its norm alone (the deepest penetration is still reported in
+    stats.penetration; see StepParams.defer_penetration)."""
     s = engine.settings
     cap = s.max_sweeps if max_sweeps is None else min(max_sweeps, s.max_sweeps)
     st = engine.store
@@ -678,7 +695,8 @@ def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None):
     pen_tol = engine.penetration_tol()
     out = solve_nlgs(prob, r, tol=s.tol, norm=s.norm, max_sweeps=cap,
                      check_every=s.check_every, relax=s.relax, scramble=s.scramble,
-                     anderson=s.anderson, rng_state=engine._rng, penetration_tol=pen_tol,
+                     anderson=s.anderson, rng_state=engine._rng,
+                     penetration_tol=pen_tol if check_penetration else None,
                      vary_order=s.anderson_order == "varied")
     stats.t_nlgs += time.perf_counter() - t0
     r = out.r
@@ -728,7 +746,8 @@ def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None):
     return r, move
 
 
-def redetect(engine, ss: StepState, r, alert, stats, max_sweeps=None, grace=None):
+def redetect(engine, ss: StepState, r, alert, stats, max_sweeps=None, grace=None,
+             check_penetration=True):
     """A pair farther than alert at q_m could close within the step: detect
     again at q_m with the larger ``alert``, carry the reactions of the
     contacts found again, and re-solve."""
@@ -747,7 +766,7 @@ def redetect(engine, ss: StepState, r, alert, stats, max_sweeps=None, grace=None
                                     theta=ss.theta)
     stats.redetections += 1
     stats.t_detection += time.perf_counter() - t0
-    r, _ = contact_solve(engine, ss, r_new, stats, max_sweeps, grace)
+    r, _ = contact_solve(engine, ss, r_new, stats, max_sweeps, grace, check_penetration)
     return r
 
 

@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from deckrun.solver import nlgs_kernels as K
+from deckrun.solver.partition import split_order
 
 #: convergence norms by the deck's words (LMGC90's Quad, Maxm, QM/16)
 NORMS = {"quad": K.NORM_QUAD, "maxm": K.NORM_MAXM, "qm16": K.NORM_QM16}
@@ -48,6 +49,10 @@ class ContactProblem:
     vfree flat contact-space free velocities (m/s);
     theta_h : theta h, s (end-of-step gap = theta_h (u_n + gap_rate)), or
         None when unknown (then no penetration test, see :func:`solve_nlgs`).
+    body_part : (ns,) int64 stripe of each solver body, -1 shared
+        (:func:`deckrun.solver.partition.body_parts`), or None; nparts: the
+        number of stripes. With both, sweeps update the stripes' contacts
+        in parallel (:mod:`deckrun.solver.partition`).
     """
 
     sb: np.ndarray
@@ -64,6 +69,8 @@ class ContactProblem:
     G: np.ndarray
     vfree: np.ndarray
     theta_h: float | None = None
+    body_part: np.ndarray | None = None
+    nparts: int = 1
 
     @property
     def nc(self):
@@ -139,23 +146,26 @@ def solve_nlgs(prob: ContactProblem, r0=None, tol=1e-4, norm="quad", max_sweeps=
     rate_tol = np.inf
     if penetration_tol is not None and prob.theta_h:
         rate_tol = float(penetration_tol) / float(prob.theta_h)
-    order = np.arange(nc, dtype=np.int64)
+    order, seg = split_order(prob.sb, prob.body_part, prob.nparts)
     state = np.array([0x9E3779B97F4A7C15], np.uint64) if rng_state is None else rng_state
     if anderson and scramble and vary_order:
-        K.vary_order(order, state)
+        for a, b in zip(seg[:-1], seg[1:]):
+            shift = np.empty(b - a, np.int64)
+            K.vary_order(shift, state)
+            order[a:b] = order[a:b][shift]
     if anderson:
         # the detection order (or a shift of it), fixed: Anderson needs the
         # same map every sweep, and consecutive contacts then share bodies, whose
         # compliance rows stay in cache (at N = 500 a sweep in a random
         # order costs twice one in detection order: docs/speed_accuracy.md)
         sweeps, err, converged, n_t, pen_rate, _ = K.anderson_loop_kernel(
-            order, prob.sb, prob.ld, prob.cn, prob.ct, prob.ukn, prob.ukt, prob.gap_rate, W,
+            order, seg, prob.sb, prob.ld, prob.cn, prob.ct, prob.ukn, prob.ukt, prob.gap_rate, W,
             prob.mu, float(relax), prob.nd, prob.dof_off, prob.g_off, prob.G, vc, r, status,
             frictionless, NORMS[norm], float(tol), int(max_sweeps), int(check_every), rate_tol,
             int(anderson))
     else:
         sweeps, err, converged, n_t, pen_rate = K.nlgs_loop_kernel(
-            order, prob.sb, prob.ld, prob.cn, prob.ct, prob.ukn, prob.ukt, prob.gap_rate, W,
+            order, seg, prob.sb, prob.ld, prob.cn, prob.ct, prob.ukn, prob.ukt, prob.gap_rate, W,
             prob.mu, float(relax), prob.nd, prob.dof_off, prob.g_off, prob.G, vc, r, status,
             frictionless, NORMS[norm], float(tol), int(max_sweeps), int(check_every),
             bool(scramble), state, rate_tol)

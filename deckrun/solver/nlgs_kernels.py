@@ -456,8 +456,60 @@ def deepest_penetration_rate(sb, ld, cn, ct, ukn, ukt, gap_rate, dof_off, vc):
     return worst
 
 
+@njit(parallel=True, cache=True)
+def partitioned_sweep(order, seg, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
+                      nd, dof_off, g_off, G, vc, r, status, frictionless, out):
+    """One sweep of :func:`nlgs_sweep_kernel` over a contact order split
+    into parts (:mod:`deckrun.solver.partition`): ``order[seg[p]:seg[p+1]]``
+    for p < P = len(seg) - 2 are the contacts of part p, all of whose
+    bodies are in part p -- swept at the same time, one part a thread,
+    since no two parts write the same body's velocities --, then
+    ``order[seg[P]:seg[P+1]]``, the contacts between parts, swept after
+    them on one thread. Each part's sweep is sequential in its own order,
+    so the result is the same for any number of threads. ``out`` as
+    :func:`nlgs_sweep_kernel`'s, summed (the max of out[1]) over the parts
+    in a fixed order."""
+    nparts = seg.shape[0] - 2
+    part = np.zeros((nparts + 1, 4))
+    for p in prange(nparts):
+        nlgs_sweep_kernel(order[seg[p]:seg[p + 1]], sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu,
+                          relax, nd, dof_off, g_off, G, vc, r, status, frictionless, part[p])
+    nlgs_sweep_kernel(order[seg[nparts]:seg[nparts + 1]], sb, ld, cn, ct, ukn, ukt, gap_rate, W,
+                      mu, relax, nd, dof_off, g_off, G, vc, r, status, frictionless, part[nparts])
+    out[0] = 0.0
+    out[1] = 0.0
+    out[2] = 0.0
+    out[3] = 0.0
+    for p in range(nparts + 1):
+        out[0] += part[p, 0]
+        out[1] = max(out[1], part[p, 1])
+        out[2] += part[p, 2]
+        out[3] += part[p, 3]
+
+
 @njit(cache=True)
-def checked_sweep(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax, nd, dof_off, g_off,
+def any_sweep(order, seg, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
+              nd, dof_off, g_off, G, vc, r, status, frictionless, out):
+    """A sweep over ``order``: in one piece when ``seg`` is [0, nc]
+    (:func:`nlgs_sweep_kernel`), else split (:func:`partitioned_sweep`)."""
+    if seg.shape[0] > 2:
+        partitioned_sweep(order, seg, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
+                          nd, dof_off, g_off, G, vc, r, status, frictionless, out)
+    else:
+        nlgs_sweep_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
+                          nd, dof_off, g_off, G, vc, r, status, frictionless, out)
+
+
+@njit(cache=True)
+def scramble_parts(order, seg, state):
+    """:func:`scramble_kernel` on each part of ``order`` (``seg`` as in
+    :func:`partitioned_sweep`; [0, n]: the whole order), in turn."""
+    for p in range(seg.shape[0] - 1):
+        scramble_kernel(order[seg[p]:seg[p + 1]], state)
+
+
+@njit(cache=True)
+def checked_sweep(order, seg, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax, nd, dof_off, g_off,
                   G, vc, r, status, frictionless, sums, sweeps, max_sweeps, check_every, norm,
                   tol, penetration_rate_tol, err, pen):
     """Sweep number ``sweeps`` (:func:`nlgs_sweep_kernel`, its sums in
@@ -466,8 +518,8 @@ def checked_sweep(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax, nd, d
     no contact ending the step deeper than ``penetration_rate_tol``.
     Returns (err, pen, converged), err and pen unchanged from the
     arguments when not checked (see :func:`nlgs_loop_kernel`)."""
-    nlgs_sweep_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
-                      nd, dof_off, g_off, G, vc, r, status, frictionless, sums)
+    any_sweep(order, seg, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
+              nd, dof_off, g_off, G, vc, r, status, frictionless, sums)
     if sweeps % check_every == 0 or sweeps == max_sweeps:
         err = convergence_error(norm, sums, order.shape[0])
         if err <= tol:
@@ -480,7 +532,7 @@ def checked_sweep(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax, nd, d
 
 
 @njit(cache=True)
-def nlgs_loop_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
+def nlgs_loop_kernel(order, seg, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
                      nd, dof_off, g_off, G, vc, r, status, frictionless,
                      norm, tol, max_sweeps, check_every, scramble, state,
                      penetration_rate_tol):
@@ -511,10 +563,10 @@ def nlgs_loop_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
     converged = False
     while sweeps < max_sweeps:
         if scramble:
-            scramble_kernel(order, state)
+            scramble_parts(order, seg, state)
         sweeps += 1
         err, pen, converged = checked_sweep(
-            order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax, nd, dof_off, g_off, G, vc,
+            order, seg, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax, nd, dof_off, g_off, G, vc,
             r, status, frictionless, sums, sweeps, max_sweeps, check_every, norm, tol,
             penetration_rate_tol, err, pen)
         n_t += int(sums[3])
@@ -532,7 +584,7 @@ def _dot(a, b):
 
 
 @njit(cache=True)
-def anderson_loop_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
+def anderson_loop_kernel(order, seg, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
                          nd, dof_off, g_off, G, vc, r, status, frictionless,
                          norm, tol, max_sweeps, check_every, penetration_rate_tol, memory):
     """NLGS sweeps in the fixed ``order``, Anderson-accelerated: the solver
@@ -594,7 +646,7 @@ def anderson_loop_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax
             x[2 * c + 1] = r[c, 1]
         sweeps += 1
         err, pen, converged = checked_sweep(
-            order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax, nd, dof_off, g_off, G, vc,
+            order, seg, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax, nd, dof_off, g_off, G, vc,
             r, status, frictionless, sums, sweeps, max_sweeps, check_every, norm, tol,
             penetration_rate_tol, err, pen)
         n_t += int(sums[3])

@@ -139,7 +139,7 @@ class QuasiStatic(MoreauJean):
         return StepParams(theta=1.0, follower_trigger=TRIGGER, raise_inertia=True,
                           max_sweeps=self.sweep_cap(engine, retries), newton_stall=NEWTON_STALL,
                           penetration_grace=PENETRATION_GRACE,
-                          tangent_reuse=engine.settings.tangent_reuse)
+                          tangent_reuse=engine.settings.tangent_reuse, defer_penetration=True)
 
     @staticmethod
     def sweep_cap(engine, retries=0):
