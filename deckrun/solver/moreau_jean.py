@@ -364,10 +364,12 @@ def newton(engine, ss: StepState, r, params: StepParams, stats):
     res_err = 0.0
     history = []
     stalled = False
-    pen_tol = engine.penetration_tol()
-    # True while the last solve's answer meets the penetration test (or
-    # none is asked for): with params.defer_penetration the first solve
-    # does not apply it, and Newton may only stop once one that does has run
+    # with params.defer_penetration the first solve stops on its norm alone
+    # (the deepest penetration it leaves is still measured); Newton may only
+    # stop once the last solve's answer meets the penetration test. Without
+    # soft bodies the first solve is the step's only one, and is checked.
+    defer = params.defer_penetration and any(len(gr) for gr in st.groups)
+    pen_tol = engine.penetration_tol() if defer else None
     pen_met = True
     for k in range(s.newton_max + 1):
         res_err = residuals(engine, ss, k, params, stats)
@@ -384,7 +386,7 @@ def newton(engine, ss: StepState, r, params: StepParams, stats):
             break
         reassemble_tangents(engine, ss, stats)
         condense(engine, ss, params, stats)
-        check = not (params.defer_penetration and k == 0)
+        check = not (defer and k == 0)
         r, move = contact_solve(engine, ss, r, stats, params.max_sweeps, params.penetration_grace,
                                 check_penetration=check)
         if move > alert and stats.redetections < 3:

@@ -1,4 +1,5 @@
-"""The quasi-static step's stalled-Newton exit (StepParams.newton_stall).
+"""The quasi-static step's stalled-Newton exit (StepParams.newton_stall)
+and its deferred penetration test (StepParams.defer_penetration).
 
 Newton on the soft bodies is driven here by a scripted residual sequence
 (the residual, tangent, condensation and contact-solve stages replaced by
@@ -6,7 +7,8 @@ stubs), so what is tested is the control logic of ``moreau_jean.newton``:
 a residual stuck above newton_tol fails the attempt after ``k_stall``
 iterations instead of ``newton_max``; a residual that keeps falling, however
 slowly it started, is never cut by it; without the setting (the dynamic
-integrator) nothing changes.
+integrator) nothing changes. With the penetration test deferred, Newton
+stops only once the last contact solve's answer meets that test.
 """
 
 from types import SimpleNamespace
@@ -26,19 +28,31 @@ class _Group:
         return 1
 
 
-def _run(monkeypatch, residual_of_k, newton_stall):
+def _run(monkeypatch, residual_of_k, newton_stall, defer=False, penetration=0.0, groups=1,
+         solves=None):
     """newton() on stubs whose relative residual at iteration k is
-    residual_of_k(k); returns the stats (or raises)."""
+    residual_of_k(k); a contact solve without the penetration test leaves
+    ``penetration`` (m, against a penetration_tol of 1e-6 m), one with it
+    none; ``solves`` (a list) gets each solve's check_penetration. Returns
+    the stats (or raises)."""
     engine = SimpleNamespace(settings=SimpleNamespace(newton_max=20, newton_tol=1e-4),
-                             store=SimpleNamespace(groups=[_Group()]), time=0.0,
-                             alert=lambda: 1.0)
+                             store=SimpleNamespace(groups=[_Group()] * groups), time=0.0,
+                             alert=lambda: 1.0, penetration_tol=lambda: 1e-6)
+    solves = [] if solves is None else solves
+
+    def contact_solve(engine, ss, r, stats, *caps, check_penetration=True):
+        solves.append(check_penetration)
+        stats.penetration = 0.0 if check_penetration else penetration
+        return r, 0.0
+
     monkeypatch.setattr(MJ, "residuals", lambda engine, ss, k, params, stats: residual_of_k(k))
     monkeypatch.setattr(MJ, "reassemble_tangents", lambda *a: None)
     monkeypatch.setattr(MJ, "condense", lambda *a: None)
-    monkeypatch.setattr(MJ, "contact_solve", lambda engine, ss, r, stats, *caps: (r, 0.0))
-    ss = SimpleNamespace(h=1e-3)
-    stats = SimpleNamespace(redetections=0, newton_iterations=0, step=7, newton_error=0.0)
-    params = MJ.StepParams(theta=1.0, newton_stall=newton_stall)
+    monkeypatch.setattr(MJ, "contact_solve", contact_solve)
+    ss = SimpleNamespace(h=1e-3, prob=SimpleNamespace(nc=3))
+    stats = SimpleNamespace(redetections=0, newton_iterations=0, step=7, newton_error=0.0,
+                            penetration=float("nan"))
+    params = MJ.StepParams(theta=1.0, newton_stall=newton_stall, defer_penetration=defer)
     MJ.newton(engine, ss, np.zeros((0, 2)), params, stats)
     return stats
 
@@ -60,3 +74,32 @@ def test_a_slowly_converging_newton_is_not_cut(monkeypatch):
     stats = _run(monkeypatch, slow, NEWTON_STALL)
     assert 8 < stats.newton_iterations < 20
     assert stats.newton_error <= 1e-4
+
+
+# ------------------------------------------------- the deferred penetration test
+converged_at_once = lambda k: 0.0 if k == 0 else 1e-6      # below newton_tol at k = 1
+
+
+def test_a_deferred_first_solve_that_leaves_a_penetration_needs_a_checked_one(monkeypatch):
+    # Newton's residual is met after the first solve, but that solve did not
+    # apply the penetration test and left 2 x penetration_tol: one more
+    # iteration, with a checked solve, before the step is accepted
+    solves = []
+    stats = _run(monkeypatch, converged_at_once, NEWTON_STALL, defer=True, penetration=2e-6,
+                 solves=solves)
+    assert solves == [False, True] and stats.newton_iterations == 2
+
+
+def test_a_deferred_first_solve_within_the_test_ends_newton(monkeypatch):
+    solves = []
+    stats = _run(monkeypatch, converged_at_once, NEWTON_STALL, defer=True, penetration=0.5e-6,
+                 solves=solves)
+    assert solves == [False] and stats.newton_iterations == 1
+
+
+def test_without_deferral_or_soft_bodies_every_solve_is_checked(monkeypatch):
+    for defer, groups in ((False, 1), (True, 0)):
+        solves = []
+        _run(monkeypatch, converged_at_once, NEWTON_STALL, defer=defer, penetration=2e-6,
+             groups=groups, solves=solves)
+        assert solves == [True]

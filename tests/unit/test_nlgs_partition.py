@@ -1,0 +1,158 @@
+"""The contact problem split into stripes swept in parallel
+(deckrun.solver.partition, nlgs_kernels.partitioned_sweep)."""
+
+import numba
+import numpy as np
+import pytest
+
+from deckrun.solver import nlgs_kernels as NK
+from deckrun.solver import partition as PT
+from deckrun.solver.nlgs import ContactProblem, solve_nlgs, solve_reference
+
+
+def random_spd(rng, n, cond):
+    q, _ = np.linalg.qr(rng.normal(size=(n, n)))
+    return (q * np.geomspace(1.0, cond, n)) @ q.T
+
+
+def lattice_problem(nx, ny, mu, per_pair=2, nd=6, seed=5):
+    """Bodies on an nx x ny grid (unit spacing), ``per_pair`` contacts
+    between each body and its right and upper neighbour, three H entries
+    on each body: a packing's contact graph in miniature, with random
+    compliances. Returns (prob, centres (ns, 2), dense W, dense u_free)."""
+    rng = np.random.default_rng(seed)
+    ns = nx * ny
+    centres = np.array([[i, j] for j in range(ny) for i in range(nx)], float)
+    nd_arr = np.full(ns, nd, np.int64)
+    dof_off = np.concatenate([[0], np.cumsum(nd_arr)]).astype(np.int64)
+    g_off = np.concatenate([[0], np.cumsum(nd_arr ** 2)]).astype(np.int64)
+    Gs = [random_spd(rng, nd, 5.0) for _ in range(ns)]
+    pairs = [(j * nx + i, j * nx + i + 1) for j in range(ny) for i in range(nx - 1)]
+    pairs += [(j * nx + i, (j + 1) * nx + i) for j in range(ny - 1) for i in range(nx)]
+    pairs = [p for p in pairs for _ in range(per_pair)]
+    nc = len(pairs)
+    sb = np.full((nc, NK.MAX_ENTRIES), -1, np.int64)
+    ld = np.zeros((nc, NK.MAX_ENTRIES), np.int64)
+    cn = np.zeros((nc, NK.MAX_ENTRIES))
+    ct = np.zeros((nc, NK.MAX_ENTRIES))
+    for c, (a, b) in enumerate(pairs):
+        sb[c, :3], sb[c, 3:6] = a, b
+        ld[c, :3] = rng.choice(nd, 3, replace=False)
+        ld[c, 3:6] = rng.choice(nd, 3, replace=False)
+        cn[c, :6] = rng.normal(size=6)
+        ct[c, :6] = rng.normal(size=6)
+    vfree = rng.normal(size=dof_off[-1])
+    ukn = rng.normal(size=nc) * 0.1
+    ukt = rng.normal(size=nc) * 0.1
+    gap = rng.uniform(-0.1, 0.3, nc)
+    prob = ContactProblem(sb, ld, cn, ct, ukn, ukt, gap, np.full(nc, mu), nd_arr, dof_off,
+                          g_off, np.concatenate([g.ravel() for g in Gs]), vfree)
+    H = np.zeros((2 * nc, dof_off[-1]))
+    for c in range(nc):
+        for e in range(6):
+            s = sb[c, e]
+            H[2 * c, dof_off[s] + ld[c, e]] += cn[c, e]
+            H[2 * c + 1, dof_off[s] + ld[c, e]] += ct[c, e]
+    Gd = np.zeros((dof_off[-1], dof_off[-1]))
+    for s in range(ns):
+        Gd[dof_off[s]:dof_off[s + 1], dof_off[s]:dof_off[s + 1]] = Gs[s]
+    return prob, centres, H @ Gd @ H.T, H @ vfree + np.stack([ukn, ukt], 1).ravel()
+
+
+def test_stripes_cut_the_longer_side_into_equal_counts():
+    rng = np.random.default_rng(0)
+    centres = rng.uniform(0, 1, (301, 2)) * [1.0, 3.0]        # taller than wide
+    shared = np.zeros(301, bool)
+    shared[-1] = True                                       # a force-driven wall
+    part = PT.body_parts(centres, shared, 3)
+    assert part[-1] == -1
+    counts = np.bincount(part[:-1])
+    assert counts.tolist() == [100, 100, 100]
+    # stripes along y: every body of stripe p lies below every body of p + 1
+    for p in range(2):
+        assert centres[part == p, 1].max() < centres[part == p + 1, 1].min()
+    assert np.all(PT.body_parts(centres, shared, 1)[:-1] == 0)
+
+
+def test_each_part_holds_only_contacts_all_of_whose_bodies_are_in_it(monkeypatch):
+    monkeypatch.setattr(PT, "PARTITION_MIN_CONTACTS", 10)
+    prob, centres, *_ = lattice_problem(8, 5, 0.4)
+    part = PT.body_parts(centres, np.zeros(len(centres), bool), 2)
+    order, seg = PT.split_order(prob.sb, part, 2)
+    assert seg.tolist()[0] == 0 and seg[-1] == prob.nc and len(seg) == 4
+    assert np.array_equal(np.sort(order), np.arange(prob.nc))       # a permutation
+    for p in range(3):
+        chunk = order[seg[p]:seg[p + 1]]
+        assert np.all(np.diff(chunk) > 0)                            # detection order kept
+        for c in chunk:
+            bodies = prob.sb[c][prob.sb[c] >= 0]
+            if p < 2:
+                assert np.all(part[bodies] == p)
+            else:
+                assert len(set(part[bodies])) > 1
+    # the 8 x 5 grid cut across x: the interface is one column of pairs
+    assert seg[3] - seg[2] == 2 * 5
+    # small problems, or one part, are swept whole
+    monkeypatch.setattr(PT, "PARTITION_MIN_CONTACTS", prob.nc + 1)
+    assert PT.split_order(prob.sb, part, 2)[1].tolist() == [0, prob.nc]
+
+
+@pytest.mark.parametrize("mu", [0.0, 0.4])
+def test_a_split_sweep_is_the_sequential_sweep_in_the_same_order(monkeypatch, mu):
+    # the parts share no body, so updating them at once gives, bit for bit,
+    # what one thread sweeping order[seg[0]:seg[-1]] gives
+    monkeypatch.setattr(PT, "PARTITION_MIN_CONTACTS", 10)
+    prob, centres, *_ = lattice_problem(9, 6, mu)
+    part = PT.body_parts(centres, np.zeros(len(centres), bool), 3)
+    order, seg = PT.split_order(prob.sb, part, 3)
+    W = np.empty((prob.nc, 3))
+    NK.local_delassus(prob.sb, prob.ld, prob.cn, prob.ct, prob.nd, prob.g_off, prob.G, W)
+    results = []
+    for split in (True, False):
+        r = np.zeros((prob.nc, 2))
+        vc = prob.vfree.copy()
+        status = np.zeros(prob.nc, np.int8)
+        sums = np.zeros(4)
+        args = (prob.sb, prob.ld, prob.cn, prob.ct, prob.ukn, prob.ukt, prob.gap_rate, W, prob.mu,
+                1.0, prob.nd, prob.dof_off, prob.g_off, prob.G, vc, r, status, mu == 0.0, sums)
+        for _ in range(3):
+            if split:
+                NK.partitioned_sweep(order, seg, *args)
+            else:
+                NK.nlgs_sweep_kernel(order, *args)
+        results.append((r, vc, status, sums))
+    (r1, v1, s1, sum1), (r2, v2, s2, sum2) = results
+    assert np.array_equal(r1, r2) and np.array_equal(v1, v2) and np.array_equal(s1, s2)
+    np.testing.assert_allclose(sum1, sum2, rtol=1e-12)
+
+
+@pytest.mark.parametrize("anderson", [0, 5])
+@pytest.mark.parametrize("mu", [0.0, 0.4])
+def test_split_solves_converge_to_the_dense_reference(monkeypatch, mu, anderson):
+    # (at mu = 5 Gauss-Seidel cycles on this random problem, split or not)
+    monkeypatch.setattr(PT, "PARTITION_MIN_CONTACTS", 10)
+    prob, centres, W, uf = lattice_problem(6, 4, mu)
+    r_ref = solve_reference(W, uf, prob.gap_rate, prob.mu, tol=1e-13)
+    prob.body_part = PT.body_parts(centres, np.zeros(len(centres), bool), 2)
+    prob.nparts = 2
+    out = solve_nlgs(prob, tol=1e-12, max_sweeps=40000, check_every=1, anderson=anderson)
+    assert out.converged
+    np.testing.assert_allclose(out.r, r_ref, atol=1e-7 * np.abs(r_ref).max())
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs two numba threads")
+def test_the_answer_does_not_depend_on_the_number_of_threads(monkeypatch):
+    monkeypatch.setattr(PT, "PARTITION_MIN_CONTACTS", 10)
+    prob, centres, *_ = lattice_problem(12, 8, 0.4)
+    prob.body_part = PT.body_parts(centres, np.zeros(len(centres), bool), 2)
+    prob.nparts = 2
+    before = numba.get_num_threads()
+    outs = []
+    try:
+        for threads in (1, 2):
+            numba.set_num_threads(threads)
+            outs.append(solve_nlgs(prob, tol=1e-6, max_sweeps=5000, anderson=5))
+    finally:
+        numba.set_num_threads(before)
+    assert outs[0].sweeps == outs[1].sweeps
+    assert np.array_equal(outs[0].r, outs[1].r) and np.array_equal(outs[0].vc, outs[1].vc)
