@@ -89,6 +89,10 @@ class Engine:
         self._good_steps = 0
         #: NLGS sweeps per solve of the recent accepted quasi-static steps (its sweep cap)
         self.sweeps_typical = None
+        #: the quasi-static step that last failed (s; None: none recently) and the
+        #: steps accepted since (quasistatic.CUT_HOLD_STEPS)
+        self.h_failed = None
+        self.steps_since_cut = 0
         self._rng = np.array([((int(self.settings.seed) * 0x9E3779B97F4A7C15) | 1)
                               % (1 << 64)], np.uint64)
         self._contacts = None
@@ -430,6 +434,7 @@ class Engine:
         return dict(time=self.time, step_count=self.step_count, cap_hits=self.cap_hits,
                     h_current=self.h_current, h_request=self._h_request,
                     good_steps=self._good_steps, sweeps_typical=self.sweeps_typical,
+                    h_failed=self.h_failed, steps_since_cut=self.steps_since_cut,
                     rng=self._rng.copy(), contacts=contacts,
                     r=self._r.copy(), status=self._status.copy(), gap_end=self._gap_end.copy(),
                     keys=self._keys.copy(), h_last=self._h_last, mu=(self.mu_pp, self.mu_pw),
@@ -448,6 +453,8 @@ class Engine:
             self._h_request = state["h_request"]
         self._good_steps = state["good_steps"]
         self.sweeps_typical = state.get("sweeps_typical")   # absent in older restarts
+        self.h_failed = state.get("h_failed")               # these two too
+        self.steps_since_cut = state.get("steps_since_cut", 0)
         self._rng = np.array(state["rng"], np.uint64)
         cs = state["contacts"]
         self._contacts = None if cs is None else ContactSet(**cs)

@@ -43,7 +43,8 @@ by 2 on a failure (Newton -- failed as soon as its residual stalls,
 iterations --, an overlap) down to ``h_min``; it grows by sqrt 2 after a
 step that was easy (at most ``EASY_NEWTON`` Newton iterations and a final
 NLGS solve under a quarter of ``max_sweeps``), shrinks by sqrt 2 after a hard one (more than half of
-``newton_max``), and is kept below the step at which the fastest node would
+``newton_max``), stays below the size that last failed (by sqrt 2) for
+``CUT_HOLD_STEPS`` accepted steps after a cut, and is kept below the step at which the fastest node would
 travel ``ALERT_FRACTION`` of the alert distance -- never above the step
 asked for. ``theta`` and ``adaptive`` of the settings are not used.
 
@@ -116,6 +117,12 @@ SWEEP_CAP_GROWTH = 4.0
 PENETRATION_GRACE = 3.0
 #: weight of the last step in the running typical sweeps per solve
 SWEEP_MEMORY = 0.2
+#: after a cut, the step stays below the size that failed (by sqrt 2) for
+#: this many accepted steps. Measured (session 24, N = 500 pentagons, mu 0.4,
+#: beyond P/E 0.28): without it the step grew back into the failing size
+#: every other step -- 0.000451 s failed, 0.000225 s and 0.000318 s passed,
+#: 0.000451 s failed again -- 14 of the run's 27 cuts
+CUT_HOLD_STEPS = 10
 
 
 @register("quasistatic")
@@ -180,9 +187,12 @@ class QuasiStatic(MoreauJean):
                     raise NumericalFailure(
                         f"{err} -- and the quasi-static step reached h_min = {h_min:.3g} s; "
                         "lower the strain step, loosen tol / raise max_sweeps") from err
+                engine.h_failed = h_try
+                engine.steps_since_cut = 0
                 h_try /= 2.0
                 retries += 1
                 continue
+            engine.steps_since_cut += 1
             engine.h_current = self._next_step(engine, st, h_try, h_max, start)
             self.record_sweeps(engine, st)
             return st
@@ -195,6 +205,11 @@ class QuasiStatic(MoreauJean):
             h_next = h / math.sqrt(2.0)
         else:
             h_next = h
+        if engine.h_failed is not None:
+            if engine.steps_since_cut <= CUT_HOLD_STEPS:
+                h_next = min(h_next, engine.h_failed / math.sqrt(2.0))
+            else:
+                engine.h_failed = None
         speed = fastest_speed(engine.store, start)
         if speed > 0:
             h_next = min(h_next, ALERT_FRACTION * engine.alert() / speed)

@@ -1,4 +1,5 @@
-"""The node speed that bounds the quasi-static step (quasistatic.fastest_speed).
+"""The node speed that bounds the quasi-static step (quasistatic.fastest_speed),
+and the hold on the step's growth after a cut (quasistatic.CUT_HOLD_STEPS).
 
 A contact node in period-2 chatter (its velocity flips sign every step, see
 the module docstring of deckrun.solver.quasistatic) must not hold the step;
@@ -70,3 +71,50 @@ def test_a_group_added_since_the_start_counts_with_its_end_velocity():
     store = _store([[[0.0, 0.1]]])
     store.groups.append(_Group([[[0.0, 0.9]]]))
     assert fastest_speed(store, step_velocities(start)) == 0.9
+
+
+# ------------------------------------------------- the hold after a cut (CUT_HOLD_STEPS)
+from types import SimpleNamespace
+
+import pytest
+
+from deckrun.errors import NumericalFailure
+from deckrun.solver import quasistatic as QS
+
+
+def _engine():
+    return SimpleNamespace(
+        settings=SimpleNamespace(h_min=None, max_sweeps=10000, newton_max=20, tangent_reuse=0.0),
+        store=_store([[[0.0, 0.0]]], v_rigid=np.zeros((0, 3)), radius=np.zeros(0)),
+        h_current=None, h_failed=None, steps_since_cut=0, sweeps_typical=None,
+        alert=lambda: 1.0)
+
+
+def _easy(h):
+    return SimpleNamespace(newton_iterations=2, sweeps_last=10, sweeps=20, redetections=0, h=h)
+
+
+def test_a_cut_step_does_not_grow_back_into_the_size_that_failed(monkeypatch):
+    # the step that failed at 1.0 passes at 0.5; for CUT_HOLD_STEPS accepted
+    # steps it may grow to 1/sqrt 2 but not to 1 again, then it may
+    engine = _engine()
+    calls = []
+
+    def try_step(engine, h, retries, params, attempt):
+        calls.append(h)
+        if len(calls) == 1:
+            raise NumericalFailure("NLGS hit max_sweeps")
+        return _easy(h)
+
+    monkeypatch.setattr(QS, "try_step", try_step)
+    integ = QS.QuasiStatic()
+    integ.advance(engine, 1.0)
+    assert calls == [1.0, 0.5] and engine.h_failed == 1.0 and engine.steps_since_cut == 1
+    sizes = []
+    for _ in range(QS.CUT_HOLD_STEPS + 2):
+        integ.advance(engine, 1.0)
+        sizes.append(calls[-1])
+    held = sizes[:QS.CUT_HOLD_STEPS]
+    assert held[0] == pytest.approx(0.5 * np.sqrt(2.0))
+    assert max(held) == pytest.approx(1.0 / np.sqrt(2.0))
+    assert sizes[-1] == 1.0 and engine.h_failed is None
