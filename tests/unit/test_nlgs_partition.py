@@ -156,3 +156,11 @@ def test_the_answer_does_not_depend_on_the_number_of_threads(monkeypatch):
         numba.set_num_threads(before)
     assert outs[0].sweeps == outs[1].sweeps
     assert np.array_equal(outs[0].r, outs[1].r) and np.array_equal(outs[0].vc, outs[1].vc)
+
+
+def test_nlgs_parts_out_of_range_is_refused():
+    from deckrun.settings import EngineSettings
+    for bad in (0, 65):
+        with pytest.raises(ValueError, match="nlgs_parts must be in"):
+            EngineSettings(nlgs_parts=bad).validate()
+    EngineSettings(nlgs_parts=1).validate()
