@@ -9,6 +9,7 @@ from deckrun.solver import condensation_kernels as CK
 from deckrun.solver import nlgs_kernels as NK
 from deckrun.solver.engine import Engine, _Layout
 from deckrun.solver.nlgs import ContactProblem, solve_nlgs, solve_reference
+from deckrun.testing.contact_problems import dense_operators
 from deckrun.testing.meshes import structured_disk
 
 
@@ -69,16 +70,8 @@ def random_problem(rng, n_bodies=6, nd=6, nc=14, mu=0.4):
     gap = rng.uniform(-0.1, 0.3, nc)
     prob = ContactProblem(sb, ld, cn, ct, ukn, ukt, gap, np.full(nc, mu), nd_arr, dof_off, g_off,
                           G, vfree)
-    # dense reference: H (2nc x ndof), W = H G H^T, ufree = H vfree + uk
-    H = np.zeros((2 * nc, dof_off[-1]))
-    for c in range(nc):
-        for e in range(6):
-            s = sb[c, e]
-            H[2 * c, dof_off[s] + ld[c, e]] += cn[c, e]
-            H[2 * c + 1, dof_off[s] + ld[c, e]] += ct[c, e]
-    Gd = np.zeros((dof_off[-1], dof_off[-1]))
-    for s in range(n_bodies):
-        Gd[dof_off[s]:dof_off[s + 1], dof_off[s]:dof_off[s + 1]] = Gs[s]
+    # dense reference: W = H G H^T, ufree = H vfree + uk
+    H, Gd = dense_operators(prob, Gs)
     uf = H @ vfree + np.stack([ukn, ukt], 1).ravel()
     return prob, H, Gd, uf
 

@@ -8,6 +8,7 @@ import pytest
 from deckrun.solver import nlgs_kernels as NK
 from deckrun.solver import partition as PT
 from deckrun.solver.nlgs import ContactProblem, solve_nlgs, solve_reference
+from deckrun.testing.contact_problems import dense_operators
 
 
 def random_spd(rng, n, cond):
@@ -47,15 +48,7 @@ def lattice_problem(nx, ny, mu, per_pair=2, nd=6, seed=5):
     gap = rng.uniform(-0.1, 0.3, nc)
     prob = ContactProblem(sb, ld, cn, ct, ukn, ukt, gap, np.full(nc, mu), nd_arr, dof_off,
                           g_off, np.concatenate([g.ravel() for g in Gs]), vfree)
-    H = np.zeros((2 * nc, dof_off[-1]))
-    for c in range(nc):
-        for e in range(6):
-            s = sb[c, e]
-            H[2 * c, dof_off[s] + ld[c, e]] += cn[c, e]
-            H[2 * c + 1, dof_off[s] + ld[c, e]] += ct[c, e]
-    Gd = np.zeros((dof_off[-1], dof_off[-1]))
-    for s in range(ns):
-        Gd[dof_off[s]:dof_off[s + 1], dof_off[s]:dof_off[s + 1]] = Gs[s]
+    H, Gd = dense_operators(prob, Gs)
     return prob, centres, H @ Gd @ H.T, H @ vfree + np.stack([ukn, ukt], 1).ravel()
 
 
