@@ -154,7 +154,8 @@ def solve_nlgs(prob: ContactProblem, r0=None, tol=1e-4, norm="quad", max_sweeps=
             K.vary_order(shift, state)
             order[a:b] = order[a:b][shift]
     if anderson:
-        # the detection order (or a shift of it), fixed: Anderson needs the
+        # the detection order (or a shift of it; within each part when the
+        # problem is split), fixed: Anderson needs the
         # same map every sweep, and consecutive contacts then share bodies, whose
         # compliance rows stay in cache (at N = 500 a sweep in a random
         # order costs twice one in detection order: docs/speed_accuracy.md)
