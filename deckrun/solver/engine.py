@@ -23,7 +23,7 @@ import numpy as np
 from deckrun.solver.bodies import RIGID, SOFT, BodyStore, Wall
 from deckrun.errors import NumericalFailure
 from deckrun.solver import nlgs_kernels as NK
-from deckrun.solver.partition import PARTITION_MIN_CONTACTS, body_parts
+from deckrun.solver.partition import body_parts
 from deckrun.solver.integrator import make_integrator
 from deckrun.solver.layout import _Layout  # noqa: F401  (tests import the layout from here)
 from deckrun.solver.nlgs import ContactProblem
@@ -599,8 +599,9 @@ class Engine:
         if self.settings.recovery_speed is not None:
             gap_rate = np.maximum(gap_rate, -float(self.settings.recovery_speed))
         parts = self.settings.nlgs_parts
-        body_part = self._body_parts(lay, rp_m, parts) if parts > 1 and nc >= PARTITION_MIN_CONTACTS \
-            else None
+        # whether the problem is large enough to split is split_order's
+        # decision (PARTITION_MIN_CONTACTS), made where the solve runs
+        body_part = self._body_parts(lay, rp_m, parts) if parts > 1 else None
         return ContactProblem(sb, ld, cn, ct, ukn, ukt, gap_rate, mu, lay.nd, lay.dof_off,
                               lay.g_off, lay.G, lay.vfree, theta_h=theta * h,
                               body_part=body_part, nparts=parts)

@@ -14,7 +14,8 @@ It is still a Gauss-Seidel sweep, in another order: the parts' contacts
 keep their detection order, the interface comes last. The order depends on
 P (the deck's ``solver nlgs_parts``), never on the number of threads, so a
 run gives the same answer on one core or two. A stripe's interface is one
-row of contacts across the packing: at N = 500 about 5 % of the contacts.
+row of contacts across the packing: at N = 500 3 % of the contacts (186 of
+6072 just after jamming, 384 of 12 305 at P/E 0.2).
 
 Problems with fewer than ``PARTITION_MIN_CONTACTS`` contacts are swept in
 one piece: there the threads' start-up would cost more than they save, and
