@@ -22,7 +22,7 @@ density kg/m^3).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, make_dataclass
 from pathlib import Path
 from typing import Callable, Mapping
 
@@ -90,72 +90,131 @@ class FrictionSettings:
     particle_wall: float = 0.0
 
 
-def _setting(default, doc, **constraints):
+def setting(default, doc, engine=None, **constraints):
     """A settings field whose deck keyword is generated from it: ``doc``, the
-    bounds (gt, ge, le, min) or ``choices`` go to the command schema
-    (``deckrun.commands.settings``), so a default lives here only."""
-    return field(default=default, metadata=dict(doc=doc, **constraints))
+    bounds (gt, ge, lt, le, min, max) or ``choices`` go to the command
+    schema (``deckrun.commands.settings``) and to :func:`check_bounds`, so a
+    default and its bounds live here only.
+
+    engine: how a :class:`SolverSettings` field reaches
+    :class:`EngineSettings` -- "value" (as it is), "diameters" (a length in
+    mean particle diameters, converted to m by :meth:`SolverSettings.engine_values`),
+    or None (read by the scene or an integrator style, not by the engine).
+    """
+    meta = dict(doc=doc, **constraints)
+    if engine is not None:
+        meta["engine"] = engine
+    return field(default=default, metadata=meta)
+
+
+_setting = setting
+
+#: the metadata keys that bound a setting's value below and above (see
+#: :func:`check_bounds`): key -> (holds(value, bound), interval bracket)
+_LOWER = {"gt": (lambda v, b: v > b, "("), "ge": (lambda v, b: v >= b, "["),
+          "min": (lambda v, b: v >= b, "[")}
+_UPPER = {"lt": (lambda v, b: v < b, ")"), "le": (lambda v, b: v <= b, "]"),
+          "max": (lambda v, b: v <= b, "]")}
+
+
+def check_bounds(settings) -> None:
+    """ValueError naming the first field of the dataclass ``settings`` whose
+    value is outside the interval or choices its :func:`setting` declares
+    (None passes: a field whose default is None means "chosen for you")."""
+    for f in fields(settings):
+        value = getattr(settings, f.name)
+        if value is None:
+            continue
+        choices = f.metadata.get("choices")
+        if choices is not None and value not in choices:
+            raise ValueError(f"{f.name} must be one of {', '.join(map(str, choices))}, "
+                             f"got {value!r}")
+        lower = [(b, holds, br) for k, (holds, br) in _LOWER.items()
+                 if (b := f.metadata.get(k)) is not None]
+        upper = [(b, holds, br) for k, (holds, br) in _UPPER.items()
+                 if (b := f.metadata.get(k)) is not None]
+        if all(holds(value, b) for b, holds, _ in lower + upper):
+            continue
+        lo = f"{lower[0][2]}{lower[0][0]:g}" if lower else "(-inf"
+        hi = f"{upper[0][0]:g}{upper[0][2]}" if upper else "inf)"
+        raise ValueError(f"{f.name} must be in {lo}, {hi}, got {value!r}")
 
 
 @dataclass
 class SolverSettings:
     """Contact solver and time integration settings: the keywords of the
-    ``solver`` command, their defaults and documentation (one place)."""
+    ``solver`` command, their defaults and documentation (one place). The
+    integrator styles' own keywords are declared in their modules
+    (:mod:`deckrun.solver.integrators`) and join these in the command."""
 
-    name: str = _setting("nlgs", "solver", choices=("nlgs",))
-    tol: float = _setting(1e-4, "NLGS convergence tolerance", gt=0.0)
-    theta: float = _setting(0.5, "Moreau-Jean theta (dynamic integrator)", ge=0.5, le=1.0)
-    norm: str = _setting("quad", "NLGS convergence norm", choices=("quad", "maxm", "qm16"))
-    max_sweeps: int = _setting(10000, "NLGS sweep cap per contact solve (reported when hit)", min=1)
-    check_every: int = _setting(10, "check the NLGS convergence every k sweeps", min=1)
-    relax: float = _setting(1.0, "NLGS relaxation omega: < 1 under-, > 1 over-relaxed "
-                            "(projected back onto the friction cone)", gt=0.0, le=1.9)
-    anderson: int = _setting(
+    name: str = setting("nlgs", "solver", choices=("nlgs",))
+    tol: float = setting(1e-4, "NLGS convergence tolerance", engine="value", gt=0.0)
+    theta: float = setting(0.5, "Moreau-Jean theta (dynamic integrator)", engine="value",
+                           ge=0.5, le=1.0)
+    norm: str = setting("quad", "NLGS convergence norm", engine="value",
+                        choices=("quad", "maxm", "qm16"))
+    max_sweeps: int = setting(10000, "NLGS sweep cap per contact solve (reported when hit)",
+                              engine="value", min=1)
+    check_every: int = setting(10, "check the NLGS convergence every k sweeps", engine="value",
+                               min=1)
+    relax: float = setting(1.0, "NLGS relaxation omega: < 1 under-, > 1 over-relaxed "
+                           "(projected back onto the friction cone)", engine="value",
+                           gt=0.0, le=1.9)
+    anderson: int = setting(
         5, "NLGS Anderson acceleration: the number m of past sweeps mixed into each new "
            "iterate, the sweeps in the detection order (2-4x faster contact solves at "
-           "N >= 100, the same compactions to issue 9's agreement targets: "
+           "N >= 100, the same compactions as plain NLGS within the seed spread: "
            "docs/speed_accuracy.md), or 0: plain NLGS, the contact order reshuffled every "
-           "sweep", min=0, max=20)
-    penetration_tol: float = _setting(
+           "sweep (LMGC90's)", engine="value", min=0, max=20)
+    penetration_tol: float = setting(
         1e-3, "NLGS: deepest end-of-step penetration a converged contact solve may leave, in "
               "mean diameters, checked besides tol (whose relative impulse change can be "
-              "small long before a compressed packing is solved); 0: not checked", ge=0.0)
-    newton_tol: float = _setting(1e-4, "Newton tolerance on the relative residual of each soft body",
-                                 gt=0.0)
-    newton_max: int = _setting(20, "Newton iterations before the step is cut", min=1)
-    detect_every: int = _setting(1, "contact detection every N steps", min=1)
-    alert: float = _setting(0.05, "contact alert distance, in mean diameters", gt=0.0)
-    adaptive: bool = _setting(True, "dynamic integrator: redo a failed step at h/sqrt2, grow back "
-                                    "by sqrt2 after 10 good steps")
-    integrator: str = _setting(
+              "small long before a compressed packing is solved); 0: not checked",
+        engine="diameters", ge=0.0)
+    newton_tol: float = setting(1e-4, "Newton tolerance on the relative residual of each soft "
+                                "body", engine="value", gt=0.0)
+    newton_max: int = setting(20, "Newton iterations before the step is cut", engine="value",
+                              min=1)
+    newton_floor: float = setting(
+        1e-11, "Newton: the smallest force scale of a body's residual, as a strain of its "
+               "stiffest modulus lambda + 2 mu over its diameter (a body at rest, whose "
+               "momentum scale is round-off, then converges; 1e5 above that round-off and "
+               "below newton_tol for any reported pressure); 0: none", engine="value", ge=0.0, le=1e-6)
+    detect_every: int = setting(1, "contact detection every N steps", engine="value", min=1,
+                                max=1)
+    alert: float = setting(0.05, "contact alert distance, in mean diameters", engine="diameters",
+                           gt=0.0)
+    adaptive: bool = setting(True, "dynamic integrator: redo a failed step at h/sqrt2, grow back "
+                                   "by sqrt2 after grow_after good steps", engine="value")
+    integrator: str = setting(
         "auto", "time integrator: dynamic (Moreau-Jean theta), quasistatic (backward Euler at "
                 "load-increment steps), or auto: quasistatic while the walls compress at an "
-                "inertial number <= 1e-3, dynamic otherwise",
-        choices=("auto", "dynamic", "quasistatic"))
-    strain_step: float | None = _setting(
-        None, "quasistatic: box strain per step (relative change of the box side), the load "
-              "increment; default 1e-4, or 3e-5 when the particle friction is above 0.4 "
-              "(what each costs and errs: docs/speed_accuracy.md)", gt=0.0, le=0.01)
-    soften: str = _setting(
+                "inertial number <= auto_inertial (1e-3), dynamic otherwise; the choices are "
+                "the registered integrator styles")
+    soften: str = setting(
         "contact", "when a soft particle gets its finite elements: contact (it moves as a "
                    "rigid body, with no FEM state, until another body or a wall comes within "
                    "reach of one step, then turns soft before that step) or start (every "
                    "soft particle is meshed from the first run)",
         choices=("contact", "start"))
-    tangent_reuse: float = _setting(
-        1e-2, "quasistatic: a particle keeps its K_eff factorisation of an earlier step for a "
-              "step's first Newton iteration while the diagonal of its K_eff changed by at "
-              "most this (relative; a modified Newton step, the same end state to "
-              "newton_tol; docs/speed_accuracy.md); 0: factorised again every step", ge=0.0, le=0.5)
-    nlgs_parts: int = _setting(
+    nlgs_parts: int = setting(
         2, "NLGS sweeps split the packing into this many stripes whose contacts are updated "
            "at the same time, one core each, the contacts between stripes after them (a "
            "Gauss-Seidel order that depends on this, not on the number of cores; problems "
-           "under 2000 contacts are swept whole); 1: one sequential sweep", min=1, max=64)
-    qs_inertial: float = _setting(
-        1e-3, "quasistatic: inertial number at which the inertia that regularises the steps "
-              "is taken (density scaling when the loading is slower; forces, time and "
-              "displacements stay physical)", gt=0.0, le=0.1)
+           "under 2000 contacts are swept whole); 1: one sequential sweep", engine="value",
+        min=1, max=64)
+
+    def engine_values(self, mean_diameter: float) -> dict:
+        """The :class:`EngineSettings` keywords these settings give, lengths
+        converted from mean diameters to m with ``mean_diameter`` (m)."""
+        out = {}
+        for f in fields(self):
+            how = f.metadata.get("engine")
+            if how == "value":
+                out[f.name] = getattr(self, f.name)
+            elif how == "diameters":
+                out[f.name] = getattr(self, f.name) * mean_diameter
+        return out
 
 
 @dataclass(frozen=True)
@@ -188,16 +247,20 @@ class FidelityPreset:
 FIDELITY_PRESETS: dict[str, FidelityPreset] = {p.name: p for p in (
     FidelityPreset("fast", 92, "T3-ANP", 1e-4, 3.0,
                    "T3-ANP, 92 triangles, tol 1e-4, 3x the quasi-static strain step: 0.6x "
-                   "the CPU of paper for 16 pentagons (measured with plain NLGS); 100 "
-                   "pentagons at mu 0.4 from particles create to P/E 0.3 no cheaper than "
-                   "paper (224 s against 218 s, both with the Anderson NLGS: 3x the sweeps "
-                   "per step); slower for frictionless disks"),
+                   "the CPU of paper on 16 pentagons, but no cheaper on 100 pentagons at "
+                   "mu 0.4 (the larger step needs 3x the NLGS sweeps per step) and slower on "
+                   "frictionless disks; the error of paper plus that of the larger step"),
     FidelityPreset("paper", 92, "T3-ANP", 1e-4, 1.0,
-                   "the paper's resolution: T3-ANP (locking-free), 92 triangles, tol 1e-4, "
-                   "the default strain step (the defaults of every knob)"),
+                   "the paper's resolution and the defaults of every knob: T3-ANP "
+                   "(locking-free), 92 triangles, tol 1e-4, the default strain step. It "
+                   "over-predicts P/E by 34-44 % on pentagons and 18-28 % on frictionless "
+                   "disks against T6-ANP 92 (16 particles to P/E 0.01); choose accurate "
+                   "where P/E matters more than cost"),
     FidelityPreset("accurate", 92, "T6-ANP", 1e-4, 1.0,
                    "T6-ANP (quadratic, continuous linear dilatation), 92 triangles, tol "
-                   "1e-4, the default strain step"),
+                   "1e-4, the default strain step: the front's reference element, 4.5-13.5x "
+                   "the CPU of paper; itself within 4-13 % of T6-ANP at 40 triangles, so not "
+                   "converged either"),
 )}
 
 
@@ -261,18 +324,17 @@ class RunSettings:
     units: str = "si"
     seed: int = 0
     materials: dict[str, MaterialSpec] = field(default_factory=dict)
-    mesh_settings: MeshSettings = field(default_factory=MeshSettings)
     user_shapes: dict = field(default_factory=dict)
     friction: FrictionSettings = field(default_factory=FrictionSettings)
-    solver_settings: SolverSettings = field(default_factory=SolverSettings)
     thermo_settings: ThermoSettings = field(default_factory=ThermoSettings)
     timestep: float | None = None
     gravity: tuple[float, float] = (0.0, 0.0)
     #: the ``fidelity`` preset (a FIDELITY_PRESETS name), None: the defaults
     fidelity: str | None = None
     #: the keywords the deck's latest ``mesh`` / ``solver`` line gave
-    #: explicitly: they win over the preset (mesh_settings and
-    #: solver_settings are these over the preset over the defaults)
+    #: explicitly (``solver`` also those of the integrator styles): they
+    #: win over the preset (:attr:`mesh_settings` and :attr:`solver_settings`
+    #: are these over the preset over the defaults)
     mesh_given: dict = field(default_factory=dict)
     solver_given: dict = field(default_factory=dict)
     dumps: list[DumpSpec] = field(default_factory=list)
@@ -284,6 +346,28 @@ class RunSettings:
     #: (restart files leave them out)
     RUNTIME_FIELDS = frozenset({"output_dir", "stdout"})
 
+    def fidelity_preset(self) -> "FidelityPreset | None":
+        """The FidelityPreset in force, or None."""
+        return FIDELITY_PRESETS.get(self.fidelity) if self.fidelity else None
+
+    @property
+    def mesh_settings(self) -> MeshSettings:
+        """The mesh settings in force (read-only, derived): the ``mesh``
+        keywords given over the fidelity preset's over the defaults."""
+        preset = self.fidelity_preset()
+        return MeshSettings(**{**(preset.mesh_values() if preset else {}), **self.mesh_given})
+
+    @property
+    def solver_settings(self) -> SolverSettings:
+        """The solver settings in force (read-only, derived): the ``solver``
+        keywords given over the fidelity preset's over the defaults (the
+        integrator styles' keywords are read by the styles,
+        ``deckrun.solver.integrator.settings_for``)."""
+        preset = self.fidelity_preset()
+        own = SolverSettings.__dataclass_fields__
+        given = {k: v for k, v in self.solver_given.items() if k in own}
+        return SolverSettings(**{**(preset.solver_values() if preset else {}), **given})
+
     def user_shape(self, name: str):
         """The ``UserShape`` defined as ``name`` (DeckError when undefined)."""
         try:
@@ -291,16 +375,6 @@ class RunSettings:
         except KeyError:
             raise DeckError(f"undefined mesh shape '{name}' (read it first with "
                             f"'mesh read FILE name {name}')") from None
-
-
-def _deck_default(name: str):
-    """The default of :class:`SolverSettings` field ``name`` (the engine's
-    default for the same setting)."""
-    return SolverSettings.__dataclass_fields__[name].default
-
-
-def _deck_bound(name: str, bound: str):
-    return SolverSettings.__dataclass_fields__[name].metadata[bound]
 
 
 #: a detected penetration deeper than this fraction of the smaller particle
@@ -314,94 +388,74 @@ MAX_OVERLAP = 0.1
 
 
 @dataclass
-class EngineSettings:
-    """Settings of the engine's time stepper and contact solver, in engine
-    units. Fields shared with :class:`SolverSettings` (their meaning is
-    documented there) take its defaults.
+class EngineOnlySettings:
+    """The engine settings no deck keyword sets (scripts, tests and the
+    loading protocols set them); the rest of :class:`EngineSettings` comes
+    from :class:`SolverSettings`."""
 
-    norm : NLGS convergence norm, a :class:`SolverSettings` ``norm`` choice.
-    alert : detection alert distance, m (None: ``SolverSettings.alert``'s
-        default fraction of the smallest particle diameter).
-    penetration_tol : NLGS penetration test, m (None: the default fraction
-        of the smallest diameter, as for alert; 0: not checked).
-    grow_after : with ``adaptive``, good steps before h grows by sqrt 2 (up
-        to the requested h); ``h_min`` (s) stops the cutting (default the
-        requested h / 1000).
-    cap_is_failure : with ``adaptive``, a sweep-cap hit also cuts the step.
-    scramble, seed : shuffle the contact order every sweep (seeded), for plain
-        NLGS (anderson 0); Anderson sweeps in the detection order.
-    anderson_order : "detection" (Anderson's sweeps in the detection order)
-        or "varied": each solve's order the detection order cyclically
-        shifted by a random offset and reversed every other draw (with
-        ``scramble``; :func:`deckrun.solver.nlgs_kernels.vary_order`). The
-        rigid preparation's: a fixed order biases every solve's error the
-        same way, and 16 frictionless disks, their solves meeting tol at
-        the first check, crept for 24950 steps instead of jamming (964 with
-        the order varied, plain NLGS 899).
-    max_overlap : fraction of the smaller particle diameter (see
-        MAX_OVERLAP) beyond which a detected penetration raises
-        NumericalFailure naming the pair; None: no guard.
-    recovery_speed : m/s or None; when set, penetrations are removed at
-        most at this speed (gap term clipped to -recovery_speed), a gentle
-        separation of initially overlapping particles.
-    integrator : name of the engine time integrator
-        (:mod:`deckrun.solver.integrator` registry): "moreau_jean"
-        (dynamics) or "quasistatic" (backward Euler whose step is a load
-        increment; theta is 1 whatever ``theta`` says). The deck's
-        ``integrator`` (auto|dynamic|quasistatic) is a policy the Scene
-        turns into one of these.
-    """
+    h_min: float | None = setting(
+        None, "smallest step, s; None: each integrator style's fraction of the step asked "
+              "for (h_min_ratio, cut_min_ratio)", gt=0.0)
+    cap_is_failure: bool = setting(
+        True, "an NLGS solve reaching max_sweeps fails the attempt (with adaptive steps: "
+              "cuts the step)")
+    scramble: bool = setting(
+        True, "plain NLGS (anderson 0) shuffles the contact order every sweep (seeded)")
+    anderson_order: str = setting(
+        "detection", "Anderson's sweep order: the detection order, or varied: each solve's "
+                     "order the detection order cyclically shifted by a random offset and "
+                     "reversed every other draw (the rigid preparation's: one fixed order "
+                     "biases every solve alike, and 16 frictionless disks crept for 24950 "
+                     "steps instead of jamming in 964)", choices=("detection", "varied"))
+    seed: int = setting(2026, "seed of the NLGS shuffle", min=0)
+    max_overlap: float | None = setting(
+        MAX_OVERLAP, "fraction of the smaller particle diameter beyond which a detected "
+                     "penetration raises NumericalFailure naming the pair; None: no guard",
+        gt=0.0)
+    recovery_speed: float | None = setting(
+        None, "m/s; penetrations are removed at most at this speed (a gentle separation of "
+              "initially overlapping particles); None: at once", gt=0.0)
+    integrator: str = setting(
+        "moreau_jean", "registry name of the integrator style that steps the engine "
+                       "(deckrun.solver.integrator; the deck's auto|dynamic|quasistatic is "
+                       "turned into one by the Scene)")
 
-    theta: float = _deck_default("theta")
-    tol: float = _deck_default("tol")
-    norm: str = _deck_default("norm")
-    max_sweeps: int = _deck_default("max_sweeps")
-    check_every: int = _deck_default("check_every")
-    relax: float = _deck_default("relax")
-    anderson: int = _deck_default("anderson")
-    newton_tol: float = _deck_default("newton_tol")
-    newton_max: int = _deck_default("newton_max")
-    detect_every: int = _deck_default("detect_every")
-    tangent_reuse: float = _deck_default("tangent_reuse")
-    nlgs_parts: int = _deck_default("nlgs_parts")
-    alert: float | None = None
-    penetration_tol: float | None = None
-    adaptive: bool = _deck_default("adaptive")
-    grow_after: int = 10
-    h_min: float | None = None
-    cap_is_failure: bool = True
-    scramble: bool = True
-    anderson_order: str = "detection"
-    seed: int = 2026
-    max_overlap: float | None = MAX_OVERLAP
-    recovery_speed: float | None = None
-    integrator: str = "moreau_jean"
 
-    def validate(self):
-        """ValueError naming the first setting out of its range."""
-        from deckrun.solver.integrator import integrator_names
+def _engine_fields() -> list:
+    """The EngineSettings fields: SolverSettings' engine fields (lengths in m,
+    default None: the deck's default fraction of the smallest diameter)
+    then the engine-only ones."""
+    out = []
+    for f in fields(SolverSettings):
+        how = f.metadata.get("engine")
+        if how == "value":
+            out.append((f.name, f.type, field(default=f.default, metadata=f.metadata)))
+        elif how == "diameters":
+            meta = dict(f.metadata, doc=f.metadata["doc"] + " (engine: m; None: the deck's "
+                        "default fraction of the smallest diameter)")
+            out.append((f.name, "float | None", field(default=None, metadata=meta)))
+    out += [(f.name, f.type, field(default=f.default, metadata=f.metadata))
+            for f in fields(EngineOnlySettings)]
+    return out
 
-        norms = _deck_bound("norm", "choices")
-        if not _deck_bound("theta", "ge") <= self.theta <= _deck_bound("theta", "le"):
-            raise ValueError(f"theta must be in [0.5, 1], got {self.theta}")
-        if self.norm not in norms:
-            raise ValueError(f"norm must be one of {', '.join(norms)}, got {self.norm!r}")
-        if not 0.0 < self.relax <= _deck_bound("relax", "le"):
-            raise ValueError(f"relax must be in (0, {_deck_bound('relax', 'le')}], "
-                             f"got {self.relax}")
-        if self.tol <= 0 or self.max_sweeps < 1 or self.check_every < 1 or self.newton_max < 1:
-            raise ValueError("tol > 0, max_sweeps >= 1, check_every >= 1, newton_max >= 1 needed")
-        if self.integrator not in integrator_names():
-            raise ValueError(f"integrator must be one of {', '.join(integrator_names())}, "
-                             f"got {self.integrator!r}")
-        if self.anderson_order not in ("detection", "varied"):
-            raise ValueError(f"anderson_order must be detection or varied, got "
-                             f"{self.anderson_order!r}")
-        if self.detect_every != 1:
-            raise ValueError("detect_every other than 1 is not supported yet")
-        if not 1 <= self.nlgs_parts <= _deck_bound("nlgs_parts", "max"):
-            raise ValueError(f"nlgs_parts must be in [1, {_deck_bound('nlgs_parts', 'max')}], "
-                             f"got {self.nlgs_parts}")
-        if not 0.0 <= self.tangent_reuse <= _deck_bound("tangent_reuse", "le"):
-            raise ValueError(f"tangent_reuse must be in [0, {_deck_bound('tangent_reuse', 'le')}], "
-                             f"got {self.tangent_reuse}")
+
+def _validate_engine_settings(self):
+    """ValueError naming the first setting out of its range."""
+    from deckrun.solver.integrator import integrator_names
+
+    check_bounds(self)
+    if self.integrator not in integrator_names():
+        raise ValueError(f"integrator must be one of {', '.join(integrator_names())}, "
+                         f"got {self.integrator!r}")
+
+
+#: Settings of the engine's time stepper and contact solver, in engine units
+#: (generated: every field is declared once, in SolverSettings or
+#: EngineOnlySettings, with its default, bounds and doc)
+EngineSettings = make_dataclass(
+    "EngineSettings", _engine_fields(), namespace={
+        "validate": _validate_engine_settings,
+        "__doc__": "Settings of the engine's time stepper and contact solver, in engine "
+                   "units: the engine fields of SolverSettings (alert and penetration_tol "
+                   "in m) and EngineOnlySettings, generated from their declarations.",
+        "__module__": __name__})

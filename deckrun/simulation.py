@@ -63,7 +63,6 @@ class Simulation(RunSettings):
         given = dict(triangles=triangles, formulation=formulation, min_angle=min_angle,
                      boundary=boundary)
         self.mesh_given = {k: v for k, v in given.items() if v is not None}
-        self._apply_fidelity()
 
     def set_fidelity(self, name: str) -> None:
         """Fidelity preset ``name`` (FIDELITY_PRESETS: fast, paper, accurate):
@@ -73,20 +72,6 @@ class Simulation(RunSettings):
             raise DeckError(f"fidelity: unknown preset '{name}' "
                             f"(one of {', '.join(FIDELITY_PRESETS)})")
         self.fidelity = name
-        self._apply_fidelity()
-
-    def fidelity_preset(self):
-        """The FidelityPreset in force, or None."""
-        return FIDELITY_PRESETS.get(self.fidelity) if self.fidelity else None
-
-    def _apply_fidelity(self) -> None:
-        """mesh_settings / solver_settings = the explicit keywords over the
-        preset over the defaults."""
-        preset = self.fidelity_preset()
-        mesh = dict(preset.mesh_values()) if preset else {}
-        solver = dict(preset.solver_values()) if preset else {}
-        self.mesh_settings = MeshSettings(**{**mesh, **self.mesh_given})
-        self.solver_settings = SolverSettings(**{**solver, **self.solver_given})
 
     def read_mesh(self, path: Path, name: str | None = None):
         """Read a grain shape from a 2D triangle mesh file (any format meshio
@@ -114,14 +99,17 @@ class Simulation(RunSettings):
         self.friction = FrictionSettings(particle_particle, particle_wall)
 
     def set_solver(self, **settings) -> None:
-        """Contact solver settings: keywords of :class:`SolverSettings` (which
-        has the meaning and default of each); unnamed ones take the
-        ``fidelity`` preset's value, else their default."""
-        unknown = set(settings) - set(SolverSettings.__dataclass_fields__)
+        """Contact solver settings: keywords of :class:`SolverSettings` and of
+        the integrator styles' settings (each declares the meaning and
+        default of its own); unnamed ones take the ``fidelity`` preset's
+        value, else their default."""
+        from deckrun.solver.integrator import settings_fields
+
+        known = set(SolverSettings.__dataclass_fields__) | {f.name for _, f in settings_fields()}
+        unknown = set(settings) - known
         if unknown:
             raise TypeError(f"set_solver: unknown settings {sorted(unknown)}")
         self.solver_given = dict(settings)
-        self._apply_fidelity()
 
     def set_thermo(self, every: int, columns: tuple[str, ...]) -> None:
         """Print and record the thermo columns every ``every`` steps."""

@@ -10,6 +10,7 @@ from pathlib import Path
 from deckrun.fem.elements import FORMULATIONS
 from deckrun.fem.material import MODELS
 from deckrun.settings import FIDELITY_PRESETS, MeshSettings, SolverSettings
+from deckrun.solver import integrator as integrators
 
 from .registry import Command, command
 from .schema import Bool, Choice, ConversionError, Float, Int, Keyword, Param, PathArg, Schema, Str
@@ -21,7 +22,10 @@ def _keyword(f) -> Keyword:
     """The deck keyword of a settings field (type, bounds, default, doc from the field)."""
     meta = dict(f.metadata)
     doc = meta.pop("doc", "")
-    if "choices" in meta:
+    meta.pop("engine", None)
+    if f.name == "integrator" and f.type in (str, "str"):
+        value = Choice(tuple(integrators.integrator_keywords()))
+    elif "choices" in meta:
         value = Choice(meta.pop("choices"))
     elif f.type in (bool, "bool"):
         value = Bool()
@@ -235,6 +239,26 @@ class Friction(Command):
         ctx.sim.set_friction(particle_particle=args.particle_particle, particle_wall=args.particle_wall)
 
 
+class _SolverSchema:
+    """The ``solver`` schema, built from :class:`SolverSettings` and every
+    registered integrator style's settings (each field one keyword), and
+    built again when a style registers after it was first read."""
+
+    def __init__(self):
+        self._built = (None, None)
+
+    def __get__(self, obj, owner=None) -> Schema:
+        version, schema = self._built
+        integrators.integrator_names()          # the built-in styles registered
+        if version != integrators.REGISTRY_VERSION[0]:
+            keywords = [_keyword(f) for f in fields(SolverSettings) if f.name != "name"]
+            keywords += [_keyword(f) for _, f in integrators.settings_fields()]
+            schema = Schema(positional=[Param("name", Choice(_SOLVER_FIELDS["name"].metadata["choices"]),
+                                              doc="solver")], keywords=keywords)
+            self._built = (integrators.REGISTRY_VERSION[0], schema)
+        return schema
+
+
 @command("solver")
 class Solver(Command):
     """Set the contact solver (NLGS) and the time integrator.
@@ -249,9 +273,7 @@ class Solver(Command):
     preparation, impacts, free flight, fast loading).
     """
 
-    schema = Schema(positional=[Param("name", Choice(_SOLVER_FIELDS["name"].metadata["choices"]),
-                                      doc="solver")],
-                    keywords=[_keyword(f) for f in fields(SolverSettings) if f.name != "name"])
+    schema = _SolverSchema()
     example = "solver nlgs tol 1e-4 theta 0.5 integrator auto strain_step 1e-4"
     lammps = "run_style / min_style (solver choice)"
     lmgc90 = "nlgs_ExSolver('Stored_Delassus_Loops', 'Quad', tol, relax, ...), TimeEvolution theta"
@@ -259,8 +281,10 @@ class Solver(Command):
     def run(self, args, ctx):
         # the keywords this line gives; the others take the fidelity preset's
         # value or their default (a solver line resets what it does not name)
-        ctx.sim.set_solver(**{f.name: getattr(args, f.name) for f in fields(SolverSettings)
-                              if f.name in args.given or f.name == "name"})
+        names = [f.name for f in fields(SolverSettings)] + \
+            [f.name for _, f in integrators.settings_fields()]
+        ctx.sim.set_solver(**{n: getattr(args, n) for n in names
+                              if n in args.given or n == "name"})
 
 
 def _fidelity_doc() -> str:

@@ -20,20 +20,10 @@ import numpy as np
 from deckrun.errors import DeckError, NumericalFailure
 from deckrun.run import observe, protocol
 from deckrun.run.outputs import Progress, RunOutput
-from deckrun.settings import FIDELITY_PRESETS
+from deckrun.solver.integrator import integrator_names, resolve, settings_for
 
 #: NLGS norm names of restarts written before the engine used the deck's words
 _LEGACY_NORMS = {"Quad": "quad", "Maxm": "maxm", "QM/16": "qm16"}
-#: ``solver integrator auto`` runs quasi-statically at and below this
-#: inertial number of the compression (the paper's regime, 1e-4; measured:
-#: the compaction is rate independent below 1e-2, docs/speed_accuracy.md)
-QUASISTATIC_I0 = 1e-3
-#: default quasi-static load increments (box strain per step), measured on
-#: 16 pentagons against dynamic references (docs/speed_accuracy.md): 1e-4
-#: keeps |dphi| <= 0.001 at mu <= 0.4; at mu = 0.8 it lands 0.006 dense, 3e-5
-#: within the +-0.0015 spread of the dynamic references
-DEFAULT_STRAIN_STEP = 1e-4
-FRICTIONAL_STRAIN_STEP = 3e-5
 #: rigid preparation step, as a fraction of the confinement time <d> sqrt(rho/S)
 RIGID_STEP_FRACTION = 0.02
 
@@ -305,18 +295,14 @@ class Scene:
         return float(np.mean([p.diameter for p in self.particles])) if self.particles else 1.0
 
     def configure(self):
-        """Push the run's solver, friction and gravity settings into the engine."""
+        """Push the run's solver, friction and gravity settings into the
+        engine, and each integrator style's settings into its style."""
         s = self.settings.solver_settings
-        alert = s.alert * self.mean_diameter()
         try:
-            self.engine.configure(theta=s.theta, tol=s.tol, norm=s.norm,
-                                  max_sweeps=s.max_sweeps, check_every=s.check_every,
-                                  relax=s.relax, anderson=s.anderson, newton_tol=s.newton_tol,
-                                  newton_max=s.newton_max, detect_every=s.detect_every,
-                                  tangent_reuse=s.tangent_reuse, nlgs_parts=s.nlgs_parts,
-                                  alert=alert, penetration_tol=s.penetration_tol * self.mean_diameter(),
-                                  adaptive=s.adaptive, seed=int(self.settings.seed),
-                                  integrator=self.integrator_name())
+            self.engine.configure(**s.engine_values(self.mean_diameter()),
+                                  seed=int(self.settings.seed), integrator=self.integrator_name())
+            for name in integrator_names():
+                self.engine.configure_integrator(name, settings_for(name, self.settings.solver_given))
         except ValueError as err:
             raise DeckError(f"solver: {err}") from None
         f = self.settings.friction
@@ -325,39 +311,17 @@ class Scene:
         self.configured = True
 
     def integrator_name(self):
-        """The engine integrator for the next run: the ``solver integrator``
-        setting, where ``auto`` is quasi-static while the box walls compress
-        at an inertial number <= QUASISTATIC_I0 and dynamic otherwise."""
-        choice = self.settings.solver_settings.integrator
-        if choice == "auto":
-            slow = (self.compression_inertial is not None
-                    and self.compression_inertial <= QUASISTATIC_I0)
-            choice = "quasistatic" if slow else "dynamic"
-        return "quasistatic" if choice == "quasistatic" else "moreau_jean"
+        """The integrator style for the next run: the ``solver integrator``
+        setting, ``auto`` resolved by the styles' ``suits``
+        (:func:`deckrun.solver.integrator.resolve`)."""
+        return resolve(self.settings.solver_settings.integrator, self)
 
-    def quasistatic_step(self):
-        """Step (s) that moves the box walls by ``strain_step`` of the box's
-        smaller side: ``h = strain_step L / (2 v)`` (two walls close in at v)."""
-        if not self.compression_speed or self.box_walls is None:
-            if self.settings.timestep:
-                return float(self.settings.timestep)
-            raise DeckError("solver integrator quasistatic: no loading to set the step from; "
-                            "use 'compress isotropic' first, or give a 'timestep'")
+    def box_side(self):
+        """The smaller side of the box walls' current box, m (None: no box)."""
+        if self.box_walls is None:
+            return None
         box = protocol.box_of(self.engine, self.box_walls)
-        side = float(min(box[1] - box[0], box[3] - box[2]))
-        return self.strain_step() * side / (2.0 * self.compression_speed)
-
-    def strain_step(self):
-        """The quasi-static load increment: ``solver strain_step``, else
-        DEFAULT_STRAIN_STEP, or FRICTIONAL_STRAIN_STEP above a particle
-        friction of 0.4, times the ``fidelity`` preset's strain_scale."""
-        given = self.settings.solver_settings.strain_step
-        if given is not None:
-            return float(given)
-        frictional = self.settings.friction.particle_particle > 0.4
-        step = FRICTIONAL_STRAIN_STEP if frictional else DEFAULT_STRAIN_STEP
-        preset = FIDELITY_PRESETS.get(self.settings.fidelity or "")
-        return step * (preset.strain_scale if preset else 1.0)
+        return float(min(box[1] - box[0], box[3] - box[2]))
 
     # ------------------------------------------------------------ particles
     def _add_rigid(self, p: Particle, centre, velocity=(0.0, 0.0)):
@@ -673,8 +637,7 @@ class Scene:
             Z_jam=None if self.jam is None else self.jam_Z,
             L0=None if self.jam is None else self.jam.L0,
             stress=self.stress, compression_speed=self.compression_speed,
-            integrator=self.engine.integrator.name,
-            strain_step=self.strain_step() if self.engine.integrator.name == "quasistatic" else None,
+            integrator=self.engine.integrator.name, strain_step=None,
             seed=self.settings.seed, formulation=self.settings.mesh_settings.formulation,
             triangles=self.settings.mesh_settings.triangles,
             fidelity=self.settings.fidelity, nlgs_tol=self.settings.solver_settings.tol,
@@ -682,6 +645,7 @@ class Scene:
             jam_nlgs_anderson=None if self.jam is None else self.jam.anderson,
             versions={"deckrun": __version__, "numpy": np.__version__, "numba": numba.__version__,
                       "python": platform.python_version()})
+        info.update(self.engine.integrator.run_info(self))
         path = Path(self.settings.output_dir) / "run.json"
         path.parent.mkdir(parents=True, exist_ok=True)
         with atomic_open(path) as handle:
@@ -693,12 +657,9 @@ class Scene:
         passes ``deadline`` (benchmarks; ends the run normally). On a numerical failure the last good state is dumped
         (every dump series, plus ``last_good`` particles) before the error
         goes up."""
-        h = self._prepare_run()
-        quasistatic = self.engine.integrator.name == "quasistatic"
-        if quasistatic:
-            I0 = self.compression_inertial
-            reg = self.settings.solver_settings.qs_inertial
-            self.engine.integrator.time_scale = max(1.0, reg / I0) if I0 else 1.0
+        h_run = self._prepare_run()
+        integrator = self.engine.integrator
+        integrator.before_run(self)
         self.write_run_info()
         out = self.output
         total = steps if steps is not None else max_steps
@@ -712,8 +673,7 @@ class Scene:
             while done < total:
                 if deadline is not None and time.perf_counter() > deadline:
                     break
-                if quasistatic:
-                    h = self.quasistatic_step()
+                h = integrator.step_size(self, h_run)
                 if soften_on_contact:
                     # once every particle is soft, nothing is looked at again
                     soften_on_contact = self.soften_touched(h) > 0

@@ -24,7 +24,7 @@ from deckrun.solver.bodies import RIGID, SOFT, BodyStore, Wall
 from deckrun.errors import NumericalFailure
 from deckrun.solver import nlgs_kernels as NK
 from deckrun.solver.partition import body_parts
-from deckrun.solver.integrator import make_integrator
+from deckrun.solver.integrator import integrator_class, integrator_names, make_integrator
 from deckrun.solver.layout import _Layout  # noqa: F401  (tests import the layout from here)
 from deckrun.solver.nlgs import ContactProblem
 from deckrun.contact.pairs import PairForces, pair_forces_of
@@ -85,15 +85,10 @@ class Engine:
         self.time = 0.0
         self.step_count = 0
         self.cap_hits = 0
+        #: the step the integrator tries next (s; None: the one asked for)
         self.h_current = None
-        self._good_steps = 0
-        #: NLGS sweeps per solve of the recent accepted quasi-static steps (its sweep cap)
-        self.sweeps_typical = None
-        #: the quasi-static step that last failed (s; None: none recently) and the
-        #: steps accepted since (quasistatic.CUT_HOLD_STEPS)
-        self.h_failed = None
-        self.steps_since_cut = 0
-        self._rng = np.array([((int(self.settings.seed) * 0x9E3779B97F4A7C15) | 1)
+        #: the NLGS shuffle's xorshift64 state (1,) uint64, advanced by every solve
+        self.rng_state = np.array([((int(self.settings.seed) * 0x9E3779B97F4A7C15) | 1)
                               % (1 << 64)], np.uint64)
         self._contacts = None
         self._r = np.zeros((0, 2))
@@ -101,13 +96,18 @@ class Engine:
         self._gap_end = np.zeros(0)
         self._h_last = None
         self._keys = np.zeros(0, np.int64)
-        self._cache = {}              # GroupWork per (group, size), rebuilt on demand
+        #: the soft groups' work arrays kept between steps: (group, size) ->
+        #: moreau_jean.GroupWork, rebuilt on demand (dropped when the bodies or settings change)
+        self.group_work = {}
         # (group, size) -> FactorRecord state of a restart, rebuilt at the next step
         self._factor_pending = {}
         self._h_request = None        # the last step asked for, s
         self._body_force = None       # (nbody, 2) net contact force of the last step, N/m
         self.last_stats = None
-        self.integrator = make_integrator(self.settings.integrator)
+        #: integrator styles used so far, by registry name: each keeps its
+        #: settings and state when the run switches to another and back
+        self.integrators = {}
+        self.set_integrator(self.settings.integrator)
 
     # ------------------------------------------------------------ scene setup
     def configure(self, **kw):
@@ -120,8 +120,37 @@ class Engine:
         if new != self.settings:
             self._forget_work()
         self.settings = new
-        if self.integrator.name != self.settings.integrator:
-            self.integrator = make_integrator(self.settings.integrator)
+        self.set_integrator(self.settings.integrator)
+
+    @property
+    def integrator(self):
+        """The integrator style that steps the engine (``settings.integrator``)."""
+        return self.integrators[self.settings.integrator]
+
+    def configure_integrator(self, name, settings=None, **changes):
+        """Give the integrator style registered as ``name``
+        (:mod:`deckrun.solver.integrator`) ``settings`` (an instance of its
+        ``Settings``; None: the ones it has, or its defaults) with the field
+        ``changes`` over them, without stepping with it; returns the style.
+        A style keeps its state when its settings change."""
+        style = self.integrators.get(name)
+        if style is None:
+            style = make_integrator(name, settings)
+            self.integrators[name] = style
+        elif settings is not None:
+            style.settings = settings
+        if changes:
+            style.settings = replace(style.settings, **changes)
+        return style
+
+    def set_integrator(self, name, settings=None, **changes):
+        """Step with the style ``name`` from now on (settings as for
+        :meth:`configure_integrator`); returns the style."""
+        style = self.configure_integrator(name, settings, **changes)
+        if self.settings.integrator != name:
+            self.settings = replace(self.settings, integrator=name)
+            self._forget_work()
+        return style
 
     def set_gravity(self, g):
         """Gravity vector (2,), m/s^2."""
@@ -257,6 +286,10 @@ class Engine:
         once a rigid polygon's vertex k becomes a soft boundary (its corners
         are not nodes 0..k-1) or once the number of boundary nodes changes."""
         self._keys = np.zeros(0, np.int64)
+
+    def forget_warm_start(self):
+        """Start the next step's contact solve from zero impulses."""
+        self._forget_warm_start()
 
     # ------------------------------------------------------------ accessors
     @property
@@ -433,9 +466,8 @@ class Engine:
             "body_a", "body_b", "node_a", "seg_b", "xi_b", "point", "normal", "gap")}
         return dict(time=self.time, step_count=self.step_count, cap_hits=self.cap_hits,
                     h_current=self.h_current, h_request=self._h_request,
-                    good_steps=self._good_steps, sweeps_typical=self.sweeps_typical,
-                    h_failed=self.h_failed, steps_since_cut=self.steps_since_cut,
-                    rng=self._rng.copy(), contacts=contacts,
+                    integrators={name: style.state() for name, style in self.integrators.items()},
+                    rng=self.rng_state.copy(), contacts=contacts,
                     r=self._r.copy(), status=self._status.copy(), gap_end=self._gap_end.copy(),
                     keys=self._keys.copy(), h_last=self._h_last, mu=(self.mu_pp, self.mu_pw),
                     gravity=self.store.gravity.copy(),
@@ -451,11 +483,20 @@ class Engine:
         self.h_current = state["h_current"]
         if state["h_request"] is not None:
             self._h_request = state["h_request"]
-        self._good_steps = state["good_steps"]
-        self.sweeps_typical = state.get("sweeps_typical")   # absent in older restarts
-        self.h_failed = state.get("h_failed")               # these two too
-        self.steps_since_cut = state.get("steps_since_cut", 0)
-        self._rng = np.array(state["rng"], np.uint64)
+        styles = state.get("integrators")
+        if styles is None:
+            # restarts written before the styles held their state: the
+            # engine-level keys of that layout, which each style reads itself
+            styles = {name: integrator_class(name).state_from_flat(state)
+                      for name in integrator_names()}
+        for name, style_state in styles.items():
+            if not style_state or name not in integrator_names():
+                continue
+            style = self.integrators.get(name)
+            if style is None:
+                style = self.integrators[name] = make_integrator(name)
+            style.load_state(style_state)
+        self.rng_state = np.array(state["rng"], np.uint64)
         cs = state["contacts"]
         self._contacts = None if cs is None else ContactSet(**cs)
         self._r = np.array(state["r"])
@@ -489,10 +530,34 @@ class Engine:
         self._h_request = float(h)
         return self.integrator.advance(self, float(h))
 
+    def take_pending_factorisation(self, key):
+        """The restart record of the kept factorisations of ``key`` = (group,
+        size), to rebuild at the first step after a resume (None: none);
+        each record is handed out once."""
+        return self._factor_pending.pop(key, None)
+
+    def record_step(self, lay, contacts, r, status, gap_end, h, impulses, cap_hit):
+        """An accepted step's contact state and clock: ``contacts`` with
+        their impulses r (nc, 2) N s/m, status (nc,) int8, end-of-step gaps
+        (nc,) m; the contact-space impulses (lay.vfree's shape) from which
+        the bodies' net forces are read; the step h s; whether an NLGS
+        solve hit its cap."""
+        self._body_force = self._net_forces(lay, impulses, contacts, r, h)
+        self._contacts = contacts
+        self._r = r
+        self._status = status
+        self._gap_end = gap_end
+        self._keys = self.contact_keys(contacts)
+        self._h_last = h
+        self.time += h
+        self.step_count += 1
+        if cap_hit:
+            self.cap_hits += 1
+
     def _forget_work(self):
         """Drop the soft groups' work arrays and kept factorisations (the
         bodies or the settings changed)."""
-        self._cache.clear()
+        self.group_work.clear()
         self._factor_pending.clear()
 
     def _factorisation_state(self):
@@ -500,13 +565,15 @@ class Engine:
         a list of ``{"group", "size"}`` plus :meth:`FactorRecord.state`
         (those not rebuilt yet since a restart included)."""
         out = dict(self._factor_pending)
-        for (gi, size), gw in self._cache.items():
+        for (gi, size), gw in self.group_work.items():
             if gw.kept is not None and gi < len(self.store.groups) \
                     and len(self.store.groups[gi]) == size:
                 out[(gi, size)] = gw.kept.state()
         return [dict(group=gi, size=size, **rec) for (gi, size), rec in sorted(out.items())]
 
-    def _save(self):
+    def save_state(self):
+        """The state a failed step attempt goes back to (:meth:`restore_state`):
+        bodies, walls, the last step's contact state, clock and counters."""
         st = self.store
         return dict(
             rigid=(st.rigid.position.copy(), st.rigid.angle.copy(), st.rigid.velocity.copy()),
@@ -516,7 +583,8 @@ class Engine:
             contacts=(self._contacts, self._r, self._status, self._gap_end, self._keys, self._h_last),
             time=self.time, step=self.step_count, cap=self.cap_hits)
 
-    def _restore(self, sv):
+    def restore_state(self, sv):
+        """Go back to a :meth:`save_state`."""
         st = self.store
         st.rigid.position, st.rigid.angle, st.rigid.velocity = sv["rigid"]
         for g, (u, v, f) in zip(st.groups, sv["groups"]):
@@ -527,14 +595,20 @@ class Engine:
          self._h_last) = sv["contacts"]
         self.time, self.step_count, self.cap_hits = sv["time"], sv["step"], sv["cap"]
 
-    def _contact_keys(self, c):
+    def contact_keys(self, c):
+        """(nc,) int64 keys identifying each contact of ContactSet ``c`` by its
+        bodies and node, to carry reactions from one detection to the next."""
         nw = len(self.store.walls)
         M = self.store.nbody + nw + 1
         nverts = int(np.diff(self.store.rigid.vert_offsets).max(initial=0))
         nbmax = 1 + max([g.nb for g in self.store.groups] + [nverts, 1])
         return (c.body_a * M + (c.body_b + nw)) * (nbmax + 1) + (c.node_a + 1)
 
-    def _detect(self, alert, rp_m, ra_m, soft_xm, wall_shift):
+    def detect(self, alert, rp_m, ra_m, soft_xm, wall_shift):
+        """The ContactSet at the detection configuration: rigid positions
+        rp_m (nr, 2) m and angles ra_m (nr,), soft node positions soft_xm
+        (one (B, n, 2) array per group, m), wall shifts (nw, 2) m, within
+        ``alert`` m; NumericalFailure on an overlap beyond max_overlap."""
         snap = self.store.snapshot(alert, rp_m, ra_m, soft_xm, wall_shift)
         contacts = self.detector(snap)
         where = f"step {self.step_count + 1}, t = {self.time:.6g} s"
@@ -564,7 +638,7 @@ class Engine:
             d[grp.ids] = grp.diameter
         return d
 
-    def _build_problem(self, lay, contacts, rp_m, h, mu_pp, mu_pw, *, theta):
+    def build_problem(self, lay, contacts, rp_m, h, mu_pp, mu_pw, *, theta):
         """The NLGS problem of ``contacts`` (detected at q_m) for a step of h
         s moved with ``theta`` -- the step's, which every caller must give
         (the settings' theta is not the step's in a quasi-static run). The gap enters
@@ -624,12 +698,15 @@ class Engine:
         shared[lay.wall_sbody[lay.wall_sbody >= 0]] = True
         return body_parts(centres, shared, nparts)
 
-    def _warm_start(self, contacts, h):
+    def warm_start(self, contacts, h):
+        """(nc, 2) starting impulses of ``contacts`` for a step of h s: the
+        last step's reactions of the contacts found again, rescaled by the
+        step ratio; zero for new ones."""
         nc = contacts.nc
         r0 = np.zeros((nc, 2))
         if self._contacts is None or self._keys.size == 0 or nc == 0:
             return r0
-        keys = self._contact_keys(contacts)
+        keys = self.contact_keys(contacts)
         order = np.argsort(self._keys)
         sk = self._keys[order]
         pos = np.searchsorted(sk, keys)

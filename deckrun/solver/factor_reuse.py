@@ -79,15 +79,16 @@ class FactorRecord:
         self.diag[which] = diag
         self.rot[which] = follow.rotation_stiffness(c2)[which]
 
-    def note_missed(self, which):
+    def note_missed(self, which, backoff: int):
         """The members ``which`` kept a factorisation in this step's first
         iteration and were not within newton_tol after it: the kept one
         cost them an iteration and saved nothing (they are factorised
-        afresh now anyway), so they are not kept for KEEP_BACKOFF steps.
+        afresh now anyway), so they are not kept for ``backoff`` steps
+        (``solver keep_backoff``).
         Measured (N = 500, 30 steps each): just after jamming 44 % of the
         kept bodies converged in that iteration (67 % of the refactorised
         ones), at P/E 0.2 97 %."""
-        self.backoff[which] = KEEP_BACKOFF
+        self.backoff[which] = backoff
 
     def tick(self):
         """One step's first iteration has passed: count the backoffs down."""
@@ -105,24 +106,13 @@ def keff_diagonal(K, mass, c2):
     return np.repeat(mass, 2, axis=1) + c2 * np.diagonal(K, axis1=1, axis2=2)
 
 
-#: a kept factorisation may differ from the new K_eff along the rigid
-#: rotation by this much (relative): the rotation correction switches on
-#: once a body is loaded, and a factorisation without it holds almost no
-#: stiffness there; a smaller change only slows the rotation's convergence
-#: by that factor per iteration
-ROTATION_TOL = 0.25
-#: a body that a kept factorisation did not bring to newton_tol in the
-#: first iteration is factorised afresh for this many steps after (see
-#: FactorRecord.note_missed)
-KEEP_BACKOFF = 4
-
-
-def stale(record: FactorRecord, diag_new, rot_new, scale, tol):
+def stale(record: FactorRecord, diag_new, rot_new, scale, reuse):
     """Members (int array) whose kept factorisation must be redone: the
     diagonal ``diag_new`` (B, 2n) of their new K_eff differs from the kept
-    one's by more than ``tol`` (relative 2-norm), or their new K_eff along
-    the rigid rotation ``rot_new`` (B,) from the kept one's by more than
-    ROTATION_TOL (relative), or their inertia factor ``scale`` (B,) is not
+    one's by more than ``reuse.tolerance`` (relative 2-norm), or their new
+    K_eff along the rigid rotation ``rot_new`` (B,) from the kept one's by
+    more than ``reuse.rotation_tol`` (relative; ``reuse`` a
+    :class:`~deckrun.solver.step_policies.FactorReuse`), or their inertia factor ``scale`` (B,) is not
     the one the factorisation was built with (a raised inertia is decided
     step by step, from 1), or they are backed off (:meth:`FactorRecord.note_missed`).
 
@@ -149,7 +139,8 @@ def stale(record: FactorRecord, diag_new, rot_new, scale, tol):
     with np.errstate(divide="ignore", invalid="ignore"):
         change = np.where(den > 0.0, num / den, np.inf)
         turn = np.abs(rot_new - record.rot) / np.abs(record.rot)
-    return np.flatnonzero((change > tol) | ~(turn <= ROTATION_TOL) | (record.scale != scale)
+    return np.flatnonzero((change > reuse.tolerance) | ~(turn <= reuse.rotation_tol)
+                          | (record.scale != scale)
                           | (record.backoff > 0))
 
 

@@ -1,57 +1,204 @@
-"""The integrator seam: how the engine advances its scene by one step.
+"""The integrator seam: integrator styles, their registry and their hooks.
 
-An integrator is an object with
+An integrator style is one module under :mod:`deckrun.solver.integrators`
+(or any module that is imported before the deck runs, such as a test): a
+subclass of :class:`IntegratorStyle` with ``@register(name, keyword)``.
+It owns
 
-    name : str
-    advance(engine, h) -> StepStats
+* its settings: a dataclass ``Settings`` whose fields are declared with
+  :func:`deckrun.settings.setting` (default, bounds, doc). Every field is
+  a keyword of the deck's ``solver`` command and a row of
+  ``docs/commands.md``, generated from the declaration;
+* its state (``state()`` / ``load_state()``: plain numbers and arrays,
+  stored in restart files through ``Engine.solver_state``);
+* its hooks into a run: ``suits`` (whether ``solver integrator auto``
+  picks it for a scene), ``before_run``, ``step_size`` (the step the run
+  asks for), ``run_info`` (what it adds to ``run.json``);
+* ``advance(engine, h) -> StepStats``: one step of at most ``h`` seconds
+  through the engine's public stepping protocol
+  (:class:`~deckrun.solver.engine.Engine`), raising
+  :class:`~deckrun.errors.NumericalFailure` with the last good state
+  restored when it cannot.
 
-``advance`` takes one step of at most ``h`` seconds (its own step control
-may take less), leaves the engine's state at the end of the step, and
-raises :class:`~deckrun.errors.NumericalFailure` with the state of the last
-good step restored when it cannot. Integrators register by name (like
-LAMMPS's ``run_style``): adding one touches its own module and one
-``@register`` line; ``EngineSettings.integrator`` picks it.
+Nothing outside a style's module tests a style's name. Styles register by
+name like a LAMMPS ``run_style``; the modules of
+:mod:`deckrun.solver.integrators` are imported on first use, so adding a
+style touches no other file.
 """
 
 from __future__ import annotations
 
-from typing import Protocol
+import importlib
+import pkgutil
+from dataclasses import fields, replace
 
 from deckrun.solver.records import StepStats
 
-#: name -> integrator class, filled by :func:`register`
+#: name -> integrator style class, filled by :func:`register`
 INTEGRATORS: dict[str, type] = {}
+#: incremented by every registration (commands rebuild their keywords from it)
+REGISTRY_VERSION = [0]
+_BUILTIN_LOADED = [False]
 
 
-class Integrator(Protocol):
-    name: str
+class IntegratorStyle:
+    """Base of every integrator style (see the module docstring).
 
+    name: registry name (``EngineSettings.integrator``, run.json);
+    keyword: the word ``solver integrator`` takes for it; default_style:
+    the one ``auto`` falls back to when no style suits the scene;
+    auto_priority: styles whose ``suits`` is asked first (lower first).
+    """
+
+    name: str = ""
+    keyword: str = ""
+    default_style: bool = False
+    auto_priority: int = 100
+
+    class Settings:
+        """A style without settings."""
+
+    def __init__(self, settings=None):
+        self.settings = settings if settings is not None else self.Settings()
+
+    # ---------------------------------------------------------- hooks
+    @classmethod
+    def suits(cls, scene, settings) -> bool:
+        """Whether ``solver integrator auto`` runs ``scene`` with this style
+        (``settings``: its Settings as the deck gives them)."""
+        return False
+
+    def before_run(self, scene) -> None:
+        """Called by the Scene before the first step of every ``run``."""
+
+    def step_size(self, scene, h: float) -> float:
+        """The step (s) the run asks for before each step; ``h``: the run's
+        time step (``timestep``, or the Scene's default)."""
+        return h
+
+    def run_info(self, scene) -> dict:
+        """Entries this style adds to run.json (``integrator`` is added for
+        every style)."""
+        return {}
+
+    # ---------------------------------------------------------- state
+    def state(self) -> dict:
+        """Everything a restart needs to continue this style's stepping bit
+        for bit, as plain numbers and arrays."""
+        return {}
+
+    def load_state(self, state: dict) -> None:
+        """Restore what :meth:`state` returned."""
+
+    @classmethod
+    def state_from_flat(cls, solver_state: dict) -> dict:
+        """This style's :meth:`state` from an ``Engine.solver_state`` of the
+        layout in which the engine held every style's counters itself
+        (restart files of that layout); {} when there is nothing of it."""
+        return {}
+
+    # ---------------------------------------------------------- stepping
     def advance(self, engine, h: float) -> StepStats:
         """Take one step of at most ``h`` s on ``engine``; return its stats."""
+        raise NotImplementedError
 
 
-def register(name: str):
-    """Class decorator: make an integrator selectable as ``name``."""
+def register(name: str, keyword: str | None = None):
+    """Class decorator: make an integrator style selectable as ``name``
+    (and as ``keyword`` by ``solver integrator``, default ``name``)."""
     def deco(cls):
         cls.name = name
+        cls.keyword = keyword or name
+        clash = [n for n, c in INTEGRATORS.items() if c.keyword == cls.keyword and n != name]
+        if clash:
+            raise ValueError(f"integrator keyword {cls.keyword!r} is taken by {clash[0]!r}")
         INTEGRATORS[name] = cls
+        REGISTRY_VERSION[0] += 1
         return cls
     return deco
 
 
+def _load_builtin():
+    """Import every module of :mod:`deckrun.solver.integrators` (each
+    registers its styles)."""
+    if _BUILTIN_LOADED[0]:
+        return
+    _BUILTIN_LOADED[0] = True
+    from deckrun.solver import integrators
+
+    for info in pkgutil.iter_modules(integrators.__path__):
+        importlib.import_module(f"{integrators.__name__}.{info.name}")
+
+
 def integrator_names() -> tuple[str, ...]:
-    """Names of every registered integrator."""
+    """Registry names of every integrator style."""
     _load_builtin()
     return tuple(INTEGRATORS)
 
 
-def make_integrator(name: str) -> Integrator:
-    """A fresh integrator of the registered ``name``."""
+def integrator_class(name: str) -> type:
+    """The style registered as ``name`` (ValueError naming the choices)."""
     _load_builtin()
-    return INTEGRATORS[name]()
+    try:
+        return INTEGRATORS[name]
+    except KeyError:
+        raise ValueError(f"integrator must be one of {', '.join(INTEGRATORS)}, "
+                         f"got {name!r}") from None
 
 
-def _load_builtin():
-    # the built-in integrators register themselves on import
-    from deckrun.solver import moreau_jean, quasistatic  # noqa: F401
+def integrator_keywords() -> dict[str, str]:
+    """``solver integrator`` word -> registry name, ``auto`` first."""
+    _load_builtin()
+    return {"auto": "auto", **{cls.keyword: name for name, cls in INTEGRATORS.items()}}
 
+
+def make_integrator(name: str, settings=None) -> IntegratorStyle:
+    """A fresh integrator of the registered ``name``."""
+    return integrator_class(name)(settings)
+
+
+def resolve(keyword: str, scene) -> str:
+    """The registry name ``solver integrator KEYWORD`` means for ``scene``:
+    ``auto`` is the first style (by auto_priority) whose ``suits`` holds
+    for the scene and the settings its ``solver`` line gives, else the
+    default style."""
+    table = integrator_keywords()
+    if keyword != "auto":
+        return table[keyword]
+    styles = sorted(INTEGRATORS.values(), key=lambda c: c.auto_priority)
+    for cls in styles:
+        if cls.suits(scene, settings_for(cls.name, scene.settings.solver_given)):
+            return cls.name
+    return next(cls.name for cls in styles if cls.default_style)
+
+
+def settings_fields() -> list[tuple[type, object]]:
+    """(style class, dataclass field) of every style's settings, in
+    registration order; a field name two styles (or a style and
+    :class:`~deckrun.settings.SolverSettings`) share is a ValueError: each
+    is one ``solver`` keyword."""
+    from deckrun.settings import SolverSettings
+
+    _load_builtin()
+    seen = {f.name: "solver" for f in fields(SolverSettings)}
+    out = []
+    for name, cls in INTEGRATORS.items():
+        if not hasattr(cls.Settings, "__dataclass_fields__"):
+            continue
+        for f in fields(cls.Settings):
+            if f.name in seen:
+                raise ValueError(f"integrator {name!r}: setting {f.name!r} is declared by "
+                                 f"{seen[f.name]!r} already")
+            seen[f.name] = name
+            out.append((cls, f))
+    return out
+
+
+def settings_for(name: str, given: dict):
+    """The ``Settings`` of style ``name`` with the keywords of ``given``
+    (a ``solver`` line's keywords; others are ignored) over its defaults."""
+    cls = integrator_class(name)
+    if not hasattr(cls.Settings, "__dataclass_fields__"):
+        return cls.Settings()
+    own = {f.name for f in fields(cls.Settings)}
+    return replace(cls.Settings(), **{k: v for k, v in given.items() if k in own})

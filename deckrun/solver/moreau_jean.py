@@ -21,15 +21,18 @@ Compressed soft bodies get the load-stiffness correction of
 :mod:`deckrun.solver.rotation_stabilisation` where their rotation would
 otherwise lose more than half its inertia (``follower_trigger``).
 
-:class:`MoreauJean` is the integrator (with LMGC90's adaptive rule: redo a
-failed step at h / sqrt 2, grow by sqrt 2 after ``grow_after`` good steps);
-:func:`attempt_step` is one try at a given h, shared with the quasi-static
-integrator. Reactions are impulses over the step (``r = force * h``).
+:func:`attempt_step` is one try at a given h with a
+:class:`~deckrun.solver.step_policies.StepPolicy`, and :func:`try_step` the
+same with the state restored on a failure: the integrator styles of
+:mod:`deckrun.solver.integrators` compose them (their step control, their
+policies). Everything here reaches the engine through its public stepping
+protocol (``save_state``/``restore_state``, ``detect``, ``build_problem``,
+``warm_start``, ``group_work``, ``record_step``). Reactions are impulses over
+the step (``r = force * h``).
 """
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 
@@ -39,11 +42,11 @@ from deckrun.errors import NumericalFailure
 from deckrun.solver import condensation_kernels as CK
 from deckrun.solver import nlgs_kernels as NK
 from deckrun.solver.factor_reuse import FactorRecord, keff_diagonal, rebuild, stale
-from deckrun.solver.integrator import register
 from deckrun.solver.layout import DofLayout
 from deckrun.solver.nlgs import ContactProblem, solve_nlgs
 from deckrun.solver.records import StepStats
 from deckrun.solver.rotation_stabilisation import FollowerRotation
+from deckrun.solver.step_policies import InertiaRaise, StepPolicy
 
 
 class SweepCapHit(NumericalFailure):
@@ -51,48 +54,10 @@ class SweepCapHit(NumericalFailure):
 
 
 @dataclass
-class StepParams:
-    """What distinguishes one integrator's step from another's: theta, the
-    rotation trigger of :class:`FollowerRotation` (0: correct every body
-    whose rotational stiffness is negative), and ``raise_inertia``: a body
-    whose K_eff is still indefinite, or nearly singular (:func:`near_singular`),
-    gets INERTIA_RAISE x its mass for the step (in its residual and K_eff
-    alike) instead of failing the step;
-    ``max_sweeps`` caps each NLGS solve below the settings' cap."""
-
-    theta: float
-    follower_trigger: float = -0.5
-    raise_inertia: bool = False
-    #: NLGS sweep cap per solve (None: the settings' max_sweeps)
-    max_sweeps: int | None = None
-    #: (k, ratio) or None: fail the attempt at once when, from Newton
-    #: iteration k on, the residual has not fallen below ratio x its value
-    #: three iterations earlier (a stalled Newton, which newton_max would
-    #: only give up on after all its iterations); None: never
-    newton_stall: tuple[int, float] | None = None
-    #: g or None: an NLGS solve that reaches ``max_sweeps`` with its norm met
-    #: and its deepest end-of-step penetration within g x penetration_tol is
-    #: accepted (counted in StepStats.penetration_graced) instead of failing
-    #: the attempt; None: never
-    penetration_grace: float | None = None
-    #: a body keeps its K_eff factorisation from an earlier step for the
-    #: step's first Newton iteration while the diagonal of its new K_eff
-    #: differs from the factored one's by at most this (relative;
-    #: :func:`deckrun.solver.factor_reuse.stale`); 0: every body is
-    #: factorised again at every step's first Newton iteration
-    tangent_reuse: float = 0.0
-    #: the NLGS solve of a step's first Newton iteration stops on its norm
-    #: alone, without the penetration test (penetration_tol); Newton then
-    #: converges only once a solve meets that test too, or reports a
-    #: deepest penetration within it (:func:`newton`)
-    defer_penetration: bool = False
-
-
-@dataclass
 class GroupWork:
     """Work arrays of one soft group (B bodies of n nodes, nb on the boundary).
 
-    Kept by the engine between steps (``engine._cache``, keyed by group and
+    Kept by the engine between steps (``engine.group_work``, keyed by group and
     size); the per-iterate fields are overwritten every Newton iteration.
     perm (2n,) boundary-last dof permutation; K (B, 2n, 2n) tangent; A
     (B, 2n, 2n) Cholesky factor of K_eff (permuted); f (B, 2n) internal force
@@ -122,7 +87,7 @@ class GroupWork:
     follow: FollowerRotation | None = None
     mass_scale: np.ndarray | None = None   # (B,) inertia factor of each body in this step
     # what A's factorisations were built from, while they may be kept
-    # across steps (StepParams.tangent_reuse); None: A holds this step's only
+    # across steps (StepPolicy.factor_reuse); None: A holds this step's only
     kept: FactorRecord | None = None
     first: bool = False   # the step's first Newton iteration: the only one that keeps
     kept_now: np.ndarray | None = None   # (B,) bool: kept one in this step's first iteration
@@ -168,49 +133,6 @@ class StepState:
     wall_shift: np.ndarray | None = None
 
 
-# ---------------------------------------------------------------- the integrator
-@register("moreau_jean")
-class MoreauJean:
-    """Moreau-Jean theta stepping (theta from the settings), adaptive or fixed step."""
-
-    def params(self, engine) -> StepParams:
-        return StepParams(theta=engine.settings.theta, follower_trigger=-0.5)
-
-    def advance(self, engine, h) -> StepStats:
-        s = engine.settings
-        params = self.params(engine)
-        if not s.adaptive:
-            saved = engine._save()
-            try:
-                return attempt_step(engine, float(h), 0, params)
-            except NumericalFailure:
-                engine._restore(saved)
-                raise
-        h_max = float(h)
-        h_try = h_max if engine.h_current is None else min(engine.h_current, h_max)
-        h_min = s.h_min if s.h_min is not None else h_max * 1e-3
-        retries = 0
-        while True:
-            try:
-                st = try_step(engine, h_try, retries, params, attempt_step)
-            except NumericalFailure as err:
-                h_next = h_try / math.sqrt(2.0)
-                if h_next < h_min:
-                    raise NumericalFailure(
-                        f"{err} -- and the adaptive step reached h_min = {h_min:.3g} s; lower "
-                        f"h_min, loosen tol / raise max_sweeps, or reduce the loading rate") from err
-                h_try = h_next
-                retries += 1
-                engine._good_steps = 0
-                continue
-            engine._good_steps += 1
-            if engine._good_steps >= s.grow_after:
-                h_try = min(h_try * math.sqrt(2.0), h_max)
-                engine._good_steps = 0
-            engine.h_current = h_try
-            return st
-
-
 # ---------------------------------------------------------------- one attempt
 def cap_reason(engine, error, penetration):
     """Why an NLGS solve ran to its sweep cap, for the failure message: the
@@ -224,22 +146,12 @@ def cap_reason(engine, error, penetration):
     return f"error {error:.3g} > tol {tol:g}"
 
 
-def within_grace(error, penetration, tol, penetration_tol, grace):
-    """Whether a capped NLGS solve is kept (StepParams.penetration_grace):
-    its norm met tol and its deepest end-of-step penetration (m; NaN when
-    the norm never met tol) is at most grace x penetration_tol (m; None:
-    no penetration test, so nothing to grace)."""
-    if grace is None or penetration_tol is None or not error <= tol:
-        return False
-    return bool(penetration <= grace * penetration_tol)
-
-
 def try_step(engine, h, retries, params, attempt):
     """``attempt(engine, h, retries, params)`` with the state saved first: a
     failure -- or an NLGS sweep-cap hit when ``cap_is_failure`` -- restores
     the state of the last good step and raises NumericalFailure."""
     s = engine.settings
-    saved = engine._save()
+    saved = engine.save_state()
     try:
         st = attempt(engine, h, retries, params)
         if st.cap_hit and s.cap_is_failure:
@@ -248,11 +160,11 @@ def try_step(engine, h, retries, params, attempt):
                 f"({cap_reason(engine, st.error, st.penetration)}) at step {engine.step_count}")
         return st
     except NumericalFailure:
-        engine._restore(saved)
+        engine.restore_state(saved)
         raise
 
 
-def attempt_step(engine, h, retries, params: StepParams) -> StepStats:
+def attempt_step(engine, h, retries, params: StepPolicy) -> StepStats:
     """One try at a step of h seconds; raises NumericalFailure (the caller
     restores the state) when Newton, a factorisation or the state fails."""
     st = engine.store
@@ -260,7 +172,7 @@ def attempt_step(engine, h, retries, params: StepParams) -> StepStats:
     t_start = time.perf_counter()
     work = prepare_groups(engine, stats)
     ss = detect_and_pose(engine, h, params.theta, work, stats)
-    r_warm = engine._warm_start(ss.contacts, h)
+    r_warm = engine.warm_start(ss.contacts, h)
     soft = any(len(grp) for grp in st.groups)
     # Newton starts at v^0 = v_n (q^0 = q_n + h v_n); if that predicted
     # configuration cannot be factorised or inverts an element, or Newton
@@ -294,12 +206,12 @@ def prepare_groups(engine, stats):
     work = []
     for gi, grp in enumerate(engine.store.groups):
         key = (gi, len(grp))
-        gw = engine._cache.get(key)
+        gw = engine.group_work.get(key)
         if gw is None:
             gw = GroupWork.new(grp)
-            engine._cache[key] = gw
+            engine.group_work[key] = gw
         work.append(gw)
-        pending = engine._factor_pending.pop(key, None)
+        pending = engine.take_pending_factorisation(key)
         if pending is not None and len(grp):
             t0 = time.perf_counter()
             gw.kept, gw.A[...], gw.G = rebuild(
@@ -325,7 +237,7 @@ def detect_and_pose(engine, h, th, work, stats) -> StepState:
     soft_xm = [grp.X + grp.u + (1 - th) * h * grp.v for grp in st.groups]
     nw = len(st.walls)
     wall_shift = np.array([(1 - th) * h * w.velocity for w in st.walls]).reshape(nw, 2)
-    contacts = engine._detect(engine.alert(), rp_m, ra_m, soft_xm, wall_shift)
+    contacts = engine.detect(engine.alert(), rp_m, ra_m, soft_xm, wall_shift)
     stats.t_detection += time.perf_counter() - t0
     lay = DofLayout(st)
     # rigid bodies and force walls: K_eff = M, constant in the step
@@ -347,12 +259,12 @@ def detect_and_pose(engine, h, th, work, stats) -> StepState:
             lay.vfree[lay.dof_off[sbw]] = wall.normal_speed + h * wall.force / wall.mass
             lay.G[lay.g_off[sbw]] = 1.0 / wall.mass
     fext = [np.repeat(grp.mass, 2, axis=1) * np.tile(g, grp.n)[None, :] for grp in st.groups]
-    prob = engine._build_problem(lay, contacts, rp_m, h, engine.mu_pp, engine.mu_pw, theta=th)
+    prob = engine.build_problem(lay, contacts, rp_m, h, engine.mu_pp, engine.mu_pw, theta=th)
     return StepState(h=h, theta=th, lay=lay, contacts=contacts, prob=prob, work=work, fext=fext,
                      rp_m=rp_m, ra_m=ra_m, soft_xm=soft_xm, wall_shift=wall_shift)
 
 
-def newton(engine, ss: StepState, r, params: StepParams, stats):
+def newton(engine, ss: StepState, r, params: StepPolicy, stats):
     """Newton iterations around the contact solve; returns the reactions r
     (nc, 2) and leaves ss.v_k at the converged velocities."""
     s = engine.settings
@@ -377,11 +289,9 @@ def newton(engine, ss: StepState, r, params: StepParams, stats):
             newton_ok = True
             break
         history.append(res_err)
-        if params.newton_stall is not None:
-            k_stall, ratio = params.newton_stall
-            if k >= k_stall and res_err > ratio * history[k - 3]:
-                stalled = True
-                break
+        if params.newton_stall is not None and params.newton_stall.stalled(history, k):
+            stalled = True
+            break
         if k == s.newton_max:
             break
         reassemble_tangents(engine, ss, stats)
@@ -404,7 +314,7 @@ def newton(engine, ss: StepState, r, params: StepParams, stats):
         raise NumericalFailure(
             f"Newton stalled at step {stats.step} (t = {engine.time:.6g} s, h = {ss.h:.3g} s): "
             f"relative residual {res_err:.3g} after {k} iterations, not below "
-            f"{params.newton_stall[1]:g} x its value three iterations earlier "
+            f"{params.newton_stall.ratio:g} x its value three iterations earlier "
             f"({history[k - 3]:.3g}); newton_tol = {s.newton_tol:g}")
     if not newton_ok:
         raise NumericalFailure(
@@ -459,15 +369,16 @@ def residuals(engine, ss: StepState, k, params, stats):
             scale = (np.abs(M2 * ss.v_k[gi].reshape(len(grp), -1)).max(1)
                      + h * np.abs(f_k).max(1) + h * np.abs(grp.f_int).max(1)
                      + h * np.abs(ss.fext[gi]).max(1) + np.abs(ss.P_full[gi]).max(1)
-                     + h * residual_floor(grp))
+                     + h * residual_floor(grp, s.newton_floor))
             e = np.abs(resid).max(1) / scale
             res_err = max(res_err, float(e.max()))
             # per-body Newton: only bodies not yet converged get a new
             # tangent; the others keep their factorisation (a
             # modified Newton step for them)
             c.which = np.flatnonzero(e > s.newton_tol) if need_K else None
-            if k == 1 and c.kept_now is not None and c.kept is not None:
-                c.kept.note_missed(c.which[c.kept_now[c.which]])
+            if k == 1 and c.kept_now is not None and c.kept is not None \
+                    and params.factor_reuse is not None:
+                c.kept.note_missed(c.which[c.kept_now[c.which]], params.factor_reuse.backoff)
             c.kept_now = None
         else:
             c.which = None
@@ -478,14 +389,9 @@ def residuals(engine, ss: StepState, k, params, stats):
     return res_err
 
 
-#: the smallest force scale of a body's Newton residual, as a strain of its
-#: stiffest modulus over its diameter (see residual_floor)
-RESIDUAL_STRAIN_FLOOR = 1e-11
-
-
-def residual_floor(grp) -> np.ndarray:
+def residual_floor(grp, strain: float) -> np.ndarray:
     """(B,) N/m: the force below which a body's residual counts as zero,
-    RESIDUAL_STRAIN_FLOOR (lambda + 2 mu) d. A body with (almost) no load
+    ``strain`` (lambda + 2 mu) d (``solver newton_floor``, 1e-11). A body with (almost) no load
     and no velocity -- a rattler -- has a momentum scale at the roundoff of
     its internal force (~1e-16 (lambda + 2 mu) d: the sums of a T6's
     quadrature points do not cancel exactly), and a relative residual
@@ -496,7 +402,7 @@ def residual_floor(grp) -> np.ndarray:
     force P d of the smallest pressure the compactions report (P/E =
     1e-5), below newton_tol itself."""
     mat = grp.material
-    return RESIDUAL_STRAIN_FLOOR * (mat.lam + 2.0 * mat.mu) * grp.diameter
+    return strain * (mat.lam + 2.0 * mat.mu) * grp.diameter
 
 
 def reassemble_tangents(engine, ss: StepState, stats):
@@ -520,43 +426,13 @@ def reassemble_tangents(engine, ss: StepState, stats):
             stats.t_fem += time.perf_counter() - t0
 
 
-#: a body whose K_eff stays indefinite gets this factor on its inertia, up to
-#: INERTIA_RAISES times (1e6 in all), before the step fails
-INERTIA_RAISE = 10.0
-INERTIA_RAISES = 6
-
-
-#: a body whose boundary compliance G_ii, times the lumped mass m_i of its
-#: node, exceeds this at some dof is treated like one whose K_eff is
-#: indefinite (its inertia raised, see factor_keff). With inertia alone
-#: G_ii m_i = 1, and a stiffness that is positive keeps it below 1; above
-#: NEAR_SINGULAR the dead loads' negative geometric stiffness cancels more
-#: than 90 % of the inertia along some mode. Why (measured, N = 500
-#: pentagons, mu 0.4, P/E 0.2-0.26): the NLGS solves that no sweep cap
-#: converged (error stuck at 3e-4-1e-2 after 3000-10000 sweeps, while the
-#: same problem frictionless converged in 420) had 99 % of their impulse
-#: change in a few sticking contacts on one or two such bodies, their
-#: compliance 70-500 x the other bodies'
-NEAR_SINGULAR = 10.0
-
-
-def near_singular(grp, G, which, scale, info):
-    """(len(which),) bool: members whose factorisation succeeded (info < 0)
-    with max_i G_ii m_i > NEAR_SINGULAR (m_i the lumped mass of the
-    boundary dof i, raised by ``scale``); G (len(which), 2nb, 2nb) in the
-    boundary order of :func:`boundary_last_permutation`."""
-    m_b = grp.mass[which][:, grp.boundary] * scale[which, None]
-    d = np.diagonal(G, axis1=1, axis2=2).reshape(len(which), grp.nb, 2)
-    ratio = (d * m_b[..., None]).max(axis=(1, 2))
-    return (info < 0) & (ratio > NEAR_SINGULAR)
-
-
-def factor_keff(grp, K, which, scale, c2, perm, A, G, info, stats, raise_inertia, work=None):
+def factor_keff(grp, K, which, scale, c2, perm, A, G, info, stats, inertia: InertiaRaise | None,
+                work=None):
     """K_eff = M + c2 K of the group members ``which`` (K, A, G, info hold
-    only them), Cholesky and boundary compliance. With ``raise_inertia`` a
+    only them), Cholesky and boundary compliance. With an ``inertia`` policy a
     member whose K_eff is not positive definite (a mode its dead loads
     destabilise beyond the rotation, e.g. a sway at |sigma| ~ G), or is
-    nearly singular (:func:`near_singular`), has its
+    nearly singular (:meth:`InertiaRaise.nearly_singular`), has its
     inertia ``scale`` raised and is refactored: only the inertial forces of
     that body change (its residual uses the same scale, the raised part as
     a viscous term without the last step's velocity, see
@@ -564,11 +440,11 @@ def factor_keff(grp, K, which, scale, c2, perm, A, G, info, stats, raise_inertia
     or when that does not help, raises NumericalFailure naming the body."""
     CK.build_keff(K, grp.mass[which] * scale[which, None], c2, perm, A)
     CK.factor_boundary_compliance(A, 2 * grp.nb, G, info, work=work)
-    for _ in range(INERTIA_RAISES if raise_inertia else 0):
-        bad = np.flatnonzero((info >= 0) | near_singular(grp, G, which, scale, info))
+    for _ in range(inertia.max_raises if inertia is not None else 0):
+        bad = np.flatnonzero((info >= 0) | inertia.nearly_singular(grp, G, which, scale, info))
         if not bad.size:
             break
-        scale[which[bad]] *= INERTIA_RAISE
+        scale[which[bad]] *= inertia.factor
         A_bad = np.empty((bad.size,) + A.shape[1:])
         G_bad = np.empty((bad.size,) + G.shape[1:])
         info_bad = np.empty(bad.size, np.int64)
@@ -580,7 +456,7 @@ def factor_keff(grp, K, which, scale, c2, perm, A, G, info, stats, raise_inertia
     check_factor(grp, info, which, stats)
 
 
-def refactor(grp, c: GroupWork, K_sub, which, c2, stats, raise_inertia):
+def refactor(grp, c: GroupWork, K_sub, which, c2, stats, inertia):
     """Factorise K_eff of the group members ``which`` (K_sub (len(which),
     2n, 2n) their tangents, rotation correction added) into c.A[which],
     c.G[which]; while their factorisations are kept across steps
@@ -590,7 +466,7 @@ def refactor(grp, c: GroupWork, K_sub, which, c2, stats, raise_inertia):
     G_sub = np.empty((which.size,) + c.G.shape[1:])
     info = np.empty(which.size, np.int64)
     factor_keff(grp, K_sub, which, c.mass_scale, c2, c.perm, A_sub, G_sub, info, stats,
-                raise_inertia)
+                inertia)
     c.A[which] = A_sub
     c.G[which] = G_sub
     stats.bodies_factored += which.size
@@ -600,7 +476,7 @@ def refactor(grp, c: GroupWork, K_sub, which, c2, stats, raise_inertia):
                     keff_diagonal(K_sub, grp.mass[which] * scale[:, None], c2))
 
 
-def condense(engine, ss: StepState, params: StepParams, stats):
+def condense(engine, ss: StepState, params: StepPolicy, stats):
     """Factorise K_eff where needed, fill the boundary compliances G_b and
     the free velocities of every soft group."""
     h, th = ss.h, ss.theta
@@ -613,7 +489,7 @@ def condense(engine, ss: StepState, params: StepParams, stats):
         t0 = time.perf_counter()
         w = c.which
         c2 = (th * h) ** 2
-        keep = params.tangent_reuse > 0.0 and grp.material.model != "linear"
+        keep = params.factor_reuse is not None and grp.material.model != "linear"
         if c.needs_factor and w is None:
             if c.follow:
                 c.follow.add_tangent(c.K)
@@ -623,7 +499,7 @@ def condense(engine, ss: StepState, params: StepParams, stats):
             if keep and c.first and c.kept is not None:
                 diag = keff_diagonal(c.K, grp.mass * c.mass_scale[:, None], c2)
                 redo = stale(c.kept, diag, c.follow.rotation_stiffness(c2), c.mass_scale,
-                             params.tangent_reuse)
+                             params.factor_reuse)
                 c.kept.tick()
                 c.kept_now = np.ones(B, bool)
                 c.kept_now[redo] = False
@@ -634,7 +510,7 @@ def condense(engine, ss: StepState, params: StepParams, stats):
                 c.kept = None
                 G = lay.group_G(gi, grp)
                 factor_keff(grp, c.K, np.arange(B), c.mass_scale, c2, c.perm, c.A, G,
-                            c.info, stats, params.raise_inertia, work=c.T)
+                            c.info, stats, params.inertia, work=c.T)
                 c.G = G.copy()
                 stats.bodies_factored += B
                 if keep:
@@ -646,7 +522,7 @@ def condense(engine, ss: StepState, params: StepParams, stats):
             else:
                 if redo.size:
                     refactor(grp, c, np.ascontiguousarray(c.K[redo]), redo, c2, stats,
-                             params.raise_inertia)
+                             params.inertia)
                 stats.bodies_kept += B - redo.size
                 lay.group_G(gi, grp)[...] = c.G
             c.h_linear = (h, th) if grp.material.model == "linear" else None
@@ -655,7 +531,7 @@ def condense(engine, ss: StepState, params: StepParams, stats):
                 c.follow.add_tangent(c.K_sub, w)
             if not keep:
                 c.kept = None
-            refactor(grp, c, c.K_sub, w, c2, stats, params.raise_inertia)
+            refactor(grp, c, c.K_sub, w, c2, stats, params.inertia)
             lay.group_G(gi, grp)[...] = c.G
         else:
             lay.group_G(gi, grp)[...] = c.G
@@ -680,12 +556,12 @@ def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None,
     ``max_sweeps`` of its own (the quasi-static integrator's), a cap hit
     under ``cap_is_failure`` raises SweepCapHit at once: the step will be
     refused anyway, and the remaining Newton iterations would be wasted.
-    With ``grace`` (see StepParams.penetration_grace) a capped solve whose
+    With ``grace`` (a :class:`PenetrationGrace`, or None) a capped solve whose
     norm is met and whose penetration is within grace x penetration_tol is
     kept: the next step's Signorini condition (its gap starts negative)
     pushes the contact out. ``check_penetration`` False: the solve stops on
     its norm alone (the deepest penetration is still reported in
-    stats.penetration; see StepParams.defer_penetration)."""
+    stats.penetration; see StepPolicy.defer_penetration)."""
     s = engine.settings
     cap = s.max_sweeps if max_sweeps is None else min(max_sweeps, s.max_sweeps)
     st = engine.store
@@ -697,7 +573,7 @@ def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None,
     pen_tol = engine.penetration_tol()
     out = solve_nlgs(prob, r, tol=s.tol, norm=s.norm, max_sweeps=cap,
                      check_every=s.check_every, relax=s.relax, scramble=s.scramble,
-                     anderson=s.anderson, rng_state=engine._rng,
+                     anderson=s.anderson, rng_state=engine.rng_state,
                      penetration_tol=pen_tol if check_penetration else None,
                      vary_order=s.anderson_order == "varied")
     stats.t_nlgs += time.perf_counter() - t0
@@ -708,7 +584,8 @@ def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None,
     stats.penetration = out.penetration
     stats.converged = out.converged
     stats.tangential_updates += out.tangential_updates
-    if not out.converged and within_grace(out.error, out.penetration, s.tol, pen_tol, grace):
+    if not out.converged and grace is not None and grace.keeps(out.error, out.penetration, s.tol,
+                                                                pen_tol):
         stats.penetration_graced += 1
     elif not out.converged:
         stats.cap_hit = True
@@ -754,9 +631,9 @@ def redetect(engine, ss: StepState, r, alert, stats, max_sweeps=None, grace=None
     again at q_m with the larger ``alert``, carry the reactions of the
     contacts found again, and re-solve."""
     t0 = time.perf_counter()
-    keys_old = engine._contact_keys(ss.contacts)
-    contacts = engine._detect(alert, ss.rp_m, ss.ra_m, ss.soft_xm, ss.wall_shift)
-    keys_new = engine._contact_keys(contacts)
+    keys_old = engine.contact_keys(ss.contacts)
+    contacts = engine.detect(alert, ss.rp_m, ss.ra_m, ss.soft_xm, ss.wall_shift)
+    keys_new = engine.contact_keys(contacts)
     r_new = np.zeros((contacts.nc, 2))
     if keys_old.size and keys_new.size:
         o = np.argsort(keys_old)
@@ -764,7 +641,7 @@ def redetect(engine, ss: StepState, r, alert, stats, max_sweeps=None, grace=None
         hit = keys_old[o][pos] == keys_new
         r_new[hit] = r[o[pos[hit]]]
     ss.contacts = contacts
-    ss.prob = engine._build_problem(ss.lay, contacts, ss.rp_m, ss.h, engine.mu_pp, engine.mu_pw,
+    ss.prob = engine.build_problem(ss.lay, contacts, ss.rp_m, ss.h, engine.mu_pp, engine.mu_pw,
                                     theta=ss.theta)
     stats.redetections += 1
     stats.t_detection += time.perf_counter() - t0
@@ -821,17 +698,8 @@ def update_state(engine, ss: StepState, r, stats):
     if contacts.nc:
         NK.contact_space_impulse_kernel(r, prob.sb, prob.ld, prob.cn, prob.ct, lay.dof_off, p_last,
                                         not np.all(prob.mu == 0.0))
-    engine._body_force = engine._net_forces(lay, p_last, contacts, r, h)
-    engine._contacts = contacts
-    engine._r = r
-    engine._status = status
-    engine._gap_end = contacts.gap + th * h * un
-    engine._keys = engine._contact_keys(contacts)
-    engine._h_last = h
-    engine.time += h
-    engine.step_count += 1
-    if stats.cap_hit:
-        engine.cap_hits += 1
+    engine.record_step(lay, contacts, r, status, contacts.gap + th * h * un, h, p_last,
+                       stats.cap_hit)
     stats.time = engine.time
     stats.n_contacts = contacts.nc
     stats.n_active = int(np.count_nonzero(status))

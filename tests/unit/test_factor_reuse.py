@@ -19,7 +19,9 @@ from deckrun.geometry import random_packing, write_packing_csv
 from deckrun.interpreter import Interpreter
 from deckrun.io.restart import read_restart
 from deckrun.simulation import Simulation
-from deckrun.solver.factor_reuse import KEEP_BACKOFF, FactorRecord, keff_diagonal, stale
+from deckrun.solver.factor_reuse import FactorRecord, keff_diagonal, stale
+from deckrun.solver.integrators.quasistatic import QuasiStaticSettings
+from deckrun.solver.step_policies import FactorReuse
 from deckrun.solver.moreau_jean import prepare_groups
 from deckrun.solver.records import StepStats
 
@@ -46,24 +48,33 @@ def test_stale_members_are_those_changed_beyond_tol_rescaled_or_backed_off():
     diag[2] *= 1.02
     rot = record.rot.copy()
     rot[5] *= 1.3
-    rot[1] *= 1.2             # within ROTATION_TOL: a slower rotation only
+    rot[1] *= 1.2             # within rotation_tol: a slower rotation only
     scale = np.ones(B)
     scale[3] = 10.0
     record.backoff[6] = 1
-    assert stale(record, diag, rot, scale, 1e-2).tolist() == [2, 3, 5, 6]
-    assert stale(record, diag, rot, scale, 1e-3).tolist() == [1, 2, 3, 5, 6]
+    assert stale(record, diag, rot, scale, reuse(1e-2)).tolist() == [2, 3, 5, 6]
+    assert stale(record, diag, rot, scale, reuse(1e-3)).tolist() == [1, 2, 3, 5, 6]
     record.tick()
-    assert stale(record, record.diag, record.rot, np.ones(B), 0.0).tolist() == []
+    assert stale(record, record.diag, record.rot, np.ones(B), reuse(0.0)).tolist() == []
+
+
+def reuse(tol):
+    """The quasi-static style's default policy at diagonal tolerance ``tol``."""
+    qs = QuasiStaticSettings()
+    return FactorReuse(tol, qs.rotation_tol, qs.keep_backoff)
+
+
+KEEP_BACKOFF = QuasiStaticSettings().keep_backoff
 
 
 def test_a_body_the_kept_factorisation_missed_is_factorised_afresh_for_a_while():
     record = FactorRecord.empty(4, 3)
     record.diag[...] = 1.0
     record.rot[...] = 1.0
-    record.note_missed(np.array([1, 3]))
+    record.note_missed(np.array([1, 3]), KEEP_BACKOFF)
     counts = []
     for _ in range(KEEP_BACKOFF + 1):
-        counts.append(stale(record, record.diag, record.rot, np.ones(4), 1e-2).tolist())
+        counts.append(stale(record, record.diag, record.rot, np.ones(4), reuse(1e-2)).tolist())
         record.tick()
     assert counts == [[1, 3]] * KEEP_BACKOFF + [[]]
 
@@ -109,7 +120,7 @@ def test_the_quasistatic_steps_keep_factorisations(compacted):
 
 def test_a_restart_rebuilds_the_kept_factorisations_bit_for_bit(compacted):
     engine, path = compacted
-    (gw,) = [gw for gw in engine._cache.values() if gw.kept is not None]
+    (gw,) = [gw for gw in engine.group_work.values() if gw.kept is not None]
     sim = Simulation(output_dir=path.parent, stdout=io.StringIO())
     read_restart(sim, path)
     resumed = sim.scene.engine
@@ -128,8 +139,8 @@ def test_unchanged_settings_keep_the_factorisations(compacted):
     read_restart(sim, path)
     resumed = sim.scene.engine
     # a resumed run configures the engine again with the same settings
-    resumed.configure(**{"tangent_reuse": resumed.settings.tangent_reuse})
+    resumed.configure(tol=resumed.settings.tol)
     assert resumed._factor_pending
     # a setting changed: the run it continues drops them too
     resumed.configure(tol=resumed.settings.tol / 2)
-    assert not resumed._factor_pending and not resumed._cache
+    assert not resumed._factor_pending and not resumed.group_work

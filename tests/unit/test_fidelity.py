@@ -55,6 +55,12 @@ def test_a_later_solver_line_resets_only_to_the_preset():
     assert sim.solver_settings.theta == 0.7
 
 
+def quasistatic_strain_step(sim):
+    """The quasi-static style's load increment for the scene, as its next run takes it."""
+    sim.scene.configure()
+    return sim.scene.engine.configure_integrator("quasistatic").strain_step(sim.scene)
+
+
 def test_strain_step_is_the_default_times_the_preset_scale():
     deck = ("material m neohookean E 1e6 nu 0.495 density 1000\n"
             "particles create 4 shape disk diameter 1e-3 material m\n"
@@ -62,9 +68,9 @@ def test_strain_step_is_the_default_times_the_preset_scale():
     for mu, base in ((0.0, 1e-4), (0.8, 3e-5)):
         for name, preset in FIDELITY_PRESETS.items():
             sim = settings_after(deck.format(mu=mu, extra=f"fidelity {name}"))
-            assert sim.scene.strain_step() == pytest.approx(base * preset.strain_scale)
+            assert quasistatic_strain_step(sim) == pytest.approx(base * preset.strain_scale)
         sim = settings_after(deck.format(mu=mu, extra="fidelity fast\nsolver nlgs strain_step 2e-4"))
-        assert sim.scene.strain_step() == 2e-4                     # explicit wins
+        assert quasistatic_strain_step(sim) == 2e-4                     # explicit wins
 
 
 def test_misspelt_preset_is_a_deck_error_with_the_closest_name():

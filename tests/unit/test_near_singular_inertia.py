@@ -1,5 +1,5 @@
 """The quasi-static integrator raises the inertia of a body whose K_eff is
-positive definite but nearly singular (moreau_jean.near_singular).
+positive definite but nearly singular (InertiaRaise.nearly_singular).
 
 With inertia alone K_eff = M and the boundary compliance G = (K_eff^-1)_bb
 has G_ii m_i = 1; a positive semi-definite tangent only lowers it. A body
@@ -17,9 +17,15 @@ import numpy as np
 import pytest
 
 from deckrun.solver import condensation_kernels as CK
-from deckrun.solver.moreau_jean import (INERTIA_RAISE, NEAR_SINGULAR, factor_keff,
-                                        near_singular)
+from deckrun.solver.integrators.quasistatic import QuasiStaticSettings
+from deckrun.solver.moreau_jean import factor_keff
 from deckrun.solver.records import StepStats
+from deckrun.solver.step_policies import InertiaRaise
+
+#: the quasi-static style's default policy
+_QS = QuasiStaticSettings()
+POLICY = InertiaRaise(_QS.inertia_raise, _QS.inertia_raises, _QS.near_singular)
+INERTIA_RAISE, NEAR_SINGULAR = POLICY.factor, POLICY.near_singular
 
 N_NODES = 3          # every node on the boundary: G is the whole inverse
 NODE_MASS = 2.0      # kg/m
@@ -55,7 +61,8 @@ def factor(K, raise_inertia):
     info = np.empty(B, np.int64)
     scale = np.ones(B)
     stats = StepStats()
-    factor_keff(grp, K, np.arange(B), scale, 1.0, perm, A, G, info, stats, raise_inertia)
+    factor_keff(grp, K, np.arange(B), scale, 1.0, perm, A, G, info, stats,
+                POLICY if raise_inertia else None)
     return scale, G, stats
 
 
@@ -97,5 +104,5 @@ def test_near_singular_ignores_failed_factorisations():
     grp = group()
     G = np.zeros((2, 2 * N_NODES, 2 * N_NODES))
     G[:, 0, 0] = 1e9
-    got = near_singular(grp, G, np.arange(2), np.ones(2), np.array([3, -1]))
+    got = POLICY.nearly_singular(grp, G, np.arange(2), np.ones(2), np.array([3, -1]))
     assert got.tolist() == [False, True]

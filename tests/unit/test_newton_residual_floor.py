@@ -1,10 +1,11 @@
-"""The Newton residual's floor (moreau_jean.residual_floor): a soft body at
+"""The Newton residual's floor (moreau_jean.residual_floor, ``solver
+newton_floor``): a soft body at
 rest with no load -- a rattler of a packing -- must converge.
 
 Its momentum scale is then at the roundoff of its internal force, and a
 relative residual against it is roundoff over roundoff: the first soft
-step of T6 packings failed on exactly that (a rattler at 7e-11 m/s, issue
-10). Here one free body of the 92-triangle pentagon mesh at velocities of
+step of T6 packings failed on exactly that without the floor (a rattler at
+7e-11 m/s). Here one free body of the 92-triangle pentagon mesh at velocities of
 1e-10 m/s (random) takes one step of the packings' default size."""
 
 import numpy as np
@@ -19,9 +20,9 @@ from deckrun.solver.engine import Engine
 MAT = Material("neohookean", 1e6, 0.495, 1000.0)
 
 
-def step_a_rattler(form):
+def step_a_rattler(form, **settings):
     mesh = reference_mesh("polygon", 5, 92, "T6" if form.startswith("T6") else "T3")
-    eng = Engine(theta=0.5, tol=1e-4, adaptive=False)
+    eng = Engine(theta=0.5, tol=1e-4, adaptive=False, **settings)
     eng.add_soft_group(mesh, MAT, form, [[0.0, 0.0]], [1e-3], angles=[0.3])
     grp = eng.store.groups[0]
     grp.v = 1e-10 * np.random.default_rng(1).standard_normal(grp.v.shape)
@@ -34,12 +35,11 @@ def test_a_body_at_rest_converges_in_one_iteration(form):
     assert stats.newton_iterations == 1 and stats.newton_error <= 1e-4
 
 
-def test_without_the_floor_the_t6_rattler_fails(monkeypatch):
+def test_without_the_floor_the_t6_rattler_fails():
     # the floor is what makes it converge, not a lucky state: measured
     # without it, T6 wanders at a relative residual ~4e-4 for 20 iterations
-    monkeypatch.setattr(MJ, "RESIDUAL_STRAIN_FLOOR", 0.0)
     with pytest.raises(NumericalFailure, match="Newton did not converge"):
-        step_a_rattler("T6")
+        step_a_rattler("T6", newton_floor=0.0)
 
 
 def test_the_floor_is_far_below_a_loaded_body():
@@ -50,6 +50,6 @@ def test_the_floor_is_far_below_a_loaded_body():
     mesh = reference_mesh("polygon", 5, 92, "T3")
     eng = Engine()
     eng.add_soft_group(mesh, MAT, "T3-ANP", [[0.0, 0.0]], [1e-3])
-    floor = MJ.residual_floor(eng.store.groups[0])[0]
+    floor = MJ.residual_floor(eng.store.groups[0], eng.settings.newton_floor)[0]
     assert floor == pytest.approx(1e-11 * (MAT.lam + 2 * MAT.mu) * 1e-3)
     assert floor < 1e-4 * (1e-5 * MAT.E * 1e-3)

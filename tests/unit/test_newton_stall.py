@@ -1,5 +1,5 @@
-"""The quasi-static step's stalled-Newton exit (StepParams.newton_stall)
-and its deferred penetration test (StepParams.defer_penetration).
+"""The quasi-static step's stalled-Newton exit (StepPolicy.newton_stall, a
+NewtonStall) and its deferred penetration test (StepPolicy.defer_penetration).
 
 Newton on the soft bodies is driven here by a scripted residual sequence
 (the residual, tangent, condensation and contact-solve stages replaced by
@@ -18,7 +18,12 @@ import pytest
 
 from deckrun.errors import NumericalFailure
 from deckrun.solver import moreau_jean as MJ
-from deckrun.solver.quasistatic import NEWTON_STALL
+from deckrun.solver.integrators.quasistatic import QuasiStaticSettings
+from deckrun.solver.step_policies import NewtonStall, StepPolicy
+
+#: the quasi-static style's default stall policy
+NEWTON_STALL = NewtonStall(QuasiStaticSettings().newton_stall_after,
+                           QuasiStaticSettings().newton_stall_ratio)
 
 
 class _Group:
@@ -52,7 +57,7 @@ def _run(monkeypatch, residual_of_k, newton_stall, defer=False, penetration=0.0,
     ss = SimpleNamespace(h=1e-3, prob=SimpleNamespace(nc=3))
     stats = SimpleNamespace(redetections=0, newton_iterations=0, step=7, newton_error=0.0,
                             penetration=float("nan"))
-    params = MJ.StepParams(theta=1.0, newton_stall=newton_stall, defer_penetration=defer)
+    params = StepPolicy(theta=1.0, newton_stall=newton_stall, defer_penetration=defer)
     MJ.newton(engine, ss, np.zeros((0, 2)), params, stats)
     return stats
 

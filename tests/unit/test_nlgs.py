@@ -211,7 +211,7 @@ def test_contact_map_gives_relative_velocity_at_contact_points():
         lay.vfree[o:o + 3] = st.rigid.velocity[i]
     sbw = lay.wall_sbody[w_frc]
     lay.vfree[lay.dof_off[sbw]] = st.walls[w_frc].normal_speed
-    prob = eng._build_problem(lay, cs, st.rigid.position, 1.0, 0.3, 0.3, theta=eng.settings.theta)
+    prob = eng.build_problem(lay, cs, st.rigid.position, 1.0, 0.3, 0.3, theta=eng.settings.theta)
 
     def vel(body, p, node=None, seg=None, xi=None):
         if body < 0:
@@ -358,14 +358,14 @@ def test_a_sweep_cap_hit_names_what_held_the_solve():
 
 
 def test_a_capped_solve_is_kept_only_with_its_norm_met_and_a_shallow_penetration():
-    from deckrun.solver.moreau_jean import within_grace
+    from deckrun.solver.step_policies import PenetrationGrace
 
-    assert within_grace(3e-5, 2.9e-6, 1e-4, 1e-6, 3.0)
-    assert not within_grace(3e-5, 3.1e-6, 1e-4, 1e-6, 3.0)      # too deep
-    assert not within_grace(2e-4, 1e-7, 1e-4, 1e-6, 3.0)        # norm not met
-    assert not within_grace(3e-5, float("nan"), 1e-4, 1e-6, 3.0)
-    assert not within_grace(3e-5, 2e-6, 1e-4, 1e-6, None)       # the dynamic integrator
-    assert not within_grace(3e-5, 2e-6, 1e-4, None, 3.0)        # no penetration test
+    grace = PenetrationGrace(3.0)
+    assert grace.keeps(3e-5, 2.9e-6, 1e-4, 1e-6)
+    assert not grace.keeps(3e-5, 3.1e-6, 1e-4, 1e-6)      # too deep
+    assert not grace.keeps(2e-4, 1e-7, 1e-4, 1e-6)        # norm not met
+    assert not grace.keeps(3e-5, float("nan"), 1e-4, 1e-6)
+    assert not grace.keeps(3e-5, 2e-6, 1e-4, None)        # no penetration test
 
 
 def test_vary_order_is_a_shifted_or_reversed_detection_order():

@@ -8,7 +8,7 @@ a node that travels must.
 
 import numpy as np
 
-from deckrun.solver.quasistatic import fastest_speed, step_velocities
+from deckrun.solver.integrators.quasistatic import fastest_speed, step_velocities
 
 
 class _Group:
@@ -73,21 +73,20 @@ def test_a_group_added_since_the_start_counts_with_its_end_velocity():
     assert fastest_speed(store, step_velocities(start)) == 0.9
 
 
-# ------------------------------------------------- the hold after a cut (CUT_HOLD_STEPS)
+# ------------------------------------------------- the hold after a cut (cut_hold_steps)
 from types import SimpleNamespace
 
 import pytest
 
 from deckrun.errors import NumericalFailure
-from deckrun.solver import quasistatic as QS
+from deckrun.solver.integrators import quasistatic as QS
 
 
 def _engine():
     return SimpleNamespace(
-        settings=SimpleNamespace(h_min=None, max_sweeps=10000, newton_max=20, tangent_reuse=0.0),
+        settings=SimpleNamespace(h_min=None, max_sweeps=10000, newton_max=20),
         store=_store([[[0.0, 0.0]]], v_rigid=np.zeros((0, 3)), radius=np.zeros(0)),
-        h_current=None, h_failed=None, steps_since_cut=0, sweeps_typical=None,
-        alert=lambda: 1.0)
+        h_current=None, alert=lambda: 1.0)
 
 
 def _easy(h):
@@ -96,7 +95,7 @@ def _easy(h):
 
 def test_a_cut_step_does_not_grow_back_into_the_size_that_failed(monkeypatch):
     # the step that failed at 1.0 passes at 0.5; for CUT_HOLD_STEPS accepted
-    # steps it may grow to 1/sqrt 2 but not to 1 again, then it may
+    # steps (cut_hold_steps) it may grow to 1/sqrt 2 but not to 1 again, then it may
     engine = _engine()
     calls = []
 
@@ -107,14 +106,15 @@ def test_a_cut_step_does_not_grow_back_into_the_size_that_failed(monkeypatch):
         return _easy(h)
 
     monkeypatch.setattr(QS, "try_step", try_step)
-    integ = QS.QuasiStatic()
+    integ = QS.QuasiStatic(QS.QuasiStaticSettings(tangent_reuse=0.0))
+    hold = integ.settings.cut_hold_steps
     integ.advance(engine, 1.0)
-    assert calls == [1.0, 0.5] and engine.h_failed == 1.0 and engine.steps_since_cut == 1
+    assert calls == [1.0, 0.5] and integ.h_failed == 1.0 and integ.steps_since_cut == 1
     sizes = []
-    for _ in range(QS.CUT_HOLD_STEPS + 2):
+    for _ in range(hold + 2):
         integ.advance(engine, 1.0)
         sizes.append(calls[-1])
-    held = sizes[:QS.CUT_HOLD_STEPS]
+    held = sizes[:hold]
     assert held[0] == pytest.approx(0.5 * np.sqrt(2.0))
     assert max(held) == pytest.approx(1.0 / np.sqrt(2.0))
-    assert sizes[-1] == 1.0 and engine.h_failed is None
+    assert sizes[-1] == 1.0 and integ.h_failed is None

@@ -160,7 +160,8 @@ def test_fast_approach_beyond_alert_is_redetected():
 
 
 def test_adaptive_step_cuts_then_grows_back():
-    eng = three_disks(0.3, adaptive=True, grow_after=2, max_overlap=0.1)
+    eng = three_disks(0.3, adaptive=True, max_overlap=0.1)
+    eng.configure_integrator("moreau_jean", grow_after=2)
     first = eng.step(H0 * 1e4)
     assert first.retries > 0 and first.h < H0 * 1e4
     later = [eng.step(H0 * 1e4) for _ in range(6)]
@@ -178,7 +179,7 @@ def test_warm_start_reduces_sweeps_in_a_steady_state(anderson):
     for _ in range(40):
         eng.step(H0)
     settled = eng.step(H0).sweeps_last
-    eng._keys = np.zeros(0, np.int64)  # forget the previous reactions
+    eng.forget_warm_start()
     cold = eng.step(H0).sweeps_last
     assert settled < cold
 

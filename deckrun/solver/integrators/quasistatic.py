@@ -1,0 +1,382 @@
+"""Quasi-static stepping: backward Euler whose step is a load increment.
+
+``solver integrator quasistatic`` (and ``auto`` while ``compress`` loads at
+an inertial number <= ``auto_inertial``). For loading slow enough that
+inertia plays no role (the paper's I0 = 1e-4), resolving elastic waves is
+wasted work. Each step is the Moreau-Jean step with theta = 1 over the
+time that moves the walls by one strain increment (``strain_step`` of the
+box's smaller side: hundreds of elastic transit times), and the inertia is
+kept as a regularisation: ``K_eff = M + h^2 K_t`` with ``M / h^2`` about
+1e-5 of the stiffness keeps rattlers and caged particles (no stiffness in
+their rigid modes) regular without affecting loaded ones. Over such steps
+backward Euler is an over-damped relaxation: a packing that loses static
+equilibrium moves to its next equilibrium within a few steps (its
+rearrangement is counted in steps, not resolved in time).
+
+What makes the large step hold:
+
+* the load-stiffness correction of
+  :mod:`deckrun.solver.rotation_stabilisation`, applied to every body whose
+  rotational stiffness is negative (``rotation_trigger``), keeps K_eff
+  positive definite and Newton quadratic;
+* a body whose K_eff is still indefinite (a sway at |sigma| ~ G) or nearly
+  singular has its inertia raised for the step
+  (:class:`~deckrun.solver.step_policies.InertiaRaise`), rather than the
+  step cut for every body; the raised part has no memory of the last
+  step's velocity (a viscous regulariser);
+* a loaded body's K_eff changes little from one increment to the next, so
+  a step's first Newton iteration keeps the factorisation of an earlier
+  step where it is close (:class:`~deckrun.solver.step_policies.FactorReuse`,
+  :mod:`deckrun.solver.factor_reuse`; restarts rebuild them bit for bit).
+
+Step control (:meth:`QuasiStatic.advance`): the step starts at the one
+asked for and is cut by 2 on a failure -- Newton (failed as soon as its
+residual stalls), a factorisation, an NLGS solve reaching its sweep cap
+(failed at once), an overlap -- down to ``cut_min_ratio`` of it. It grows
+by sqrt 2 after an easy step (at most ``easy_newton`` Newton iterations and
+a final NLGS solve under a quarter of max_sweeps), shrinks by sqrt 2 after
+a hard one (more than half of newton_max), stays below the size that last
+failed (by sqrt 2) for ``cut_hold_steps`` accepted steps after a cut, and
+is kept below the step at which the fastest node would travel
+``alert_fraction`` of the alert distance -- never above the step asked for.
+The node speed of that bound is each node's mean velocity over the step
+(:func:`fastest_speed`), so a contact node whose velocity flips sign every
+step (a period-2 chatter at a corner-corner contact, whose normal jumps
+between the corner's two faces) does not hold the step, while a node that
+travels keeps its speed. ``theta`` and ``adaptive`` of the settings are not
+used.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from deckrun.errors import DeckError, NumericalFailure
+from deckrun.settings import setting
+from deckrun.solver.integrator import IntegratorStyle, register
+from deckrun.solver.moreau_jean import attempt_step, try_step
+from deckrun.solver.step_policies import (FactorReuse, InertiaRaise, NewtonStall,
+                                          PenetrationGrace, StepPolicy, SweepCap)
+
+
+@dataclass
+class QuasiStaticSettings:
+    """Keywords of the quasi-static integrator (``solver ...``); each doc
+    says what was measured to choose the default."""
+
+    strain_step: float | None = setting(
+        None, "quasistatic: box strain per step (relative change of the box side), the load "
+              "increment; default 1e-4, or frictional_strain_step when the particle friction "
+              "is above frictional_above (what each costs and errs: docs/speed_accuracy.md)",
+        gt=0.0, le=0.01)
+    frictional_strain_step: float = setting(
+        3e-5, "quasistatic: the default strain step above frictional_above (measured on 16 "
+              "pentagons at mu = 0.8 against dynamic references: 1e-4 lands 0.006 dense, 3e-5 "
+              "within the +-0.0015 spread of the references)", gt=0.0, le=0.01)
+    frictional_above: float = setting(
+        0.4, "quasistatic: particle friction above which the default strain step is "
+             "frictional_strain_step (1e-4 keeps |dphi| <= 0.001 at mu <= 0.4)", ge=0.0)
+    qs_inertial: float = setting(
+        1e-3, "quasistatic: inertial number at which the inertia that regularises the steps "
+              "is taken (density scaling when the loading is slower; forces, time and "
+              "displacements stay physical; the compaction was measured rate independent "
+              "below 1e-2)", gt=0.0, le=0.1)
+    auto_inertial: float = setting(
+        1e-3, "integrator auto: quasistatic while the walls compress at an inertial number at "
+              "or below this, dynamic otherwise", gt=0.0, le=0.1)
+    tangent_reuse: float = setting(
+        1e-2, "quasistatic: a particle keeps its K_eff factorisation of an earlier step for a "
+              "step's first Newton iteration while the diagonal of its K_eff changed by at "
+              "most this (relative; a modified Newton step, the same end state to "
+              "newton_tol; N = 500 pentagons: soft stage 548 s against 612 s); 0: factorised "
+              "again every step", ge=0.0, le=0.5)
+    rotation_tol: float = setting(
+        0.25, "quasistatic: a kept factorisation may differ from the new K_eff along the "
+              "body's rigid rotation by this much (relative): the rotation correction switches "
+              "on with the load and a factorisation without it holds almost no stiffness "
+              "there (at 1e-2 a quarter fewer factorisations were kept and condensation took "
+              "longer)", gt=0.0, le=1.0)
+    keep_backoff: int = setting(
+        4, "quasistatic: steps for which a body that a kept factorisation did not bring to "
+           "newton_tol in the first iteration is factorised afresh (just after jamming 44 % "
+           "of the kept bodies converged there, at P/E 0.2 97 %)", min=0)
+    rotation_trigger: float = setting(
+        -1e-3, "quasistatic: relative loss of a body's rotational inertia beyond which its "
+               "load-stiffness correction is applied (any compressed body at load-increment "
+               "steps; the round-off of an unloaded one stays below it)", ge=-1.0, lt=0.0)
+    easy_newton: int = setting(
+        6, "quasistatic: Newton iterations of a step that lets the next one grow by sqrt 2 "
+           "(frictionless pentagons take 5-6 at any step: with 4 a cut step never grew back "
+           "and ran at 18 % of the increment, 4x slower)", min=1)
+    newton_stall_after: int = setting(
+        8, "quasistatic: from this Newton iteration on, a residual that has not fallen below "
+           "newton_stall_ratio x its value three iterations earlier fails the attempt at once "
+           "(cut attempts cost 23 s instead of 80 s at N = 100, the same end state); 0: never",
+        min=0)
+    newton_stall_ratio: float = setting(
+        0.5, "quasistatic: see newton_stall_after", gt=0.0, lt=1.0)
+    alert_fraction: float = setting(
+        0.5, "quasistatic: the fastest node may travel at most this fraction of the alert "
+             "distance per step", gt=0.0, le=1.0)
+    sweep_cap_factor: float = setting(
+        10.0, "quasistatic: an NLGS solve needing this many times the typical sweeps per solve "
+              "of the recent steps (at least sweep_cap_min, at most max_sweeps) cuts the step "
+              "(at N = 100, P/E 0.2 solves take 20-100 sweeps; a step too large for a "
+              "rearrangement ran into max_sweeps = 10^4 for 48 s before the cut)", gt=1.0)
+    sweep_cap_min: int = setting(
+        500, "quasistatic: the smallest sweep cap (see sweep_cap_factor)", min=1)
+    sweep_cap_growth: float = setting(
+        4.0, "quasistatic: the sweep cap grows by this factor with each retry of a step (a "
+             "fixed cap failed an N = 100 step down to the smallest step, its contact state "
+             "needing 1200-2000 sweeps at any step size)", ge=1.0)
+    sweep_memory: float = setting(
+        0.2, "quasistatic: weight of the last step in the running typical sweeps per solve",
+        gt=0.0, le=1.0)
+    penetration_grace: float = setting(
+        3.0, "quasistatic: a capped NLGS solve whose norm is met and whose deepest "
+             "penetration is within this many penetration_tol is kept rather than the step "
+             "cut (the next step pushes that overlap out; at N = 500, P/E 0.2 a third of the "
+             "cuts were such solves); 0: never", ge=0.0)
+    defer_penetration: bool = setting(
+        True, "quasistatic: the first Newton iteration's NLGS solve stops on its norm alone "
+              "(its answer is discarded by the next linearisation: 90 sweeps instead of 350 "
+              "with the penetration test), and Newton ends only once a solve meets the "
+              "penetration test")
+    cut_hold_steps: int = setting(
+        10, "quasistatic: after a cut the step stays below the size that failed (by sqrt 2) "
+            "for this many accepted steps (without it the step grew back into the failing "
+            "size every other step: 14 of 27 cuts of an N = 500 run)", min=0)
+    cut_min_ratio: float = setting(
+        1e-4, "quasistatic: the smallest step, as a fraction of the step asked for; an "
+              "attempt failing below it stops the run", gt=0.0, lt=1.0)
+    inertia_raise: float = setting(
+        10.0, "quasistatic: factor on the inertia of a body whose K_eff is indefinite or "
+              "nearly singular, applied up to inertia_raises times before the step fails",
+        gt=1.0)
+    inertia_raises: int = setting(
+        6, "quasistatic: see inertia_raise (0: never raised)", min=0)
+    near_singular: float = setting(
+        10.0, "quasistatic: a body whose boundary compliance times its nodal mass exceeds "
+              "this at some dof counts as nearly singular and gets its inertia raised (with "
+              "inertia alone the product is 1; above 10 the dead loads cancel over 90 % of "
+              "the inertia along some mode: such bodies stalled the N = 500 NLGS solves "
+              "beyond P/E 0.2, 16 -> 2 cuts)", gt=1.0)
+
+
+@register("quasistatic")
+class QuasiStatic(IntegratorStyle):
+    """Backward Euler at load-increment steps (see the module docstring).
+
+    time_scale : s >= 1; each step of physical length h is solved over the
+        pseudo-time h / s, with every velocity (bodies, walls) s times the
+        physical one. For the residual this is the same as scaling every
+        mass by s^2: the loading runs at an effective inertial number s
+        times the physical one (``before_run`` picks s so that it is
+        ``qs_inertial``), where the compaction is measured rate independent
+        and the regularisation M / h^2 keeps Newton and NLGS fast. Forces,
+        displacements, time and the walls' speed stay physical.
+    """
+
+    Settings = QuasiStaticSettings
+    auto_priority = 10
+
+    def __init__(self, settings=None):
+        super().__init__(settings)
+        self.time_scale = 1.0
+        #: NLGS sweeps per solve of the recent accepted steps (the sweep cap's base)
+        self.sweeps_typical = None
+        #: the step that last failed (s; None: none recently) and the steps accepted since
+        self.h_failed = None
+        self.steps_since_cut = 0
+
+    # ---------------------------------------------------------- hooks
+    @classmethod
+    def suits(cls, scene, settings) -> bool:
+        """While ``compress`` loads at an inertial number <= auto_inertial."""
+        I0 = scene.compression_inertial
+        return I0 is not None and I0 <= settings.auto_inertial
+
+    def before_run(self, scene) -> None:
+        I0 = scene.compression_inertial
+        self.time_scale = max(1.0, self.settings.qs_inertial / I0) if I0 else 1.0
+
+    def step_size(self, scene, h: float) -> float:
+        """The step (s) that moves the box walls by ``strain_step`` of the
+        box's smaller side: ``h = strain_step L / (2 v)`` (two walls close
+        in at v); without a compression, the run's ``timestep``."""
+        side = scene.box_side()
+        if not scene.compression_speed or side is None:
+            if scene.settings.timestep:
+                return float(scene.settings.timestep)
+            raise DeckError("solver integrator quasistatic: no loading to set the step from; "
+                            "use 'compress isotropic' first, or give a 'timestep'")
+        return self.strain_step(scene) * side / (2.0 * scene.compression_speed)
+
+    def strain_step(self, scene) -> float:
+        """The load increment: ``strain_step``, else 1e-4, or
+        ``frictional_strain_step`` above a particle friction of
+        ``frictional_above``, times the ``fidelity`` preset's strain_scale."""
+        s = self.settings
+        if s.strain_step is not None:
+            return float(s.strain_step)
+        frictional = scene.settings.friction.particle_particle > s.frictional_above
+        step = s.frictional_strain_step if frictional else DEFAULT_STRAIN_STEP
+        preset = scene.settings.fidelity_preset()
+        return step * (preset.strain_scale if preset else 1.0)
+
+    def run_info(self, scene) -> dict:
+        return {"strain_step": self.strain_step(scene)}
+
+    # ---------------------------------------------------------- state
+    def state(self) -> dict:
+        return {"sweeps_typical": self.sweeps_typical, "h_failed": self.h_failed,
+                "steps_since_cut": self.steps_since_cut, "time_scale": self.time_scale}
+
+    def load_state(self, state: dict) -> None:
+        self.sweeps_typical = state.get("sweeps_typical")
+        self.h_failed = state.get("h_failed")
+        self.steps_since_cut = int(state.get("steps_since_cut", 0))
+        self.time_scale = float(state.get("time_scale", self.time_scale))
+
+    @classmethod
+    def state_from_flat(cls, solver_state: dict) -> dict:
+        keys = ("sweeps_typical", "h_failed", "steps_since_cut")
+        return {k: solver_state[k] for k in keys if k in solver_state}
+
+    # ---------------------------------------------------------- stepping
+    def sweep_cap(self) -> SweepCap:
+        s = self.settings
+        return SweepCap(s.sweep_cap_factor, s.sweep_cap_min, s.sweep_cap_growth, s.sweep_memory)
+
+    def policy(self, engine, retries=0) -> StepPolicy:
+        s = self.settings
+        reuse = FactorReuse(s.tangent_reuse, s.rotation_tol, s.keep_backoff) \
+            if s.tangent_reuse > 0.0 else None
+        stall = NewtonStall(s.newton_stall_after, s.newton_stall_ratio) \
+            if s.newton_stall_after > 0 else None
+        grace = PenetrationGrace(s.penetration_grace) if s.penetration_grace > 0 else None
+        inertia = InertiaRaise(s.inertia_raise, s.inertia_raises, s.near_singular) \
+            if s.inertia_raises > 0 else None
+        return StepPolicy(theta=1.0, follower_trigger=s.rotation_trigger, inertia=inertia,
+                          max_sweeps=self.sweep_cap().cap(self.sweeps_typical, engine.settings.max_sweeps,
+                                                           retries),
+                          newton_stall=stall, penetration_grace=grace, factor_reuse=reuse,
+                          defer_penetration=s.defer_penetration)
+
+    def advance(self, engine, h):
+        h_max = float(h)
+        h_try = h_max if engine.h_current is None else min(engine.h_current, h_max)
+        h_min = engine.settings.h_min if engine.settings.h_min is not None \
+            else h_max * self.settings.cut_min_ratio
+        retries = 0
+        start = step_velocities(engine.store)
+
+        def attempt(engine, h, retries, policy):
+            return scaled_attempt(engine, h, retries, policy, self.time_scale)
+
+        while True:
+            policy = self.policy(engine, retries)
+            try:
+                st = try_step(engine, h_try, retries, policy, attempt)
+            except NumericalFailure as err:
+                if h_try / 2.0 < h_min:
+                    raise NumericalFailure(
+                        f"{err} -- and the quasi-static step reached h_min = {h_min:.3g} s; "
+                        "lower the strain step, loosen tol / raise max_sweeps") from err
+                self.h_failed = h_try
+                self.steps_since_cut = 0
+                h_try /= 2.0
+                retries += 1
+                continue
+            self.steps_since_cut += 1
+            engine.h_current = self.next_step(engine, st, h_try, h_max, start)
+            self.sweeps_typical = self.sweep_cap().fold(self.sweeps_typical, st)
+            return st
+
+    def next_step(self, engine, st, h, h_max, start=None):
+        """The step to try next after an accepted step of h s (see the
+        module docstring); ``start``: :func:`step_velocities` at its start."""
+        s = self.settings
+        if st.newton_iterations <= s.easy_newton and st.sweeps_last < engine.settings.max_sweeps / 4:
+            h_next = h * math.sqrt(2.0)
+        elif st.newton_iterations > engine.settings.newton_max / 2:
+            h_next = h / math.sqrt(2.0)
+        else:
+            h_next = h
+        if self.h_failed is not None:
+            if self.steps_since_cut <= s.cut_hold_steps:
+                h_next = min(h_next, self.h_failed / math.sqrt(2.0))
+            else:
+                self.h_failed = None
+        speed = fastest_speed(engine.store, start)
+        if speed > 0:
+            h_next = min(h_next, s.alert_fraction * engine.alert() / speed)
+        return min(h_next, h_max)
+
+
+#: the strain step below frictional_above (measured on 16 pentagons against
+#: dynamic references: |dphi| <= 0.001 at mu <= 0.4); the ``strain_step``
+#: keyword's documented default
+DEFAULT_STRAIN_STEP = 1e-4
+
+
+def step_velocities(store):
+    """Copies of every body's velocities: a list of (B, n, 2) arrays (one per
+    soft group) and the rigid bodies' (nr, 3) (vx, vy, omega); the ``start``
+    of :func:`fastest_speed`."""
+    return [grp.v.copy() for grp in store.groups], store.rigid.velocity.copy()
+
+
+def fastest_speed(store, start=None):
+    """Largest node (soft) or rim (rigid) speed of any body, m/s.
+
+    start : optional, :func:`step_velocities` at the start of the step just
+        taken; the speed is then that of each node's mean velocity over the
+        step, ``(v_start + v_end) / 2`` (a velocity that flips sign every
+        step cancels; a body that travels keeps its speed). A group or
+        rigid set whose size changed since, or is new (a body softened),
+        uses its end velocity.
+    """
+    groups, rigid = start if start is not None else ([], None)
+    groups = list(groups) + [None] * (len(store.groups) - len(groups))   # a group added since
+    v = 0.0
+    for grp, v_start in zip(store.groups, groups):
+        if len(grp):
+            vel = grp.v if v_start is None or v_start.shape != grp.v.shape else 0.5 * (grp.v + v_start)
+            v = max(v, float(np.sqrt((vel ** 2).sum(-1)).max()))
+    r = store.rigid
+    if len(r):
+        vel = r.velocity if rigid is None or rigid.shape != r.velocity.shape \
+            else 0.5 * (r.velocity + rigid)
+        v = max(v, float((np.hypot(vel[:, 0], vel[:, 1]) + np.abs(vel[:, 2]) * r.radius).max()))
+    return v
+
+
+def scaled_attempt(engine, h, retries, policy, scale):
+    """:func:`attempt_step` over the pseudo-time h / scale with velocities
+    scaled by ``scale`` (see :class:`QuasiStatic`); the state comes back in
+    physical time and velocities, ``stats.h`` is the physical step."""
+    if scale == 1.0:
+        return attempt_step(engine, h, retries, policy)
+    scale_velocities(engine.store, scale)
+    try:
+        st = attempt_step(engine, h / scale, retries, policy)
+    finally:
+        scale_velocities(engine.store, 1.0 / scale)
+    engine.time += h - h / scale
+    st.h = h
+    st.time = engine.time
+    return st
+
+
+def scale_velocities(store, factor):
+    """Multiply every body's and wall's velocity by ``factor`` (in place)."""
+    for grp in store.groups:
+        if len(grp):
+            grp.v = grp.v * factor
+    store.rigid.velocity = store.rigid.velocity * factor
+    for wall in store.walls:
+        wall.velocity = wall.velocity * factor
