@@ -1,5 +1,5 @@
 """Why deckrun with plain T3 reaches P/E = 0.01 at a lower packing fraction
-than LMGC90 (issue 10 item 5): the scene of the LMGC90 cross-check, run with
+than LMGC90: the scene of the LMGC90 cross-check, run with
 our disk mesh and with a mesh of LMGC90's pattern, with plain T3 and with
 T3-ANP, and with two-way or one-way node-to-segment contact.
 

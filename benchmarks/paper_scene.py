@@ -14,8 +14,8 @@ step on 500 soft disks (1.52 s of it in detection); our target is a tenth.
     python benchmarks/paper_scene.py --n 2000 --restart OUT/jammed.restart --strain 0.01
 
 It also prints the box strain the soft stage covered and the wall time per
-unit of it (issue 9's cost per strain at N = 100, 500, 2000: ``--strain``
-runs the same strain window at each N).
+unit of it (the cost per strain at N = 100, 500, 2000 of
+docs/speed_accuracy.md: ``--strain`` runs the same strain window at each N).
 
 The deck is decks/in.pentagons itself, run up to its final ``run`` line;
 the benchmark then runs until P/E >= target or the budget's deadline.

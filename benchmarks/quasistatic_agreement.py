@@ -16,11 +16,11 @@ the steps and wall time of each run.
 
 Every run here uses plain NLGS (the "QS" columns: how the tables of
 docs/speed_accuracy.md were made), though the decks' default for the
-soft stage is Anderson(5) since session 21. With ``--anderson M`` each
+soft stage is Anderson(5). With ``--anderson M`` each
 case also runs the quasi-static compaction with the Anderson-accelerated
 NLGS (``solver ... anderson M``) from the same jammed state (the rigid
-preparation is plain either way: ``prepare jam ... anderson 0``, since
-the preparation's default is Anderson(5) from session 22) and the table gains its columns: the
+preparation is plain either way: ``prepare jam ... anderson 0``, though
+the preparation's default is Anderson(5)) and the table gains its columns: the
 agreement of plain and accelerated NLGS, each against the same dynamic
 reference.
 """

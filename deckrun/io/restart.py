@@ -85,7 +85,7 @@ _DEFAULT_CLASSES = (
     ("deckrun.fem.material", ("Material",)),
 )
 #: old module -> new module of the restart classes that moved (deckrun 0.2
-#: layout, issue 8): restarts written before still read
+#: layout): restarts written before still read
 _MOVED_MODULES = {
     "deckrun.simulation": "deckrun.settings",
     "deckrun.study.scene": "deckrun.run.scene",

@@ -98,7 +98,7 @@ class Progress:
         grows about exponentially at first and slower later, and the steps
         cost more as it grows: the fraction of the *time* tracks the mean
         of the square of its log-fraction and its linear fraction. Measured
-        (the paper's scene, N = 500 pentagons to P/E = 0.3, session 23,
+        (the paper's scene, N = 500 pentagons to P/E = 0.3, one run,
         the start-up excluded): at 10, 20, 50, 90 % of the time the
         log-fraction was 0.448, 0.627, 0.838, 0.983, where this mean is
         0.106, 0.22, 0.485, 0.918; the square alone (the rule before, from

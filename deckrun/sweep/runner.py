@@ -352,7 +352,7 @@ def _cluster(client, scheduler, workers, threads, n_cases, stream):
     # exit status and error); dask's ERROR records are its connections, e.g.
     # a worker whose heartbeat meets the scheduler closing at the end of a
     # sweep on a busy machine, logged with a traceback (seen in the test
-    # suite, session 18) that would read as a crash of the sweep
+    # suite) that would read as a crash of the sweep
     with dask.config.set(QUIET_CLUSTER):      # the nannies pass it on to the workers
         cluster = LocalCluster(n_workers=w, threads_per_worker=1, processes=True,
                                dashboard_address=None, silence_logs=logging.CRITICAL,
