@@ -19,7 +19,8 @@ import numpy as np
 from ..errors import NumericalFailure
 from . import assembly_kernels as kern
 from . import reference
-from .elements import VOLUME_PER_VERTEX_WEIGHTED, formulation_data, quadrature, shape_functions
+from .elements import (LUMPING_ROW_SUM, VOLUME_PER_ELEMENT, VOLUME_PER_VERTEX_WEIGHTED,
+                       formulation_data, quadrature, shape_functions)
 from .material import Material
 
 
@@ -269,7 +270,7 @@ def lumped_mass(formulation: str, X, elements, density: float) -> np.ndarray:
     X = np.asarray(X, dtype=float)
     elements = _check_elements(fd, elements, X.shape[0])
     Me = _scalar_mass(fd, X, elements, density)
-    if fd.element_type == "T3":
+    if fd.mass_lumping == LUMPING_ROW_SUM:
         lm = Me.sum(axis=2)
     else:
         d = np.einsum("mii->mi", Me)
@@ -344,7 +345,7 @@ def element_fields(formulation: str, material: Material, X, elements, u) -> dict
         s_mu = 2.0 * mu * eps
     ve = np.sum(wq * jq, axis=2)
     s_mu = np.einsum("bmq,bmqij->bmij", wq, s_mu) / Ve[..., None, None]
-    if fd.volume_mode == 0:
+    if fd.volume_mode == VOLUME_PER_ELEMENT:
         Jg = ve / Ve
         _, dU, _ = reference._U(material.model, lam, Jg)
         p_vol = dU
@@ -370,9 +371,8 @@ def element_fields(formulation: str, material: Material, X, elements, u) -> dict
     sigma[..., 2, 2] = p_vol
     tr = np.trace(sigma, axis1=-2, axis2=-1)
     dev = sigma - (tr / 3.0)[..., None, None] * np.eye(3)
-    J = detF[..., 0] if fd.element_type == "T3" else ve / Ve
-    if not neo and fd.element_type == "T3":
-        J = ve / Ve
+    # one-point rule and the neo-Hookean law: the J of its one point
+    J = detF[..., 0] if neo and fd.w.size == 1 else ve / Ve
     return {
         "cauchy": sigma,
         "J": J,

@@ -25,6 +25,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from .formulations import VOLUME_PER_ELEMENT, VOLUME_PER_VERTEX_WEIGHTED
+
 LAW_LINEAR = 0
 LAW_NEOHOOKEAN = 1
 
@@ -261,14 +263,14 @@ def force_tangent_kernel(X, u, elements, dN, w, Hv, volume_mode, kv,
     """Internal force f (B, 2n) and tangent K (B, 2n, 2n) of B bodies.
 
     g (B, m, 2k), ve/Ve (B, m), pnode/cnode (B, n) are work arrays.
-    Nodal volumetric average (volume_mode 1) only: the first kv nodes of
+    Nodal volumetric average (VOLUME_PER_NODE) only: the first kv nodes of
     an element (its vertices) share its area, 1/kv each; node_ptr (n+1,),
     node_elems: node -> elements it is a vertex of (CSR; empty for a T6's
     mid-side node, which is no volumetric group); patch_ptr (n+1,),
     patch_nodes: the nodes of each node's element patch (CSR);
     patch_pos (len(node_elems), k): position in the patch of node a of
     each corner of each adjacent element.
-    Vertex-weighted average (volume_mode 2, T6-ANP): Lw (q, 3) the vertex
+    Vertex-weighted average (VOLUME_PER_VERTEX_WEIGHTED, T6-ANP): Lw (q, 3) the vertex
     hat functions at the quadrature points, Hw (3, 2k, 2k) the Hessians of
     the weighted areas; g3 (B, m, 3, 2k), ve3/Ve3 (B, m, 3) work arrays
     (else any (1, 1, 1, 1) / (1, 1, 1) arrays).
@@ -279,7 +281,7 @@ def force_tangent_kernel(X, u, elements, dN, w, Hv, volume_mode, kv,
     max_patch = 1
     for a in range(n):
         max_patch = max(max_patch, patch_ptr[a + 1] - patch_ptr[a])
-    weighted = volume_mode == 2
+    weighted = volume_mode == VOLUME_PER_VERTEX_WEIGHTED
     for b in prange(B):
         dNdX = np.empty((k, 2))
         cvec = np.empty((k, 2))
@@ -315,7 +317,7 @@ def force_tangent_kernel(X, u, elements, dN, w, Hv, volume_mode, kv,
                     Ve3[b, e, c] = Va[c]
                     for a in range(2 * k):
                         g3[b, e, c, a] = ga[c, a]
-            if volume_mode == 0:
+            if volume_mode == VOLUME_PER_ELEMENT:
                 # element-mean J: the volumetric term is local to the element
                 dU, d2U = _U_derivatives(law, lam, v / V)
                 for a in range(2 * k):
@@ -336,7 +338,7 @@ def force_tangent_kernel(X, u, elements, dN, w, Hv, volume_mode, kv,
                     r = 2 * conn[a // 2] + a % 2
                     for c in range(2 * k):
                         K[b, r, 2 * conn[c // 2] + c % 2] += Ke[a, c]
-        if status[b] >= 0 or volume_mode == 0:
+        if status[b] >= 0 or volume_mode == VOLUME_PER_ELEMENT:
             continue
         if weighted:
             _vertex_weighted_volume(b, elements, node_ptr, node_elems, patch_ptr, patch_nodes,
@@ -396,7 +398,7 @@ def force_tangent_kernel(X, u, elements, dN, w, Hv, volume_mode, kv,
 def energy_kernel(X, u, elements, dN, w, volume_mode, kv, node_ptr, node_elems,
                   Lw, law, mu, lam, energy, status, status_J):
     """Strain energy per unit thickness energy (B,), J/m, of B bodies
-    (Lw: the vertex hat functions at the quadrature points, volume_mode 2)."""
+    (Lw: the vertex hat functions at the quadrature points, VOLUME_PER_VERTEX_WEIGHTED)."""
     B = X.shape[0]
     m, k = elements.shape
     n = X.shape[1]
@@ -440,7 +442,7 @@ def energy_kernel(X, u, elements, dN, w, volume_mode, kv, node_ptr, node_elems,
                 H11 = (-F10 * g01 + F11 * g00) / jX
                 wq = w[q] * jX
                 Ve[e] += wq
-                if volume_mode == 2:
+                if volume_mode == VOLUME_PER_VERTEX_WEIGHTED:
                     for c in range(3):
                         Ve3[e, c] += Lw[q, c] * wq
                 if law == LAW_NEOHOOKEAN:
@@ -454,14 +456,14 @@ def energy_kernel(X, u, elements, dN, w, volume_mode, kv, node_ptr, node_elems,
                     I1 = a00 * a00 + H01 * H01 + H10 * H10 + a11 * a11 + 1.0
                     Wsum += wq * (0.5 * mu * (I1 - 3.0) - mu * np.log(J))
                     ve[e] += wq * J
-                    if volume_mode == 2:
+                    if volume_mode == VOLUME_PER_VERTEX_WEIGHTED:
                         for c in range(3):
                             ve3[e, c] += Lw[q, c] * wq * J
                 else:
                     e01 = 0.5 * (H01 + H10)
                     Wsum += wq * mu * (H00 * H00 + H11 * H11 + 2.0 * e01 * e01)
                     ve[e] += wq * (1.0 + H00 + H11)
-                    if volume_mode == 2:
+                    if volume_mode == VOLUME_PER_VERTEX_WEIGHTED:
                         for c in range(3):
                             ve3[e, c] += Lw[q, c] * wq * (1.0 + H00 + H11)
             if bad:
@@ -470,10 +472,10 @@ def energy_kernel(X, u, elements, dN, w, volume_mode, kv, node_ptr, node_elems,
         if status[b] >= 0:
             energy[b] = np.inf  # never returned: the wrapper raises
             continue
-        if volume_mode == 0:
+        if volume_mode == VOLUME_PER_ELEMENT:
             for e in range(m):
                 Wsum += Ve[e] * _U(law, lam, ve[e] / Ve[e])
-        elif volume_mode == 2:
+        elif volume_mode == VOLUME_PER_VERTEX_WEIGHTED:
             for a in range(n):
                 vn = 0.0
                 Vn = 0.0

@@ -4,7 +4,7 @@ quadrature rules and the (universal) second derivative of the element area.
 Parent triangle: corners (0,0), (1,0), (0,1); area 1/2.  Node order as in
 ``ReferenceMesh``: T3 corners ccw; T6 corners then mid-sides 01, 12, 20.
 
-Formulations (``FORMULATIONS``):
+Formulations (declared in ``deckrun.fem.formulations``; the physics):
 
 * ``T3``     linear triangle, one-point rule, volumetric term per element.
 * ``T3-ANP`` linear triangle, volumetric term ``U`` evaluated with the nodal
@@ -29,13 +29,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-FORMULATIONS = ("T3", "T3-ANP", "T6", "T6-ANP")
-
-# volumetric grouping used by the kernels
-VOLUME_PER_ELEMENT = 0
-VOLUME_PER_NODE = 1
-#: per vertex node, each element's area weighted by the vertex's hat function
-VOLUME_PER_VERTEX_WEIGHTED = 2
+from .formulations import (FORMULATIONS, LUMPING_HRZ, LUMPING_ROW_SUM,  # noqa: F401 (re-exported)
+                           VOLUME_PER_ELEMENT, VOLUME_PER_NODE, VOLUME_PER_VERTEX_WEIGHTED,
+                           Formulation, formulation)
 
 
 def shape_functions(element_type: str, xi: np.ndarray):
@@ -120,10 +116,11 @@ def area_hessian(dN: np.ndarray, w: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class FormulationData:
-    """Everything a kernel needs about one formulation (arrays read-only)."""
+    """Everything a kernel needs about one formulation (arrays read-only):
+    its declaration's fields and the parent-element arrays built from them."""
 
     name: str
-    element_type: str          # "T3" or "T6"
+    element_type: str          # the mesh element type, "T3" or "T6"
     nodes_per_element: int
     dN: np.ndarray             # (q, k, 2) parent derivatives at the stiffness points
     w: np.ndarray              # (q,) stiffness quadrature weights
@@ -138,39 +135,33 @@ class FormulationData:
     #: areas int L_a J dA (constant, like area_hessian)
     vertex_weights: np.ndarray = None
     vertex_area_hessians: np.ndarray = None
+    #: LUMPING_ROW_SUM or LUMPING_HRZ (``lumped_mass``)
+    mass_lumping: str = LUMPING_ROW_SUM
 
 
 _CACHE: dict = {}
 
 
 def formulation_data(name: str) -> FormulationData:
-    """Parent data of formulation ``name`` ("T3", "T3-ANP", "T6" or "T6-ANP")."""
+    """Parent data of formulation ``name`` ("T3", "T3-ANP", "T6" or "T6-ANP"),
+    built from its declaration (``deckrun.fem.formulations``); ValueError
+    for an unknown name."""
     if name in _CACHE:
         return _CACHE[name]
-    if name in ("T3", "T3-ANP"):
-        pts, w = quadrature("centroid")
-        _, dN = shape_functions("T3", pts)
-        data = FormulationData(name, "T3", 3, dN, w,
-                               VOLUME_PER_NODE if name == "T3-ANP" else VOLUME_PER_ELEMENT,
-                               area_hessian(dN, w), "3")
-    elif name in ("T6", "T6-ANP"):
-        # 3-point rule: exact for the current area (det of a linear map is
-        # quadratic) and for the linear shear energy; full rank for P2.
-        pts, w = quadrature("3")
-        _, dN = shape_functions("T6", pts)
-        if name == "T6":
-            data = FormulationData(name, "T6", 6, dN, w, VOLUME_PER_ELEMENT,
-                                   area_hessian(dN, w), "6")
-        else:
-            L, _ = shape_functions("T3", pts)            # vertex hat functions (q, 3)
-            Hw = np.stack([sum(L[q, a] * area_hessian(dN[q:q + 1], w[q:q + 1])
-                               for q in range(len(w))) for a in range(3)])
-            data = FormulationData(name, "T6", 6, dN, w, VOLUME_PER_VERTEX_WEIGHTED,
-                                   area_hessian(dN, w), "6",
-                                   vertex_weights=np.ascontiguousarray(L),
-                                   vertex_area_hessians=np.ascontiguousarray(Hw))
-    else:
-        raise ValueError(
-            f"unknown element formulation {name!r}; expected one of {', '.join(FORMULATIONS)}")
+    decl: Formulation = formulation(name)
+    pts, w = quadrature(decl.stiffness_rule)
+    _, dN = shape_functions(decl.mesh_element_type, pts)
+    vertex_weights = vertex_area_hessians = None
+    if decl.volume_mode == VOLUME_PER_VERTEX_WEIGHTED:
+        L, _ = shape_functions("T3", pts)            # vertex hat functions (q, 3)
+        Hw = np.stack([sum(L[q, a] * area_hessian(dN[q:q + 1], w[q:q + 1])
+                           for q in range(len(w))) for a in range(3)])
+        vertex_weights = np.ascontiguousarray(L)
+        vertex_area_hessians = np.ascontiguousarray(Hw)
+    data = FormulationData(decl.name, decl.mesh_element_type, decl.nodes_per_element, dN, w,
+                           decl.volume_mode, area_hessian(dN, w), decl.mass_rule,
+                           volume_corners=decl.volume_corners, vertex_weights=vertex_weights,
+                           vertex_area_hessians=vertex_area_hessians,
+                           mass_lumping=decl.mass_lumping)
     _CACHE[name] = data
     return data

@@ -30,14 +30,21 @@ class MeshError(DeckrunError):
 
 
 def normalise_element_type(element_type: str) -> str:
-    """Mesh element type for a FEM element name: ``T3``, ``T3-ANP`` -> ``"T3"``
-    (the ANP element uses the plain T3 mesh), ``T6``, ``T6-ANP`` -> ``"T6"``."""
+    """Mesh element type (``"T3"`` or ``"T6"``) for a mesh element type or a
+    FEM formulation name: a formulation gives the mesh its declaration needs
+    (``deckrun.fem.formulations``: ``T3-ANP`` the plain T3 mesh, ``T6-ANP``
+    the T6 mesh)."""
     name = str(element_type).upper()
-    if name in ("T3", "T3-ANP"):
-        return "T3"
-    if name in ("T6", "T6-ANP"):
-        return "T6"
-    raise MeshError(f"unknown element type {element_type!r}; expected T3, T3-ANP, T6 or T6-ANP")
+    if name in ELEMENT_TYPES:
+        return name
+    # the declarations import nothing heavy; imported here so that the mesh
+    # package does not load deckrun.fem (numba) on import
+    from ..fem.formulations import DECLARATIONS, FORMULATIONS
+    declared = DECLARATIONS.get(name)
+    if declared is None:
+        raise MeshError(f"unknown element type {element_type!r}; expected "
+                        f"{', '.join(ELEMENT_TYPES + tuple(f for f in FORMULATIONS if f not in ELEMENT_TYPES))}")
+    return declared.mesh_element_type
 
 
 @dataclass(frozen=True, eq=False)

@@ -418,10 +418,11 @@ class Scene:
         return gid
 
     def mesh_for(self, p: Particle):
+        from deckrun.fem.formulations import formulation
         from deckrun.mesh import reference_mesh
 
         m = self.settings.mesh_settings
-        element = "T6" if m.formulation.startswith("T6") else "T3"
+        element = formulation(m.formulation).mesh_element_type
         if p.shape == "mesh":
             from deckrun.mesh.user_shape import user_reference_mesh
             return user_reference_mesh(self.settings.user_shape(p.mesh), element)
@@ -573,9 +574,9 @@ class Scene:
                           for p in self.particles if p.shape != "mesh"}
                 h *= min((graded_size_ratio(shape, sides, self.settings.mesh_settings.triangles,
                                             graded) for shape, sides in shapes), default=1.0)
-            # T6: mid-side nodes halve the node spacing (measured: the T3-ANP
-            # default step fails after ~2200 steps with T6, half of it runs)
-            return float(h / 2 if self.settings.mesh_settings.formulation.startswith("T6") else h)
+            # mid-side nodes halve the node spacing (the declaration's factor)
+            from deckrun.fem.formulations import formulation
+            return float(h * formulation(self.settings.mesh_settings.formulation).node_spacing_factor)
         stress = self.stress or 1.0
         fraction = RIGID_STEP_FRACTION if rigid_fraction is None else rigid_fraction
         return float(fraction * d.mean() * math.sqrt(rho / stress))
