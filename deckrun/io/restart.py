@@ -25,10 +25,14 @@ Values are encoded generically (:class:`Encoder`), so new keys of the
 engine's ``solver_state()`` or new Scene fields are stored without a change
 here: JSON scalars and lists as themselves, and tagged JSON objects for the
 rest (``{"__array__": KEY}``, ``{"__tuple__": [...]}``, ``{"__dict__":
-{...}}``, ``{"__object__": TAG, "attrs": {...}}``...). Objects are restored
-only for the classes on an allow-list (:func:`allowed_classes`, extended
-with :func:`allow`), by setting their attributes without calling
-``__init__`` (bit for bit: no re-normalisation).
+{...}}``...). An object of deckrun data is a *named record*,
+``{"__record__": SCHEMA, "fields": {...}}``: its schema name is declared
+once in :mod:`deckrun.io.restart_schema` and maps to the class that holds
+that data today, so renaming or moving a class changes nothing on disk,
+and a field added later takes its default when a file lacks it. Records
+are restored by setting their fields without calling ``__init__`` (bit for
+bit: no re-normalisation). Format 2 files (objects tagged by
+``module.QualName``) still read, into the same records.
 
 Reading validates the file: a missing, truncated, damaged or foreign file,
 or one of a newer format version, gives a :class:`~deckrun.errors.DeckError`
@@ -37,7 +41,6 @@ whose message says which and what to do.
 
 from __future__ import annotations
 
-import dataclasses
 import datetime as _dt
 import json
 import math
@@ -50,13 +53,15 @@ from pathlib import Path, PurePath
 import numpy as np
 
 from deckrun.errors import DeckError
+from deckrun.io import restart_schema
 from deckrun.io.atomic import atomic_path
 from deckrun.settings import RunSettings
 
 #: what the header's ``format`` says
 FORMAT_NAME = "deckrun-restart"
-#: the restart format written and the newest read (1 was the pickle of deckrun <= 0.1)
-FORMAT_VERSION = 2
+#: the restart format written and the newest read: 3 stores objects as named
+#: records; 2 stored them by class tag; 1 was the pickle of deckrun <= 0.1
+FORMAT_VERSION = 3
 #: oldest format version this code reads
 OLDEST_READABLE = 2
 #: archive member holding the JSON header (uint8)
@@ -72,75 +77,49 @@ class RestartEncodeError(DeckError):
     """A value of the state that the restart format cannot hold."""
 
 
-# ---------------------------------------------------------------- allow-list
+class RestartFileError(DeckError):
+    """A restart file that cannot be read; the subclasses say why."""
 
-_ALLOWED: dict[str, type] = {}
-_DEFAULT_CLASSES = (
-    ("deckrun.run.scene", ("Particle",)),
-    ("deckrun.run.protocol", ("JamResult",)),
-    ("deckrun.run.observe", ("Reference",)),
-    ("deckrun.solver.bodies", ("BodyStore", "RigidBodies", "SoftGroup", "Wall")),
-    ("deckrun.mesh.reference", ("ReferenceMesh",)),
-    ("deckrun.mesh.user_shape", ("UserShape",)),
-    ("deckrun.fem.material", ("Material",)),
-)
-#: old module -> new module of the restart classes that moved (deckrun 0.2
-#: layout, issue 8): restarts written before still read
-_MOVED_MODULES = {
-    "deckrun.simulation": "deckrun.settings",
-    "deckrun.study.scene": "deckrun.run.scene",
-    "deckrun.study.protocol": "deckrun.run.protocol",
-    "deckrun.study.observe": "deckrun.run.observe",
-    "deckrun.bodies": "deckrun.solver.bodies",
-}
-#: class -> {old attribute: new} for attributes renamed since format 2 began
-_RENAMED_ATTRIBUTES = {
-    "Material": {"kind": "model"},          # one word with MaterialSpec.model
-    "MeshSettings": {"element": "formulation"},
-}
-_defaults_loaded = False
+
+class NotARestartFile(RestartFileError):
+    """Missing, a folder, unreadable, or not a deckrun restart (another
+    format, a foreign .npz)."""
+
+
+class DamagedRestartFile(RestartFileError):
+    """A deckrun restart that is truncated, fails a CRC, or holds what this
+    deckrun cannot decode."""
+
+
+class RestartVersionError(RestartFileError):
+    """A deckrun restart of a format version this deckrun does not read
+    (the pickle of deckrun 0.1, or a newer format)."""
+
+
+# ---------------------------------------------------------------- records
 
 
 def class_tag(cls: type) -> str:
-    """The type tag of ``cls`` in restart files: ``module.QualName``."""
+    """The type tag of ``cls`` in format 2 files: ``module.QualName``."""
     return f"{cls.__module__}.{cls.__qualname__}"
 
 
-def allow(cls: type) -> type:
-    """Allow instances of ``cls`` (a deckrun class whose attributes are data)
-    in restart files; usable as a class decorator."""
-    _ALLOWED[class_tag(cls)] = cls
-    return cls
-
-
-def allowed_classes() -> dict[str, type]:
-    """Tag -> class of every class a restart file may hold: the dataclasses
-    of ``deckrun.settings`` (the settings), the Scene's ``Particle``, the
-    protocol's ``JamResult``, the analysis ``Reference``, the body store
-    (``BodyStore``, ``RigidBodies``, ``SoftGroup``, ``Wall``), ``ReferenceMesh``,
-    the ``UserShape`` of ``mesh read``, the FEM ``Material``, and whatever :func:`allow` added."""
-    global _defaults_loaded
-    if not _defaults_loaded:
-        import importlib
-
-        import deckrun.settings as settings
-        for value in vars(settings).values():
-            if (isinstance(value, type) and dataclasses.is_dataclass(value)
-                    and value.__module__ == settings.__name__
-                    and value not in (settings.RunSettings, settings.EngineSettings)):
-                _ALLOWED.setdefault(class_tag(value), value)
-        for module_name, names in _DEFAULT_CLASSES:
-            module = importlib.import_module(module_name)
-            for name in names:
-                cls = getattr(module, name)
-                _ALLOWED.setdefault(class_tag(cls), cls)
-        # tags of restarts written before these classes moved (same fields)
-        for old_module, new_module in _MOVED_MODULES.items():
-            for tag, cls in list(_ALLOWED.items()):
-                if cls.__module__ == new_module:
-                    _ALLOWED.setdefault(old_module + tag[len(new_module):], cls)
-        _defaults_loaded = True
-    return _ALLOWED
+def _fill_record(obj, schema, stored: dict, renamed: dict):
+    """Set the stored fields of one record on ``obj`` (an instance created
+    without ``__init__``: bit for bit, no re-normalisation); fields renamed
+    since get their current names (``renamed``, the schema's ``renamed``)
+    and fields the record lacks take their defaults."""
+    for old, new in {**renamed, **schema.renamed}.items():
+        if old in stored and new not in stored:
+            stored[new] = stored.pop(old)
+    values = schema.missing_defaults(type(obj), stored)
+    values.update(stored)
+    if hasattr(obj, "__dict__"):
+        obj.__dict__.update(values)
+    else:
+        for k, x in values.items():
+            object.__setattr__(obj, k, x)
+    return obj
 
 
 # ---------------------------------------------------------------- encoding
@@ -164,7 +143,6 @@ class Encoder:
         self._memo: dict[int, str] = {}
         self._alive: list = []
         self.output_dir = Path(os.path.abspath(output_dir)) if output_dir is not None else None
-        self._allowed = allowed_classes()
 
     def _array_key(self, path: str) -> str:
         key = "/".join(_KEY_SAFE.sub("_", part) or "_" for part in path.split("/"))
@@ -229,29 +207,34 @@ class Encoder:
                 return {"__dict__": {k: self.encode(x, f"{path}/{k}") for k, x in v.items()}}
             return {"__items__": [[self.encode(k, f"{path}/#{i}k"), self.encode(x, f"{path}/#{i}")]
                                   for i, (k, x) in enumerate(v.items())]}
-        tag = class_tag(type(v))
-        if tag in self._allowed and type(v) is self._allowed[tag]:
+        schema = restart_schema.schema_of(type(v))
+        if schema is not None:
             attrs = vars(v) if hasattr(v, "__dict__") else {
                 f.name: getattr(v, f.name) for f in fields(v)}
-            return {"__object__": tag,
-                    "attrs": {k: self.encode(x, f"{path}/{k}") for k, x in attrs.items()}}
+            return {"__record__": schema.name,
+                    "fields": {k: self.encode(x, f"{path}/{k}") for k, x in attrs.items()}}
         raise RestartEncodeError(
             f"restart: cannot store {path or 'the state'}: a {type(v).__module__}."
             f"{type(v).__qualname__} is not a type restart files hold (numbers, strings, "
-            f"arrays, lists, tuples, dicts, paths, and the classes of "
-            f"deckrun.io.restart.allowed_classes(); add a data class with deckrun.io.restart.allow)")
+            f"arrays, lists, tuples, dicts, paths, and the records of "
+            f"deckrun.io.restart_schema.SCHEMAS; declare a record schema there for a new "
+            f"kind of data)")
 
 
 class Decoder:
     """The inverse of :class:`Encoder`: ``decode(json_value, path)`` with the
     archive's arrays; paths stored relative to the output folder resolve
-    against ``output_dir``. Raises ``ValueError`` on anything malformed."""
+    against ``output_dir``. ``format_version``: that of the file; 3 reads
+    named records (``__record__``), 2 the class-tagged objects of format 2
+    (``__object__``, mapped to the same records by
+    ``restart_schema.FORMAT2_TAGS``). Raises ``ValueError`` on anything
+    malformed."""
 
-    def __init__(self, arrays: dict, output_dir=None):
+    def __init__(self, arrays: dict, output_dir=None, format_version: int = None):
         self.arrays = arrays
         self.output_dir = Path(output_dir) if output_dir is not None else None
+        self.format_version = FORMAT_VERSION if format_version is None else format_version
         self._refs: dict[str, object] = {}
-        self._allowed = allowed_classes()
 
     def _array(self, key):
         if not isinstance(key, str) or key not in self.arrays:
@@ -307,24 +290,30 @@ class Decoder:
             for i, (k, x) in enumerate(body):
                 out_d[self.decode(k, f"{path}/#{i}k")] = self.decode(x, f"{path}/#{i}")
             return out_d
-        if tag == "__object__":
-            cls = self._allowed.get(body)
-            if cls is None:
+        if tag == "__record__" and self.format_version >= 3:
+            try:
+                schema, cls = restart_schema.record_class(body)
+            except (KeyError, TypeError):
+                raise ValueError(f"{path}: record {body!r} is not one this deckrun reads "
+                                 f"(written by a newer deckrun?)") from None
+            return self._record(schema, cls, v.get("fields", {}), {}, path)
+        if tag == "__object__" and self.format_version == 2:
+            name = restart_schema.FORMAT2_TAGS.get(body) if isinstance(body, str) else None
+            if name is None:
                 raise ValueError(f"{path}: type {body!r} is not one restart files may hold "
                                  f"(written by another deckrun version?)")
-            obj = cls.__new__(cls)
-            self._refs[path] = obj
-            attrs = {k: self.decode(x, f"{path}/{k}") for k, x in v.get("attrs", {}).items()}
-            for old, new in _RENAMED_ATTRIBUTES.get(cls.__qualname__, {}).items():
-                if old in attrs and new not in attrs:
-                    attrs[new] = attrs.pop(old)
-            if hasattr(obj, "__dict__"):
-                obj.__dict__.update(attrs)
-            else:
-                for k, x in attrs.items():
-                    object.__setattr__(obj, k, x)
-            return obj
+            schema, cls = restart_schema.record_class(name)
+            return self._record(schema, cls, v.get("attrs", {}),
+                                restart_schema.FORMAT2_RENAMED.get(name, {}), path)
         raise ValueError(f"{path}: unknown tag {tag!r}")
+
+    def _record(self, schema, cls, stored, renamed, path):
+        if not isinstance(stored, dict):
+            raise ValueError(f"{path}: record {schema.name!r} without fields")
+        obj = cls.__new__(cls)
+        self._refs[path] = obj          # before its fields: they may refer to it
+        values = {k: self.decode(x, f"{path}/{k}") for k, x in stored.items()}
+        return _fill_record(obj, schema, values, renamed)
 
 
 # ---------------------------------------------------------------- files
@@ -373,8 +362,8 @@ def write_restart(sim, path, checkpoint: dict | None = None) -> Path:
 
 
 def _damaged(path, what, who="read_restart") -> DeckError:
-    return DeckError(f"{who}: '{path}' is damaged or truncated ({what}); use an "
-                     f"older checkpoint or write the restart again")
+    return DamagedRestartFile(f"{who}: '{path}' is damaged or truncated ({what}); use an "
+                              f"older checkpoint or write the restart again")
 
 
 def load_restart(path, *, who: str = "read_restart") -> tuple[dict, dict]:
@@ -389,45 +378,46 @@ def load_restart(path, *, who: str = "read_restart") -> tuple[dict, dict]:
         with open(path, "rb") as handle:
             magic = handle.read(4)
     except FileNotFoundError:
-        raise DeckError(f"{who}: file not found: '{path}'") from None
+        raise NotARestartFile(f"{who}: file not found: '{path}'") from None
     except IsADirectoryError:
-        raise DeckError(f"{who}: '{path}' is a folder, not a restart file") from None
+        raise NotARestartFile(f"{who}: '{path}' is a folder, not a restart file") from None
     except OSError as err:
-        raise DeckError(f"{who}: cannot read '{path}': {err.strerror}") from None
+        raise NotARestartFile(f"{who}: cannot read '{path}': {err.strerror}") from None
     if magic[:1] == _PICKLE_MAGIC:
-        raise DeckError(f"{who}: '{path}' is a restart of deckrun 0.1 (restart format 1, a "
-                        f"pickle, which runs code when loaded); this deckrun reads format "
-                        f"{FORMAT_VERSION} only: write it again with this version")
+        raise RestartVersionError(
+            f"{who}: '{path}' is a restart of deckrun 0.1 (restart format 1, a pickle, which "
+            f"runs code when loaded); this deckrun reads formats {OLDEST_READABLE} to "
+            f"{FORMAT_VERSION}: write it again with this version")
     if magic != _ZIP_MAGIC:
-        raise DeckError(f"{who}: '{path}' is not a deckrun restart file "
-                        f"(not an .npz archive)")
+        raise NotARestartFile(f"{who}: '{path}' is not a deckrun restart file "
+                              f"(not an .npz archive)")
     try:
         archive = np.load(path, allow_pickle=False)
     except (zipfile.BadZipFile, OSError, ValueError, EOFError) as err:
         raise _damaged(path, err, who) from None
     with archive:
         if HEADER_KEY not in archive.files:
-            raise DeckError(f"{who}: '{path}' is an .npz archive but not a deckrun "
-                            f"restart file (no '{HEADER_KEY}' member)")
+            raise NotARestartFile(f"{who}: '{path}' is an .npz archive but not a deckrun "
+                                  f"restart file (no '{HEADER_KEY}' member)")
         try:
             header = json.loads(archive[HEADER_KEY].tobytes().decode("utf-8"))
         except (ValueError, UnicodeDecodeError, zipfile.BadZipFile, EOFError) as err:
             raise _damaged(path, f"header: {err}", who) from None
         if not isinstance(header, dict) or header.get("format") != FORMAT_NAME:
-            raise DeckError(f"{who}: '{path}' is an .npz archive but not a deckrun "
-                            f"restart file")
+            raise NotARestartFile(f"{who}: '{path}' is an .npz archive but not a deckrun "
+                                  f"restart file")
         version = header.get("format_version")
         if not isinstance(version, int):
             raise _damaged(path, "no format version", who)
         if version > FORMAT_VERSION:
-            raise DeckError(
+            raise RestartVersionError(
                 f"{who}: '{path}' has restart format {version}, written by deckrun "
                 f"{header.get('deckrun_version', '?')}; this deckrun reads formats "
                 f"{OLDEST_READABLE} to {FORMAT_VERSION}: upgrade deckrun to read it")
         if version < OLDEST_READABLE:
-            raise DeckError(f"{who}: '{path}' has restart format {version}, which this "
-                            f"deckrun no longer reads (it reads {OLDEST_READABLE} to "
-                            f"{FORMAT_VERSION})")
+            raise RestartVersionError(
+                f"{who}: '{path}' has restart format {version}, which this deckrun no "
+                f"longer reads (it reads {OLDEST_READABLE} to {FORMAT_VERSION})")
         try:
             arrays = {k: archive[k] for k in archive.files if k != HEADER_KEY}
         except (zipfile.BadZipFile, ValueError, OSError, EOFError, KeyError) as err:
@@ -443,14 +433,14 @@ def read_header(path, *, who: str = "read_restart") -> dict:
 def decode_restart(header: dict, arrays: dict, output_dir=None, path="restart") -> dict:
     """Decode a loaded restart into ``{"settings": dict, "scene": state or
     None, "checkpoint": dict or None}`` (DeckError when malformed)."""
-    dec = Decoder(arrays, output_dir)
+    dec = Decoder(arrays, output_dir, header.get("format_version"))
     try:
         settings = {k: dec.decode(v, f"settings/{k}") for k, v in header["settings"].items()}
         scene = None if header.get("scene") is None else dec.decode(header["scene"], "scene")
         ck = None if header.get("checkpoint") is None else dec.decode(header["checkpoint"], "checkpoint")
     except (ValueError, KeyError, TypeError, AttributeError) as err:
-        raise DeckError(f"read_restart: '{path}' is damaged or not readable by this "
-                        f"deckrun ({err})") from None
+        raise DamagedRestartFile(f"read_restart: '{path}' is damaged or not readable by "
+                                 f"this deckrun ({err})") from None
     return {"settings": settings, "scene": scene, "checkpoint": ck}
 
 
@@ -476,8 +466,8 @@ def read_restart(sim, path, resume: dict | None = None) -> dict:
         try:
             scene.__setstate__(data["scene"])
         except (KeyError, TypeError, ValueError) as err:
-            raise DeckError(f"read_restart: '{path}' holds a scene this deckrun cannot "
-                            f"restore ({err})") from None
+            raise DamagedRestartFile(f"read_restart: '{path}' holds a scene this deckrun "
+                                     f"cannot restore ({err})") from None
         scene.attach(sim, resume=resume)
     sim.adopt_scene(scene)
     return data
@@ -524,6 +514,8 @@ def restart_differences(a, b) -> list[str]:
     return out
 
 
-__all__ = ["FORMAT_NAME", "FORMAT_VERSION", "Encoder", "Decoder", "allow", "allowed_classes",
+__all__ = ["FORMAT_NAME", "FORMAT_VERSION", "OLDEST_READABLE", "Encoder", "Decoder",
+           "RestartEncodeError", "RestartFileError", "NotARestartFile", "DamagedRestartFile",
+           "RestartVersionError",
            "class_tag", "decode_restart", "load_restart", "read_header", "read_restart",
            "restart_differences", "simulation_settings", "write_restart"]

@@ -1,8 +1,11 @@
 """The restart file format (deckrun.io.restart, docs/restart.md): an .npz
 that numpy loads with allow_pickle=False plus a JSON header; values round
 trip bit for bit (dtypes, NaN, sharing, read-only meshes, no
-re-normalisation); the engine's solver_state is stored whatever its keys;
-and truncated, foreign, old (pickle) or newer files give a clear DeckError."""
+re-normalisation); objects are named records (a class rename changes
+nothing on disk, a field added later takes its default); the engine's
+solver_state is stored whatever its keys; a format 2 file (class tags)
+reads and continues bit for bit; and truncated, foreign, old (pickle) or
+newer files give a clear DeckError."""
 
 from __future__ import annotations
 
@@ -20,11 +23,15 @@ import pytest
 from deckrun.solver.bodies import Wall
 from deckrun.errors import DeckError
 from deckrun.interpreter import Interpreter
-from deckrun.io.restart import (FORMAT_VERSION, HEADER_KEY, Decoder, Encoder, RestartEncodeError,
+from deckrun.io.restart import (FORMAT_VERSION, HEADER_KEY, DamagedRestartFile, Decoder, Encoder,
+                                NotARestartFile, RestartEncodeError, RestartVersionError,
                                 load_restart, read_restart, restart_differences, write_restart)
+from deckrun.settings import MeshSettings
 from deckrun.simulation import MaterialSpec, Simulation
 
 DECK = Path(__file__).resolve().parents[1] / "decks" / "checkpoint" / "in.resume"
+#: format 2 (class tags), written by deckrun de81e47 from DECK with steps 8 (data/README.md)
+FORMAT2_FILE = Path(__file__).resolve().parent / "data" / "format2_resume_step8.restart"
 
 
 def roundtrip(value, output_dir=None, new_output_dir=None):
@@ -76,9 +83,39 @@ def test_code_is_not_stored():
         roundtrip({"f": lambda: 0})
     with pytest.raises(RestartEncodeError, match="objects"):
         roundtrip(np.array([object()], dtype=object))
-    bad = {"__object__": "os.system", "attrs": {}}
+    with pytest.raises(ValueError, match="not one this deckrun reads"):
+        Decoder({}).decode({"__record__": "os.system", "fields": {}})
+    with pytest.raises(ValueError, match="unknown tag"):         # no class tags in format 3
+        Decoder({}).decode({"__object__": "deckrun.solver.bodies.Wall", "attrs": {}})
     with pytest.raises(ValueError, match="not one restart files may hold"):
-        Decoder({}).decode(bad)
+        Decoder({}, format_version=2).decode({"__object__": "os.system", "attrs": {}})
+
+
+def encoded(value):
+    enc = Encoder()
+    return json.dumps(enc.encode(value, "v")), enc.arrays
+
+
+def test_objects_are_named_records_that_survive_a_class_rename():
+    wall = Wall((0, 0), (1, 0), (0.0, 1.0))
+    text, arrays = encoded(wall)
+    assert json.loads(text)["__record__"] == "wall" and "deckrun." not in text
+    names = Wall.__qualname__, Wall.__module__
+    Wall.__qualname__, Wall.__module__ = "BoundarySegment", "deckrun.solver.walls"   # a move
+    try:
+        again, arrays_again = encoded(wall)
+    finally:
+        Wall.__qualname__, Wall.__module__ = names
+    assert again == text and arrays_again.keys() == arrays.keys()
+    back = Decoder({k: np.array(a) for k, a in arrays.items()}).decode(json.loads(again), "v")
+    assert type(back) is Wall and back.normal.tobytes() == wall.normal.tobytes()
+
+
+def test_a_field_added_later_takes_its_default():
+    stored = json.loads(encoded(MeshSettings(triangles=40, boundary=30))[0])
+    del stored["fields"]["boundary"]            # as written before the field existed
+    back = Decoder({}).decode(stored, "v")
+    assert back == MeshSettings(triangles=40, boundary=None)
 
 
 @pytest.fixture(scope="module")
@@ -148,8 +185,8 @@ def test_solver_state_is_stored_whatever_its_keys(restart, tmp_path, monkeypatch
     assert got["h_list"] == [1e-6, 2e-6] and got["empty"] == {} and got["flag"] is False
 
 
-def expect_error(path, match):
-    with pytest.raises(DeckError, match=match) as info:
+def expect_error(path, match, kind=DeckError):
+    with pytest.raises(kind, match=match) as info:
         read_restart(Simulation(output_dir=Path(path).parent, stdout=io.StringIO()), path)
     return info.value
 
@@ -158,14 +195,14 @@ def test_truncated_foreign_old_and_newer_files_are_refused(restart, tmp_path):
     path, _ = restart
     data = path.read_bytes()
     (tmp_path / "cut.restart").write_bytes(data[: len(data) // 2])
-    expect_error(tmp_path / "cut.restart", "damaged or truncated")
+    expect_error(tmp_path / "cut.restart", "damaged or truncated", DamagedRestartFile)
     (tmp_path / "text.restart").write_text("units si\n")
-    expect_error(tmp_path / "text.restart", "not a deckrun restart file")
+    expect_error(tmp_path / "text.restart", "not a deckrun restart file", NotARestartFile)
     np.savez(tmp_path / "other.npz", x=np.arange(3))
-    expect_error(tmp_path / "other.npz", "not a deckrun restart file")
+    expect_error(tmp_path / "other.npz", "not a deckrun restart file", NotARestartFile)
     (tmp_path / "old.restart").write_bytes(pickle.dumps({"magic": "deckrun-restart", "format": 1}))
-    expect_error(tmp_path / "old.restart", "format 1, a pickle")
-    expect_error(tmp_path / "missing.restart", "file not found")
+    expect_error(tmp_path / "old.restart", "format 1, a pickle", RestartVersionError)
+    expect_error(tmp_path / "missing.restart", "file not found", NotARestartFile)
     # a newer format version: the same archive with the header's version raised
     with zipfile.ZipFile(path) as src, zipfile.ZipFile(tmp_path / "new.restart", "w") as dst:
         for item in src.infolist():
@@ -177,7 +214,7 @@ def test_truncated_foreign_old_and_newer_files_are_refused(restart, tmp_path):
                 np.save(buf, np.frombuffer(json.dumps(header).encode(), np.uint8))
                 blob = buf.getvalue()
             dst.writestr(item, blob)
-    err = expect_error(tmp_path / "new.restart", f"format {FORMAT_VERSION + 1}")
+    err = expect_error(tmp_path / "new.restart", f"format {FORMAT_VERSION + 1}", RestartVersionError)
     assert "upgrade deckrun" in err.message
     # a damaged member (bad CRC)
     raw = bytearray(data)
@@ -185,7 +222,22 @@ def test_truncated_foreign_old_and_newer_files_are_refused(restart, tmp_path):
     k = raw.find(b"\x93NUMPY", k) + 200
     raw[k] ^= 0xFF
     (tmp_path / "crc.restart").write_bytes(bytes(raw))
-    expect_error(tmp_path / "crc.restart", "damaged")
+    expect_error(tmp_path / "crc.restart", "damaged", DamagedRestartFile)
+    # records this deckrun does not declare (a file of a newer deckrun that kept the version)
+    with np.load(path, allow_pickle=False) as archive:
+        arrays = {k: archive[k] for k in archive.files}
+    text = arrays.pop(HEADER_KEY).tobytes().decode().replace('"__record__":"wall"',
+                                                               '"__record__":"moving_wall"')
+    with open(tmp_path / "unknown.restart", "wb") as handle:
+        np.savez(handle, **{HEADER_KEY: np.frombuffer(text.encode(), np.uint8)}, **arrays)
+    expect_error(tmp_path / "unknown.restart", "record 'moving_wall' is not one this deckrun",
+                 DamagedRestartFile)
+    # a format 3 file labelled format 2: its records are not format 2 class tags
+    text = text.replace(f'"format_version":{FORMAT_VERSION}', '"format_version":2')
+    with open(tmp_path / "mislabelled.restart", "wb") as handle:
+        np.savez(handle, **{HEADER_KEY: np.frombuffer(text.encode(), np.uint8)}, **arrays)
+    expect_error(tmp_path / "mislabelled.restart", "not readable by this deckrun",
+                 DamagedRestartFile)
 
 
 def test_read_restart_of_a_bad_file_is_one_line_without_traceback(tmp_path):
@@ -215,10 +267,30 @@ def test_restored_groups_share_the_process_mesh(restart, tmp_path):
     assert len(scene.engine.store.groups) == groups
 
 
+def test_a_format2_restart_reads_and_continues_bit_for_bit(restart, tmp_path):
+    """A restart of the class-tag format, written by the last writer of format
+    2, reads into the same state as this code's run of the same deck (written
+    again, it is the same file bit for bit), and the run continues the same."""
+    path, original = restart
+    assert load_restart(FORMAT2_FILE)[0]["format_version"] == 2
+    sim = Simulation(output_dir=tmp_path, stdout=io.StringIO())
+    read_restart(sim, FORMAT2_FILE)
+    assert restart_differences(path, write_restart(sim, tmp_path / "again.restart")) == []
+    fresh = Simulation(output_dir=tmp_path / "fresh", stdout=io.StringIO())
+    read_restart(fresh, path)
+    e0, e1 = fresh.scene.engine, sim.scene.engine
+    for _ in range(3):
+        e0.step()
+        e1.step()
+    for g0, g1 in zip(e0.store.groups, e1.store.groups, strict=True):
+        assert g0.u.tobytes() == g1.u.tobytes() and g0.v.tobytes() == g1.v.tobytes()
+    assert e0.store.rigid.velocity.tobytes() == e1.store.rigid.velocity.tobytes()
+
+
 def as_written_before_the_move(header):
-    """``header`` as deckrun wrote it before issue 8 moved the classes: the
-    old module tags, ``Material.kind``, ``MeshSettings.element`` and the NLGS
-    norm spelt "Quad"."""
+    """A format 2 ``header`` as deckrun wrote it before deckrun 0.2 moved the
+    classes: the old module tags, ``Material.kind``, ``MeshSettings.element``
+    and the NLGS norm spelt "Quad"."""
     old_modules = {"deckrun.run.": "deckrun.study.", "deckrun.solver.bodies.": "deckrun.bodies.",
                    "deckrun.settings.": "deckrun.simulation."}
     renamed = {"deckrun.fem.material.Material": ("model", "kind"),
@@ -247,7 +319,7 @@ def as_written_before_the_move(header):
 
 def test_a_restart_of_the_earlier_layout_still_reads(restart, tmp_path):
     path, _ = restart
-    with np.load(path, allow_pickle=False) as archive:
+    with np.load(FORMAT2_FILE, allow_pickle=False) as archive:
         arrays = {k: archive[k] for k in archive.files}
     header = json.loads(arrays.pop(HEADER_KEY).tobytes())
     text = json.dumps(as_written_before_the_move(header))
