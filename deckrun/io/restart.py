@@ -99,11 +99,6 @@ class RestartVersionError(RestartFileError):
 # ---------------------------------------------------------------- records
 
 
-def class_tag(cls: type) -> str:
-    """The type tag of ``cls`` in format 2 files: ``module.QualName``."""
-    return f"{cls.__module__}.{cls.__qualname__}"
-
-
 def _fill_record(obj, schema, stored: dict, renamed: dict):
     """Set the stored fields of one record on ``obj`` (an instance created
     without ``__init__``: bit for bit, no re-normalisation); fields renamed
@@ -517,5 +512,5 @@ def restart_differences(a, b) -> list[str]:
 __all__ = ["FORMAT_NAME", "FORMAT_VERSION", "OLDEST_READABLE", "Encoder", "Decoder",
            "RestartEncodeError", "RestartFileError", "NotARestartFile", "DamagedRestartFile",
            "RestartVersionError",
-           "class_tag", "decode_restart", "load_restart", "read_header", "read_restart",
+           "decode_restart", "load_restart", "read_header", "read_restart",
            "restart_differences", "simulation_settings", "write_restart"]
