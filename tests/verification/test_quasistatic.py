@@ -67,9 +67,10 @@ def squeezed_square(nu, stretch, mu_wall=0.0, steps=60, theta=0.5, record=None,
     d = 1.0e-3                                   # circumdiameter
     a = d / math.sqrt(2.0)                       # side
     mesh = reference_mesh("polygon", 4, n_elements=92)
-    kept = {} if tangent_reuse is None else {"tangent_reuse": tangent_reuse}
     eng = Engine(integrator="quasistatic", tol=1e-8, anderson=5, newton_tol=1e-6,
-                 max_sweeps=20000, theta=theta, **kept)
+                 max_sweeps=20000, theta=theta)
+    if tangent_reuse is not None:
+        eng.configure_integrator("quasistatic", tangent_reuse=tangent_reuse)
     # corners at pi/2 + k pi/2: turn by pi/4 to put faces on the walls
     eng.add_soft_group(mesh, Material("neohookean", E, nu, RHO), "T3-ANP", [(0.0, 0.0)], d,
                        angles=[math.pi / 4])
