@@ -15,6 +15,16 @@ use and the readers (:mod:`deckrun.plots`) look for:
 * ``checkpoint.json`` (:data:`CHECKPOINT_INDEX_FILE`) -- the index of the
   run's checkpoints (``deckrun.io.checkpoint``);
 * ``log.deckrun`` (:data:`LOG_FILE`) -- the default log of the command line.
+
+A ``deckrun sweep`` folder (:mod:`deckrun.sweep.runner` writes it,
+:mod:`deckrun.plots.report` reads it) holds ``sweep.json``
+(:data:`SWEEP_FILE`, the sweep's cases and settings) and ``summary.csv``
+(:data:`SUMMARY_FILE`, one row per case, written at the end); each case
+folder also holds ``done.json`` / ``failed.json`` (:data:`DONE_FILE`,
+:data:`FAILED_FILE`, the case's outcome), ``stdout.log`` / ``stderr.log``
+(:data:`STDOUT_FILE`, :data:`STDERR_FILE`, the case process's streams) and
+``progress.json`` (:data:`PROGRESS_FILE`, its fraction done and ETA, while
+it runs).
 """
 
 from __future__ import annotations
@@ -33,6 +43,15 @@ CHECKPOINT_INDEX_FILE = "checkpoint.json"
 #: environment variable naming the file where a run writes its progress
 #: (fraction, ETA) as JSON; ``deckrun sweep`` sets it to CASE/progress.json
 PROGRESS_FILE_VARIABLE = "DECKRUN_PROGRESS_FILE"
+# a sweep folder and its case folders
+SWEEP_FILE = "sweep.json"
+SUMMARY_FILE = "summary.csv"
+DONE_FILE = "done.json"
+FAILED_FILE = "failed.json"
+STDOUT_FILE = "stdout.log"
+STDERR_FILE = "stderr.log"
+#: each running case's own progress (fraction, ETA), read for the sweep's ETA
+PROGRESS_FILE = "progress.json"
 STEP_DIGITS = 6
 
 #: ``STEM_NNNNNN.EXT`` of a per-step file; groups ``stem``, ``step``, ``ext``.

@@ -34,11 +34,11 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from deckrun.io.atomic import atomic_open
-from deckrun.io.run_layout import CHECKPOINT_INDEX_FILE, RUN_INFO_FILE, RUN_INFO_KEYS, THERMO_FILE
+from deckrun.io.run_layout import (CHECKPOINT_INDEX_FILE, DONE_FILE, FAILED_FILE, RUN_INFO_FILE,
+                                   RUN_INFO_KEYS, SUMMARY_FILE, SWEEP_FILE, THERMO_FILE)
 from deckrun.plots.gallery import draw_every_figure
 from deckrun.plots.run_data import PlotDataError, RunData, read_csv_table
 from deckrun.plots.style import run_color
-from deckrun.sweep.runner import DONE_FILE, FAILED_FILE, SUMMARY_FILE, SWEEP_FILE
 
 REPORT_FILE = "report.html"
 INDEX_FILE = "index.html"

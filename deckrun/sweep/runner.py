@@ -47,17 +47,12 @@ from pathlib import Path
 
 from deckrun.io.atomic import atomic_open
 from deckrun.io.csv_output import read_csv, write_table_csv
-from deckrun.io.run_layout import PROGRESS_FILE_VARIABLE, RUN_INFO_FILE, THERMO_FILE
+# the sweep folder's and each case folder's file names (defined with the run folder's)
+from deckrun.io.run_layout import (DONE_FILE, FAILED_FILE, PROGRESS_FILE,  # noqa: F401
+                                   PROGRESS_FILE_VARIABLE, RUN_INFO_FILE, STDERR_FILE, STDOUT_FILE,
+                                   SUMMARY_FILE, SWEEP_FILE, THERMO_FILE)
 from deckrun.sweep.cases import Case
 
-DONE_FILE = "done.json"
-FAILED_FILE = "failed.json"
-STDOUT_FILE = "stdout.log"
-STDERR_FILE = "stderr.log"
-#: each running case's own progress (fraction, ETA), read for the sweep's ETA
-PROGRESS_FILE = "progress.json"
-SUMMARY_FILE = "summary.csv"
-SWEEP_FILE = "sweep.json"
 EVENT_TOPIC = "deckrun-sweep"
 #: run.json keys copied into the summary (the jamming state and the scene)
 RUN_INFO_COLUMNS = ("phi_jam", "Z_jam", "L0", "stress", "n_particles", "shape", "mu")
