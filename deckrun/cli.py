@@ -118,7 +118,8 @@ def _main(argv: list[str] | None) -> int:
         variables[item[0]] = item[1:]
 
     from deckrun.deck.diagnostics import format_error
-    from deckrun.io.checkpoint import CheckpointInterpreter, Interrupted
+    from deckrun.checkpointing import CheckpointInterpreter
+    from deckrun.io.checkpoint import Interrupted
     interp = None
     handlers = None
     if not os.path.isfile(args.deck):

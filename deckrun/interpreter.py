@@ -38,6 +38,18 @@ CHECK_LINE_LIMIT = 1_000_000
 MAX_INCLUDE_DEPTH = 64
 
 
+@dataclass(frozen=True)
+class CommandCall:
+    """One command about to run or just run: its class instance, parsed
+    arguments, name as written, source line and executed-line ordinal."""
+
+    command: object
+    args: object
+    name: str
+    line: Line
+    ordinal: int
+
+
 @dataclass
 class _Frame:
     source: SourceFile
@@ -77,6 +89,8 @@ class Interpreter:
         self._epoch = 0              # bumped by jump/quit: stops the rest of an ``if`` branch
         self._jump_counts: dict[tuple[str, int], int] = {}
         self._lines_run = 0
+        #: the line executing (or last executed): checkpoints locate themselves by it
+        self.current_line: Line | None = None
         self.quit_status: int | None = None
         self._log: TextIO | None = None
         if log is not None and not check:
@@ -138,14 +152,52 @@ class Interpreter:
         return self.quit_status or 0
 
     def execute_line(self, line: Line, physical) -> None:
-        """Substitute, validate and execute one parsed line."""
+        """Substitute, validate and execute one parsed line.
+
+        A subclass changes what happens around each command by overriding
+        :meth:`echo_line` (is this line echoed and logged),
+        :meth:`before_command` (run it at all) and :meth:`after_command`
+        (called once it ran, or failed); ``deckrun.checkpointing`` does.
+        """
         self._lines_run += 1
-        parsed = self.parse_line(line, physical)
+        ordinal = self._lines_run
+        self.current_line = line
+        parsed = self.parse_line(line, physical, echo=self.echo_line(line, ordinal))
         if parsed is None:
             return
-        cmd, args, _ = parsed
-        if cmd.control or not self.check_mode:
+        cmd, args, name = parsed
+        if self.check_mode and not cmd.control:
+            return
+        call = CommandCall(cmd, args, name, line, ordinal)
+        if not self.before_command(call):
+            return
+        try:
             self.run_command(cmd, args, line)
+        except BaseException:
+            self.after_command(call, failed=True)
+            raise
+        self.after_command(call, failed=False)
+
+    # ------------------------------------------------------------ hooks for subclasses
+
+    def echo_line(self, line: Line, ordinal: int) -> bool:
+        """Whether line ``ordinal`` (executed-line count) is echoed and logged; always."""
+        return True
+
+    def before_command(self, call: CommandCall) -> bool:
+        """Called before each command runs (parsed and checked; under
+        --check only control commands get here); False skips it. Runs it."""
+        return True
+
+    def after_command(self, call: CommandCall, failed: bool) -> None:
+        """Called after each command that :meth:`before_command` let run;
+        ``failed``: it raised (the error goes on up after this). Nothing."""
+
+    @property
+    def lines_run(self) -> int:
+        """Deck lines executed so far (a line inside an ``if`` counts too):
+        the ordinal of the current line while it runs."""
+        return self._lines_run
 
     def parse_line(self, line: Line, physical, echo: bool = True):
         """Expand and validate one line: (command, args, name), or None for

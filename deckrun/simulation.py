@@ -39,6 +39,8 @@ class Simulation(RunSettings):
     _scene: object = field(default=None, repr=False)
     #: periodic / on-signal checkpoints (deckrun.io.checkpoint.Checkpointer), None: none
     checkpoint: object = field(default=None, repr=False)
+    #: steps already done of the next run (set by resume_run, taken by run / run_until)
+    _resumed_steps: int = field(default=0, repr=False)
 
     # ------------------------------------------------------------ settings
 
@@ -257,13 +259,26 @@ class Simulation(RunSettings):
         self.scene.compress_isotropic(inertial, velocity)
 
     def run(self, steps: int) -> None:
-        """Advance ``steps`` time steps."""
-        self.scene.run(steps=steps)
+        """Advance ``steps`` time steps (fewer after :meth:`resume_run`)."""
+        done = self._take_resumed_steps()
+        self.scene.run(steps=steps - done)
 
     def run_until(self, condition: Condition, max_steps: int) -> None:
         """Advance until ``condition`` holds (checked every step) or
-        ``max_steps`` steps have passed (then NumericalFailure)."""
-        self.scene.run(condition=condition, max_steps=max_steps)
+        ``max_steps`` steps have passed (then NumericalFailure; fewer after
+        :meth:`resume_run`)."""
+        done = self._take_resumed_steps()
+        self.scene.run(condition=condition, max_steps=max_steps - done)
+
+    def resume_run(self, steps_done: int) -> None:
+        """The next :meth:`run` / :meth:`run_until` continues one that
+        stopped after ``steps_done`` of its steps (``deckrun --resume`` from
+        a checkpoint inside a ``run``): it takes only the steps left."""
+        self._resumed_steps = int(steps_done)
+
+    def _take_resumed_steps(self) -> int:
+        done, self._resumed_steps = self._resumed_steps, 0
+        return done
 
     def write_restart(self, path: Path) -> None:
         """Write everything needed to continue bit-for-bit to ``path``

@@ -18,7 +18,8 @@ are kept. ``OUTDIR/checkpoint.json`` (the *index*) lists them, newest last;
 it is rewritten atomically after each checkpoint, before older files are
 removed, so it always names complete files.
 
-Resuming replays the deck: :class:`CheckpointInterpreter` runs the deck
+Resuming replays the deck: ``deckrun.checkpointing.CheckpointInterpreter``
+(the interpreter of ``deckrun DECK``) runs the deck
 again from its first line with the same ``-var`` values, carrying out the
 control flow (variables, loops, ``if``, ``include``, ``jump``) but none of
 the other commands, up to the checkpoint's command (counted in executed
@@ -38,12 +39,10 @@ import datetime as _dt
 import json
 import os
 import signal
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 from deckrun.errors import DeckError
-from deckrun.interpreter import Interpreter
 from deckrun.io.atomic import atomic_open
 from deckrun.io.run_layout import CHECKPOINT_INDEX_FILE, THERMO_FILE
 
@@ -141,7 +140,7 @@ class Checkpointer:
     # ------------------------------------------------------------ hooks
     def _ordinal(self) -> int | None:
         interp = self.interpreter
-        return None if interp is None else int(interp._lines_run)
+        return None if interp is None else int(interp.lines_run)
 
     def after_step(self, scene, done: int, total: int) -> None:
         """Called by ``Scene.run`` after step ``done`` of ``total`` (the
@@ -345,170 +344,3 @@ def check_resume(resume: Resume, deck_sha256: str, variables: dict) -> None:
     if saved != given:
         raise DeckError(f"--resume: the -var values {given} differ from those of the "
                         f"checkpointed run {saved}; give the same -var values (or none)")
-
-
-# ---------------------------------------------------------------- interpreter
-
-
-class CheckpointInterpreter(Interpreter):
-    """The interpreter of ``deckrun DECK``: an :class:`Interpreter` that
-
-    * records where it is (``current_line``, the executed-line count) and
-      the thermo values its control flow reads (``quantity_log``: entries
-      ``[ordinal, name, value]``), which checkpoints store;
-    * calls the Simulation's :class:`Checkpointer` after each engine
-      command (boundary checkpoints, signals);
-    * with ``resume`` (a :class:`Resume`), replays the deck up to the
-      checkpoint and continues from it (see the module doc).
-
-    ``execute_line`` mirrors :meth:`Interpreter.execute_line` (expansion,
-    lookup, echo/log, parse, check, run, error positions) with those
-    additions.
-    """
-
-    def __init__(self, *args, resume: Resume | None = None, **kwargs):
-        super().__init__(*args, **kwargs)
-        self.quantity_log: list[list] = []
-        self.current_line = None
-        self._engine_depth = 0
-        self._resume = resume
-        self._replaying = resume is not None
-        self._cursor = 0
-        self._recorded = None
-        if resume is not None:
-            recorded = resume.info.get("quantities")
-            self._recorded = None if recorded is None else [list(q) for q in recorded]
-        if self.sim.checkpoint is None and not self.check_mode:
-            self.sim.checkpoint = Checkpointer(self.sim, self)
-        elif self.sim.checkpoint is not None:
-            self.sim.checkpoint.interpreter = self
-
-    # ------------------------------------------------------------ entry points
-    def run_file(self, path) -> int:
-        status = super().run_file(path)
-        if self._replaying and self.quit_status is None:
-            r = self._resume
-            raise DeckError(f"--resume: the deck ended before reaching the command of "
-                            f"checkpoint {r.describe()}; it is not the deck that wrote it")
-        return status
-
-    # ------------------------------------------------------------ thermo values
-    def _quantity(self, name: str) -> float:
-        if self.check_mode:
-            return 0.0
-        if self._replaying:
-            if self._recorded is None:
-                raise DeckError(f"--resume: the deck reads thermo keyword '{name}' before the "
-                                f"checkpoint, and checkpoint {self._resume.path} did not record "
-                                f"it (written outside 'deckrun DECK'); continue with "
-                                f"'read_restart {self._resume.path}' in a new deck")
-            ordinal = self._lines_run
-            if self._cursor >= len(self._recorded) or \
-                    self._recorded[self._cursor][:2] != [ordinal, name]:
-                raise DeckError(f"--resume: the deck's control flow differs from the "
-                                f"checkpointed run's (it reads '{name}' at executed line "
-                                f"{ordinal}); it is not the deck that wrote "
-                                f"{self._resume.path}")
-            value = self._recorded[self._cursor][2]
-            self._cursor += 1
-            self.quantity_log.append([ordinal, name, value])
-            return value
-        value = super()._quantity(name)
-        if self._engine_depth == 0:
-            self.quantity_log.append([self._lines_run, name, value])
-        return value
-
-    # ------------------------------------------------------------ one line
-    def execute_line(self, line, physical) -> None:
-        self._lines_run += 1
-        ordinal = self._lines_run
-        self.current_line = line
-        target = self._resume.info["ordinal"] if self._replaying else None
-        replay = target is not None and ordinal <= target
-        parsed = self.parse_line(line, physical, echo=not replay)
-        if parsed is None:
-            return
-        cmd, args, name = parsed
-        if self.check_mode and not cmd.control:
-            return
-        resumed_run = False
-        if replay:
-            if ordinal < target:
-                if not cmd.control or name == "print":
-                    return          # done before the checkpoint; its state comes from the file
-                if name == "log":
-                    if args.file != "none":
-                        self._open_log(self.resolve_output(args.file), append=True)
-                    else:
-                        self.close()
-                    return
-            else:
-                self._restore(line, name)
-                if self._resume.info.get("phase") != "run":
-                    return
-                resumed_run = True
-        engine = not cmd.control
-        if engine:
-            self._engine_depth += 1
-        try:
-            self.run_command(cmd, args, line)
-        finally:
-            if engine:
-                self._engine_depth -= 1
-            if resumed_run:
-                self.sim.checkpoint.offset = None
-                scene = self.sim.current_scene
-                if scene is not None:
-                    scene.__dict__.pop("run", None)
-        if engine and self.sim.checkpoint is not None:
-            self.sim.checkpoint.at_boundary(ordinal, line)
-
-    # ------------------------------------------------------------ the checkpoint
-    def _restore(self, line, name) -> None:
-        """At the checkpoint's command: check it is the same, read the state back."""
-        from deckrun.io.restart import read_restart
-
-        r = self._resume
-        info = r.info
-        pos = info.get("position")
-        here = {"file": line.pos.file, "line": line.pos.line, "col": line.pos.col}
-        # the deck may be named another way on the command line (relative / absolute)
-        if pos is not None and (os.path.basename(pos["file"]), pos["line"], pos["col"]) != (
-                os.path.basename(here["file"]), here["line"], here["col"]):
-            raise DeckError(f"--resume: the deck reached '{name}' at {line.pos} where the "
-                            f"checkpointed run was at {pos['file']}:{pos['line']}:{pos['col']}; "
-                            f"it is not the deck that wrote {r.path}")
-        if info.get("phase") == "run" and name != "run":
-            raise DeckError(f"--resume: checkpoint {r.path} was written inside a 'run', but "
-                            f"the deck has '{name}' at {line.pos}")
-        if self._recorded is not None and self._cursor != len(self._recorded):
-            raise DeckError(f"--resume: the deck's control flow differs from the checkpointed "
-                            f"run's (fewer thermo reads before line {line.pos}); it is not the "
-                            f"deck that wrote {r.path}")
-        read_restart(self.sim, r.path, resume=info)
-        self._replaying = False
-        ck = self.sim.checkpoint
-        step = r.step
-        if ck is not None:
-            ck.restore(info, step)
-        scene = self.sim.current_scene
-        print(f"deckrun: resumed from {r.describe()}", file=sys.stderr)
-        if info.get("phase") != "run":
-            return
-        done = int(info["steps_done"])
-        if ck is not None:
-            ck.offset = (self._lines_run, done)
-        if scene.output is not None:
-            # the run's opening output (its state at the first step) was
-            # written by the first part of the run; the rest continues as if
-            # never stopped
-            scene.output._last_output_step = scene.engine.step_count
-        run = type(scene).run
-
-        def resumed(steps=None, condition=None, max_steps=None, deadline=None):
-            scene.__dict__.pop("run", None)
-            return run(scene, steps=None if steps is None else steps - done, condition=condition,
-                       max_steps=None if max_steps is None else max_steps - done,
-                       deadline=deadline)
-
-        scene.run = resumed

@@ -23,7 +23,8 @@ import numpy as np
 import pytest
 
 from deckrun.errors import DeckError
-from deckrun.io.checkpoint import INDEX_NAME, CheckpointInterpreter, plan_resume, read_index
+from deckrun.checkpointing import CheckpointInterpreter
+from deckrun.io.checkpoint import INDEX_NAME, plan_resume, read_index
 from deckrun.io.pvd import read_pvd
 from deckrun.io.restart import read_restart, restart_differences
 from deckrun.simulation import Simulation
