@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from deckrun.analysis.registry import COMPUTE_STYLES as _STYLES
 from deckrun.analysis.registry import StyleOption
+from deckrun.run.dumps import DUMP_STYLES, dump_style_names
 from deckrun.simulation import DEFAULT_THERMO_COLUMNS, THERMO_DESCRIPTIONS, THERMO_KEYWORDS
 from .registry import Command, command
 from .schema import Bool, Choice, Float, Int, Keyword, Param, PathArg, Schema, Str
@@ -41,22 +42,23 @@ Thermo.__doc__ = Thermo.__doc__.replace("{default}", " ".join(DEFAULT_THERMO_COL
     "{rows}", _thermo_doc().replace("\n", "\n    "))
 
 
+def _dump_doc() -> str:
+    return "\n".join(f"- `{name}` (`PATH_000123{style.suffix}`): {style.doc}."
+                     for name, style in DUMP_STYLES.items())
+
+
 @command("dump")
 class Dump(Command):
-    """Write a VTK time series (particles, contacts or walls) every N steps.
+    """Write a VTK time series ({kinds}) every N steps.
 
     PATH is the file stem (relative to the output folder): ``PATH.pvd`` plus
-    ``PATH_000123.vtu`` (particles) or ``.vtp`` (contacts, walls). A
-    particle dump holds the deformed meshes with point data
-    ``displacement`` and ``velocity`` and cell data ``cauchy_stress``,
-    ``pressure``, ``von_mises``, ``J``, ``particle_id`` and
-    ``rearrangement`` (theta_i). A particle at rest has no theta_i, so a
-    dump in which some particle is at rest (step 0, waiting particles of a
-    gas) leaves ``rearrangement`` out: no NaN is ever written.
+    one file per dumped step, by kind:
+
+    {rows}
     """
 
     schema = Schema(
-        positional=[Param("kind", Choice(("particles", "contacts", "walls")), doc="what to dump")],
+        positional=[Param("kind", Choice(dump_style_names()), doc="what to dump")],
         keywords=[
             Keyword("every", Int(min=1), default=1000, doc="interval in steps"),
             Keyword("file", PathArg("output"), default=None, doc="file stem (default: the kind's name)"),
@@ -69,6 +71,10 @@ class Dump(Command):
     def run(self, args, ctx):
         ctx.sim.add_dump(kind=args.kind, every=args.every,
                          path=ctx.resolve_output(args.file if args.file is not None else args.kind))
+
+
+Dump.__doc__ = Dump.__doc__.replace("{kinds}", ", ".join(dump_style_names())).replace(
+    "{rows}", _dump_doc().replace("\n", "\n    "))
 
 
 def _option_keyword(option: StyleOption) -> Keyword:

@@ -1,6 +1,9 @@
 """Everything a run writes while it steps: the thermo table (screen and
-``thermo.csv``), the progress bar, VTK dumps (``.pvd`` series) and compute
-CSVs. Reads the engine through :mod:`deckrun.run.observe`; never changes it.
+``thermo.csv``), the progress bar, dumps (``.pvd`` series, one file per
+dumped step written by the dump's style, :mod:`deckrun.run.dumps`) and
+compute CSVs. Reads the engine through :mod:`deckrun.run.observe`; never
+changes it. A restored run continues its files through
+:meth:`RunOutput.resume`.
 """
 
 from __future__ import annotations
@@ -18,10 +21,9 @@ import numpy as np
 from deckrun.analysis.registry import AnalysisContext, compute_kind, compute_table, thermo_values
 from deckrun.io.atomic import atomic_open
 from deckrun.io.csv_output import ComputeCSV, ThermoCSV
-from deckrun.io.pvd import PvdSeries
-from deckrun.io.run_layout import PROGRESS_FILE_VARIABLE, THERMO_FILE, step_file_name
-from deckrun.io.vtk_output import write_contacts_vtp, write_particles_vtu, write_walls_vtp
+from deckrun.io.run_layout import PROGRESS_FILE_VARIABLE, THERMO_FILE
 from deckrun.run import observe
+from deckrun.run.dumps import dump_style
 
 _SIMPLE_CONDITION = re.compile(
     r"^\s*([A-Za-z_]\w*)\s*(>=|>|<=|<)\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*$")
@@ -272,37 +274,27 @@ class RunOutput:
             self.history["P"].append(vals["P"])
 
     # ---------------------------------------------------------- dumps
-    def _series(self, stem):
+    def _series(self, stem, style):
         if stem not in self.series:
-            self.series[stem] = PvdSeries(stem.with_suffix(".pvd"), resume=False)
+            self.series[stem] = style.new_series(stem)
         return self.series[stem]
 
     def dump(self, spec, ctx=None):
-        """Write one file of dump ``spec`` (DumpSpec) and add it to its .pvd."""
+        """Write one file of dump ``spec`` (DumpSpec) through its style
+        (``deckrun.run.dumps``) and add it to its .pvd; returns its path."""
+        style = dump_style(spec.kind)
         stem = Path(spec.path)          # already resolved against the output folder
         stem.parent.mkdir(parents=True, exist_ok=True)
-        step, t = self.engine.step_count, self.engine.time
-        if spec.kind == "particles":
-            ctx = ctx or self.context()
-            from deckrun.analysis.geometry import rearrangement
-            theta_i, _ = rearrangement(ctx.snapshot)
-            # theta_i is undefined for a particle at rest (no direction of
-            # motion): a dump carries the field only when every particle has
-            # one, so that no NaN reaches a dump (step 0, a gas of waiting
-            # particles); docs/commands.md, dump
-            extra = {"rearrangement": theta_i} if np.all(np.isfinite(theta_i)) else {}
-            pm = observe.particle_mesh(self.engine, extra)
-            path = stem.parent / step_file_name(stem.name, step, ".vtu")
-            write_particles_vtu(path, pm.points, pm.cells, "T3", pm.point_data, pm.cell_data, time=t)
-        elif spec.kind == "contacts":
-            cl = observe.contact_lines(self.engine)
-            path = stem.parent / step_file_name(stem.name, step, ".vtp")
-            write_contacts_vtp(path, cl.centres_a, cl.centres_b, cell_data=cl.cell_data, time=t)
-        else:
-            seg, data = observe.wall_segments(self.engine, self.ref)
-            path = stem.parent / step_file_name(stem.name, step, ".vtp")
-            write_walls_vtp(path, seg, cell_data=data, time=t)
-        self._series(stem).add(t, path)
+        path = style.file_path(stem, self.engine.step_count)
+        shared = [ctx]
+
+        def context():
+            if shared[0] is None:
+                shared[0] = self.context()
+            return shared[0]
+
+        style.write(path, self.engine, self.ref, context)
+        self._series(stem, style).add(self.engine.time, path)
         return path
 
     # ---------------------------------------------------------- computes
@@ -360,6 +352,73 @@ class RunOutput:
         elif progress is not None:
             progress.draw()
         return vals
+
+    # ---------------------------------------------------------- restarts
+    def mark_written(self, step):
+        """Take step ``step`` as output already (a forced output there, as
+        at the start of a run, writes nothing): a run resumed inside had its
+        opening output written by its first part."""
+        self._last_output_step = None if step is None else int(step)
+
+    def output_state(self):
+        """What a restart keeps of the outputs: ``{"history": the (phi, P)
+        lists, "last_output_step", "thermo_started"}`` (the live objects)."""
+        return {"history": self.history, "last_output_step": self._last_output_step,
+                "thermo_started": self._thermo_started}
+
+    def resume(self, saved, file_sizes=None):
+        """Continue the outputs of a run restored at the engine's step.
+
+        ``saved``: :meth:`output_state` of the run that wrote the restart
+        (None: none kept). ``file_sizes`` None (``read_restart``):
+        thermo.csv is appended to after dropping its rows later than the
+        step, and the output state is taken as written at that step (the
+        next run does not repeat it). ``file_sizes`` (``deckrun --resume``:
+        the checkpoint's sizes of the append-only CSVs, by path relative to
+        the output folder): those files are cut back to exactly that size
+        and the output state is the checkpoint's, so the continued run
+        writes what the uninterrupted one would have. Either way the dump
+        series (.pvd, through their styles) and the scalar compute CSVs of
+        the settings continue, cut back to the step and time.
+        """
+        from deckrun.io.csv_output import read_csv
+
+        step, t = self.engine.step_count, self.engine.time
+        outdir = Path(self.settings.output_dir)
+        if saved:
+            self.history = saved["history"]
+        self._last_output_step = None if not saved else saved["last_output_step"]
+        if file_sizes is not None:
+            for rel, size in file_sizes.items():
+                path = outdir / rel
+                if path.exists() and path.stat().st_size > size:
+                    os.truncate(path, size)
+            self._thermo_started = bool(saved and saved["thermo_started"])
+        else:
+            self._thermo_started = True
+            thermo = outdir / THERMO_FILE
+            if thermo.exists() and thermo.stat().st_size > 0:
+                header, _ = read_csv(thermo)
+                if header and "step" in header:
+                    ThermoCSV(thermo, header, resume=True, after_step=step).close()
+        for spec in self.settings.dumps:
+            stem = Path(spec.path)
+            series = dump_style(spec.kind).resume_series(stem, t)
+            if series is not None:
+                self.series[stem] = series
+        for spec in self.settings.computes.values():
+            opts = getattr(spec, "options", None)
+            if opts is None:            # ComputeSpec with a bins field
+                opts = {"bins": spec.bins} if spec.bins and spec.style in (
+                    "force_pdf", "particle_stress") else {}
+            kind = compute_kind(spec.style, **opts)
+            path = Path(spec.path) if spec.path is not None else outdir / spec.id
+            if path.suffix == ".csv":
+                path = path.with_suffix("")
+            if kind == "scalar" and (path.parent / f"{path.name}.csv").exists():
+                self.compute_files[spec.id] = ComputeCSV(
+                    path.parent, path.name, kind, resume=True,
+                    after_step=None if file_sizes is not None else step)
 
     def close(self):
         if self.thermo_csv is not None:

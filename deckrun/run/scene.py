@@ -21,6 +21,7 @@ from deckrun.errors import DeckError, NumericalFailure
 from deckrun.run import observe, protocol
 from deckrun.run.outputs import Progress, RunOutput
 from deckrun.settings import FIDELITY_PRESETS
+from deckrun.solver.records import StepStats
 
 #: NLGS norm names of restarts written before the engine used the deck's words
 _LEGACY_NORMS = {"Quad": "quad", "Maxm": "maxm", "QM/16": "qm16"}
@@ -38,18 +39,10 @@ FRICTIONAL_STRAIN_STEP = 3e-5
 RIGID_STEP_FRACTION = 0.02
 
 
-def _step_stats(engine_cls, values):
-    """A StepStats (the class ``engine_cls.step`` returns) holding ``values``
-    (restart files store its attributes); a plain namespace if that class
-    cannot be found."""
-    import types
-    import typing
-
-    try:
-        cls = typing.get_type_hints(engine_cls.step).get("return")
-        stats = cls()
-    except Exception:          # annotation missing or unresolvable: the values still serve
-        return types.SimpleNamespace(**values)
+def _step_stats(values):
+    """A StepStats holding ``values`` (restart files store its attributes;
+    attributes this version does not know are kept too)."""
+    stats = StepStats()
     stats.__dict__.update(values)
     return stats
 
@@ -158,9 +151,7 @@ class Scene:
                        # the last step's stats: the next thermo row's dt and NLGS columns
                        "last_stats": None if engine.last_stats is None
                        else dict(vars(engine.last_stats))},
-            "output": None if out is None else {
-                "history": out.history, "last_output_step": out._last_output_step,
-                "thermo_started": out._thermo_started},
+            "output": None if out is None else out.output_state(),
         }
 
     def __setstate__(self, state):
@@ -186,7 +177,7 @@ class Scene:
         engine.load_solver_state(saved["solver_state"])
         stats = saved.get("last_stats")
         if stats is not None:
-            engine.last_stats = _step_stats(type(engine), stats)
+            engine.last_stats = _step_stats(stats)
         self.engine = engine
         self._restored_output = state.get("output")
 
@@ -232,65 +223,15 @@ class Scene:
         append-only CSVs are cut back to their exact size at the checkpoint
         and the output state (last output step, thermo started) is the
         checkpoint's, so the continued run writes what the uninterrupted
-        one would have.
+        one would have (:meth:`RunOutput.resume`).
         """
-        import os
-
-        from deckrun.analysis.registry import compute_kind
-        from deckrun.io.csv_output import ComputeCSV, ThermoCSV, read_csv
-        from deckrun.io.pvd import PvdSeries
-
         self.settings = settings
         saved = self.__dict__.pop("_restored_output", None)
         self._share_restored_meshes()
         if self.ref is None:
             return
-        out = RunOutput(settings, self.engine, self.ref, stream=settings.stdout)
-        self.output = out
-        step, t = self.engine.step_count, self.engine.time
-        outdir = Path(settings.output_dir)
-        if saved:
-            out.history = saved["history"]
-        if resume is not None:
-            for rel, size in (resume.get("file_sizes") or {}).items():
-                path = outdir / rel
-                if path.exists() and path.stat().st_size > size:
-                    os.truncate(path, size)
-            out._thermo_started = bool(saved and saved["thermo_started"])
-            out._last_output_step = None if not saved else saved["last_output_step"]
-        else:
-            out._thermo_started = True
-            # the restart's step had its output written (thermo.csv keeps its
-            # row, the history its entry): the next run does not repeat it
-            out._last_output_step = None if not saved else saved["last_output_step"]
-            thermo = outdir / "thermo.csv"
-            if thermo.exists() and thermo.stat().st_size > 0:
-                header, _ = read_csv(thermo)
-                if header and "step" in header:
-                    ThermoCSV(thermo, header, resume=True, after_step=step).close()
-        for spec in settings.dumps:
-            stem = Path(spec.path)
-            pvd = stem.with_suffix(".pvd")
-            if pvd.exists():
-                try:
-                    series = PvdSeries(pvd, resume=True)
-                except ValueError:
-                    continue                       # not a series: the run rewrites it
-                series.truncate(t)
-                out.series[stem] = series
-        for spec in settings.computes.values():
-            opts = getattr(spec, "options", None)
-            if opts is None:            # ComputeSpec with a bins field
-                opts = {"bins": spec.bins} if spec.bins and spec.style in (
-                    "force_pdf", "particle_stress") else {}
-            kind = compute_kind(spec.style, **opts)
-            path = Path(spec.path) if spec.path is not None else outdir / spec.id
-            if path.suffix == ".csv":
-                path = path.with_suffix("")
-            if kind == "scalar" and (path.parent / f"{path.name}.csv").exists():
-                out.compute_files[spec.id] = ComputeCSV(
-                    path.parent, path.name, kind, resume=True,
-                    after_step=None if resume is not None else step)
+        self.output = RunOutput(settings, self.engine, self.ref, stream=settings.stdout)
+        self.output.resume(saved, None if resume is None else (resume.get("file_sizes") or {}))
 
     # ------------------------------------------------------------ settings
     def material(self, name):
