@@ -138,7 +138,12 @@ class Simulation(RunSettings):
         self.gravity = (gx, gy)
 
     def add_dump(self, kind: str, every: int, path: Path) -> None:
-        """Write a VTK series of ``kind`` (particles|contacts|walls) every N steps to ``path``."""
+        """Write a VTK series of ``kind`` (a dump style of ``deckrun.run.dumps``:
+        particles|contacts|walls) every N steps to ``path``."""
+        from deckrun.run.dumps import dump_style_names
+
+        if kind not in dump_style_names():
+            raise DeckError(f"unknown dump kind '{kind}' (known: {', '.join(dump_style_names())})")
         self.dumps.append(DumpSpec(kind, every, Path(path)))
 
     def add_compute(self, id: str, style: str, every: int, path: Path | None,
