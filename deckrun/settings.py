@@ -440,13 +440,10 @@ def _engine_fields() -> list:
 
 
 def _validate_engine_settings(self):
-    """ValueError naming the first setting out of its range."""
-    from deckrun.solver.integrator import integrator_names
-
+    """ValueError naming the first setting out of its bounds (the
+    integrator name is checked against the registry by the engine, which
+    looks the style up)."""
     check_bounds(self)
-    if self.integrator not in integrator_names():
-        raise ValueError(f"integrator must be one of {', '.join(integrator_names())}, "
-                         f"got {self.integrator!r}")
 
 
 #: Settings of the engine's time stepper and contact solver, in engine units

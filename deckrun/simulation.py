@@ -105,7 +105,7 @@ class Simulation(RunSettings):
         the integrator styles' settings (each declares the meaning and
         default of its own); unnamed ones take the ``fidelity`` preset's
         value, else their default."""
-        from deckrun.solver.integrator import settings_fields
+        from deckrun.solver.integrator_styles import settings_fields
 
         known = set(SolverSettings.__dataclass_fields__) | {f.name for _, f in settings_fields()}
         unknown = set(settings) - known

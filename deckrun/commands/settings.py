@@ -10,7 +10,7 @@ from pathlib import Path
 from deckrun.fem.elements import FORMULATIONS
 from deckrun.fem.material import MODELS
 from deckrun.settings import FIDELITY_PRESETS, MeshSettings, SolverSettings
-from deckrun.solver import integrator as integrators
+from deckrun.solver import integrator, integrator_styles as integrators
 
 from .registry import Command, command
 from .schema import Bool, Choice, ConversionError, Float, Int, Keyword, Param, PathArg, Schema, Str
@@ -250,12 +250,12 @@ class _SolverSchema:
     def __get__(self, obj, owner=None) -> Schema:
         version, schema = self._built
         integrators.integrator_names()          # the built-in styles registered
-        if version != integrators.REGISTRY_VERSION[0]:
+        if version != integrator.REGISTRY_VERSION[0]:
             keywords = [_keyword(f) for f in fields(SolverSettings) if f.name != "name"]
             keywords += [_keyword(f) for _, f in integrators.settings_fields()]
             schema = Schema(positional=[Param("name", Choice(_SOLVER_FIELDS["name"].metadata["choices"]),
                                               doc="solver")], keywords=keywords)
-            self._built = (integrators.REGISTRY_VERSION[0], schema)
+            self._built = (integrator.REGISTRY_VERSION[0], schema)
         return schema
 
 

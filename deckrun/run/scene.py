@@ -20,7 +20,7 @@ import numpy as np
 from deckrun.errors import DeckError, NumericalFailure
 from deckrun.run import observe, protocol
 from deckrun.run.outputs import Progress, RunOutput
-from deckrun.solver.integrator import integrator_names, resolve, settings_for
+from deckrun.solver.integrator_styles import integrator_names, resolve, settings_for
 from deckrun.solver.records import StepStats
 
 #: NLGS norm names of restarts written before the engine used the deck's words

@@ -24,7 +24,7 @@ from deckrun.solver.bodies import RIGID, SOFT, BodyStore, Wall
 from deckrun.errors import NumericalFailure
 from deckrun.solver import nlgs_kernels as NK
 from deckrun.solver.partition import body_parts
-from deckrun.solver.integrator import integrator_class, integrator_names, make_integrator
+from deckrun.solver.integrator_styles import integrator_class, integrator_names, make_integrator
 from deckrun.solver.layout import _Layout  # noqa: F401  (tests import the layout from here)
 from deckrun.solver.nlgs import ContactProblem
 from deckrun.contact.pairs import PairForces, pair_forces_of

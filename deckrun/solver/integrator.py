@@ -21,16 +21,13 @@ It owns
   restored when it cannot.
 
 Nothing outside a style's module tests a style's name. Styles register by
-name like a LAMMPS ``run_style``; the modules of
-:mod:`deckrun.solver.integrators` are imported on first use, so adding a
-style touches no other file.
+name like a LAMMPS ``run_style``; :mod:`deckrun.solver.integrator_styles`
+imports every module of :mod:`deckrun.solver.integrators` on first lookup,
+so adding a style touches no other file. This module is what a style
+imports; the lookups live there, so no import runs in a circle.
 """
 
 from __future__ import annotations
-
-import importlib
-import pkgutil
-from dataclasses import fields, replace
 
 from deckrun.solver.records import StepStats
 
@@ -38,7 +35,6 @@ from deckrun.solver.records import StepStats
 INTEGRATORS: dict[str, type] = {}
 #: incremented by every registration (commands rebuild their keywords from it)
 REGISTRY_VERSION = [0]
-_BUILTIN_LOADED = [False]
 
 
 class IntegratorStyle:
@@ -116,89 +112,3 @@ def register(name: str, keyword: str | None = None):
         REGISTRY_VERSION[0] += 1
         return cls
     return deco
-
-
-def _load_builtin():
-    """Import every module of :mod:`deckrun.solver.integrators` (each
-    registers its styles)."""
-    if _BUILTIN_LOADED[0]:
-        return
-    _BUILTIN_LOADED[0] = True
-    from deckrun.solver import integrators
-
-    for info in pkgutil.iter_modules(integrators.__path__):
-        importlib.import_module(f"{integrators.__name__}.{info.name}")
-
-
-def integrator_names() -> tuple[str, ...]:
-    """Registry names of every integrator style."""
-    _load_builtin()
-    return tuple(INTEGRATORS)
-
-
-def integrator_class(name: str) -> type:
-    """The style registered as ``name`` (ValueError naming the choices)."""
-    _load_builtin()
-    try:
-        return INTEGRATORS[name]
-    except KeyError:
-        raise ValueError(f"integrator must be one of {', '.join(INTEGRATORS)}, "
-                         f"got {name!r}") from None
-
-
-def integrator_keywords() -> dict[str, str]:
-    """``solver integrator`` word -> registry name, ``auto`` first."""
-    _load_builtin()
-    return {"auto": "auto", **{cls.keyword: name for name, cls in INTEGRATORS.items()}}
-
-
-def make_integrator(name: str, settings=None) -> IntegratorStyle:
-    """A fresh integrator of the registered ``name``."""
-    return integrator_class(name)(settings)
-
-
-def resolve(keyword: str, scene) -> str:
-    """The registry name ``solver integrator KEYWORD`` means for ``scene``:
-    ``auto`` is the first style (by auto_priority) whose ``suits`` holds
-    for the scene and the settings its ``solver`` line gives, else the
-    default style."""
-    table = integrator_keywords()
-    if keyword != "auto":
-        return table[keyword]
-    styles = sorted(INTEGRATORS.values(), key=lambda c: c.auto_priority)
-    for cls in styles:
-        if cls.suits(scene, settings_for(cls.name, scene.settings.solver_given)):
-            return cls.name
-    return next(cls.name for cls in styles if cls.default_style)
-
-
-def settings_fields() -> list[tuple[type, object]]:
-    """(style class, dataclass field) of every style's settings, in
-    registration order; a field name two styles (or a style and
-    :class:`~deckrun.settings.SolverSettings`) share is a ValueError: each
-    is one ``solver`` keyword."""
-    from deckrun.settings import SolverSettings
-
-    _load_builtin()
-    seen = {f.name: "solver" for f in fields(SolverSettings)}
-    out = []
-    for name, cls in INTEGRATORS.items():
-        if not hasattr(cls.Settings, "__dataclass_fields__"):
-            continue
-        for f in fields(cls.Settings):
-            if f.name in seen:
-                raise ValueError(f"integrator {name!r}: setting {f.name!r} is declared by "
-                                 f"{seen[f.name]!r} already")
-            seen[f.name] = name
-            out.append((cls, f))
-    return out
-
-
-def settings_for(name: str, given: dict):
-    """The ``Settings`` of style ``name`` with the keywords of ``given``
-    (a ``solver`` line's keywords; others are ignored) over its defaults."""
-    cls = integrator_class(name)
-    if not hasattr(cls.Settings, "__dataclass_fields__"):
-        return cls.Settings()
-    own = {f.name for f in fields(cls.Settings)}
-    return replace(cls.Settings(), **{k: v for k, v in given.items() if k in own})

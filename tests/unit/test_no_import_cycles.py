@@ -18,19 +18,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 PACKAGE = "deckrun"
 
-#: cycles tolerated for now: a cycle all of whose modules lie in one of these
-#: scopes (a package and its modules, or one module) passes, for the reason
-#: given. Both close only through an import inside a function, so they run
-#: after every module of the loop has loaded; they are deckrun.solver's to
-#: remove (its registry could be filled by the package instead).
-TOLERATED = {
-    ("deckrun.solver",):
-        "the integrator registry (solver.integrator) imports its built-in integrators "
-        "inside a function, and they import it to register",
-    ("deckrun.solver", "deckrun.settings"):
-        "EngineSettings' validation imports deckrun.solver.integrator inside the function, "
-        "which runs deckrun/solver/__init__ -> engine -> settings",
-}
+#: cycles tolerated: a cycle all of whose modules lie in one of these scopes
+#: (a package and its modules, or one module) passes, for the reason given
+#: (none is)
+TOLERATED: dict = {}
 
 
 def _modules(root: Path, package: str) -> dict[str, Path]:

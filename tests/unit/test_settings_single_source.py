@@ -16,7 +16,7 @@ from deckrun.commands.registry import load_all, lookup
 from deckrun.commands.settings import _keyword
 from deckrun.interpreter import Interpreter
 from deckrun.settings import EngineOnlySettings, EngineSettings, MeshSettings, SolverSettings
-from deckrun.solver.integrator import settings_fields
+from deckrun.solver.integrator_styles import settings_fields
 
 
 def solver_keywords():
