@@ -269,8 +269,15 @@ class Solver(Command):
     transit); ``integrator quasistatic`` is backward Euler whose step moves
     the walls by ``strain_step`` of the box side, hundreds of transit times;
     ``auto`` (default) runs quasi-statically while ``compress`` loads at an
-    inertial number I0 <= 1e-3, dynamically otherwise (the rigid
-    preparation, impacts, free flight, fast loading).
+    inertial number I0 <= ``auto_inertial`` (1e-3), dynamically otherwise
+    (the rigid preparation, impacts, free flight, fast loading).
+
+    Each integrator style declares its own keywords (those whose doc starts
+    with ``dynamic integrator`` or ``quasistatic``): its step control and
+    the policies tuned on the paper's compactions, each with the
+    measurement behind its default. A ``solver`` line sets every keyword it
+    names and resets the others to their defaults (or the ``fidelity``
+    preset's); a style's keywords apply whenever that style runs.
     """
 
     schema = _SolverSchema()

@@ -31,10 +31,16 @@ def _load_builtin():
         importlib.import_module(f"{integrators.__name__}.{info.name}")
 
 
-def integrator_names() -> tuple[str, ...]:
-    """Registry names of every integrator style."""
+def _styles() -> list[tuple[str, type]]:
+    """(name, class) of every style, by name (one order, whichever module
+    happened to be imported first)."""
     _load_builtin()
-    return tuple(INTEGRATORS)
+    return sorted(INTEGRATORS.items())
+
+
+def integrator_names() -> tuple[str, ...]:
+    """Registry names of every integrator style, sorted."""
+    return tuple(name for name, _ in _styles())
 
 
 def integrator_class(name: str) -> type:
@@ -50,7 +56,7 @@ def integrator_class(name: str) -> type:
 def integrator_keywords() -> dict[str, str]:
     """``solver integrator`` word -> registry name, ``auto`` first."""
     _load_builtin()
-    return {"auto": "auto", **{cls.keyword: name for name, cls in INTEGRATORS.items()}}
+    return {"auto": "auto", **{cls.keyword: name for name, cls in _styles()}}
 
 
 def make_integrator(name: str, settings=None) -> IntegratorStyle:
@@ -66,7 +72,7 @@ def resolve(keyword: str, scene) -> str:
     table = integrator_keywords()
     if keyword != "auto":
         return table[keyword]
-    styles = sorted(INTEGRATORS.values(), key=lambda c: c.auto_priority)
+    styles = sorted((cls for _, cls in _styles()), key=lambda c: c.auto_priority)
     for cls in styles:
         if cls.suits(scene, settings_for(cls.name, scene.settings.solver_given)):
             return cls.name
@@ -83,7 +89,7 @@ def settings_fields() -> list[tuple[type, object]]:
     _load_builtin()
     seen = {f.name: "solver" for f in fields(SolverSettings)}
     out = []
-    for name, cls in INTEGRATORS.items():
+    for name, cls in _styles():
         if not hasattr(cls.Settings, "__dataclass_fields__"):
             continue
         for f in fields(cls.Settings):
