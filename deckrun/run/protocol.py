@@ -98,7 +98,7 @@ class JamResult:
 
 
 #: the rigid preparation's NLGS Anderson memory by default (``prepare jam
-#: ... anderson M``). Measured (docs/speed_accuracy.md, session 22): N = 500
+#: ... anderson M``). Measured (docs/speed_accuracy.md, "The rigid preparation"): N = 500
 #: pentagons, mu 0.4, seeds 1, 2, 2026: 42-55 s against 129-272 s with plain
 #: NLGS, phi_0 within 0.0021 and Z_0 +0.10 / 0.00 / -0.04 (at N = 100 Z_0
 #: came out 0.09-0.18 higher in four seeds: the rigid frictional forces

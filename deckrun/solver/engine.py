@@ -3,10 +3,13 @@
 :class:`Engine` holds the scene (bodies, walls, friction, gravity), the
 contact state of the last step (reactions for the warm start, status,
 gaps) and the accessors every reader uses; ``step`` hands the work to the
-integrator chosen by ``EngineSettings.integrator``
-(:mod:`deckrun.solver.integrator`): Moreau-Jean
-(:mod:`deckrun.solver.moreau_jean`) or quasi-static
-(:mod:`deckrun.solver.quasistatic`). Settings live in
+integrator style chosen by ``EngineSettings.integrator``
+(:mod:`deckrun.solver.integrator`; the styles in
+:mod:`deckrun.solver.integrators`). The styles step it through its public
+stepping protocol, the "Stepping protocol" section below: ``save_state`` /
+``restore_state``, ``detect``, ``build_problem``, ``warm_start``,
+``contact_keys``, ``group_work``, ``take_pending_factorisation``,
+``record_step``, ``rng_state``, ``h_current``. Settings live in
 :mod:`deckrun.settings` (``EngineSettings``), result records in
 :mod:`deckrun.solver.records`, the dof layout in :mod:`deckrun.solver.layout`.
 
@@ -512,7 +515,7 @@ class Engine:
             rec = dict(rec)
             self._factor_pending[(int(rec.pop("group")), int(rec.pop("size")))] = rec
 
-    # ------------------------------------------------------------ stepping
+    # ------------------------------------------------------------ stepping protocol (the integrator styles use these)
     def step(self, h=None) -> StepStats:
         """Advance one step of (at most) ``h`` seconds; returns its stats.
 

@@ -391,12 +391,14 @@ def residuals(engine, ss: StepState, k, params, stats):
 
 def residual_floor(grp, strain: float) -> np.ndarray:
     """(B,) N/m: the force below which a body's residual counts as zero,
-    ``strain`` (lambda + 2 mu) d (``solver newton_floor``, 1e-11). A body with (almost) no load
-    and no velocity -- a rattler -- has a momentum scale at the roundoff of
+    ``strain`` (lambda + 2 mu) d (``solver newton_floor``, 1e-11). A body
+    with (almost) no load and no velocity -- a rattler -- has a momentum
+    scale at the roundoff of
     its internal force (~1e-16 (lambda + 2 mu) d: the sums of a T6's
     quadrature points do not cancel exactly), and a relative residual
     against that scale is roundoff divided by roundoff: it wandered at
-    1e-3-1e-2 and failed the first soft step of T6 packings (issue 10).
+    1e-3-1e-2 and, without the floor, fails the first soft step of T6
+    packings (tests/unit/test_newton_residual_floor.py).
     The floor is 1e5 above that roundoff; for a loaded body it is
     negligible: at nu = 0.495 (lambda + 2 mu = 34 E) it is 3.4e-5 of the
     force P d of the smallest pressure the compactions report (P/E =

@@ -39,7 +39,7 @@ class StepStats:
     singular: moreau_jean.near_singular);
     penetration_graced (quasi-static: NLGS solves kept at their sweep cap
     with the norm met and the penetration within the integrator's grace,
-    ``StepParams.penetration_grace``); timings in s: t_detection, t_fem (internal forces and
+    ``StepPolicy.penetration_grace``); timings in s: t_detection, t_fem (internal forces and
     tangents), t_condensation (K_eff, Cholesky, G_b, free velocities),
     t_nlgs, t_total; penetration (m): the deepest end-of-step penetration
     the final NLGS solve left (<= 0: every contact ends open or touching;

@@ -1,8 +1,8 @@
 """The node speed that bounds the quasi-static step (quasistatic.fastest_speed),
-and the hold on the step's growth after a cut (quasistatic.CUT_HOLD_STEPS).
+and the hold on the step's growth after a cut (``solver cut_hold_steps``).
 
 A contact node in period-2 chatter (its velocity flips sign every step, see
-the module docstring of deckrun.solver.quasistatic) must not hold the step;
+the module docstring of deckrun.solver.integrators.quasistatic) must not hold the step;
 a node that travels must.
 """
 

@@ -69,9 +69,14 @@ class QuasiStaticSettings:
 
     strain_step: float | None = setting(
         None, "quasistatic: box strain per step (relative change of the box side), the load "
-              "increment; default 1e-4, or frictional_strain_step when the particle friction "
-              "is above frictional_above (what each costs and errs: docs/speed_accuracy.md)",
+              "increment; default default_strain_step (1e-4), or frictional_strain_step (3e-5) "
+              "when the particle friction is above frictional_above (0.4), times the fidelity "
+              "preset's strain scale (what each costs and errs: docs/speed_accuracy.md)",
         gt=0.0, le=0.01)
+    default_strain_step: float = setting(
+        1e-4, "quasistatic: the strain step at particle friction <= frictional_above when "
+              "strain_step is not given (measured on 16 pentagons against dynamic references: "
+              "|dphi| <= 0.001 at mu <= 0.4)", gt=0.0, le=0.01)
     frictional_strain_step: float = setting(
         3e-5, "quasistatic: the default strain step above frictional_above (measured on 16 "
               "pentagons at mu = 0.8 against dynamic references: 1e-4 lands 0.006 dense, 3e-5 "
@@ -216,14 +221,14 @@ class QuasiStatic(IntegratorStyle):
         return self.strain_step(scene) * side / (2.0 * scene.compression_speed)
 
     def strain_step(self, scene) -> float:
-        """The load increment: ``strain_step``, else 1e-4, or
-        ``frictional_strain_step`` above a particle friction of
+        """The load increment: ``strain_step``, else ``default_strain_step``,
+        or ``frictional_strain_step`` above a particle friction of
         ``frictional_above``, times the ``fidelity`` preset's strain_scale."""
         s = self.settings
         if s.strain_step is not None:
             return float(s.strain_step)
         frictional = scene.settings.friction.particle_particle > s.frictional_above
-        step = s.frictional_strain_step if frictional else DEFAULT_STRAIN_STEP
+        step = s.frictional_strain_step if frictional else s.default_strain_step
         preset = scene.settings.fidelity_preset()
         return step * (preset.strain_scale if preset else 1.0)
 
@@ -315,12 +320,6 @@ class QuasiStatic(IntegratorStyle):
         if speed > 0:
             h_next = min(h_next, s.alert_fraction * engine.alert() / speed)
         return min(h_next, h_max)
-
-
-#: the strain step below frictional_above (measured on 16 pentagons against
-#: dynamic references: |dphi| <= 0.001 at mu <= 0.4); the ``strain_step``
-#: keyword's documented default
-DEFAULT_STRAIN_STEP = 1e-4
 
 
 def step_velocities(store):
