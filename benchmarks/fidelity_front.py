@@ -114,8 +114,12 @@ BASELINE = "T3-ANP 92 (paper)"
 
 
 def default_strain_step(mu: float) -> float:
-    """The quasi-static integrator's default strain step (deckrun.run.scene)."""
-    return 3e-5 if mu > 0.4 else 1e-4
+    """The quasi-static integrator's default strain step at particle friction mu
+    (its ``default_strain_step``, ``frictional_strain_step`` above ``frictional_above``)."""
+    from deckrun.solver.integrators.quasistatic import QuasiStaticSettings
+
+    s = QuasiStaticSettings()
+    return s.frictional_strain_step if mu > s.frictional_above else s.default_strain_step
 
 
 def deck_text(v: dict, shape: str, mu: float, n: int, seed: int) -> str:
