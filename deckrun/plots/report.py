@@ -12,8 +12,9 @@ URIs, so the page is one file that can be mailed or copied off a cluster.
 ``python -m deckrun.plots report SWEEP_DIR`` (a folder holding a
 ``deckrun sweep``'s ``summary.csv`` / ``sweep.json``) writes each case's
 report and ``SWEEP_DIR/index.html``: the sweep's deck, the summary CSV as
-a table, each case linked to its report. ``deckrun sweep`` writes the
-case reports as the cases finish and the index at its end.
+a table, each case linked to its report (or its folder when it has none;
+a case not run yet, without a folder, is not linked). ``deckrun sweep``
+writes the case reports as the cases finish and the index at its end.
 
 Every page is written atomically (:mod:`deckrun.io.atomic`).
 """
@@ -27,6 +28,7 @@ import html
 import io
 import json
 import math
+import urllib.parse
 from pathlib import Path
 
 import numpy as np
@@ -348,9 +350,14 @@ def sweep_index_html(folder) -> str:
     linked: set[str] = set()
 
     def case_link(name: str) -> str:
-        report = folder / name / REPORT_FILE
-        target = f"{name}/{REPORT_FILE}" if report.exists() else f"{name}/"
+        # a case not run yet has no folder: its name, unlinked (no dead link)
         linked.add(name)
+        if not (folder / name).is_dir():
+            return _e(name)
+        report = folder / name / REPORT_FILE
+        # percent-encoded: a name with '#', '?', '%' or ':' stays a relative path
+        href = urllib.parse.quote(name, safe="=,+")
+        target = f"{href}/{REPORT_FILE}" if report.exists() else f"{href}/"
         return f"<a href=\"{_e(target)}\">{_e(name)}</a>"
 
     if summary.exists():

@@ -98,6 +98,7 @@ def test_sweep_index_links_the_cases_with_the_summary_table(tmp_path):
     # only the index: cases without a report are linked to their folders
     text = write_sweep_index(root).read_text(encoding="utf-8")
     assert '<a href="mu=0/">mu=0</a>' in text and "/decks/in.study" in text
+    assert "<td>mu=0.8</td>" in text                # not run yet, no folder: not linked
     assert "overlap &lt;pair 3, 4&gt;" in text and '<tr class="failed">' in text
     assert "0.912346" in text and "<th>phi</th>" in text
 
@@ -107,7 +108,7 @@ def test_sweep_index_links_the_cases_with_the_summary_table(tmp_path):
     text = (root / INDEX_FILE).read_text(encoding="utf-8")
     assert '<a href="mu=0/report.html">mu=0</a>' in text
     assert '<a href="mu=0.4/report.html">mu=0.4</a>' in text
-    assert '<a href="mu=0.8/">mu=0.8</a>' in text                  # failed, no run folder
+    assert "<td>mu=0.8</td>" in text and 'href="mu=0.8' not in text   # no folder: no link
     assert (root / "mu=0.4" / REPORT_FILE).exists()
 
 
