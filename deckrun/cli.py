@@ -4,7 +4,8 @@
     deckrun sweep DECK -var NAME V1 V2 ... [--table FILE] [-o OUTROOT] ...  (deckrun.sweep)
     deckrun --list | deckrun help COMMAND | deckrun --version
 
-Exit status: 0 ok; 2 a mistake in the deck or on the command line;
+Exit status: 0 ok; 2 a mistake in the deck or on the command line, or an
+output folder in use by another run (its lock, ``deckrun.io.run_lock``);
 3 a run-time failure (numerical, or a command not implemented yet);
 130 / 143 stopped by SIGINT (Ctrl-C) / SIGTERM, after writing a checkpoint
 (``deckrun DECK --resume`` continues). A user mistake never shows a Python
@@ -29,7 +30,7 @@ def _parser() -> argparse.ArgumentParser:
         description="Run a deckrun input deck (soft-particle assemblies: FEM + contact dynamics).",
         epilog="Also: 'deckrun help COMMAND' shows one command's page; 'deckrun sweep DECK -var "
                "NAME V1 V2 ...' runs a deck over many cases (docs/sweep.md).  Exit status: 0 ok, "
-               "2 deck or command-line error, 3 run-time failure or not implemented yet, "
+               "2 deck or command-line error or OUTDIR in use by another run, 3 run-time failure or not implemented yet, "
                "130/143 stopped by SIGINT/SIGTERM after writing a checkpoint (--resume continues).")
     p.add_argument("deck", nargs="?", help="the deck file to run")
     p.add_argument("-var", "--var", nargs="+", action="append", default=[], metavar="NAME VALUE",
@@ -39,7 +40,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--log", default="log.deckrun", metavar="FILE",
                    help="log file, relative to OUTDIR (default log.deckrun; 'none' for no log)")
     p.add_argument("-o", "--output", default=".", metavar="OUTDIR",
-                   help="folder for relative output paths, thermo.csv and the log (default: .)")
+                   help="folder for relative output paths, thermo.csv and the log (default: .); "
+                        "one run at a time: it holds OUTDIR/deckrun.lock while it runs")
     p.add_argument("--resume", action="store_true",
                    help="continue the run in OUTDIR from its newest checkpoint (restart every N; "
                         "Ctrl-C writes one); without a checkpoint, run from the start")
@@ -120,19 +122,25 @@ def _main(argv: list[str] | None) -> int:
     from deckrun.deck.diagnostics import format_error
     from deckrun.checkpointing import CheckpointInterpreter
     from deckrun.io.checkpoint import Interrupted
+    from deckrun.io.run_lock import OutputFolderLocked, acquire
     interp = None
-    handlers = None
+    lock = None
+    stops = _StopHandlers()
     if not os.path.isfile(args.deck):
         print(format_error(DeckError(f"deck file not found: '{args.deck}'")), file=sys.stderr)
         return EXIT_DECK_ERROR
     try:
         outdir = Path(args.output)
         sha = _sha256(args.deck)
+        if not args.check:
+            # before anything is written: a stop from now on gives the lock back
+            stops.install()
+            outdir.mkdir(parents=True, exist_ok=True)
+            lock = acquire(outdir, command=["deckrun", *argv],
+                           note=lambda text: print(f"deckrun: note: {text}", file=sys.stderr))
         resume = None
         if args.resume and not args.check:
             resume, variables = _plan_resume(outdir, sha, variables, bool(args.var))
-        if not args.check:
-            outdir.mkdir(parents=True, exist_ok=True)
         log = None if args.check or args.log == "none" else args.log
         interp = CheckpointInterpreter(variables=variables, check=args.check, echo=args.echo,
                                        log=None if resume is not None else log,
@@ -142,7 +150,7 @@ def _main(argv: list[str] | None) -> int:
         interp.sim.run_info.update(deck=os.path.abspath(args.deck), sha256=sha,
                                    variables=variables)
         if not args.check:
-            handlers = _install_stop_handlers(interp.sim.checkpoint)
+            stops.attach(interp.sim.checkpoint)
             if os.environ.get("DECKRUN_WATCH_PARENT") == "1":
                 _watch_parent(interp.sim.checkpoint)
         status = interp.run_file(args.deck)
@@ -159,6 +167,9 @@ def _main(argv: list[str] | None) -> int:
     except DeckError as exc:
         print(format_error(exc), file=sys.stderr)
         return EXIT_DECK_ERROR
+    except OutputFolderLocked as exc:
+        print(f"deckrun: error: {exc}", file=sys.stderr)
+        return EXIT_DECK_ERROR
     except DeckrunError as exc:
         pos = getattr(exc, "deck_pos", None)
         where = f"{pos}: " if pos is not None else ""
@@ -170,13 +181,15 @@ def _main(argv: list[str] | None) -> int:
         return EXIT_RUNTIME_ERROR
     except KeyboardInterrupt:
         print("deckrun: interrupted (no checkpoint written)", file=sys.stderr)
-        return 130
+        return 128 + (stops.signum or signal.SIGINT)
     finally:
-        if handlers is not None:
-            for signum, previous in handlers.items():
-                signal.signal(signum, previous)
-        if interp is not None:
-            interp.close()
+        try:
+            if interp is not None:
+                interp.close()
+        finally:
+            if lock is not None:
+                lock.release()
+            stops.restore()
 
 
 def _plan_resume(outdir: Path, sha: str, variables: dict, given: bool):
@@ -221,27 +234,47 @@ def _watch_parent(checkpointer, period: float = 1.0) -> None:
     threading.Thread(target=watch, name="deckrun-watch-parent", daemon=True).start()
 
 
-def _install_stop_handlers(checkpointer) -> dict:
-    """SIGINT and SIGTERM ask ``checkpointer`` for a checkpoint at the next
-    safe point (end of a step, or of a command); a second signal stops at
-    once. Returns the previous handlers (main thread only; else {})."""
-    import threading
+class _StopHandlers:
+    """SIGINT and SIGTERM ask the run's checkpointer for a checkpoint at
+    the next safe point (end of a step, or of a command); a second signal
+    stops at once. Installed before the run takes its output folder's lock,
+    so that a stop always ends in the ``finally`` that gives it back; a
+    signal that comes before the checkpointer exists is passed on to it
+    (:meth:`attach`). Main thread only (elsewhere nothing is installed)."""
 
-    if checkpointer is None or threading.current_thread() is not threading.main_thread():
-        return {}
+    def __init__(self):
+        self.checkpointer = None
+        self.signum: int | None = None      # the first signal received
+        self.previous: dict = {}
 
-    def handler(signum, frame):
-        if checkpointer.pending_signal is not None:
+    def install(self) -> None:
+        import threading
+
+        if threading.current_thread() is not threading.main_thread():
+            return
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            self.previous[signum] = signal.signal(signum, self._handle)
+
+    def attach(self, checkpointer) -> None:
+        self.checkpointer = checkpointer
+        if checkpointer is not None and self.signum is not None:
+            checkpointer.request_stop(self.signum)
+
+    def _handle(self, signum, frame):
+        ck = self.checkpointer
+        if self.signum is not None or (ck is not None and ck.pending_signal is not None):
             raise KeyboardInterrupt
-        checkpointer.request_stop(signum)
+        self.signum = signum
+        if ck is not None:
+            ck.request_stop(signum)
         name = signal.Signals(signum).name
         print(f"\ndeckrun: {name}: writing a checkpoint at the end of this step "
               f"(or command), then stopping; send it again to stop at once", file=sys.stderr)
 
-    previous = {}
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        previous[signum] = signal.signal(signum, handler)
-    return previous
+    def restore(self) -> None:
+        for signum, previous in self.previous.items():
+            signal.signal(signum, previous)
+        self.previous = {}
 
 
 if __name__ == "__main__":

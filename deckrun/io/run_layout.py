@@ -14,7 +14,9 @@ use and the readers (:mod:`deckrun.plots`) look for:
   good state, written before a numerical failure is reported;
 * ``checkpoint.json`` (:data:`CHECKPOINT_INDEX_FILE`) -- the index of the
   run's checkpoints (``deckrun.io.checkpoint``);
-* ``log.deckrun`` (:data:`LOG_FILE`) -- the default log of the command line.
+* ``log.deckrun`` (:data:`LOG_FILE`) -- the default log of the command line;
+* ``deckrun.lock`` (:data:`LOCK_FILE`) -- while a run writes into the folder,
+  its pid, host and command (``deckrun.io.run_lock``: one run per folder).
 
 A ``deckrun sweep`` folder (:mod:`deckrun.sweep.runner` writes it,
 :mod:`deckrun.plots.report` reads it) holds ``sweep.json``
@@ -40,6 +42,7 @@ RUN_INFO_FILE = "run.json"
 LOG_FILE = "log.deckrun"
 LAST_GOOD_STEM = "last_good"
 CHECKPOINT_INDEX_FILE = "checkpoint.json"
+LOCK_FILE = "deckrun.lock"
 #: environment variable naming the file where a run writes its progress
 #: (fraction, ETA) as JSON; ``deckrun sweep`` sets it to CASE/progress.json
 PROGRESS_FILE_VARIABLE = "DECKRUN_PROGRESS_FILE"

@@ -7,7 +7,10 @@ case per worker thread), with ``NUMBA_NUM_THREADS``, ``OMP_NUM_THREADS``,
 ``OPENBLAS_NUM_THREADS`` and ``MKL_NUM_THREADS`` set to the case's thread
 count so that workers x threads does not oversubscribe the cores.
 ``--resume`` makes a re-run continue a killed case from its newest
-checkpoint (and start a case without one from the beginning). A case that
+checkpoint (and start a case without one from the beginning); the case
+takes over the lock (``CASE/deckrun.lock``, ``deckrun.io.run_lock``) that
+a killed case left, and a case whose folder another live run holds fails
+at once with a message naming that run. A case that
 ends with exit status 0 gets ``CASE/done.json``; a re-run skips it. With
 ``DECKRUN_WATCH_PARENT=1`` in its environment deckrun stops with a
 checkpoint (as on SIGTERM) when its worker process dies. A
@@ -170,7 +173,7 @@ def run_case(spec: dict) -> dict:
             why = f"killed by {signal.Signals(-status).name}"
         else:
             notes = ("# deckrun sweep", "deckrun: --resume:", "deckrun: resumed from",
-                     "deckrun: warning:")
+                     "deckrun: warning:", "deckrun: note:")
             lines = [line for line in tail.splitlines() if not line.startswith(notes)]
             why = "\n".join(lines[-3:]) or f"exit status {status}"
         record.update(status="failed", error=why)
