@@ -13,7 +13,8 @@ whose command hooks (``echo_line``, ``before_command``, ``after_command``)
   their control flow only (no echo, no engine command; thermo reads given
   back from the checkpoint), at its command the state is read back, and a
   ``run`` stopped inside goes on for the steps it had left
-  (``Simulation.resume_run``).
+  (``Simulation.resume_run``), a ``prepare jam`` stopped inside from the
+  step it had reached (its loop state is restored with the scene).
 
 The checkpoint files themselves (writing, the index, signals, finding the
 checkpoint to resume from) are :mod:`deckrun.io.checkpoint`'s.
@@ -27,6 +28,10 @@ import sys
 from deckrun.errors import DeckError
 from deckrun.interpreter import CommandCall, Interpreter
 from deckrun.io.checkpoint import Checkpointer, Resume
+
+#: checkpoint phases written inside a command -> that command (it runs
+#: again on resume and goes on from the checkpoint's step)
+INSIDE_PHASES = {"run": "run", "prepare": "prepare"}
 
 
 class CheckpointInterpreter(Interpreter):
@@ -101,7 +106,7 @@ class CheckpointInterpreter(Interpreter):
             if call.ordinal < self._resume.info["ordinal"]:
                 return self._replay(call)
             self._restore(call.line, call.name)
-            if self._resume.info.get("phase") != "run":
+            if self._resume.info.get("phase") not in INSIDE_PHASES:
                 return False        # the checkpoint's command was done: go on after it
         if not call.command.control:
             self._engine_depth += 1
@@ -137,7 +142,9 @@ class CheckpointInterpreter(Interpreter):
     def _restore(self, line, name) -> None:
         """At the checkpoint's command: check it is the same, read the state
         back; a checkpoint inside a ``run`` makes that run go on for the
-        steps it had left."""
+        steps it had left; one inside a ``prepare jam`` holds the jam loop's
+        state in the restored scene (``Scene.jam_loop``), from which the
+        command goes on."""
         from deckrun.io.restart import read_restart
 
         r = self._resume
@@ -150,9 +157,10 @@ class CheckpointInterpreter(Interpreter):
             raise DeckError(f"--resume: the deck reached '{name}' at {line.pos} where the "
                             f"checkpointed run was at {pos['file']}:{pos['line']}:{pos['col']}; "
                             f"it is not the deck that wrote {r.path}")
-        if info.get("phase") == "run" and name != "run":
-            raise DeckError(f"--resume: checkpoint {r.path} was written inside a 'run', but "
-                            f"the deck has '{name}' at {line.pos}")
+        inside = INSIDE_PHASES.get(info.get("phase"))
+        if inside is not None and name != inside:
+            raise DeckError(f"--resume: checkpoint {r.path} was written inside a '{inside}', "
+                            f"but the deck has '{name}' at {line.pos}")
         if self._recorded is not None and self._cursor != len(self._recorded):
             raise DeckError(f"--resume: the deck's control flow differs from the checkpointed "
                             f"run's (fewer thermo reads before line {line.pos}); it is not the "
@@ -164,7 +172,7 @@ class CheckpointInterpreter(Interpreter):
             ck.restore(info, r.step)
         print(f"deckrun: resumed from {r.describe()}", file=sys.stderr)
         if info.get("phase") != "run":
-            return
+            return                  # after the command, or inside prepare jam: nothing more
         done = int(info["steps_done"])
         if ck is not None:
             ck.offset = (self.lines_run, done)

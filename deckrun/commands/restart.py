@@ -13,12 +13,13 @@ class Restart(Command):
     Files are ``STEM_000012345.restart`` (the step, nine digits), relative
     to the output folder, written atomically; the newest ``keep`` stay and
     ``checkpoint.json`` in the output folder lists them.  A checkpoint is
-    written every N steps of a ``run`` and after any other command whose
-    steps crossed a multiple of N (e.g. ``prepare jam``).  ``deckrun DECK
-    --resume`` continues a killed run from the newest one, and
-    ``read_restart`` reads any of them.  Ctrl-C (SIGINT) or SIGTERM writes
-    one at the end of the current step (``every 0``: only then).  The
-    format is in docs/restart.md.
+    written every N steps of a ``run`` or a ``prepare jam`` and after any
+    other command whose steps crossed a multiple of N.  ``deckrun DECK
+    --resume`` continues a killed run from the newest one (inside the
+    ``run`` or ``prepare jam`` it was written in), and ``read_restart``
+    reads any of them.  Ctrl-C (SIGINT) or SIGTERM writes one at the end
+    of the current step (``every 0``: only then).  The format is in
+    docs/restart.md.
     """
 
     schema = Schema(keywords=[

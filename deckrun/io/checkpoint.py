@@ -4,14 +4,14 @@ A *checkpoint* is a restart file (``deckrun.io.restart``, same format, so
 ``read_restart`` reads it) whose header also says where in the deck the run
 stood (``checkpoint``: see :meth:`Checkpointer.position`). They are written
 
-* every N steps of a ``run`` (deck command ``restart every N file STEM
-  keep K``; files ``STEM_000012345.restart``, the step zero-padded to nine
-  digits), and after any other command that crossed a multiple of N (e.g.
-  a long ``prepare jam``);
+* every N steps of a command that steps the engine, ``run`` and
+  ``prepare jam`` (deck command ``restart every N file STEM keep K``;
+  files ``STEM_000012345.restart``, the step zero-padded to nine digits),
+  and after any other command that crossed a multiple of N;
 * when the run is asked to stop (SIGINT / Ctrl-C, SIGTERM, as sent by a
-  batch system before it kills a job): at the end of the current step, or
-  of the current command outside a ``run``; then the run exits (status
-  130 / 143).
+  batch system before it kills a job): at the end of the current step of
+  ``run`` or ``prepare jam``, or at the end of any other command; then the
+  run exits (status 130 / 143).
 
 Each write is atomic (``deckrun.io.atomic``) and the newest K (default 2)
 are kept. ``OUTDIR/checkpoint.json`` (the *index*) lists them, newest last;
@@ -28,7 +28,9 @@ lines). Values of thermo keywords that the control flow read on the way
 replayed, so a deck whose loops depend on the state resumes too. There the
 whole state is read back (settings, bodies, solver state, outputs cut back
 to the checkpoint) and the run goes on: inside a ``run`` with the steps it
-had left, or with the next command. The deck file must be unchanged (its
+had left, inside a ``prepare jam`` from the step it had reached (its loop
+state is in the checkpoint: ``deckrun.run.protocol.JamState``), or with
+the next command. The deck file must be unchanged (its
 sha256 is checked) and the command at the checkpoint must be the same
 (file, line, column).
 """
@@ -143,20 +145,27 @@ class Checkpointer:
         return None if interp is None else int(interp.lines_run)
 
     def after_step(self, scene, done: int, total: int) -> None:
-        """Called by ``Scene.run`` after step ``done`` of ``total`` (the
-        condition of ``run until`` did not hold): writes a checkpoint when
-        one is due or asked for; raises :class:`Interrupted` after a signal."""
+        """Called by the Scene after step ``done`` of ``total`` of a command
+        that steps the engine -- ``Scene.run`` (whose ``run until``
+        condition did not hold) and ``Scene.prepare_jam`` (not jammed yet,
+        its loop state in ``scene.jam_loop``): writes a checkpoint when one
+        is due or asked for, inside that command (phase ``run`` or
+        ``prepare``); raises :class:`Interrupted` after a signal."""
         if done >= total:
-            return                      # the run ends here: the next boundary checkpoints
+            return                      # the command ends here: the next boundary checkpoints
         ordinal = self._ordinal()
-        before = self.offset[1] if self.offset is not None and self.offset[0] == ordinal else 0
+        if getattr(scene, "jam_loop", None) is not None:
+            phase, before = "prepare", 0       # the loop state holds its own step count
+        else:
+            phase = "run"
+            before = self.offset[1] if self.offset is not None and self.offset[0] == ordinal else 0
         step = int(scene.engine.step_count)
         if self.pending_signal is not None:
             signum = self.pending_signal
-            path = self.write("run", ordinal, before + done, _signame(signum))
+            path = self.write(phase, ordinal, before + done, _signame(signum))
             raise Interrupted(signum, path, step)
         if self.every and step % self.every == 0 and step != self.last_step:
-            self.write("run", ordinal, before + done, "every")
+            self.write(phase, ordinal, before + done, "every")
 
     def at_boundary(self, ordinal: int, line) -> None:
         """Called after each engine command of the deck (line ``ordinal``
@@ -180,7 +189,9 @@ class Checkpointer:
                  line=None) -> dict:
         """The header's ``checkpoint`` section: phase ``"run"`` (inside the
         run command at executed line ``ordinal``, ``steps_done`` of its
-        steps done) or ``"after"`` (line ``ordinal`` done); where that line
+        steps done), ``"prepare"`` (inside the ``prepare jam`` at line
+        ``ordinal``, ``steps_done`` of its steps done; the scene holds the
+        loop's state) or ``"after"`` (line ``ordinal`` done); where that line
         is; the thermo values the control flow read so far; the deck's
         sha256 and variables; this checkpointer's settings; the sizes of
         the append-only CSV files (cut back to them on resume)."""
@@ -304,7 +315,8 @@ class Resume:
     def describe(self) -> str:
         pos = self.info.get("position")
         where = f" (line {pos['line']} of {pos['file']})" if pos else ""
-        inside = "inside the run" if self.info.get("phase") == "run" else "after the command"
+        inside = {"run": "inside the run", "prepare": "inside prepare jam"}.get(
+            self.info.get("phase"), "after the command")
         return f"{self.path}: step {self.step}, {inside}{where}"
 
 

@@ -92,6 +92,10 @@ _SCHEMAS = (
                  "material, rigid, mesh"),
     RecordSchema("jam_result", "deckrun.run.protocol:JamResult",
                  "the outcome of prepare jam: steps, time s, box m, L0 m, phi0, kinetic"),
+    RecordSchema("jam_state", "deckrun.run.protocol:JamState",
+                 "where prepare jam stands between two steps (a checkpoint inside it): its "
+                 "parameters, steps done, consecutive quiet steps, the engine settings to "
+                 "put back"),
     RecordSchema("analysis_reference", "deckrun.run.observe:Reference",
                  "what the analysis compares against: diameters, n_sides, initial "
                  "areas, jamming centres, phi_jam, E, box walls"),

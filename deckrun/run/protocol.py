@@ -5,7 +5,8 @@
 2. ``jam``: rigid particles, each wall pushed by a force ``S * L`` (S the
    preparation stress in Pa, L the current wall length) until the packing
    is static: kinetic energy and wall speed below thresholds for a number
-   of consecutive steps.
+   of consecutive steps (:class:`JamState`: where it stands between two
+   steps, so that a checkpoint inside it resumes).
 3. ``compression_velocity``: the paper's wall speed
    ``v = I0 L0 / (<d> sqrt(rho / S))``; ``set_compression`` makes the four
    walls kinematic, moving inward at v.
@@ -106,8 +107,44 @@ class JamResult:
 JAM_ANDERSON = 5
 
 
+@dataclass
+class JamState:
+    """Where :func:`jam` stands between two steps: what a checkpoint written
+    inside ``prepare jam`` holds (``Scene.jam_loop``) so that the
+    preparation goes on from it as if never stopped.
+
+    The preparation: ``stress`` Pa, step ``h`` s, ``max_steps``,
+    ``ke_tol``, ``inertial_tol``, ``settle_steps``, the NLGS ``anderson``
+    memory. The loop: ``steps`` done, ``quiet`` (the consecutive steps so
+    far that met the jamming criterion), the last step's scaled kinetic
+    energy ``kinetic`` and wall inertial number ``inertial``, and
+    ``restore``: the engine settings (theta, anderson, anderson_order) to
+    put back when the preparation ends.
+    """
+
+    stress: float
+    h: float
+    max_steps: int
+    ke_tol: float
+    inertial_tol: float
+    settle_steps: int
+    anderson: int
+    steps: int = 0
+    quiet: int = 0
+    kinetic: float = math.nan
+    inertial: float = math.nan
+    restore: dict | None = None
+
+    def same_preparation(self, other: "JamState") -> bool:
+        """``other`` is this preparation (the same parameters, whatever its loop state)."""
+        names = ("stress", "h", "max_steps", "ke_tol", "inertial_tol", "settle_steps",
+                 "anderson")
+        return all(getattr(self, n) == getattr(other, n) for n in names)
+
+
 def jam(engine, walls, stress, h, mean_diameter, density, max_steps=200000,
-        ke_tol=1e-6, inertial_tol=1e-4, settle_steps=20, on_step=None, anderson=JAM_ANDERSON):
+        ke_tol=1e-6, inertial_tol=1e-4, settle_steps=20, on_step=None, anderson=JAM_ANDERSON,
+        after_step=None, resume=None):
     """Rigid isotropic compaction under ``stress`` (Pa) until jammed.
 
     Jammed means, for ``settle_steps`` consecutive steps, both
@@ -126,23 +163,38 @@ def jam(engine, walls, stress, h, mean_diameter, density, max_steps=200000,
     is never met). Raises NumericalFailure after ``max_steps`` steps without jamming.
     ``anderson``: the NLGS Anderson memory of the preparation (0: plain
     NLGS; the engine's own setting, the soft stage's, is restored after).
+
+    ``after_step(state)`` is called after every step that does not end the
+    preparation, with the loop's :class:`JamState` (checkpoints store it,
+    and may stop the run there by raising). ``resume``: such a state,
+    restored with the engine it was written with; the loop goes on from it
+    (its parameters must be the ones given) and ends where, and as, the
+    uninterrupted preparation would: the same arithmetic in the same order.
     """
+    state = JamState(float(stress), float(h), int(max_steps), float(ke_tol),
+                     float(inertial_tol), int(settle_steps), int(anderson))
+    if resume is not None:
+        if not resume.same_preparation(state):
+            raise ValueError("jam: the state to resume is another preparation's")
+        state = resume
+    else:
+        state.restore = dict(theta=engine.settings.theta, anderson=engine.settings.anderson,
+                             anderson_order=engine.settings.anderson_order)
     # theta = 1 for the rigid preparation: with theta = 0.5 persistent rigid
     # contacts under a constant force chatter (end-of-step velocities
     # alternate in sign while the positions stand still), so the kinetic
     # energy never decays and the jammed state is never detected.
     # The preparation's own NLGS memory (JAM_ANDERSON unless asked), not the
     # soft stage's: it is the preparation's speed/fidelity knob.
-    user = dict(theta=engine.settings.theta, anderson=engine.settings.anderson,
-                anderson_order=engine.settings.anderson_order)
-    # with Anderson, each solve's sweep order is varied (a fixed one made 16
-    # frictionless disks creep: EngineSettings.anderson_order)
+    # With Anderson, each solve's sweep order is varied (a fixed one made 16
+    # frictionless disks creep: EngineSettings.anderson_order). On resume
+    # the engine has these settings already (a checkpoint holds them), so
+    # this changes nothing and keeps its work arrays.
     engine.configure(theta=1.0, anderson=int(anderson), anderson_order="varied")
     try:
-        result = _jam(engine, walls, stress, h, mean_diameter, density, max_steps, ke_tol,
-                      inertial_tol, settle_steps, on_step)
+        result = _jam(engine, walls, state, mean_diameter, density, on_step, after_step)
     finally:
-        engine.configure(**user)
+        engine.configure(**state.restore)
     result.anderson = int(anderson)
     return result
 
@@ -161,13 +213,13 @@ def translational_kinetic_energy(engine):
     return float(e)
 
 
-def _jam(engine, walls, stress, h, mean_diameter, density, max_steps, ke_tol,
-         inertial_tol, settle_steps, on_step):
+def _jam(engine, walls, state, mean_diameter, density, on_step, after_step):
+    stress, h = state.stress, state.h
     n = engine.nbody
     scale = stress * mean_diameter ** 2 * max(n, 1)
     t_inertial = mean_diameter * math.sqrt(density / stress)
-    calm = 0
-    for k in range(1, max_steps + 1):
+    jammed = False
+    for k in range(state.steps + 1, state.max_steps + 1):
         box = box_of(engine, walls)
         side = math.sqrt((box[1] - box[0]) * (box[3] - box[2]))
         set_confining_force(engine, walls, stress, wall_mass=density * side * mean_diameter)
@@ -177,17 +229,21 @@ def _jam(engine, walls, stress, h, mean_diameter, density, max_steps, ke_tol,
         inertial = wall_speed / side * t_inertial
         if on_step is not None:
             on_step(k, stats, kinetic, inertial)
-        calm = calm + 1 if (kinetic < ke_tol and inertial < inertial_tol) else 0
-        if calm >= settle_steps:
+        quiet = state.quiet + 1 if (kinetic < state.ke_tol and inertial < state.inertial_tol) else 0
+        state.steps, state.quiet, state.kinetic, state.inertial = k, quiet, kinetic, inertial
+        if quiet >= state.settle_steps:
+            jammed = True
             break
-    else:
+        if after_step is not None:
+            after_step(state)
+    if not jammed:
         raise NumericalFailure(
-            f"prepare jam: not jammed after {max_steps} steps (kinetic energy "
-            f"{kinetic:.3g} x N S <d>^2, wall inertial number {inertial:.3g}); raise "
+            f"prepare jam: not jammed after {state.max_steps} steps (kinetic energy "
+            f"{state.kinetic:.3g} x N S <d>^2, wall inertial number {state.inertial:.3g}); raise "
             f"max_steps or loosen ke_tol")
     # stop the walls where they are: the soft stage drives them kinematically
     set_compression(engine, walls, 0.0)
     box = box_of(engine, walls)
     area = (box[1] - box[0]) * (box[3] - box[2])
     phi0 = float(engine.particle_summary().area.sum() / area)
-    return JamResult(k, engine.time, box, math.sqrt(area), phi0, kinetic)
+    return JamResult(state.steps, engine.time, box, math.sqrt(area), phi0, state.kinetic)

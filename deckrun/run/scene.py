@@ -104,6 +104,7 @@ class Scene:
         self.box = None               # (xmin, xmax, ymin, ymax) of created packings, m
         self.box_walls = None         # engine wall indices left, right, bottom, top
         self.jam = None               # protocol.JamResult once prepared
+        self.jam_loop = None          # protocol.JamState while prepare jam runs
         self.stress = None            # preparation stress S, Pa
         self.ref = None
         self.output = None
@@ -152,6 +153,7 @@ class Scene:
 
         from deckrun.solver.engine import Engine
 
+        self.jam_loop = None          # restarts written before it was a field
         self.__dict__.update(state["attributes"])
         self.settings = None
         self.after_step = None
@@ -487,6 +489,12 @@ class Scene:
         return float(fraction * d.mean() * math.sqrt(rho / stress))
 
     def prepare_jam(self, stress, max_steps, ke_tol, step=None, anderson=protocol.JAM_ANDERSON):
+        """``prepare jam`` (:func:`deckrun.run.protocol.jam`), then the
+        particles become soft. After each step that does not end it the
+        loop's state is :attr:`jam_loop` and :attr:`after_step` is called
+        (checkpoints: ``restart every N``, a stop on a signal). A Scene
+        restored from a checkpoint written inside this same preparation
+        (the same parameters) goes on from that step."""
         if self.box_walls is None:
             raise DeckError("prepare jam: needs the box walls ('walls box') first")
         if not self.configured:
@@ -499,16 +507,26 @@ class Scene:
         # inscribed polygons when softened and the network unloaded (N = 100
         # disks, mu = 0: P fell from S to 3e-3 S, and the packing needed
         # delta phi = 0.014 of compaction to carry S again)
+        # (a no-op on resume: they were reshaped before the checkpoint)
         self._disks_as_their_meshes()
         # the rigid preparation is dynamics (free flight, impacts): Moreau-Jean
         self.engine.configure(integrator="moreau_jean")
+        resume = self._jam_to_resume(self.stress, h, max_steps, ke_tol, anderson)
         report = JamProgress(None, ke_tol, 1e-4)
+
+        def after_step(state):
+            self.jam_loop = state
+            if self.after_step is not None:      # checkpoints: restart every N, a signal
+                self.after_step(self, state.steps, state.max_steps)
+
         try:
             self.jam = protocol.jam(self.engine, self.box_walls, self.stress, h,
                                     self.mean_diameter(), rho, max_steps=max_steps, ke_tol=ke_tol,
-                                    on_step=report, anderson=anderson)
+                                    on_step=report, anderson=anderson, after_step=after_step,
+                                    resume=resume)
         finally:
             report.close()
+            self.jam_loop = None
         # Z_0 of the rigid jammed network, before the particles soften
         self.make_reference()
         self.jam_Z = self.output.values(["Z"])["Z"]
@@ -522,6 +540,23 @@ class Scene:
         self.jam.phi0 = float(self.ref.area_initial.sum() / ((box[1] - box[0]) * (box[3] - box[2])))
         self.ref.phi_jam = self.jam.phi0
         return self.jam
+
+    def _jam_to_resume(self, stress, h, max_steps, ke_tol, anderson):
+        """The restored loop state of this very preparation (None: start it).
+        A restored state of another preparation (``read_restart`` of a
+        checkpoint written inside one, then another ``prepare jam``) is
+        dropped, and the engine settings it held for the end are put back."""
+        saved = getattr(self, "jam_loop", None)
+        self.jam_loop = None
+        if saved is None:
+            return None
+        wanted = protocol.JamState(float(stress), float(h), int(max_steps), float(ke_tol),
+                                   saved.inertial_tol, saved.settle_steps, int(anderson))
+        if saved.same_preparation(wanted):
+            return saved
+        if saved.restore:
+            self.engine.configure(**saved.restore)
+        return None
 
     def compress_isotropic(self, inertial, velocity):
         if self.box_walls is None:
