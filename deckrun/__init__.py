@@ -2,6 +2,59 @@
 
 Finite elements for deformable particles coupled with non-smooth contact
 dynamics (Moreau-Jean time stepping, exact Signorini + Coulomb).
+
+The Python API (``deckrun.api``, docs/python_api.md):
+
+* ``deckrun.run(deck, vars=None, output=None)`` runs a deck as the command
+  line does and returns a :class:`~deckrun.results.RunResult` (``thermo`` and
+  the computes as pandas DataFrames, ``info`` from run.json, ``dumps``);
+* ``deckrun.Simulation(output)`` takes deck commands one by one
+  (``sim.command("run 100")``) and gives its state as numpy arrays
+  (``sim.state()``);
+* mistakes raise ``deckrun.DeckError`` (file, line, col, hint), run-time
+  failures ``deckrun.NumericalFailure``.
+
+Importing ``deckrun`` loads none of this (the command line starts fast):
+each name is imported on first use.
 """
 
+import types as _types
+
 __version__ = "0.1.0"
+
+#: the API names, imported from their modules on first use
+_LAZY = {"Simulation": "deckrun.api", "RunResult": "deckrun.results",
+         "DumpSeries": "deckrun.results", "State": "deckrun.run.state",
+         "DeckError": "deckrun.errors", "NumericalFailure": "deckrun.errors"}
+
+__all__ = ["DeckError", "DumpSeries", "NumericalFailure", "RunResult", "Simulation", "State",
+           "run", "__version__"]
+
+
+def __getattr__(name):
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'deckrun' has no attribute '{name}'")
+    import importlib
+
+    return getattr(importlib.import_module(module), name)
+
+
+class _RunPackage(_types.ModuleType):
+    """``deckrun.run`` is the run driver's package (``deckrun.run.scene``,
+    ``deckrun.run.outputs``, ...) and, called, the API's
+    :func:`deckrun.api.run`: importing a submodule binds the name ``run``
+    of the package ``deckrun`` to that subpackage, so a plain function of
+    that name would be replaced by the first ``import deckrun.run.scene``."""
+
+    def __call__(self, deck, vars=None, output=None, **options):
+        """Run a deck as ``deckrun DECK`` does: ``deckrun.api.run`` (its doc
+        gives the options); returns a ``deckrun.RunResult``."""
+        from deckrun.api import run
+
+        return run(deck, vars, output, **options)
+
+
+from deckrun import run  # noqa: E402  (the subpackage, made callable below)
+
+run.__class__ = _RunPackage

@@ -115,6 +115,28 @@ class Interpreter:
         self._frames.append(_Frame(source, Path(folder)))
         return self._loop()
 
+    def run_commands(self, text: str, name: str, folder: str | os.PathLike = ".") -> int:
+        """Execute deck ``text`` after everything that ran before (the
+        variables, settings and scene stay): the Python API's
+        ``Simulation.command`` / ``commands``, as LAMMPS's ``lmp.command``.
+        ``name`` is the pseudo-file its messages give (``<command 3>``);
+        relative input paths resolve against ``folder``. A ``quit`` ends
+        this text only; returns its status (0 without one). On an error the
+        rest of the text is dropped, so the next call starts with its own
+        first line."""
+        self.quit_status = None
+        try:
+            return self.run_text(text, name, folder=folder)
+        finally:
+            self.abandon()
+
+    def abandon(self) -> None:
+        """Drop what is left of every open deck file (after an error, or at
+        the end of a text run by :meth:`run_commands`): the next text or
+        file starts at its own first line."""
+        self._frames.clear()
+        self._skip_next_jump = False
+
     def close(self) -> None:
         """Close the log file."""
         if self._log is not None:

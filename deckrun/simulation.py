@@ -295,6 +295,31 @@ class Simulation(RunSettings):
             self.checkpoint.interpreter = interpreter
         self.checkpoint.configure(every, path, keep)
 
+    def state(self):
+        """The current state as numpy arrays (:class:`deckrun.run.state.State`:
+        particle centres, velocities, diameters, areas, the mesh nodes of
+        each soft particle, the contacts of the last step, the walls, and
+        the values of the ``thermo`` columns now). Changes nothing: before
+        any engine command it is the state of an empty scene."""
+        from deckrun.run.state import empty_state, scene_state
+
+        scene = self.current_scene
+        if scene is None:
+            return empty_state()
+        return scene_state(scene, self.thermo_settings.columns)
+
+    def thermo_values(self, names=None) -> dict:
+        """Thermo keyword -> value now for ``names`` (None: every keyword,
+        ``THERMO_KEYWORDS``); NaN where undefined. Changes nothing (see
+        :meth:`state`)."""
+        names = THERMO_KEYWORDS if names is None else tuple(names)
+        scene = self.current_scene
+        if scene is None or not scene.particles:
+            return {n: float("nan") for n in names}
+        _, output = scene.reference_now()
+        return {k: v if isinstance(v, int) else float(v)
+                for k, v in output.values(names).items()}
+
     def thermo_value(self, name: str) -> float:
         """Current value of thermo keyword ``name`` (used by expressions)."""
         scene = self.scene

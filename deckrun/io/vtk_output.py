@@ -232,3 +232,58 @@ def read_dump(path):
                 for i in range(fields.GetNumberOfArrays())}
 
     return points, conn, arrays(data.GetPointData()), arrays(data.GetCellData())
+
+
+#: vtk cell type -> meshio cell block type, for the cells our dumps hold
+_MESHIO_TYPES = {VTK_TRIANGLE: "triangle", VTK_QUADRATIC_TRIANGLE: "triangle6", 3: "line"}
+
+
+def read_dump_meshio(path):
+    """One of our dumps as a ``meshio.Mesh``, read with vtk's XML readers.
+
+    meshio 5.3 has no LZ4 decompressor (``meshio.read`` fails with
+    ``KeyError: 'vtkLZ4DataCompressor'`` on every dump a run writes), so the
+    file is read by vtk and handed to meshio's data model: the same points
+    (n, 3), cell blocks (``triangle`` for a ``.vtu``, ``line`` for a
+    ``.vtp``), point data, cell data (one array per block) and field data
+    (``TimeValue``) that ``meshio.read`` gives for the same file written
+    with ``compressor="zlib"`` (``tests/unit/test_python_api.py`` compares
+    the two)."""
+    import meshio
+    from vtkmodules.vtkIOXML import vtkXMLPolyDataReader, vtkXMLUnstructuredGridReader
+
+    path = Path(path)
+    vtu = path.suffix == ".vtu"
+    reader = vtkXMLUnstructuredGridReader() if vtu else vtkXMLPolyDataReader()
+    reader.SetFileName(str(path))
+    reader.Update()
+    data = reader.GetOutput()
+    points = numpy_support.vtk_to_numpy(data.GetPoints().GetData()).astype(float) \
+        if data.GetPoints() else np.zeros((0, 3))
+    cells = data.GetCells() if vtu else data.GetLines()
+    conn = numpy_support.vtk_to_numpy(cells.GetConnectivityArray()).astype(np.int64)
+    offsets = numpy_support.vtk_to_numpy(cells.GetOffsetsArray()).astype(np.int64)
+    if vtu:
+        types = numpy_support.vtk_to_numpy(data.GetCellTypesArray()).astype(np.int64)
+    else:
+        types = np.full(len(offsets) - 1, 3, np.int64)
+    # consecutive cells of one type form one meshio block
+    starts = np.flatnonzero(np.r_[True, types[1:] != types[:-1]]) if len(types) else np.zeros(0, int)
+    ends = np.r_[starts[1:], len(types)]
+    blocks, spans = [], []
+    for a, b in zip(starts, ends):
+        kind = _MESHIO_TYPES.get(int(types[a]))
+        if kind is None:
+            raise ValueError(f"{path}: vtk cell type {int(types[a])} is not one of our dumps' cells")
+        width = int(offsets[a + 1] - offsets[a])
+        blocks.append((kind, conn[offsets[a]:offsets[b]].reshape(b - a, width)))
+        spans.append((a, b))
+
+    def arrays(fields):
+        return {fields.GetArrayName(i): numpy_support.vtk_to_numpy(fields.GetArray(i))
+                for i in range(fields.GetNumberOfArrays())}
+
+    cell_data = {name: [values[a:b] for a, b in spans]
+                 for name, values in arrays(data.GetCellData()).items()}
+    return meshio.Mesh(points, blocks, point_data=arrays(data.GetPointData()),
+                       cell_data=cell_data, field_data=arrays(data.GetFieldData()))

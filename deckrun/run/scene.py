@@ -432,14 +432,31 @@ class Scene:
                 return float(spec.E)
         return float(specs[0].E) if specs else float("nan")
 
-    def make_reference(self, phi_jam=float("nan")):
+    def _new_reference(self, phi_jam=float("nan")):
+        """The analysis reference of the current state (areas and centres now)."""
         summary = self.engine.particle_summary()
-        self.ref = observe.Reference(
+        return observe.Reference(
             diameter=np.array([p.diameter for p in self.particles]),
             n_sides=np.array([p.n_sides for p in self.particles], np.int64),
             area_initial=summary.area.copy(), centre_jam=summary.centroid.copy(),
             phi_jam=phi_jam, E=self.soft_E(), box_walls=self.box_walls)
+
+    def make_reference(self, phi_jam=float("nan")):
+        self.ref = self._new_reference(phi_jam)
         self.output = RunOutput(self.settings, self.engine, self.ref, stream=self.settings.stdout)
+
+    def reference_now(self):
+        """(Reference, RunOutput) that measure the current state: the run's
+        own when they cover every particle, else ones made for this call
+        only and not kept (a later run still takes its reference when it
+        starts, as it would had nobody asked)."""
+        if self.ref is not None and self.output is not None \
+                and len(self.ref.diameter) == len(self.particles):
+            return self.ref, self.output
+        ref = self._new_reference()
+        output = RunOutput(self.settings, self.engine, ref, stream=self.settings.stdout)
+        output.last_stats = self.engine.last_stats
+        return ref, output
 
     # ------------------------------------------------------------ protocol
     def default_timestep(self, soft, rigid_fraction=None):
