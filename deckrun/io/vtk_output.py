@@ -234,6 +234,18 @@ def read_dump(path):
     return points, conn, arrays(data.GetPointData()), arrays(data.GetCellData())
 
 
+def _cell_types(grid):
+    """The per-cell type array of an unstructured grid (``GetCellTypes()``
+    since vtk 9.6, ``GetCellTypesArray()`` before)."""
+    try:
+        types = grid.GetCellTypes()
+        if hasattr(types, "GetNumberOfTuples"):
+            return types
+    except TypeError:             # vtk < 9.6: GetCellTypes(vtkCellTypes) fills its argument
+        pass
+    return grid.GetCellTypesArray()
+
+
 #: vtk cell type -> meshio cell block type, for the cells our dumps hold
 _MESHIO_TYPES = {VTK_TRIANGLE: "triangle", VTK_QUADRATIC_TRIANGLE: "triangle6", 3: "line"}
 
@@ -242,13 +254,14 @@ def read_dump_meshio(path):
     """One of our dumps as a ``meshio.Mesh``, read with vtk's XML readers.
 
     meshio 5.3 has no LZ4 decompressor (``meshio.read`` fails with
-    ``KeyError: 'vtkLZ4DataCompressor'`` on every dump a run writes), so the
-    file is read by vtk and handed to meshio's data model: the same points
-    (n, 3), cell blocks (``triangle`` for a ``.vtu``, ``line`` for a
-    ``.vtp``), point data, cell data (one array per block) and field data
-    (``TimeValue``) that ``meshio.read`` gives for the same file written
-    with ``compressor="zlib"`` (``tests/unit/test_python_api.py`` compares
-    the two)."""
+    ``KeyError: 'vtkLZ4DataCompressor'`` on every dump a run writes) and no
+    ``.vtp`` reader, so the file is read by vtk and handed to meshio's data
+    model: points (n, 3), cell blocks (``triangle`` for a ``.vtu``,
+    ``line`` for a ``.vtp``), point data, cell data (one array per block)
+    and field data (``TimeValue``). For a ``.vtu`` these are exactly what
+    ``meshio.read`` gives for the same data written with
+    ``compressor="zlib"`` (``tests/unit/test_python_api.py`` compares the
+    two)."""
     import meshio
     from vtkmodules.vtkIOXML import vtkXMLPolyDataReader, vtkXMLUnstructuredGridReader
 
@@ -264,7 +277,7 @@ def read_dump_meshio(path):
     conn = numpy_support.vtk_to_numpy(cells.GetConnectivityArray()).astype(np.int64)
     offsets = numpy_support.vtk_to_numpy(cells.GetOffsetsArray()).astype(np.int64)
     if vtu:
-        types = numpy_support.vtk_to_numpy(data.GetCellTypesArray()).astype(np.int64)
+        types = numpy_support.vtk_to_numpy(_cell_types(data)).astype(np.int64)
     else:
         types = np.full(len(offsets) - 1, 3, np.int64)
     # consecutive cells of one type form one meshio block
