@@ -96,40 +96,46 @@ class Simulation(_Simulation):
         self._calls = 0
 
     # ------------------------------------------------------------ deck commands
-    def command(self, line: str) -> int:
+    def command(self, line: str) -> None:
         """Execute one deck command, e.g. ``"compress isotropic inertial
-        1e-4"``; its messages name it ``<command N>``. Returns 0, or the
-        status of a ``quit``. DeckError / NumericalFailure as the command
-        line reports them."""
+        1e-4"``; its messages name it ``<command N>``. A mistake raises
+        DeckError, a run-time failure NumericalFailure, as the command line
+        reports them; a ``quit N`` ends the call (:attr:`quit_status`)."""
         self._calls += 1
-        return self._run_text(line, f"<command {self._calls}>")
+        self._run_text(line, f"<command {self._calls}>")
 
-    def commands(self, text: str | Iterable[str]) -> int:
+    def commands(self, text: str | Iterable[str]) -> None:
         """Execute several commands: deck text (lines, ``&`` continuations,
         loops, ``if``, ``include``) or a list of lines. Its messages name
-        it ``<command N>`` with the line inside it. Returns as
+        it ``<command N>`` with the line inside it; otherwise as
         :meth:`command`."""
         if not isinstance(text, str):
             text = "\n".join(text)
         self._calls += 1
-        return self._run_text(text, f"<command {self._calls}>")
+        self._run_text(text, f"<command {self._calls}>")
 
-    def file(self, path: str | os.PathLike) -> int:
+    def file(self, path: str | os.PathLike) -> None:
         """Execute the deck file at ``path`` (messages name the file;
-        ``include`` and ``jump`` paths are relative to it). Returns as
+        ``include`` and ``jump`` paths are relative to it); otherwise as
         :meth:`command`."""
         interp = self._interpreter
         interp.quit_status = None
         try:
-            return interp.run_file(os.fspath(path))
+            interp.run_file(os.fspath(path))
         except DeckrunError as exc:
             raise _positioned(exc).with_traceback(None) from None
         finally:
             interp.abandon()
 
-    def _run_text(self, text: str, name: str) -> int:
+    @property
+    def quit_status(self) -> int | None:
+        """The status of the ``quit N`` that ended the last call (None: it
+        ran to its end)."""
+        return self._interpreter.quit_status
+
+    def _run_text(self, text: str, name: str) -> None:
         try:
-            return self._interpreter.run_commands(text, name, folder=".")
+            self._interpreter.run_commands(text, name, folder=".")
         except DeckrunError as exc:
             raise _positioned(exc).with_traceback(None) from None
 
@@ -201,7 +207,10 @@ def run(deck, vars: Mapping | None = None, output: str | os.PathLike | None = No
                         sha256=hashlib.sha256(data).hexdigest(),
                         variables=_variables(vars))
     try:
-        status = sim.file(path) if path is not None else sim._run_text(deck, "<deck>")
+        if path is not None:
+            sim.file(path)
+        else:
+            sim._run_text(deck, "<deck>")
     finally:
         sim.close()
-    return sim.result(status)
+    return sim.result(sim.quit_status or 0)

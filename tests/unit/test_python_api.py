@@ -146,9 +146,9 @@ def test_compute_tables(result):
 
 
 def test_deck_text_and_vars(tmp_path):
-    res = deckrun.run(DECK.replace("dump", "# dump"), vars={"steps": 5}, output=tmp_path,
-                      log=None, stdout=io.StringIO())
-    assert list(res.thermo["step"]) == [0, 5]
+    res = deckrun.run(DECK.replace("dump", "# dump") + "quit 5\n", vars={"steps": 5},
+                      output=tmp_path, log=None, stdout=io.StringIO())
+    assert list(res.thermo["step"]) == [0, 5] and res.status == 5
     assert res.info["deck"] == "<deck>" and res.info["variables"] == {"steps": ["5"]}
     assert res.dumps == {} and not (tmp_path / "log.deckrun").exists()
 
@@ -177,8 +177,10 @@ def test_commands_take_multi_line_text_and_lists(tmp_path):
     sim.commands("""variable a index 2
 variable b equal 3*v_a
 """)
-    assert sim.commands(['print "${b}"', "variable a delete", "quit 4", 'print "never"']) == 4
-    assert sim.command('print "after quit"') == 0
+    sim.commands(['print "${b}"', "variable a delete", "quit 4", 'print "never"'])
+    assert sim.quit_status == 4
+    sim.command('print "after quit"')
+    assert sim.quit_status is None
     assert out.getvalue() == "6\nafter quit\n"
 
 
