@@ -274,11 +274,14 @@ class ThermoSettings:
 
 @dataclass
 class DumpSpec:
-    """A VTK dump series: kind particles/contacts/walls, every N steps, path stem."""
+    """A VTK dump series: kind particles/contacts/walls, every N steps, path
+    stem; ``end``: also the state at the end of each run (and the last good
+    state of a run stopped by a numerical failure), whatever ``every``."""
 
     kind: str
     every: int
     path: Path
+    end: bool = True
 
 
 @dataclass

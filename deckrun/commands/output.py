@@ -55,6 +55,12 @@ class Dump(Command):
     one file per dumped step, by kind:
 
     {rows}
+
+    Besides the steps that are multiples of N, a dump writes the state at
+    the start of each run and, unless `end no`, at its end (the final
+    state of a run whose length N does not divide) and the last good state
+    of a run stopped by a numerical failure (with `last_good_*.vtu`). A
+    step is never written twice.
     """
 
     schema = Schema(
@@ -62,6 +68,9 @@ class Dump(Command):
         keywords=[
             Keyword("every", Int(min=1), default=1000, doc="interval in steps"),
             Keyword("file", PathArg("output"), default=None, doc="file stem (default: the kind's name)"),
+            Keyword("end", Bool(), default=True,
+                    doc="also write the end state of each run (and the last good state "
+                        "on a numerical failure), whatever N"),
         ])
     example = "dump particles every 1000 file out/pentagons"
     lammps = "dump custom / dump vtk"
@@ -71,6 +80,7 @@ class Dump(Command):
     def run(self, args, ctx):
         ctx.sim.add_dump(kind=args.kind, every=args.every,
                          path=ctx.resolve_output(args.file if args.file is not None else args.kind))
+        ctx.sim.dumps[-1].end = args.end      # the DumpSpec add_dump appended
 
 
 Dump.__doc__ = Dump.__doc__.replace("{kinds}", ", ".join(dump_style_names())).replace(

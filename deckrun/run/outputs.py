@@ -24,6 +24,7 @@ from deckrun.io.csv_output import ComputeCSV, ThermoCSV
 from deckrun.io.run_layout import PROGRESS_FILE_VARIABLE, THERMO_FILE
 from deckrun.run import observe
 from deckrun.run.dumps import dump_style
+from deckrun.run.terminal import StatusLine
 
 _SIMPLE_CONDITION = re.compile(
     r"^\s*([A-Za-z_]\w*)\s*(>=|>|<=|<)\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*$")
@@ -38,19 +39,37 @@ PROGRESS_FILE_EVERY = 10.0
 #: the fraction a run must advance before its ETA is shown
 ETA_AFTER = 0.01
 
+#: on a stream that is no terminal (a log, CI, a batch job), one plain
+#: progress line each time the run advances this fraction (5 %: 20 lines
+#: a run, however long) ...
+PLAIN_EVERY = 0.05
+#: ... or, while the fraction is unknown (no step cap), every this many seconds
+PLAIN_EVERY_S = 60.0
+#: and never two lines within this many seconds (a run of 25 steps that
+#: takes a second writes one line, not twenty)
+PLAIN_MIN_S = 1.0
+
 
 class Progress:
     """Fraction done and ETA of a run: from the until-condition's quantity
     when the condition is ``NAME op NUMBER`` (linear in that quantity from
-    its value at the start), else from steps over the step cap. Drawn as a
-    bar on a terminal; with ``$DECKRUN_PROGRESS_FILE`` set, also written
-    there every PROGRESS_FILE_EVERY s as ``{"fraction", "elapsed_s",
-    "eta_s" (null while unknown), "written" (Unix time)}``."""
+    its value at the start), else from steps over the step cap.
 
-    def __init__(self, condition_text, max_steps, stream=None):
+    On a terminal, drawn as a bar redrawn in place
+    (:class:`deckrun.run.terminal.StatusLine`: no leftover characters; the
+    thermo rows clear it first). On a stream that is no terminal, one plain
+    line (:meth:`plain_text`) each PLAIN_EVERY of the run (every
+    PLAIN_EVERY_S s while the fraction is unknown; never two within
+    PLAIN_MIN_S s) instead of carriage returns. With ``$DECKRUN_PROGRESS_FILE`` set, also written there every
+    PROGRESS_FILE_EVERY s as ``{"fraction", "elapsed_s", "eta_s" (null
+    while unknown), "written" (Unix time)}``. ``width``: the terminal's
+    columns (default: asked from the stream)."""
+
+    def __init__(self, condition_text, max_steps, stream=None, width=None):
         self.max_steps = max_steps
         self.stream = stream if stream is not None else sys.stderr
-        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.line = StatusLine(self.stream, width)
+        self.tty = self.line.tty
         self.report_path = os.environ.get(PROGRESS_FILE_VARIABLE) or None
         self._reported = -math.inf
         m = _SIMPLE_CONDITION.match(condition_text or "")
@@ -59,12 +78,20 @@ class Progress:
         self.start_value = None
         self.t0 = time.perf_counter()
         self.fraction = 0.0
+        self.steps_done = 0
+        self.known = bool(max_steps)      # whether the fraction means anything
+        self.closed = False
+        # the next fraction, and the time, at which a plain line is due
+        self._next_plain = PLAIN_EVERY
+        self._plain_at = self.t0 + PLAIN_EVERY_S
+        self._plain_last = -math.inf
         # (time, fraction) at the first update: the ETA's origin, so that
         # what came before the first step (numba compiling the soft
         # kernels, 37 s on a fresh install) does not count as progress time
         self._origin = None
 
     def update(self, steps_done, values):
+        self.steps_done = steps_done
         f = steps_done / self.max_steps if self.max_steps else 0.0
         if self.name is not None and self.name in values:
             v = values[self.name]
@@ -73,11 +100,34 @@ class Progress:
                 self.start_value = v
             if self.start_value is not None and math.isfinite(v) and self.target != self.start_value:
                 f = max(f, self._condition_fraction(v))
+                self.known = True
         self.fraction = min(max(f, 0.0), 1.0)
         if self._origin is None:
             self._origin = (time.perf_counter(), self.fraction)
         self._report()
+        self._plain()
         return self.fraction
+
+    def _plain(self):
+        """On a stream that is no terminal: a plain line when the run has
+        passed the next PLAIN_EVERY mark (or PLAIN_EVERY_S s, the fraction
+        unknown), PLAIN_MIN_S s at least after the line before."""
+        if self.tty or self.closed:
+            return
+        now = time.perf_counter()
+        if now - self._plain_last < PLAIN_MIN_S:
+            return
+        if self.known:
+            if self.fraction + 1e-12 < self._next_plain:
+                return
+            self._next_plain = (math.floor(self.fraction / PLAIN_EVERY + 1e-9) + 1) * PLAIN_EVERY
+        else:
+            if now < self._plain_at:
+                return
+            self._plain_at = now + PLAIN_EVERY_S
+        self._plain_last = now
+        self.stream.write(self.plain_text() + "\n")
+        self.stream.flush()
 
     def _report(self):
         """Write the progress file (atomically), at most every PROGRESS_FILE_EVERY s."""
@@ -126,22 +176,38 @@ class Progress:
             return float("nan")
         return (time.perf_counter() - t1) * (1 - self.fraction) / done
 
+    def _eta_text(self):
+        eta = self.eta()
+        return "--" if not math.isfinite(eta) else _clock(eta)
+
     def text(self):
+        """The terminal's bar: ``[###...] 12.3%  ETA 4:56``."""
         width = 30
         filled = int(round(self.fraction * width))
-        eta = self.eta()
-        eta_s = "--" if not math.isfinite(eta) else _clock(eta)
-        return f"[{'#' * filled}{'.' * (width - filled)}] {100 * self.fraction:5.1f}%  ETA {eta_s}"
+        return (f"[{'#' * filled}{'.' * (width - filled)}] {100 * self.fraction:5.1f}%  "
+                f"ETA {self._eta_text()}")
+
+    def plain_text(self):
+        """A log's line: ``progress 35% (step 700 of 2000), 0:42 elapsed, ETA 1:18``."""
+        cap = f" of {self.max_steps}" if self.max_steps else ""
+        elapsed = _clock(time.perf_counter() - self.t0)
+        share = f"{100 * self.fraction:.0f}% " if self.known else ""
+        return (f"progress {share}(step {self.steps_done}{cap}), {elapsed} elapsed, "
+                f"ETA {self._eta_text()}")
 
     def draw(self):
-        if self.tty:
-            self.stream.write("\r" + self.text())
-            self.stream.flush()
+        """Redraw the bar (terminal only; nothing once closed)."""
+        if self.tty and not self.closed:
+            self.line.draw(self.text())
 
     def clear(self):
-        if self.tty:
-            self.stream.write("\r" + " " * 60 + "\r")
-            self.stream.flush()
+        """Blank the bar for other output; the next :meth:`draw` shows it again."""
+        self.line.clear()
+
+    def close(self):
+        """Blank the bar for good: the run is over (or stopped)."""
+        self.line.clear()
+        self.closed = True
 
 
 def _clock(seconds):
@@ -179,7 +245,14 @@ class RunOutput:
         self.header_printed = False
         self.last_stats = None
         self._thermo_started = False
-        self._last_output_step = None
+        # the step each output last wrote, by output_key: a run's forced
+        # output (its start and end) writes what has not written that step
+        self._written = {}
+        # the step taken as written by the outputs not in _written (a
+        # restart written before the outputs were followed one by one)
+        self._written_default = None
+        # the step whose forced opening output writes nothing (mark_written)
+        self._opened = None
 
     # ---------------------------------------------------------- values
     def solver_stats(self, names=("I", "ke_ratio")):
@@ -321,50 +394,99 @@ class RunOutput:
         return header, rows
 
     # ---------------------------------------------------------- per step
-    def after_step(self, stats, steps_done, progress=None, force=False):
-        """Do whatever is due after a step (``force``: everything, e.g. the
-        last step of a run). Returns the thermo values printed, if any."""
+    @staticmethod
+    def output_key(spec=None) -> str:
+        """The name an output is followed by (restart files keep it):
+        ``thermo`` (``spec`` None), ``dump PATH`` or ``compute ID``."""
+        if spec is None:
+            return "thermo"
+        if hasattr(spec, "kind"):
+            return f"dump {spec.path}"
+        return f"compute {spec.id}"
+
+    def _wrote(self, spec, step) -> bool:
+        """Whether output ``spec`` (None: thermo) wrote step ``step``."""
+        key = self.output_key(spec)
+        return self._written.get(key, self._written_default) == step
+
+    def after_step(self, stats, steps_done, progress=None, force=False, end=False):
+        """Do whatever is due after a step: the thermo row, dumps and
+        computes whose interval divides the step. ``force`` (the start of a
+        run, and with ``end`` its end): every one that has not written this
+        very step, whatever its interval -- with ``end``, the dumps with
+        ``end no`` left out. Returns the thermo values printed, if any."""
         self.last_stats = stats
         step = self.engine.step_count
         every = self.settings.thermo_settings.every
-        # forced output (start and end of a run) skips what this step already wrote
-        if force:
-            due = step != self._last_output_step
-            due_thermo = due
-            due_dumps = list(self.settings.dumps) if due else []
-            due_computes = list(self.settings.computes.values()) if due else []
+        dumps = list(self.settings.dumps)
+        computes = list(self.settings.computes.values())
+        if force and not end and step == self._opened:
+            # a run resumed inside: its first part wrote its opening output
+            dumps, computes, due_thermo = [], [], False
+        elif force:
+            due_thermo = not self._wrote(None, step)
+            dumps = [d for d in dumps if not self._wrote(d, step) and (not end or d.end)]
+            computes = [c for c in computes if not self._wrote(c, step)]
         else:
             due_thermo = every > 0 and step % every == 0
-            due_dumps = [d for d in self.settings.dumps if step % d.every == 0]
-            due_computes = [c for c in self.settings.computes.values() if step % c.every == 0]
-        if due_thermo or due_dumps or due_computes:
-            self._last_output_step = step
+            dumps = [d for d in dumps if step % d.every == 0]
+            computes = [c for c in computes if step % c.every == 0]
         vals = None
-        if due_thermo or due_dumps or due_computes:
+        if due_thermo or dumps or computes:
             ctx = self.context()
             self.record_history(ctx)
-            for spec in due_computes:
+            for spec in computes:
                 self.compute(spec, ctx)
-            for spec in due_dumps:
+                self._written[self.output_key(spec)] = step
+            for spec in dumps:
                 self.dump(spec, ctx)
+                self._written[self.output_key(spec)] = step
             if due_thermo:
                 vals = self.thermo(ctx, progress)
+                self._written[self.output_key()] = step
         elif progress is not None:
             progress.draw()
         return vals
 
+    def dump_end(self, keep_going=False):
+        """Write the current state to every dump that takes the end state
+        (``end yes``, the default) and has not written this step: a run
+        stopped by a numerical failure dumps its last good state this way.
+        ``keep_going``: a dump that fails is skipped (the error being
+        reported matters more). Returns the paths written."""
+        step = self.engine.step_count
+        written = []
+        shared = [None]
+        for spec in self.settings.dumps:
+            if not spec.end or self._wrote(spec, step):
+                continue
+            try:
+                if shared[0] is None:
+                    shared[0] = self.context()
+                written.append(self.dump(spec, shared[0]))
+            except Exception:
+                if not keep_going:
+                    raise
+                continue
+            self._written[self.output_key(spec)] = step
+        return written
+
     # ---------------------------------------------------------- restarts
     def mark_written(self, step):
-        """Take step ``step`` as output already (a forced output there, as
-        at the start of a run, writes nothing): a run resumed inside had its
-        opening output written by its first part."""
-        self._last_output_step = None if step is None else int(step)
+        """Take the forced output that opens a run at step ``step`` as
+        written (it writes nothing): a run resumed inside had its opening
+        output written by its first part."""
+        self._opened = None if step is None else int(step)
 
     def output_state(self):
         """What a restart keeps of the outputs: ``{"history": the (phi, P)
-        lists, "last_output_step", "thermo_started"}`` (the live objects)."""
-        return {"history": self.history, "last_output_step": self._last_output_step,
-                "thermo_started": self._thermo_started}
+        lists, "written": {output_key: the step it last wrote},
+        "last_output_step": the last of those steps (None: none),
+        "thermo_started"}`` (the live objects)."""
+        steps = [s for s in self._written.values() if s is not None]
+        last = max(steps) if steps else self._written_default
+        return {"history": self.history, "written": self._written,
+                "last_output_step": last, "thermo_started": self._thermo_started}
 
     def resume(self, saved, file_sizes=None):
         """Continue the outputs of a run restored at the engine's step.
@@ -387,7 +509,12 @@ class RunOutput:
         outdir = Path(self.settings.output_dir)
         if saved:
             self.history = saved["history"]
-        self._last_output_step = None if not saved else saved["last_output_step"]
+        # restarts written before the outputs were followed one by one
+        # keep only the last step that wrote anything: every output is
+        # taken as written there
+        self._written = dict(saved.get("written") or {}) if saved else {}
+        self._written_default = None if not saved else saved["last_output_step"]
+        self._opened = None
         if file_sizes is not None:
             for rel, size in file_sizes.items():
                 path = outdir / rel

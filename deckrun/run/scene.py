@@ -18,8 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from deckrun.errors import DeckError, NumericalFailure
-from deckrun.run import observe, protocol
+from deckrun.run import observe, protocol, terminal
 from deckrun.run.outputs import Progress, RunOutput
+from deckrun.run.terminal import StatusLine
 from deckrun.solver.integrator_styles import integrator_names, resolve, settings_for
 from deckrun.solver.records import StepStats
 
@@ -55,36 +56,42 @@ class Particle:
 
 class JamProgress:
     """Progress of ``prepare jam`` on stderr: the step, the scaled kinetic
-    energy and the walls' inertial number against their thresholds, every
-    second on a terminal (one line redrawn in place), every 10 s to a file
-    or pipe (a line each time)."""
+    energy and the walls' inertial number against their thresholds. On a
+    terminal, one line redrawn in place every second
+    (:class:`deckrun.run.terminal.StatusLine`: no leftover characters, cut
+    to the terminal's width); to a file or pipe, a plain line every 10 s.
+    ``width``: the terminal's columns (default: asked from the stream)."""
 
-    def __init__(self, stream, ke_tol, inertial_tol):
+    def __init__(self, stream, ke_tol, inertial_tol, width=None):
         import sys
 
         self.stream = stream if stream is not None else sys.stderr
-        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.line = StatusLine(self.stream, width)
+        self.tty = self.line.tty
         self.ke_tol, self.inertial_tol = ke_tol, inertial_tol
         self.every_s = 1.0 if self.tty else 10.0
         self.t0 = self.t_last = time.perf_counter()
-        self.drawn = False
+
+    def text(self, k, stats, kinetic, inertial, elapsed):
+        return (f"prepare jam: step {k}, {elapsed:.0f} s, kinetic {kinetic:.2e} "
+                f"(jammed below {self.ke_tol:g}), wall I {inertial:.2e} (below "
+                f"{self.inertial_tol:g}), NLGS sweeps {stats.sweeps}")
 
     def __call__(self, k, stats, kinetic, inertial):
         now = time.perf_counter()
         if now - self.t_last < self.every_s:
             return
         self.t_last = now
-        line = (f"prepare jam: step {k}, {now - self.t0:.0f} s, kinetic {kinetic:.2e} "
-                f"(jammed below {self.ke_tol:g}), wall I {inertial:.2e} (below "
-                f"{self.inertial_tol:g}), NLGS sweeps {stats.sweeps}")
-        self.stream.write(("\r" + line.ljust(110)) if self.tty else line + "\n")
-        self.stream.flush()
-        self.drawn = True
+        line = self.text(k, stats, kinetic, inertial, now - self.t0)
+        if self.tty:
+            self.line.draw(line)
+        else:
+            self.stream.write(line + "\n")
+            self.stream.flush()
 
     def close(self):
-        if self.drawn and self.tty:
-            self.stream.write("\r" + " " * 110 + "\r")
-            self.stream.flush()
+        """Blank the line (terminal) before what follows the preparation."""
+        self.line.clear()
 
 
 class Scene:
@@ -504,9 +511,10 @@ class Scene:
         self.engine.configure(integrator="moreau_jean")
         report = JamProgress(None, ke_tol, 1e-4)
         try:
-            self.jam = protocol.jam(self.engine, self.box_walls, self.stress, h,
-                                    self.mean_diameter(), rho, max_steps=max_steps, ke_tol=ke_tol,
-                                    on_step=report, anderson=anderson)
+            with terminal.stepping():
+                self.jam = protocol.jam(self.engine, self.box_walls, self.stress, h,
+                                        self.mean_diameter(), rho, max_steps=max_steps,
+                                        ke_tol=ke_tol, on_step=report, anderson=anderson)
         finally:
             report.close()
         # Z_0 of the rigid jammed network, before the particles soften
@@ -596,9 +604,12 @@ class Scene:
     def run(self, steps=None, condition=None, max_steps=None, deadline=None):
         """Advance ``steps`` steps, or until ``condition`` holds (at most
         ``max_steps``), or until the wall clock (``time.perf_counter``)
-        passes ``deadline`` (benchmarks; ends the run normally). On a numerical failure the last good state is dumped
-        (every dump series, plus ``last_good`` particles) before the error
-        goes up."""
+        passes ``deadline`` (benchmarks; ends the run normally). The end
+        state goes to the thermo table, the computes and every dump (but
+        those with ``end no``), unless one already wrote that step. On a
+        numerical failure the last good state is dumped (every dump
+        series, but those with ``end no``, plus ``last_good`` particles)
+        before the error goes up."""
         h_run = self._prepare_run()
         integrator = self.engine.integrator
         integrator.before_run(self)
@@ -609,46 +620,52 @@ class Scene:
         names = sorted(condition.names) if condition is not None else []
         soften_on_contact = self.settings.solver_settings.soften == "contact"
         done = 0
-        # like LAMMPS, every run prints (and dumps) its starting state
-        out.after_step(self.engine.last_stats, 0, force=True)
-        try:
-            while done < total:
-                if deadline is not None and time.perf_counter() > deadline:
-                    break
-                h = integrator.step_size(self, h_run)
-                if soften_on_contact:
-                    # once every particle is soft, nothing is looked at again
-                    soften_on_contact = self.soften_touched(h) > 0
-                stats = self.engine.step(h)
-                done += 1
-                vals = out.after_step(stats, done, progress)
-                if condition is not None:
-                    cvals = vals if vals is not None and all(n in vals for n in names) \
-                        else out.values(names)
-                    progress.update(done, cvals)
-                    if condition.holds(cvals):
+        with terminal.stepping():
+            # like LAMMPS, every run prints (and dumps) its starting state
+            out.after_step(self.engine.last_stats, 0, force=True)
+            try:
+                while done < total:
+                    if deadline is not None and time.perf_counter() > deadline:
                         break
+                    h = integrator.step_size(self, h_run)
+                    if soften_on_contact:
+                        # once every particle is soft, nothing is looked at again
+                        soften_on_contact = self.soften_touched(h) > 0
+                    stats = self.engine.step(h)
+                    done += 1
+                    vals = out.after_step(stats, done, progress)
+                    if condition is not None:
+                        cvals = vals if vals is not None and all(n in vals for n in names) \
+                            else out.values(names)
+                        progress.update(done, cvals)
+                        if condition.holds(cvals):
+                            break
+                    else:
+                        progress.update(done, {})
+                    if self.after_step is not None:      # checkpoints: restart every N, Ctrl-C
+                        self.after_step(self, done, total)
                 else:
-                    progress.update(done, {})
-                if self.after_step is not None:      # checkpoints: restart every N, Ctrl-C
-                    self.after_step(self, done, total)
-            else:
-                if condition is not None and (deadline is None or time.perf_counter() <= deadline):
-                    progress.clear()
-                    raise NumericalFailure(
-                        f"run until {condition.text}: not reached after {max_steps} steps "
-                        f"(raise max_steps, or check the loading)")
-        except NumericalFailure as err:
-            progress.clear()
-            path = self.write_last_good()
-            raise NumericalFailure(f"{err} [last good state written to {path}]") from None
-        progress.clear()
-        out.after_step(self.engine.last_stats, done, force=True)
+                    if condition is not None and (deadline is None or time.perf_counter() <= deadline):
+                        raise NumericalFailure(
+                            f"run until {condition.text}: not reached after {max_steps} steps "
+                            f"(raise max_steps, or check the loading)")
+            except NumericalFailure as err:
+                progress.close()
+                path = self.write_last_good()
+                raise NumericalFailure(f"{err} [last good state written to {path}]") from None
+            finally:
+                # whatever ends the run (its end, an error, a stop), the
+                # terminal's next line starts clean and no bar is redrawn
+                progress.close()
+            out.after_step(self.engine.last_stats, done, force=True, end=True)
 
     def write_last_good(self):
-        """Dump the current (last good) state as ``last_good_*.vtu``."""
+        """Dump the current (last good) state as ``last_good_*.vtu`` and into
+        every dump series that takes the end state (``RunOutput.dump_end``);
+        returns the ``last_good`` file's path."""
         from deckrun.settings import DumpSpec
 
+        self.output.dump_end(keep_going=True)
         try:
             return self.output.dump(DumpSpec("particles", 1, self.settings.output_dir / "last_good"))
         except Exception as exc:     # the error being reported matters more
