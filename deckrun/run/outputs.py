@@ -394,15 +394,21 @@ class RunOutput:
         return header, rows
 
     # ---------------------------------------------------------- per step
-    @staticmethod
-    def output_key(spec=None) -> str:
+    def output_key(self, spec=None) -> str:
         """The name an output is followed by (restart files keep it):
-        ``thermo`` (``spec`` None), ``dump PATH`` or ``compute ID``."""
+        ``thermo`` (``spec`` None), ``compute ID`` or ``dump STEM``, the
+        stem relative to the output folder (a restart read in another
+        folder names the same dumps)."""
         if spec is None:
             return "thermo"
-        if hasattr(spec, "kind"):
-            return f"dump {spec.path}"
-        return f"compute {spec.id}"
+        if not hasattr(spec, "kind"):
+            return f"compute {spec.id}"
+        stem = Path(spec.path)
+        try:
+            stem = stem.relative_to(Path(self.settings.output_dir))
+        except ValueError:
+            pass
+        return f"dump {stem.as_posix()}"
 
     def _wrote(self, spec, step) -> bool:
         """Whether output ``spec`` (None: thermo) wrote step ``step``."""
@@ -511,9 +517,15 @@ class RunOutput:
             self.history = saved["history"]
         # restarts written before the outputs were followed one by one
         # keep only the last step that wrote anything: every output is
-        # taken as written there
-        self._written = dict(saved.get("written") or {}) if saved else {}
+        # taken as written there (in the order a run's forced output
+        # writes them: computes, dumps, thermo)
         self._written_default = None if not saved else saved["last_output_step"]
+        if saved and "written" in saved:
+            self._written = saved["written"]
+        else:
+            specs = [*self.settings.computes.values(), *self.settings.dumps, None]
+            self._written = ({} if self._written_default is None else
+                             {self.output_key(spec): self._written_default for spec in specs})
         self._opened = None
         if file_sizes is not None:
             for rel, size in file_sizes.items():
