@@ -60,7 +60,8 @@ class Progress:
     thermo rows clear it first). On a stream that is no terminal, one plain
     line (:meth:`plain_text`) each PLAIN_EVERY of the run (every
     PLAIN_EVERY_S s while the fraction is unknown; never two within
-    PLAIN_MIN_S s) instead of carriage returns. With ``$DECKRUN_PROGRESS_FILE`` set, also written there every
+    PLAIN_MIN_S s) instead of carriage returns. With
+    ``$DECKRUN_PROGRESS_FILE`` set, also written there every
     PROGRESS_FILE_EVERY s as ``{"fraction", "elapsed_s", "eta_s" (null
     while unknown), "written" (Unix time)}``. ``width``: the terminal's
     columns (default: asked from the stream)."""
@@ -429,6 +430,7 @@ class RunOutput:
         if force and not end and step == self._opened:
             # a run resumed inside: its first part wrote its opening output
             dumps, computes, due_thermo = [], [], False
+            self._opened = None
         elif force:
             due_thermo = not self._wrote(None, step)
             dumps = [d for d in dumps if not self._wrote(d, step) and (not end or d.end)]

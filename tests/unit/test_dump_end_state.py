@@ -85,7 +85,8 @@ def test_a_numerical_failure_dumps_the_last_good_state_in_every_series(tmp_path,
         return step(engine, h)
 
     monkeypatch.setattr(Engine, "step", failing_step)
-    with pytest.raises(NumericalFailure, match=r"last good state written to .*last_good_000007\.vtu"):
+    written = r"last good state written to .*last_good_000007\.vtu"
+    with pytest.raises(NumericalFailure, match=written):
         run_deck(tmp_path, "thermo 100 step time\ndump particles every 100000 file p\n"
                            "dump contacts every 5 file c\ndump walls every 100000 file w end no\n"
                            "run 20\n")
@@ -102,3 +103,14 @@ def test_the_dump_command_documents_end():
     end = {k.name: k for k in Dump.schema.keywords}["end"]
     assert end.default is True
     assert "end no" in Dump.__doc__
+
+
+def test_a_run_after_read_restart_does_not_dump_the_restart_step_again(tmp_path):
+    run_deck(tmp_path, "thermo 100 step time\ndump particles every 100000 file p\n"
+                       "dump walls every 100000 file w end no\nrun 30\nwrite_restart r.restart\n")
+    sim = Simulation(output_dir=tmp_path)
+    Interpreter(sim, stdout=io.StringIO(), output_dir=tmp_path).run_text(
+        "read_restart r.restart\nrun 20\n", "again.deck", folder=str(tmp_path))
+    assert dumped_steps(tmp_path, "p") == [0, 30, 50]
+    assert dumped_steps(tmp_path, "w") == [0, 30]      # `end no`: the second run's start
+    assert thermo_steps(tmp_path) == [0, 30, 50]

@@ -89,7 +89,8 @@ def test_thermo_rows_and_the_end_of_a_run_find_a_clean_line():
                                       "jammed after 12 rigid steps", ""]
     last = f"[{'#' * 6}{'.' * 24}]  20.0%  ETA 6:24"
     assert not p.line.shown
-    assert out.getvalue().endswith("\r" + last + "\r" + " " * len(last) + "\rjammed after 12 rigid steps\n")
+    cleared = "\r" + last + "\r" + " " * len(last) + "\r"
+    assert out.getvalue().endswith(cleared + "jammed after 12 rigid steps\n")
 
 
 def test_a_line_is_cut_to_the_terminal_width():
