@@ -125,14 +125,15 @@ class Simulation(RunSettings):
         """Body force per unit mass (m/s^2)."""
         self.gravity = (gx, gy)
 
-    def add_dump(self, kind: str, every: int, path: Path) -> None:
+    def add_dump(self, kind: str, every: int, path: Path, end: bool = True) -> None:
         """Write a VTK series of ``kind`` (a dump style of ``deckrun.run.dumps``:
-        particles|contacts|walls) every N steps to ``path``."""
+        particles|contacts|walls) every N steps to ``path``, and (``end``)
+        the state at the end of every run and the last good state on a failure."""
         from deckrun.run.dumps import dump_style_names
 
         if kind not in dump_style_names():
             raise DeckError(f"unknown dump kind '{kind}' (known: {', '.join(dump_style_names())})")
-        self.dumps.append(DumpSpec(kind, every, Path(path)))
+        self.dumps.append(DumpSpec(kind, every, Path(path), end=end))
 
     def add_compute(self, id: str, style: str, every: int, path: Path | None,
                     options: Mapping | None = None) -> None:

@@ -79,8 +79,8 @@ class Dump(Command):
 
     def run(self, args, ctx):
         ctx.sim.add_dump(kind=args.kind, every=args.every,
-                         path=ctx.resolve_output(args.file if args.file is not None else args.kind))
-        ctx.sim.dumps[-1].end = args.end      # the DumpSpec add_dump appended
+                         path=ctx.resolve_output(args.file if args.file is not None else args.kind),
+                         end=args.end)
 
 
 Dump.__doc__ = Dump.__doc__.replace("{kinds}", ", ".join(dump_style_names())).replace(
