@@ -277,10 +277,20 @@ def test_same_scene_with_friction_uses_tangential_forces(tmp_path, recorder):
 
 # ---------------------------------------------------------------- extremes
 
+#: what a run prints on stderr besides its error: the one-time compile
+#: notice and, off a terminal, a progress line every few percent
+PROGRESS_PREFIXES = ("deckrun: compiling numba kernels", "progress ", "prepare jam: step")
+
+
+def error_lines(err):
+    """The non-blank stderr lines of a run that are not progress reports."""
+    return [ln for ln in err.splitlines() if ln.strip() and not ln.startswith(PROGRESS_PREFIXES)]
+
+
 def test_time_step_100x_too_large_stops_cleanly(tmp_path):
     rc, out, err = run_cli("large_timestep", tmp_path)
     assert rc == 3, (rc, err)
-    lines = [ln for ln in err.splitlines() if ln.strip()]
+    lines = error_lines(err)
     assert len(lines) == 1, err                     # one line ...
     assert "Traceback" not in err + out             # ... and no traceback
     line = lines[0]
@@ -304,7 +314,7 @@ def test_time_step_100x_too_large_stops_cleanly(tmp_path):
 def test_deep_initial_overlap_names_the_pair(tmp_path):
     rc, out, err = run_cli("deep_overlap", tmp_path)
     assert rc == 3, (rc, err)
-    lines = [ln for ln in err.splitlines() if ln.strip()]
+    lines = error_lines(err)
     assert len(lines) == 1, err
     assert "Traceback" not in err + out
     assert ("body 0 and body 1 overlap" in lines[0]) or ("body 1 and body 0 overlap" in lines[0])
