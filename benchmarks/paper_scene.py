@@ -62,7 +62,7 @@ def main():
     args = ap.parse_args()
 
     from deckrun.interpreter import Interpreter
-    from deckrun.run.protocol import box_of
+    from deckrun.driver.protocol import box_of
     from deckrun.simulation import Condition
 
     text = DECK.read_text()

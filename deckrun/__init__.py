@@ -18,13 +18,11 @@ Importing ``deckrun`` loads none of this (the command line starts fast):
 each name is imported on first use.
 """
 
-import types as _types
-
 __version__ = "0.1.0"
 
 #: the API names, imported from their modules on first use
 _LAZY = {"Simulation": "deckrun.api", "RunResult": "deckrun.results",
-         "DumpSeries": "deckrun.results", "State": "deckrun.run.state",
+         "DumpSeries": "deckrun.results", "State": "deckrun.driver.state",
          "DeckError": "deckrun.errors", "NumericalFailure": "deckrun.errors"}
 
 __all__ = ["DeckError", "DumpSeries", "NumericalFailure", "RunResult", "Simulation", "State",
@@ -40,21 +38,9 @@ def __getattr__(name):
     return getattr(importlib.import_module(module), name)
 
 
-class _RunPackage(_types.ModuleType):
-    """``deckrun.run`` is the run driver's package (``deckrun.run.scene``,
-    ``deckrun.run.outputs``, ...) and, called, the API's
-    :func:`deckrun.api.run`: importing a submodule binds the name ``run``
-    of the package ``deckrun`` to that subpackage, so a plain function of
-    that name would be replaced by the first ``import deckrun.run.scene``."""
+def run(deck, vars=None, output=None, **options):
+    """Run a deck as ``deckrun DECK`` does; returns a ``deckrun.RunResult``
+    (:func:`deckrun.api.run` gives the options)."""
+    from deckrun.api import run as run_deck
 
-    def __call__(self, deck, vars=None, output=None, **options):
-        """Run a deck as ``deckrun DECK`` does: ``deckrun.api.run`` (its doc
-        gives the options); returns a ``deckrun.RunResult``."""
-        from deckrun.api import run
-
-        return run(deck, vars, output, **options)
-
-
-from deckrun import run  # noqa: E402  (the subpackage, made callable below)
-
-run.__class__ = _RunPackage
+    return run_deck(deck, vars, output, **options)

@@ -39,7 +39,7 @@ from deckrun.checkpointing import CheckpointInterpreter
 from deckrun.deck.diagnostics import format_error
 from deckrun.errors import DeckError, DeckrunError
 from deckrun.results import DumpSeries, RunResult
-from deckrun.run.state import State
+from deckrun.driver.state import State
 from deckrun.simulation import Simulation as _Simulation
 
 __all__ = ["DumpSeries", "RunResult", "Simulation", "State", "run"]

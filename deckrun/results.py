@@ -122,7 +122,7 @@ class RunResult:
         """Dump id (the file stem relative to the output folder) -> its
         :class:`DumpSeries`, in the order of the deck's ``dump`` lines."""
         specs = [] if self.simulation is None else self.simulation.dumps
-        from deckrun.run.dumps import dump_style
+        from deckrun.driver.dumps import dump_style
 
         out = {}
         for spec in specs:

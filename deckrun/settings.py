@@ -6,7 +6,7 @@
   keywords, defaults, bounds and docs are generated from
   :class:`SolverSettings`'s fields (``deckrun.commands.settings``);
 * :class:`RunSettings`: all of them for one run, what the
-  :class:`~deckrun.run.scene.Scene` is built from (a
+  :class:`~deckrun.driver.scene.Scene` is built from (a
   :class:`~deckrun.simulation.Simulation` is a RunSettings with operations);
 * :class:`EngineSettings`: what the engine (:mod:`deckrun.solver`) reads, in
   engine units (the alert distance in m) plus engine-only knobs. Every field it shares
@@ -313,7 +313,7 @@ class Condition:
 @dataclass
 class RunSettings:
     """Every setting of one run: what the deck's setting commands fill and
-    the :class:`~deckrun.run.scene.Scene` reads (it never calls back into
+    the :class:`~deckrun.driver.scene.Scene` reads (it never calls back into
     the Simulation).
 
     output_dir: folder of every relative output path, thermo.csv, run.json;

@@ -6,7 +6,7 @@ gravity, dumps, computes) are the dataclass fields of
 :class:`deckrun.settings.RunSettings`, set by the ``set_*``/``add_*``
 methods.  Engine operations (creating particles and walls, preparing,
 compressing, running, restarts) are delegated to the Scene
-(``deckrun.run.scene``), which is built from those settings and knows
+(``deckrun.driver.scene``), which is built from those settings and knows
 nothing of the Simulation.  Nothing here parses deck text: arguments arrive
 typed and validated.
 
@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Mapping
 
 from deckrun.errors import DeckError
-from deckrun.run.protocol import JAM_ANDERSON
+from deckrun.driver.protocol import JAM_ANDERSON
 # the settings dataclasses live in deckrun.settings; the names stay importable here
 from deckrun.settings import (  # noqa: F401
     DEFAULT_THERMO_COLUMNS, FIDELITY_PRESETS, THERMO_DESCRIPTIONS, THERMO_KEYWORDS, ComputeSpec,
@@ -126,10 +126,10 @@ class Simulation(RunSettings):
         self.gravity = (gx, gy)
 
     def add_dump(self, kind: str, every: int, path: Path, end: bool = True) -> None:
-        """Write a VTK series of ``kind`` (a dump style of ``deckrun.run.dumps``:
+        """Write a VTK series of ``kind`` (a dump style of ``deckrun.driver.dumps``:
         particles|contacts|walls) every N steps to ``path``, and (``end``)
         the state at the end of every run and the last good state on a failure."""
-        from deckrun.run.dumps import dump_style_names
+        from deckrun.driver.dumps import dump_style_names
 
         if kind not in dump_style_names():
             raise DeckError(f"unknown dump kind '{kind}' (known: {', '.join(dump_style_names())})")
@@ -145,9 +145,9 @@ class Simulation(RunSettings):
 
     @property
     def scene(self):
-        """The engine side (:class:`deckrun.run.scene.Scene`), created on first use."""
+        """The engine side (:class:`deckrun.driver.scene.Scene`), created on first use."""
         if self._scene is None:
-            from deckrun.run.scene import Scene
+            from deckrun.driver.scene import Scene
             self.adopt_scene(Scene(self))
         return self._scene
 
@@ -297,12 +297,12 @@ class Simulation(RunSettings):
         self.checkpoint.configure(every, path, keep)
 
     def state(self):
-        """The current state as numpy arrays (:class:`deckrun.run.state.State`:
+        """The current state as numpy arrays (:class:`deckrun.driver.state.State`:
         particle centres, velocities, diameters, areas, the mesh nodes of
         each soft particle, the contacts of the last step, the walls, and
         the values of the ``thermo`` columns now). Changes nothing: before
         any engine command it is the state of an empty scene."""
-        from deckrun.run.state import empty_state, scene_state
+        from deckrun.driver.state import empty_state, scene_state
 
         scene = self.current_scene
         if scene is None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from deckrun.analysis.registry import COMPUTE_STYLES as _STYLES
 from deckrun.analysis.registry import StyleOption
-from deckrun.run.dumps import DUMP_STYLES, dump_style_names
+from deckrun.driver.dumps import DUMP_STYLES, dump_style_names
 from deckrun.simulation import DEFAULT_THERMO_COLUMNS, THERMO_DESCRIPTIONS, THERMO_KEYWORDS
 from .registry import Command, command
 from .schema import Bool, Choice, Float, Int, Keyword, Param, PathArg, Schema, Str

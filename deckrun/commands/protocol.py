@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from deckrun.run.protocol import JAM_ANDERSON
+from deckrun.driver.protocol import JAM_ANDERSON
 from deckrun.simulation import THERMO_KEYWORDS, Condition
 from .registry import Command, command
 from .schema import Choice, Expr, Float, Int, Keyword, Param, Schema

@@ -29,7 +29,7 @@ replayed, so a deck whose loops depend on the state resumes too. There the
 whole state is read back (settings, bodies, solver state, outputs cut back
 to the checkpoint) and the run goes on: inside a ``run`` with the steps it
 had left, inside a ``prepare jam`` from the step it had reached (its loop
-state is in the checkpoint: ``deckrun.run.protocol.JamState``), or with
+state is in the checkpoint: ``deckrun.driver.protocol.JamState``), or with
 the next command. The deck file must be unchanged (its
 sha256 is checked) and the command at the checkpoint must be the same
 (file, line, column).

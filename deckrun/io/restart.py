@@ -447,7 +447,7 @@ def read_restart(sim, path, resume: dict | None = None) -> dict:
     ``Scene.attach``), None for ``read_restart`` in a deck. Returns the
     decoded restart (``settings``, ``scene``, ``checkpoint``).
     """
-    from deckrun.run.scene import Scene
+    from deckrun.driver.scene import Scene
 
     header, arrays = load_restart(path)
     data = decode_restart(header, arrays, sim.output_dir, path)

@@ -87,16 +87,16 @@ _SCHEMAS = (
     RecordSchema("compute", "deckrun.settings:ComputeSpec", "one compute of the deck"),
     RecordSchema("condition", "deckrun.settings:Condition", "a stop condition (run until)"),
     # the Scene
-    RecordSchema("particle", "deckrun.run.scene:Particle",
+    RecordSchema("particle", "deckrun.driver.scene:Particle",
                  "one particle as described: shape, n_sides, diameter m, angle rad, "
                  "material, rigid, mesh"),
-    RecordSchema("jam_result", "deckrun.run.protocol:JamResult",
+    RecordSchema("jam_result", "deckrun.driver.protocol:JamResult",
                  "the outcome of prepare jam: steps, time s, box m, L0 m, phi0, kinetic"),
-    RecordSchema("jam_state", "deckrun.run.protocol:JamState",
+    RecordSchema("jam_state", "deckrun.driver.protocol:JamState",
                  "where prepare jam stands between two steps (a checkpoint inside it): its "
                  "parameters, steps done, consecutive quiet steps, the engine settings to "
                  "put back"),
-    RecordSchema("analysis_reference", "deckrun.run.observe:Reference",
+    RecordSchema("analysis_reference", "deckrun.driver.observe:Reference",
                  "what the analysis compares against: diameters, n_sides, initial "
                  "areas, jamming centres, phi_jam, E, box walls"),
     RecordSchema("user_shape", "deckrun.mesh.user_shape:UserShape",

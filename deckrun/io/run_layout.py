@@ -1,6 +1,6 @@
 """What a run folder holds: file names and the keys of ``run.json``.
 
-One place for the names the writers (:mod:`deckrun.run`, :mod:`deckrun.io`)
+One place for the names the writers (:mod:`deckrun.driver`, :mod:`deckrun.io`)
 use and the readers (:mod:`deckrun.plots`) look for:
 
 * ``thermo.csv`` (:data:`THERMO_FILE`) -- one row per thermo output;

@@ -103,7 +103,7 @@ def test_area_change_bounded_by_bulk_estimate(runs, name):
     # estimate while their contact load fluctuates, which is why the bound
     # uses the assembly's largest particle stress, and 1.25 x it.
     from deckrun.analysis import particle_pressures
-    from deckrun.run import observe
+    from deckrun.driver import observe
 
     interp = runs[name][0]
     scene = interp.sim.scene

@@ -17,7 +17,7 @@ from deckrun.analysis.registry import COMPUTE_STYLES
 from deckrun.geometry import random_packing, write_packing_csv
 from deckrun.interpreter import Interpreter
 from deckrun.io.run_layout import RUN_INFO_FILE, RUN_INFO_KEYS
-from deckrun.run.outputs import Progress
+from deckrun.driver.outputs import Progress
 
 HEADER = """units      si
 seed       5

@@ -36,7 +36,7 @@ def test_run_time_failure_exits_3_with_one_line(tmp_path):
     proc = deckrun(str(deck), "-o", str(tmp_path))
     assert proc.returncode == 3
     no_traceback(proc)
-    # a cold numba cache adds its one notice (deckrun.run.terminal.COMPILE_NOTICE)
+    # a cold numba cache adds its one notice (deckrun.driver.terminal.COMPILE_NOTICE)
     # and, as the step then lasts over 10 s, a progress line of prepare jam
     lines = [line for line in proc.stderr.strip().splitlines()
              if not line.startswith(("deckrun: compiling numba kernels", "prepare jam: step"))]

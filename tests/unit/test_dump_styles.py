@@ -4,7 +4,7 @@ import pytest
 
 from deckrun.commands.output import Dump
 from deckrun.errors import DeckError
-from deckrun.run.dumps import DUMP_STYLES, DumpStyle, dump_style, dump_style_names, register
+from deckrun.driver.dumps import DUMP_STYLES, DumpStyle, dump_style, dump_style_names, register
 from deckrun.simulation import Simulation
 
 

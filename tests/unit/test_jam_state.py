@@ -1,4 +1,4 @@
-"""The jam loop's state (deckrun.run.protocol.JamState) in a restart
+"""The jam loop's state (deckrun.driver.protocol.JamState) in a restart
 written inside ``prepare jam``: the same preparation goes on from it bit
 for bit; another one (other parameters) starts afresh with the engine
 settings the interrupted one would have put back."""
@@ -12,7 +12,7 @@ import pytest
 
 from deckrun.interpreter import Interpreter
 from deckrun.io.restart import read_restart, write_restart
-from deckrun.run import protocol
+from deckrun.driver import protocol
 from deckrun.simulation import Simulation
 
 DECK = ("seed 3\nmaterial m neohookean E 1e6 nu 0.45 density 1000\n"

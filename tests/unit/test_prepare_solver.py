@@ -10,8 +10,8 @@ import pytest
 
 from deckrun.errors import NumericalFailure
 from deckrun.interpreter import Interpreter
-from deckrun.run import protocol
-from deckrun.run.protocol import JAM_ANDERSON
+from deckrun.driver import protocol
+from deckrun.driver.protocol import JAM_ANDERSON
 
 DECK = ("material m neohookean E 1e6 nu 0.45 density 1000\n"
         "particles create 5 shape polygon 5 diameter 1e-3 material m\n"

@@ -12,7 +12,7 @@ import time
 import pytest
 
 from deckrun.io.run_layout import PROGRESS_FILE_VARIABLE
-from deckrun.run.outputs import Progress as RunProgress
+from deckrun.driver.outputs import Progress as RunProgress
 from deckrun.sweep.runner import PROGRESS_FILE, Progress
 
 

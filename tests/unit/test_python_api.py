@@ -268,8 +268,8 @@ def test_state_of_an_empty_simulation(tmp_path):
     assert s.nodes == () and s.thermo == {}
 
 
-def test_run_is_callable_while_the_run_package_is_imported():
-    import deckrun.run.scene  # noqa: F401  (binds deckrun.run to the subpackage)
+def test_run_is_callable_while_the_driver_is_imported():
+    import deckrun.driver.scene  # noqa: F401
 
-    assert callable(deckrun.run) and deckrun.run.scene.Scene
+    assert callable(deckrun.run) and deckrun.driver.scene.Scene
     assert deckrun.Simulation.__mro__[1].__module__ == "deckrun.simulation"

@@ -172,7 +172,7 @@ class _FakeSettings:
     (1e-4, {}, "quasistatic"), (1e-3, {}, "quasistatic"), (1e-2, {}, "moreau_jean"),
     (1e-2, {"auto_inertial": 1e-2}, "quasistatic"), (1e-4, {"auto_inertial": 1e-5}, "moreau_jean")])
 def test_auto_integrator_follows_the_loading_rate(I0, given, expected):
-    from deckrun.run.scene import Scene
+    from deckrun.driver.scene import Scene
 
     scene = Scene.__new__(Scene)
     scene.settings = _FakeSettings(**given)

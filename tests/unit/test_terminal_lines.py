@@ -10,10 +10,10 @@ import warnings
 import pytest
 
 from deckrun.interpreter import Interpreter
-from deckrun.run import outputs, terminal
-from deckrun.run.outputs import Progress
-from deckrun.run.scene import JamProgress
-from deckrun.run.terminal import COMPILE_NOTICE, StatusLine
+from deckrun.driver import outputs, terminal
+from deckrun.driver.outputs import Progress
+from deckrun.driver.scene import JamProgress
+from deckrun.driver.terminal import COMPILE_NOTICE, StatusLine
 from deckrun.simulation import Simulation
 from deckrun.solver.records import StepStats
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from deckrun.run.dumps.registry import DumpStyle, register
+from deckrun.driver.dumps.registry import DumpStyle, register
 
 
 @register
@@ -18,7 +18,7 @@ class WallsDump(DumpStyle):
 
     def write(self, path, engine, ref, context) -> None:
         from deckrun.io.vtk_output import write_walls_vtp
-        from deckrun.run import observe
+        from deckrun.driver import observe
 
         seg, data = observe.wall_segments(engine, ref)
         write_walls_vtp(path, seg, cell_data=data, time=engine.time)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from deckrun.run.dumps.registry import DumpStyle, register
+from deckrun.driver.dumps.registry import DumpStyle, register
 
 
 @register
@@ -21,7 +21,7 @@ class ContactsDump(DumpStyle):
 
     def write(self, path, engine, ref, context) -> None:
         from deckrun.io.vtk_output import write_contacts_vtp
-        from deckrun.run import observe
+        from deckrun.driver import observe
 
         cl = observe.contact_lines(engine)
         write_contacts_vtp(path, cl.centres_a, cl.centres_b, cell_data=cl.cell_data,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from deckrun.run.dumps.registry import DumpStyle, register
+from deckrun.driver.dumps.registry import DumpStyle, register
 
 
 @register
@@ -25,7 +25,7 @@ class ParticlesDump(DumpStyle):
     def write(self, path, engine, ref, context) -> None:
         from deckrun.analysis.geometry import rearrangement
         from deckrun.io.vtk_output import write_particles_vtu
-        from deckrun.run import observe
+        from deckrun.driver import observe
 
         theta_i, _ = rearrangement(context().snapshot)
         # theta_i is undefined for a particle at rest (no direction of

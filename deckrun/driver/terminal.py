@@ -19,7 +19,7 @@
 
 On a stream that is no terminal (a log file, CI, a batch job:
 ``isatty()`` false) a status line draws nothing; its owner prints plain
-lines at intervals instead (``deckrun.run.outputs.Progress``: one every
+lines at intervals instead (``deckrun.driver.outputs.Progress``: one every
 5 % of the run).
 """
 

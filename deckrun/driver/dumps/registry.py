@@ -3,7 +3,7 @@
 A style is a :class:`DumpStyle` subclass with a ``name`` (the ``dump``
 command's KIND), a file ``suffix``, a ``doc`` line (the ``dump`` command's
 documentation) and a :meth:`~DumpStyle.write` of one file; ``@register``
-makes it known. :class:`deckrun.run.outputs.RunOutput` writes each dump
+makes it known. :class:`deckrun.driver.outputs.RunOutput` writes each dump
 through its style and keeps the style's series (``STEM.pvd``); a restored
 run reopens the series through the style too (:meth:`DumpStyle.resume_series`).
 """

@@ -15,7 +15,7 @@ import numpy as np
 from deckrun.analysis.snapshot import Snapshot
 from deckrun.solver.bodies import RIGID
 from deckrun.contact.pairs import pair_forces_of
-from deckrun.run.protocol import box_of
+from deckrun.driver.protocol import box_of
 
 
 @dataclass

@@ -18,9 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from deckrun.errors import DeckError, NumericalFailure
-from deckrun.run import observe, protocol, terminal
-from deckrun.run.outputs import Progress, RunOutput
-from deckrun.run.terminal import StatusLine
+from deckrun.driver import observe, protocol, terminal
+from deckrun.driver.outputs import Progress, RunOutput
+from deckrun.driver.terminal import StatusLine
 from deckrun.solver.integrator_styles import integrator_names, resolve, settings_for
 from deckrun.solver.records import StepStats
 
@@ -58,7 +58,7 @@ class JamProgress:
     """Progress of ``prepare jam`` on stderr: the step, the scaled kinetic
     energy and the walls' inertial number against their thresholds. On a
     terminal, one line redrawn in place every second
-    (:class:`deckrun.run.terminal.StatusLine`: no leftover characters, cut
+    (:class:`deckrun.driver.terminal.StatusLine`: no leftover characters, cut
     to the terminal's width); to a file or pipe, a plain line every 10 s.
     ``width``: the terminal's columns (default: asked from the stream)."""
 
@@ -513,7 +513,7 @@ class Scene:
         return float(fraction * d.mean() * math.sqrt(rho / stress))
 
     def prepare_jam(self, stress, max_steps, ke_tol, step=None, anderson=protocol.JAM_ANDERSON):
-        """``prepare jam`` (:func:`deckrun.run.protocol.jam`), then the
+        """``prepare jam`` (:func:`deckrun.driver.protocol.jam`), then the
         particles become soft. After each step that does not end it the
         loop's state is :attr:`jam_loop` and :attr:`after_step` is called
         (checkpoints: ``restart every N``, a stop on a signal). A Scene

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from deckrun.run import observe
+from deckrun.driver import observe
 from deckrun.solver.bodies import SOFT
 from deckrun.solver.records import ContactForces
 
@@ -86,7 +86,7 @@ def empty_state() -> State:
 
 
 def scene_state(scene, thermo_names) -> State:
-    """The :class:`State` of ``scene`` (a :class:`deckrun.run.scene.Scene`)
+    """The :class:`State` of ``scene`` (a :class:`deckrun.driver.scene.Scene`)
     now, with the thermo values of ``thermo_names``."""
     engine = scene.engine
     store = engine.store

@@ -1,7 +1,7 @@
 """Everything a run writes while it steps: the thermo table (screen and
 ``thermo.csv``), the progress bar, dumps (``.pvd`` series, one file per
-dumped step written by the dump's style, :mod:`deckrun.run.dumps`) and
-compute CSVs. Reads the engine through :mod:`deckrun.run.observe`; never
+dumped step written by the dump's style, :mod:`deckrun.driver.dumps`) and
+compute CSVs. Reads the engine through :mod:`deckrun.driver.observe`; never
 changes it. A restored run continues its files through
 :meth:`RunOutput.resume`.
 """
@@ -22,9 +22,9 @@ from deckrun.analysis.registry import AnalysisContext, compute_kind, compute_tab
 from deckrun.io.atomic import atomic_open
 from deckrun.io.csv_output import ComputeCSV, ThermoCSV
 from deckrun.io.run_layout import PROGRESS_FILE_VARIABLE, THERMO_FILE
-from deckrun.run import observe
-from deckrun.run.dumps import dump_style
-from deckrun.run.terminal import StatusLine
+from deckrun.driver import observe
+from deckrun.driver.dumps import dump_style
+from deckrun.driver.terminal import StatusLine
 
 _SIMPLE_CONDITION = re.compile(
     r"^\s*([A-Za-z_]\w*)\s*(>=|>|<=|<)\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*$")
@@ -56,7 +56,7 @@ class Progress:
     its value at the start), else from steps over the step cap.
 
     On a terminal, drawn as a bar redrawn in place
-    (:class:`deckrun.run.terminal.StatusLine`: no leftover characters; the
+    (:class:`deckrun.driver.terminal.StatusLine`: no leftover characters; the
     thermo rows clear it first). On a stream that is no terminal, one plain
     line (:meth:`plain_text`) each PLAIN_EVERY of the run (every
     PLAIN_EVERY_S s while the fraction is unknown; never two within
@@ -281,7 +281,7 @@ class RunOutput:
         eps_dot = (inward speeds of opposite walls) / side, averaged over x and y
         (1/s), P the wall pressure (Pa), rho the particles' mean density; NaN
         without box walls or pressure."""
-        from deckrun.run import protocol
+        from deckrun.driver import protocol
 
         walls = self.ref.box_walls if self.ref is not None else None
         if walls is None:
@@ -355,7 +355,7 @@ class RunOutput:
 
     def dump(self, spec, ctx=None):
         """Write one file of dump ``spec`` (DumpSpec) through its style
-        (``deckrun.run.dumps``) and add it to its .pvd; returns its path."""
+        (``deckrun.driver.dumps``) and add it to its .pvd; returns its path."""
         style = dump_style(spec.kind)
         stem = Path(spec.path)          # already resolved against the output folder
         stem.parent.mkdir(parents=True, exist_ok=True)

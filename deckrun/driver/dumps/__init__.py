@@ -1,5 +1,5 @@
 """Dump styles (``dump KIND``): one module per style, each registering
-itself in :mod:`deckrun.run.dumps.registry`; importing this package loads
+itself in :mod:`deckrun.driver.dumps.registry`; importing this package loads
 the built-in ones (particles, contacts, walls, in that order).
 
 The styles import the VTK writers and the engine observation only when they
@@ -8,7 +8,7 @@ loads neither.
 """
 
 # importing the style modules registers them, in the dump command's order
-from deckrun.run.dumps import particles, contacts, walls  # noqa: F401, I001
-from deckrun.run.dumps.registry import DUMP_STYLES, DumpStyle, dump_style, dump_style_names, register
+from deckrun.driver.dumps import particles, contacts, walls  # noqa: F401, I001
+from deckrun.driver.dumps.registry import DUMP_STYLES, DumpStyle, dump_style, dump_style_names, register
 
 __all__ = ["DUMP_STYLES", "DumpStyle", "dump_style", "dump_style_names", "register"]
