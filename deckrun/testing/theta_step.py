@@ -1,8 +1,11 @@
 """The Moreau-Jean theta step of one deformable body without contacts.
 
-A reference for the FEM dynamics tests (energy per step, bar impact,
-extreme steps); the product steps bodies with contacts in
-``deckrun.solver``. Units SI, per unit thickness; state arrays (n, 2), dof
+A fixture for the checks that the product's step cannot host: a step toward
+inversion (tests/verification/test_fem_extremes.py) and the follower
+pressure's load stiffness (tests/verification/test_fem_dynamics.py), since
+the Engine has no pressure loads. The product steps bodies, with or without
+contacts, in ``deckrun.solver``; its energy, convergence-order and momentum
+checks drive the Engine (tests/verification/test_fem_dynamics.py). Units SI, per unit thickness; state arrays (n, 2), dof
 vectors node-major (2n,). Failures raise NumericalFailure whose ``state``
 is ``(q_n, v_n)``, the state at the start of the step.
 """
