@@ -163,7 +163,7 @@ def solve_nlgs(prob: ContactProblem, r0=None, tol=1e-4, norm="quad", max_sweeps=
             order, seg, prob.sb, prob.ld, prob.cn, prob.ct, prob.ukn, prob.ukt, prob.gap_rate, W,
             prob.mu, float(relax), prob.nd, prob.dof_off, prob.g_off, prob.G, vc, r, status,
             frictionless, NORMS[norm], float(tol), int(max_sweeps), int(check_every), rate_tol,
-            int(anderson), nc >= K.ANDERSON_PARALLEL_MIN_CONTACTS)
+            int(anderson))
     else:
         sweeps, err, converged, n_t, pen_rate = K.nlgs_loop_kernel(
             order, seg, prob.sb, prob.ld, prob.cn, prob.ct, prob.ukn, prob.ukt, prob.gap_rate, W,

@@ -575,109 +575,18 @@ def nlgs_loop_kernel(order, seg, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, rela
     return sweeps, err, converged, n_t, pen
 
 
-#: fixed chunks of the Anderson mixing's vector work (the contacts, the
-#: impulse dofs and the contact-space velocities each cut into MIX_CHUNKS
-#: equal ranges). Every partial sum is over one chunk, in index order, and
-#: the chunks' sums are added in chunk order, so the mixed iterate is the
-#: same bit for bit on any number of threads and in the serial twin.
-MIX_CHUNKS = 8
-
-#: problems from this many contacts on run the mixing's chunks in parallel
-#: (``prange``); smaller ones run the same chunks serially (the same
-#: result), where a parallel region's start-up would cost more than it saves
-ANDERSON_PARALLEL_MIN_CONTACTS = 2000
-
-
-def _record_sweep(r, x, w, f, f_prev, g_prev, v_prev, vc, dF_row, dG_row, dV_row, partial):
-    """After a sweep, per chunk: the weighted residual f = w (r - x), its
-    squared norm's partial sum (``partial[k]``), the differences from the
-    previous sweep into the history rows (dF_row, dG_row: impulses, dV_row:
-    velocities), and the previous-sweep copies and x set to this sweep's."""
-    nc = r.shape[0]
-    nv = vc.shape[0]
-    for k in prange(MIX_CHUNKS):
-        s = 0.0
-        for c in range(k * nc // MIX_CHUNKS, (k + 1) * nc // MIX_CHUNKS):
-            for j in range(2):
-                i = 2 * c + j
-                rv = r[c, j]
-                fi = w[i] * (rv - x[i])
-                f[i] = fi
-                s += fi * fi
-                dF_row[i] = fi - f_prev[i]
-                dG_row[i] = rv - g_prev[i]
-                f_prev[i] = fi
-                g_prev[i] = rv
-                x[i] = rv
-        partial[k] = s
-        for i in range(k * nv // MIX_CHUNKS, (k + 1) * nv // MIX_CHUNKS):
-            dV_row[i] = vc[i] - v_prev[i]
-            v_prev[i] = vc[i]
-
-
-def _gram_products(dF, f, head, nh, partial_gram, partial_b):
-    """Per chunk of the impulse dofs, the partial sums of dF[head] . dF[a]
-    (``partial_gram[k, a]``) and dF[a] . f (``partial_b[k, a]``), a < nh."""
-    n = f.shape[0]
-    for k in prange(MIX_CHUNKS):
-        lo = k * n // MIX_CHUNKS
-        hi = (k + 1) * n // MIX_CHUNKS
-        for a in range(nh):
-            sg = 0.0
-            sf = 0.0
-            for i in range(lo, hi):
-                sg += dF[head, i] * dF[a, i]
-                sf += dF[a, i] * f[i]
-            partial_gram[k, a] = sg
-            partial_b[k, a] = sf
-
-
-def _mix_iterate(gamma, nh, dG, dV, vc, r, x, mu, frictionless, proj):
-    """The mixed iterate, per chunk: vc -= sum_a gamma_a dV[a]; r -= sum_a
-    gamma_a dG[a], projected onto the friction cone, into r and x, and the
-    projection's impulse change into ``proj[c]`` (0 where it did not move;
-    applied through G H^T by the caller, serially, since contacts share
-    bodies)."""
-    nc = r.shape[0]
-    nv = vc.shape[0]
-    for k in prange(MIX_CHUNKS):
-        for i in range(k * nv // MIX_CHUNKS, (k + 1) * nv // MIX_CHUNKS):
-            acc = vc[i]
-            for a in range(nh):
-                acc -= gamma[a] * dV[a, i]
-            vc[i] = acc
-        for c in range(k * nc // MIX_CHUNKS, (k + 1) * nc // MIX_CHUNKS):
-            rn = r[c, 0]
-            rt = r[c, 1]
-            for a in range(nh):
-                rn -= gamma[a] * dG[a, 2 * c]
-                rt -= gamma[a] * dG[a, 2 * c + 1]
-            if frictionless:
-                rt = 0.0
-            # vc holds the mixed, unprojected impulses' velocities
-            pn = max(rn, 0.0)
-            pt = 0.0 if frictionless else min(max(rt, -mu[c] * pn), mu[c] * pn)
-            proj[c, 0] = pn - rn
-            proj[c, 1] = pt - rt
-            r[c, 0] = pn
-            r[c, 1] = pt
-            x[2 * c] = pn
-            x[2 * c + 1] = pt
-
-
-record_sweep_parallel = njit(parallel=True, cache=True)(_record_sweep)
-record_sweep_serial = njit(cache=True)(_record_sweep)
-gram_products_parallel = njit(parallel=True, cache=True)(_gram_products)
-gram_products_serial = njit(cache=True)(_gram_products)
-mix_iterate_parallel = njit(parallel=True, cache=True)(_mix_iterate)
-mix_iterate_serial = njit(cache=True)(_mix_iterate)
+@njit(cache=True)
+def _dot(a, b):
+    s = 0.0
+    for i in range(a.shape[0]):
+        s += a[i] * b[i]
+    return s
 
 
 @njit(cache=True)
 def anderson_loop_kernel(order, seg, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
                          nd, dof_off, g_off, G, vc, r, status, frictionless,
-                         norm, tol, max_sweeps, check_every, penetration_rate_tol, memory,
-                         parallel_mix):
+                         norm, tol, max_sweeps, check_every, penetration_rate_tol, memory):
     """NLGS sweeps in the fixed ``order``, Anderson-accelerated: the solver
     loop of :func:`nlgs_loop_kernel` (same stop test, same returns, plus
     the number of mixed iterates last) with each sweep's result mixed with
@@ -703,12 +612,6 @@ def anderson_loop_kernel(order, seg, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, 
     unmixed. The stop test is on the plain sweep's change, as without
     acceleration, so ``tol`` means the same; the returned impulses are the
     last sweep's, which every contact's local law holds exactly.
-
-    The vector work between sweeps runs over :data:`MIX_CHUNKS` fixed
-    chunks (``_record_sweep``, ``_gram_products``, ``_mix_iterate``), in
-    parallel when ``parallel_mix`` (``prange``), else serially; the result
-    is the same either way and on any number of threads. The projected
-    contacts' impulses are then applied serially in contact order.
     """
     nc = order.shape[0]
     n = 2 * nc
@@ -722,15 +625,8 @@ def anderson_loop_kernel(order, seg, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, 
     dG = np.zeros((memory, n))              # sweep-result differences (impulses)
     dV = np.zeros((memory, nv))             # the same in velocities
     gram = np.zeros((memory, memory))       # dF[a] . dF[q]
-    partial = np.zeros(MIX_CHUNKS)
-    partial_gram = np.zeros((MIX_CHUNKS, memory))
-    partial_b = np.zeros((MIX_CHUNKS, memory))
-    proj = np.zeros((nc, 2))
     f = np.empty(n)
-    x = np.empty(n)                         # the impulses before the next sweep
-    for c in range(nc):
-        x[2 * c] = r[c, 0]
-        x[2 * c + 1] = r[c, 1]
+    x = np.empty(n)
     f_prev = np.zeros(n)
     g_prev = np.zeros(n)
     v_prev = np.zeros(nv)
@@ -745,6 +641,9 @@ def anderson_loop_kernel(order, seg, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, 
     n_mixed = 0
     converged = False
     while sweeps < max_sweeps:
+        for c in range(nc):
+            x[2 * c] = r[c, 0]
+            x[2 * c + 1] = r[c, 1]
         sweeps += 1
         err, pen, converged = checked_sweep(
             order, seg, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax, nd, dof_off, g_off, G, vc,
@@ -753,49 +652,45 @@ def anderson_loop_kernel(order, seg, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, 
         n_t += int(sums[3])
         if converged or sweeps == max_sweeps:
             break
-        # the differences go into row ``head`` at once: kept below unless
-        # the memory restarts (then no row is in use)
-        if parallel_mix:
-            record_sweep_parallel(r, x, w, f, f_prev, g_prev, v_prev, vc, dF[head], dG[head],
-                                  dV[head], partial)
-        else:
-            record_sweep_serial(r, x, w, f, f_prev, g_prev, v_prev, vc, dF[head], dG[head],
-                                dV[head], partial)
         fnorm = 0.0
-        for k in range(MIX_CHUNKS):
-            fnorm += partial[k]
-        stored = -1
+        for c in range(nc):
+            for k in range(2):
+                i = 2 * c + k
+                f[i] = w[i] * (r[c, k] - x[i])
+                fnorm += f[i] * f[i]
         if have_prev:
             if fnorm > fnorm_prev:
                 nh = 0                      # the change grew: restart the memory
                 head = 0
             else:
-                stored = head
+                for c in range(nc):
+                    for k in range(2):
+                        i = 2 * c + k
+                        dF[head, i] = f[i] - f_prev[i]
+                        dG[head, i] = r[c, k] - g_prev[i]
+                for i in range(nv):
+                    dV[head, i] = vc[i] - v_prev[i]
                 nh = min(nh + 1, memory)
+                for a in range(nh):
+                    gram[head, a] = _dot(dF[head], dF[a])
+                    gram[a, head] = gram[head, a]
                 head = (head + 1) % memory
+        for c in range(nc):
+            g_prev[2 * c] = r[c, 0]
+            g_prev[2 * c + 1] = r[c, 1]
+        f_prev[:] = f
+        v_prev[:] = vc
         fnorm_prev = fnorm
         have_prev = True
         if nh == 0:
             continue
-        # a row was stored this sweep (nh > 0 only after one): its Gram
-        # products with the history, and every row's product with f
-        if parallel_mix:
-            gram_products_parallel(dF, f, stored, nh, partial_gram, partial_b)
-        else:
-            gram_products_serial(dF, f, stored, nh, partial_gram, partial_b)
-        b = np.zeros(nh)
-        for a in range(nh):
-            sg = 0.0
-            for k in range(MIX_CHUNKS):
-                sg += partial_gram[k, a]
-                b[a] += partial_b[k, a]
-            gram[stored, a] = sg
-            gram[a, stored] = sg
         # gamma = argmin |f - dF^T gamma|: the normal equations, with a
         # Tikhonov term (successive differences turn nearly parallel)
         A = gram[:nh, :nh].copy()
+        b = np.empty(nh)
         trace = 0.0
         for a in range(nh):
+            b[a] = _dot(dF[a], f)
             trace += A[a, a]
         for a in range(nh):
             A[a, a] += 1e-10 * trace / nh + 1e-300
@@ -809,14 +704,26 @@ def anderson_loop_kernel(order, seg, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, 
             head = 0
             continue
         n_mixed += 1
-        if parallel_mix:
-            mix_iterate_parallel(gamma, nh, dG, dV, vc, r, x, mu, frictionless, proj)
-        else:
-            mix_iterate_serial(gamma, nh, dG, dV, vc, r, x, mu, frictionless, proj)
+        for a in range(nh):
+            ga = gamma[a]
+            for i in range(nv):
+                vc[i] -= ga * dV[a, i]
         for c in range(nc):
-            if proj[c, 0] != 0.0 or proj[c, 1] != 0.0:
-                apply_impulse(c, proj[c, 0], proj[c, 1], sb, ld, cn, ct, nd, dof_off, g_off, G,
-                              vc, not frictionless)
+            rn = r[c, 0]
+            rt = r[c, 1]
+            for a in range(nh):
+                rn -= gamma[a] * dG[a, 2 * c]
+                rt -= gamma[a] * dG[a, 2 * c + 1]
+            if frictionless:
+                rt = 0.0
+            # vc now holds the mixed, unprojected impulses' velocities
+            pn = max(rn, 0.0)
+            pt = 0.0 if frictionless else min(max(rt, -mu[c] * pn), mu[c] * pn)
+            if pn != rn or pt != rt:
+                apply_impulse(c, pn - rn, pt - rt, sb, ld, cn, ct, nd, dof_off, g_off, G, vc,
+                              not frictionless)
+            r[c, 0] = pn
+            r[c, 1] = pt
     return sweeps, err, converged, n_t, pen, n_mixed
 
 

@@ -151,41 +151,6 @@ def test_the_answer_does_not_depend_on_the_number_of_threads(monkeypatch):
     assert np.array_equal(outs[0].r, outs[1].r) and np.array_equal(outs[0].vc, outs[1].vc)
 
 
-@pytest.mark.parametrize("nparts", [1, 2])
-@pytest.mark.parametrize("mu", [0.0, 0.4])
-def test_the_parallel_anderson_mixing_is_its_serial_twin(monkeypatch, mu, nparts):
-    # the mixing's chunks run in prange or serially by problem size: the same sums
-    monkeypatch.setattr(PT, "PARTITION_MIN_CONTACTS", 10)
-    prob, centres, *_ = lattice_problem(12, 8, mu)
-    prob.body_part = PT.body_parts(centres, np.zeros(len(centres), bool), nparts)
-    prob.nparts = nparts
-    outs = []
-    for threshold in (0, 10 ** 9):
-        monkeypatch.setattr(NK, "ANDERSON_PARALLEL_MIN_CONTACTS", threshold)
-        outs.append(solve_nlgs(prob, tol=1e-8, max_sweeps=5000, anderson=5))
-    assert outs[0].converged and outs[0].sweeps == outs[1].sweeps
-    assert np.array_equal(outs[0].r, outs[1].r) and np.array_equal(outs[0].vc, outs[1].vc)
-
-
-@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs two numba threads")
-def test_the_parallel_anderson_mixing_does_not_depend_on_the_number_of_threads(monkeypatch):
-    monkeypatch.setattr(PT, "PARTITION_MIN_CONTACTS", 10)
-    monkeypatch.setattr(NK, "ANDERSON_PARALLEL_MIN_CONTACTS", 0)
-    prob, centres, *_ = lattice_problem(12, 8, 0.4)
-    prob.body_part = PT.body_parts(centres, np.zeros(len(centres), bool), 2)
-    prob.nparts = 2
-    before = numba.get_num_threads()
-    outs = []
-    try:
-        for threads in (1, 2):
-            numba.set_num_threads(threads)
-            outs.append(solve_nlgs(prob, tol=1e-6, max_sweeps=5000, anderson=5))
-    finally:
-        numba.set_num_threads(before)
-    assert outs[0].sweeps == outs[1].sweeps
-    assert np.array_equal(outs[0].r, outs[1].r) and np.array_equal(outs[0].vc, outs[1].vc)
-
-
 def test_nlgs_parts_out_of_range_is_refused():
     from deckrun.settings import EngineSettings
     for bad in (0, 65):
