@@ -1,15 +1,20 @@
 """Deck regression: the small compaction scenes of tests/decks/regression/.
 
-Each deck (pentagons and disks, mu = 0 and 0.8, N = 16) is jammed rigid
-and compressed soft to P/E = 0.01. Its final thermo row and jammed state
-are compared with reference.json (regenerate with
-``python tests/decks/regression_runs.py`` only for an intended change),
-and physics that must hold whatever the reference says is checked on the
-same runs.
+Each deck (pentagons and disks, mu = 0 and 0.8, N = 16) starts from its
+stored rigid jammed state (``*_jammed.restart``, made by ``jam.inc``) and is
+compressed soft to P/E = 0.01. The physics at the P/E marks (phi, Z,
+Gamma, R, the strains, P_stress/P: ``regression_runs.COMPARED``) is
+compared with reference.json within tolerances set from the measured
+spread of the same decks under settings that leave the physics as it is
+(``regression/spread.json``, ``python tests/decks/regression_runs.py
+--spread``), and physics that must hold whatever the reference says is
+checked on the same runs. Regenerate the references with
+``python tests/decks/regression_runs.py`` only for an intended change.
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 
@@ -22,13 +27,30 @@ from regression_runs import COMPARED, DECKS, HERE, run_deck, summary
 #: whole deck scenes (seconds to tens of seconds each): `pytest -m "not slow"` skips them
 pytestmark = pytest.mark.slow
 
-REFERENCE = json.loads((HERE / "reference.json").read_text())
 
-# Runs are deterministic (seeded placement and NLGS order, no threaded
-# reductions): on one platform they repeat bit for bit. 1e-6 leaves room
-# for libm/BLAS rounding across machines of the CI kind, and is still far
-# below any physical effect (phi changes by 1e-3 per step here).
-REL_TOL = 1e-6
+
+@functools.cache
+def stored(name):
+    """reference.json or spread.json of tests/decks/regression/."""
+    return json.loads((HERE / name).read_text())
+
+
+#: tolerance = MULTIPLE x the largest spread measured for that deck and
+#: column over the marks (spread.json "spread": each deck under `anderson 0`,
+#: `anderson 3`, `check_every 7` and the Anderson mixing summed in 8 chunks,
+#: against its plain run; the figures are in regression/README.md), plus a
+#: rounding floor of ROUNDING x |reference|: a column whose spread measured
+#: 0 (Z of three decks: no contact changed) must match to rounding. Per
+#: deck: the frictional pentagons are 10-1000x more sensitive than the
+#: others (phi 1.3e-3 against <= 1.3e-6), and one tolerance for all would
+#: hide a change of physics in the others (regression/README.md).
+MULTIPLE = 3.0
+ROUNDING = 1e-9
+
+
+def tolerance(name, column, reference):
+    """Absolute tolerance of a compared column of deck ``name``."""
+    return MULTIPLE * stored("spread.json")["spread"][name][column] + ROUNDING * abs(reference)
 
 
 @pytest.fixture(scope="module")
@@ -41,14 +63,24 @@ def runs(tmp_path_factory):
 
 
 @pytest.mark.parametrize("name", DECKS)
-def test_final_state_matches_reference(runs, name):
+def test_jammed_state_is_the_stored_one(runs, name):
+    # read from the restart file, not recomputed: exact
+    _, _, info = runs[name]
+    for key, value in stored("reference.json")[name]["jam"].items():
+        assert info[key] == pytest.approx(value, rel=1e-12), key
+
+
+@pytest.mark.parametrize("name", DECKS)
+def test_physics_at_the_marks_matches_reference(runs, name):
     _, rows, info = runs[name]
-    got = summary(rows, info)
-    ref = REFERENCE[name]
-    for key, value in ref["jam"].items():
-        assert got["jam"][key] == pytest.approx(value, rel=REL_TOL), key
-    for key in COMPARED:
-        assert got["final"][key] == pytest.approx(ref["final"][key], rel=REL_TOL, abs=1e-12), key
+    got = summary(rows, info)["marks"]
+    ref = stored("reference.json")[name]["marks"]
+    assert set(got) == set(ref)
+    for mark in ref:
+        for key in COMPARED:
+            tol = tolerance(name, key, ref[mark][key])
+            assert abs(got[mark][key] - ref[mark][key]) <= tol, (
+                mark, key, got[mark][key], ref[mark][key], tol)
 
 
 @pytest.mark.parametrize("name", DECKS)

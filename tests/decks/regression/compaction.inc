@@ -1,15 +1,13 @@
-# Shared body of the regression scenes: a small assembly jammed rigid, then
-# compressed soft. The including deck sets shape, mu and N.
-units      si
-seed       11
-variable   E      equal 1.0e6
-material   rubber neohookean E ${E} nu 0.495 density 1000
-particles  create ${N} shape ${shape} diameter 1.0e-3 spread 0.8 1.2 material rubber
-mesh       triangles 92 formulation T3-ANP
+# Shared body of the regression scenes: a small assembly, jammed rigid by
+# jam.inc and stored in ${name}_jammed.restart, compressed soft to P/E =
+# 0.01. The including deck sets name, shape, mu and N. The soft stage
+# starts from the stored jammed state because the rigid jamming of 16
+# particles is chaotic: any change of rounding in its solves (the order of
+# a sum) moves the jammed phi by up to 1e-2 and Z by up to 0.4 (measured:
+# regression/README.md), the spread of the jammed states themselves.
+read_restart ${name}_jammed.restart
 friction   particle-particle ${mu} particle-wall 0.0
-walls      box
 solver     nlgs tol 1e-4 theta 0.5
-prepare    jam stress $(1.0e-4*v_E)
 compress   isotropic inertial 1.0e-2
 thermo     20 step time phi phi_initial P P_stress PE Z gamma R theta eps eps_l nlgs_sweeps nlgs_error
 compute    pstress particle_stress every 20 file pstress
