@@ -118,8 +118,12 @@ def test_undeformed_circularity(runs, name):
 
 @pytest.mark.parametrize("name", DECKS)
 def test_coordination_at_jamming(runs, name):
+    # Z counts every particle, rattlers included, so a frictional jammed
+    # packing can sit below the isostatic 3: the mu = 0.8 pentagons jammed
+    # at Z = 2.75 (the stored state), 2.92 and 3.08 in three samples of the
+    # same deck (regression/README.md). Frictionless packings jam near 4.
     _, _, info = runs[name]
-    assert 3.0 <= info["Z_jam"] <= 4.5
+    assert 2.5 <= info["Z_jam"] <= 4.5
 
 
 @pytest.mark.parametrize("name", DECKS)
