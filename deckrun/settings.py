@@ -203,6 +203,11 @@ class SolverSettings:
            "Gauss-Seidel order that depends on this, not on the number of cores; problems "
            "under 2000 contacts are swept whole); 1: one sequential sweep", engine="value",
         min=1, max=64)
+    nlgs_split_min: int = setting(
+        2000, "NLGS: a contact problem with fewer contacts than this is swept whole, on one "
+              "core, whatever nlgs_parts (a sweep of 2000 contacts takes ~0.3 ms, a parallel "
+              "region tens of microseconds: N = 16 and most of N = 100 stay whole)",
+        engine="value", min=0)
 
     def engine_values(self, mean_diameter: float) -> dict:
         """The :class:`EngineSettings` keywords these settings give, lengths

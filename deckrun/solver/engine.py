@@ -677,11 +677,12 @@ class Engine:
             gap_rate = np.maximum(gap_rate, -float(self.settings.recovery_speed))
         parts = self.settings.nlgs_parts
         # whether the problem is large enough to split is split_order's
-        # decision (PARTITION_MIN_CONTACTS), made where the solve runs
+        # decision (solver nlgs_split_min), made where the solve runs
         body_part = self._body_parts(lay, rp_m, parts) if parts > 1 else None
         return ContactProblem(sb, ld, cn, ct, ukn, ukt, gap_rate, mu, lay.nd, lay.dof_off,
                               lay.g_off, lay.G, lay.vfree, theta_h=theta * h,
-                              body_part=body_part, nparts=parts)
+                              body_part=body_part, nparts=parts,
+                              split_min=self.settings.nlgs_split_min)
 
     def _body_parts(self, lay, rp_m, nparts):
         """Stripe of every solver body for the parallel sweeps

@@ -71,6 +71,8 @@ class ContactProblem:
     theta_h: float | None = None
     body_part: np.ndarray | None = None
     nparts: int = 1
+    #: contacts below which the problem is swept whole (``solver nlgs_split_min``)
+    split_min: int = 0
 
     @property
     def nc(self):
@@ -146,7 +148,7 @@ def solve_nlgs(prob: ContactProblem, r0=None, tol=1e-4, norm="quad", max_sweeps=
     rate_tol = np.inf
     if penetration_tol is not None and prob.theta_h:
         rate_tol = float(penetration_tol) / float(prob.theta_h)
-    order, seg = split_order(prob.sb, prob.body_part, prob.nparts)
+    order, seg = split_order(prob.sb, prob.body_part, prob.nparts, prob.split_min)
     state = np.array([0x9E3779B97F4A7C15], np.uint64) if rng_state is None else rng_state
     if anderson and scramble and vary_order:
         for a, b in zip(seg[:-1], seg[1:]):

@@ -17,7 +17,7 @@ run gives the same answer on one core or two. A stripe's interface is one
 row of contacts across the packing: at N = 500 3 % of the contacts (186 of
 6072 just after jamming, 384 of 12 305 at P/E 0.2).
 
-Problems with fewer than ``PARTITION_MIN_CONTACTS`` contacts are swept in
+Problems with fewer than ``solver nlgs_split_min`` contacts are swept in
 one piece: there the threads' start-up would cost more than they save, and
 the small scenes the tests check keep their order.
 """
@@ -26,11 +26,6 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
-
-#: contacts below which a problem is swept in one piece (a sweep of 2000
-#: contacts takes ~0.3 ms; a parallel region costs tens of microseconds)
-PARTITION_MIN_CONTACTS = 2000
-
 
 def body_parts(centres: np.ndarray, shared: np.ndarray, nparts: int) -> np.ndarray:
     """Stripe of every solver body.
@@ -78,17 +73,18 @@ def contact_parts(sb, body_part):
     return out
 
 
-def split_order(sb: np.ndarray, body_part: np.ndarray | None, nparts: int):
+def split_order(sb: np.ndarray, body_part: np.ndarray | None, nparts: int, min_contacts: int = 0):
     """The sweep order and its part boundaries.
 
     Returns (order (nc,) int64, seg int64): ``order[seg[p]:seg[p+1]]`` are
     the contacts of part p in detection order, the last segment the
     interface; seg = [0, nc] (one piece) when ``body_part`` is None, P < 2
-    or the problem is smaller than PARTITION_MIN_CONTACTS.
+    or the problem has fewer than ``min_contacts`` contacts (``solver
+    nlgs_split_min``).
     """
     nc = sb.shape[0]
     order = np.arange(nc, dtype=np.int64)
-    if body_part is None or nparts < 2 or nc < PARTITION_MIN_CONTACTS:
+    if body_part is None or nparts < 2 or nc < min_contacts:
         return order, np.array([0, nc], np.int64)
     cp = contact_parts(sb, body_part)
     cp = np.where(cp < 0, nparts, cp)

@@ -67,11 +67,10 @@ def test_stripes_cut_the_longer_side_into_equal_counts():
     assert np.all(PT.body_parts(centres, shared, 1)[:-1] == 0)
 
 
-def test_each_part_holds_only_contacts_all_of_whose_bodies_are_in_it(monkeypatch):
-    monkeypatch.setattr(PT, "PARTITION_MIN_CONTACTS", 10)
+def test_each_part_holds_only_contacts_all_of_whose_bodies_are_in_it():
     prob, centres, *_ = lattice_problem(8, 5, 0.4)
     part = PT.body_parts(centres, np.zeros(len(centres), bool), 2)
-    order, seg = PT.split_order(prob.sb, part, 2)
+    order, seg = PT.split_order(prob.sb, part, 2, min_contacts=10)
     assert seg.tolist()[0] == 0 and seg[-1] == prob.nc and len(seg) == 4
     assert np.array_equal(np.sort(order), np.arange(prob.nc))       # a permutation
     for p in range(3):
@@ -86,18 +85,16 @@ def test_each_part_holds_only_contacts_all_of_whose_bodies_are_in_it(monkeypatch
     # the 8 x 5 grid cut across x: the interface is one column of pairs
     assert seg[3] - seg[2] == 2 * 5
     # small problems, or one part, are swept whole
-    monkeypatch.setattr(PT, "PARTITION_MIN_CONTACTS", prob.nc + 1)
-    assert PT.split_order(prob.sb, part, 2)[1].tolist() == [0, prob.nc]
+    assert PT.split_order(prob.sb, part, 2, min_contacts=prob.nc + 1)[1].tolist() == [0, prob.nc]
 
 
 @pytest.mark.parametrize("mu", [0.0, 0.4])
-def test_a_split_sweep_is_the_sequential_sweep_in_the_same_order(monkeypatch, mu):
+def test_a_split_sweep_is_the_sequential_sweep_in_the_same_order(mu):
     # the parts share no body, so updating them at once gives, bit for bit,
     # what one thread sweeping order[seg[0]:seg[-1]] gives
-    monkeypatch.setattr(PT, "PARTITION_MIN_CONTACTS", 10)
     prob, centres, *_ = lattice_problem(9, 6, mu)
     part = PT.body_parts(centres, np.zeros(len(centres), bool), 3)
-    order, seg = PT.split_order(prob.sb, part, 3)
+    order, seg = PT.split_order(prob.sb, part, 3, min_contacts=10)
     W = np.empty((prob.nc, 3))
     NK.local_delassus(prob.sb, prob.ld, prob.cn, prob.ct, prob.nd, prob.g_off, prob.G, W)
     results = []
@@ -121,10 +118,10 @@ def test_a_split_sweep_is_the_sequential_sweep_in_the_same_order(monkeypatch, mu
 
 @pytest.mark.parametrize("anderson", [0, 5])
 @pytest.mark.parametrize("mu", [0.0, 0.4])
-def test_split_solves_converge_to_the_dense_reference(monkeypatch, mu, anderson):
+def test_split_solves_converge_to_the_dense_reference(mu, anderson):
     # (at mu = 5 Gauss-Seidel cycles on this random problem, split or not)
-    monkeypatch.setattr(PT, "PARTITION_MIN_CONTACTS", 10)
     prob, centres, W, uf = lattice_problem(6, 4, mu)
+    prob.split_min = 10
     r_ref = solve_reference(W, uf, prob.gap_rate, prob.mu, tol=1e-13)
     prob.body_part = PT.body_parts(centres, np.zeros(len(centres), bool), 2)
     prob.nparts = 2
@@ -134,9 +131,9 @@ def test_split_solves_converge_to_the_dense_reference(monkeypatch, mu, anderson)
 
 
 @pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs two numba threads")
-def test_the_answer_does_not_depend_on_the_number_of_threads(monkeypatch):
-    monkeypatch.setattr(PT, "PARTITION_MIN_CONTACTS", 10)
+def test_the_answer_does_not_depend_on_the_number_of_threads():
     prob, centres, *_ = lattice_problem(12, 8, 0.4)
+    prob.split_min = 10
     prob.body_part = PT.body_parts(centres, np.zeros(len(centres), bool), 2)
     prob.nparts = 2
     before = numba.get_num_threads()
