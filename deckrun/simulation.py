@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Mapping
 
 from deckrun.errors import DeckError
-from deckrun.driver.protocol import JAM_ANDERSON
+from deckrun.driver.protocol import JAM_ANDERSON, JAM_INERTIAL_TOL, JAM_SETTLE_STEPS
 # the settings dataclasses live in deckrun.settings; the names stay importable here
 from deckrun.settings import (  # noqa: F401
     DEFAULT_THERMO_COLUMNS, FIDELITY_PRESETS, THERMO_DESCRIPTIONS, THERMO_KEYWORDS, ComputeSpec,
@@ -237,13 +237,18 @@ class Simulation(RunSettings):
         self.scene.add_wall(x1, y1, x2, y2, velocity, force)
 
     def prepare_jam(self, stress: float, max_steps: int, ke_tol: float,
-                    step: float | None = None, anderson: int = JAM_ANDERSON) -> None:
+                    step: float | None = None, anderson: int = JAM_ANDERSON,
+                    inertial_tol: float = JAM_INERTIAL_TOL,
+                    settle_steps: int = JAM_SETTLE_STEPS) -> None:
         """Rigid isotropic compaction under wall stress ``stress`` (Pa) to the
         jammed state (kinetic energy per particle / (stress d^2) < ke_tol),
         then the particles become soft; records L0 and phi_0. ``step``: the
         rigid step as a fraction of <d> sqrt(rho/S) (None: the default);
-        ``anderson``: the preparation's NLGS Anderson memory (0: plain)."""
-        jam = self.scene.prepare_jam(stress, max_steps, ke_tol, step, anderson)
+        ``anderson``: the preparation's NLGS Anderson memory (0: plain);
+        jammed once the kinetic energy is below ke_tol and the walls'
+        inertial number below ``inertial_tol`` for ``settle_steps`` steps."""
+        jam = self.scene.prepare_jam(stress, max_steps, ke_tol, step, anderson, inertial_tol,
+                                     settle_steps)
         print(f"jammed after {jam.steps} rigid steps: phi_0 = {jam.phi0:.4f}, "
               f"L0 = {jam.L0:.6g} m", file=self.stdout)
 

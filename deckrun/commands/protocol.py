@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from deckrun.driver.protocol import JAM_ANDERSON
+from deckrun.driver.protocol import JAM_ANDERSON, JAM_INERTIAL_TOL, JAM_SETTLE_STEPS
 from deckrun.simulation import THERMO_KEYWORDS, Condition
 from .registry import Command, command
 from .schema import Choice, Expr, Float, Int, Keyword, Param, Schema
@@ -26,7 +26,16 @@ class Prepare(Command):
             Keyword("max_steps", Int(min=1), default=200000, doc="give up (NumericalFailure) after this"),
             Keyword("ke_tol", Float(gt=0), default=1e-6,
                     doc="jammed when the translational kinetic energy / (N S <d>^2) stays below "
-                        "this (and the walls' inertial number below 1e-4) for 20 steps"),
+                        "this (and the walls' inertial number below inertial_tol) for "
+                        "settle_steps steps"),
+            Keyword("inertial_tol", Float(gt=0), default=JAM_INERTIAL_TOL,
+                    doc="jammed only while the walls' inertial number (|v_wall| / L) <d> "
+                        "sqrt(rho / S) is below this: the paper's quasi-static bound (a "
+                        "force-driven wall keeps a creep of order the NLGS tolerance times the "
+                        "per-step velocity increment, so a much tighter bound is never met)"),
+            Keyword("settle_steps", Int(min=1), default=JAM_SETTLE_STEPS,
+                    doc="consecutive steps both criteria must hold (one step below both "
+                        "happens in a creeping packing not yet jammed)"),
             Keyword("step", Float(gt=0, le=1), default=None,
                     doc="rigid step as a fraction of the confinement time <d> sqrt(rho/S) "
                         "(default 0.02; benchmarks/rigid_prep.py measures the others); "
@@ -46,7 +55,8 @@ class Prepare(Command):
 
     def run(self, args, ctx):
         ctx.sim.prepare_jam(stress=args.stress, max_steps=args.max_steps, ke_tol=args.ke_tol,
-                            step=args.step, anderson=args.anderson)
+                            step=args.step, anderson=args.anderson,
+                            inertial_tol=args.inertial_tol, settle_steps=args.settle_steps)
 
 
 @command("compress")

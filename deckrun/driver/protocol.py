@@ -105,6 +105,13 @@ class JamResult:
 #: came out 0.09-0.18 higher in four seeds: the rigid frictional forces
 #: are not unique at tol 1e-4); 0 is plain NLGS, LMGC90's solver
 JAM_ANDERSON = 5
+#: the preparation's jamming criterion by default (``prepare jam ...
+#: inertial_tol I settle_steps K``): the walls' inertial number below 1e-4
+#: (the paper's quasi-static regime, I0 = 1e-4) and the kinetic energy below
+#: ke_tol, both for 20 consecutive steps (one step below both happens in a
+#: creeping packing that is not yet jammed)
+JAM_INERTIAL_TOL = 1e-4
+JAM_SETTLE_STEPS = 20
 
 
 @dataclass
@@ -143,7 +150,7 @@ class JamState:
 
 
 def jam(engine, walls, stress, h, mean_diameter, density, max_steps=200000,
-        ke_tol=1e-6, inertial_tol=1e-4, settle_steps=20, on_step=None, anderson=JAM_ANDERSON,
+        ke_tol=1e-6, inertial_tol=None, settle_steps=None, on_step=None, anderson=JAM_ANDERSON,
         after_step=None, resume=None):
     """Rigid isotropic compaction under ``stress`` (Pa) until jammed.
 
@@ -157,7 +164,7 @@ def jam(engine, walls, stress, h, mean_diameter, density, max_steps=200000,
     ``<d> sqrt(rho/S)``. ``on_step(k, stats, kinetic, inertial)`` is called
     after each step k with its StepStats, the scaled kinetic energy and the
     walls' inertial number (the quantities of the jamming criterion).
-    ``inertial_tol`` defaults to the paper's quasi-static bound I < 1e-4
+    ``inertial_tol`` (None: JAM_INERTIAL_TOL) defaults to the paper's quasi-static bound I < 1e-4
     (a force-driven wall keeps a creep of order the NLGS tolerance times
     the per-step velocity increment S h / (rho <d>), so a much tighter bound
     is never met). Raises NumericalFailure after ``max_steps`` steps without jamming.
@@ -171,6 +178,8 @@ def jam(engine, walls, stress, h, mean_diameter, density, max_steps=200000,
     (its parameters must be the ones given) and ends where, and as, the
     uninterrupted preparation would: the same arithmetic in the same order.
     """
+    inertial_tol = JAM_INERTIAL_TOL if inertial_tol is None else inertial_tol
+    settle_steps = JAM_SETTLE_STEPS if settle_steps is None else settle_steps
     state = JamState(float(stress), float(h), int(max_steps), float(ke_tol),
                      float(inertial_tol), int(settle_steps), int(anderson))
     if resume is not None:

@@ -512,7 +512,8 @@ class Scene:
         fraction = RIGID_STEP_FRACTION if rigid_fraction is None else rigid_fraction
         return float(fraction * d.mean() * math.sqrt(rho / stress))
 
-    def prepare_jam(self, stress, max_steps, ke_tol, step=None, anderson=protocol.JAM_ANDERSON):
+    def prepare_jam(self, stress, max_steps, ke_tol, step=None, anderson=protocol.JAM_ANDERSON,
+                    inertial_tol=protocol.JAM_INERTIAL_TOL, settle_steps=protocol.JAM_SETTLE_STEPS):
         """``prepare jam`` (:func:`deckrun.driver.protocol.jam`), then the
         particles become soft. After each step that does not end it the
         loop's state is :attr:`jam_loop` and :attr:`after_step` is called
@@ -535,8 +536,9 @@ class Scene:
         self._disks_as_their_meshes()
         # the rigid preparation is dynamics (free flight, impacts): Moreau-Jean
         self.engine.configure(integrator="moreau_jean")
-        resume = self._jam_to_resume(self.stress, h, max_steps, ke_tol, anderson)
-        report = JamProgress(None, ke_tol, 1e-4)
+        resume = self._jam_to_resume(self.stress, h, max_steps, ke_tol, anderson, inertial_tol,
+                                     settle_steps)
+        report = JamProgress(None, ke_tol, inertial_tol)
 
         def after_step(state):
             self.jam_loop = state
@@ -547,8 +549,9 @@ class Scene:
             with terminal.stepping():
                 self.jam = protocol.jam(self.engine, self.box_walls, self.stress, h,
                                         self.mean_diameter(), rho, max_steps=max_steps,
-                                        ke_tol=ke_tol, on_step=report, anderson=anderson,
-                                        after_step=after_step, resume=resume)
+                                        ke_tol=ke_tol, inertial_tol=inertial_tol,
+                                        settle_steps=settle_steps, on_step=report,
+                                        anderson=anderson, after_step=after_step, resume=resume)
         finally:
             report.close()
             self.jam_loop = None
@@ -566,7 +569,7 @@ class Scene:
         self.ref.phi_jam = self.jam.phi0
         return self.jam
 
-    def _jam_to_resume(self, stress, h, max_steps, ke_tol, anderson):
+    def _jam_to_resume(self, stress, h, max_steps, ke_tol, anderson, inertial_tol, settle_steps):
         """The restored loop state of this very preparation (None: start it).
         A restored state of another preparation (``read_restart`` of a
         checkpoint written inside one, then another ``prepare jam``) is
@@ -576,7 +579,7 @@ class Scene:
         if saved is None:
             return None
         wanted = protocol.JamState(float(stress), float(h), int(max_steps), float(ke_tol),
-                                   saved.inertial_tol, saved.settle_steps, int(anderson))
+                                   float(inertial_tol), int(settle_steps), int(anderson))
         if saved.same_preparation(wanted):
             return saved
         if saved.restore:

@@ -37,11 +37,12 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-#: the rotation keeps this fraction of the dead-load stiffness, with a
-#: positive sign: the rigid rotation about the centre of mass is not
-#: exactly the tangent's eigenvector (overlap 0.997), and the margin covers
-#: the rest
-MARGIN = 0.5
+from deckrun.settings import SolverSettings
+
+#: the default of ``solver rotation_margin`` (declared, with its reason, in
+#: deckrun.settings): the fraction of the dead-load stiffness the corrected
+#: rotation keeps, with a positive sign
+MARGIN = SolverSettings.__dataclass_fields__["rotation_margin"].default
 
 
 def rotation_modes(x, mass):
