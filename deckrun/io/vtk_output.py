@@ -214,6 +214,15 @@ def read_dump(path):
     Returns (points (n, 3) m, connectivity (flat int: the triangles of a
     ``.vtu``, the line pairs of a ``.vtp``), point_data {name: array},
     cell_data {name: array})."""
+    path, vtu, data, points = _read_xml(path)
+    cells = data.GetCells() if vtu else data.GetLines()
+    conn = numpy_support.vtk_to_numpy(cells.GetConnectivityArray())
+    return points, conn, _arrays(data.GetPointData()), _arrays(data.GetCellData())
+
+
+def _read_xml(path):
+    """(path, whether it is a .vtu, the vtk data set, its points (n, 3) float m)
+    of a dump read with vtk's XML reader for its suffix."""
     from vtkmodules.vtkIOXML import vtkXMLPolyDataReader, vtkXMLUnstructuredGridReader
 
     path = Path(path)
@@ -222,16 +231,15 @@ def read_dump(path):
     reader.SetFileName(str(path))
     reader.Update()
     data = reader.GetOutput()
-    points = numpy_support.vtk_to_numpy(data.GetPoints().GetData()) if data.GetPoints() \
-        else np.zeros((0, 3))
-    cells = data.GetCells() if vtu else data.GetLines()
-    conn = numpy_support.vtk_to_numpy(cells.GetConnectivityArray())
+    points = numpy_support.vtk_to_numpy(data.GetPoints().GetData()).astype(float) \
+        if data.GetPoints() else np.zeros((0, 3))
+    return path, vtu, data, points
 
-    def arrays(fields):
-        return {fields.GetArrayName(i): numpy_support.vtk_to_numpy(fields.GetArray(i))
-                for i in range(fields.GetNumberOfArrays())}
 
-    return points, conn, arrays(data.GetPointData()), arrays(data.GetCellData())
+def _arrays(fields):
+    """{name: array} of a vtk point or cell data set."""
+    return {fields.GetArrayName(i): numpy_support.vtk_to_numpy(fields.GetArray(i))
+            for i in range(fields.GetNumberOfArrays())}
 
 
 def _cell_types(grid):
@@ -263,16 +271,8 @@ def read_dump_meshio(path):
     ``compressor="zlib"`` (``tests/unit/test_python_api.py`` compares the
     two)."""
     import meshio
-    from vtkmodules.vtkIOXML import vtkXMLPolyDataReader, vtkXMLUnstructuredGridReader
 
-    path = Path(path)
-    vtu = path.suffix == ".vtu"
-    reader = vtkXMLUnstructuredGridReader() if vtu else vtkXMLPolyDataReader()
-    reader.SetFileName(str(path))
-    reader.Update()
-    data = reader.GetOutput()
-    points = numpy_support.vtk_to_numpy(data.GetPoints().GetData()).astype(float) \
-        if data.GetPoints() else np.zeros((0, 3))
+    path, vtu, data, points = _read_xml(path)
     cells = data.GetCells() if vtu else data.GetLines()
     conn = numpy_support.vtk_to_numpy(cells.GetConnectivityArray()).astype(np.int64)
     offsets = numpy_support.vtk_to_numpy(cells.GetOffsetsArray()).astype(np.int64)
@@ -292,11 +292,7 @@ def read_dump_meshio(path):
         blocks.append((kind, conn[offsets[a]:offsets[b]].reshape(b - a, width)))
         spans.append((a, b))
 
-    def arrays(fields):
-        return {fields.GetArrayName(i): numpy_support.vtk_to_numpy(fields.GetArray(i))
-                for i in range(fields.GetNumberOfArrays())}
-
     cell_data = {name: [values[a:b] for a, b in spans]
-                 for name, values in arrays(data.GetCellData()).items()}
-    return meshio.Mesh(points, blocks, point_data=arrays(data.GetPointData()),
-                       cell_data=cell_data, field_data=arrays(data.GetFieldData()))
+                 for name, values in _arrays(data.GetCellData()).items()}
+    return meshio.Mesh(points, blocks, point_data=_arrays(data.GetPointData()),
+                       cell_data=cell_data, field_data=_arrays(data.GetFieldData()))
