@@ -27,7 +27,7 @@ from deckrun.deck.expand import expand
 from deckrun.deck.expression import ExpressionError, closest
 from deckrun.deck.parser import parse_file, parse_text
 from deckrun.deck.source import Line, SourceFile
-from deckrun.deck.variables import VariableError, VariableStore
+from deckrun.deck.variables import LoopValues, VariableError, VariableStore
 from deckrun.errors import DeckError, DeckrunError
 from deckrun.simulation import THERMO_KEYWORDS, Simulation
 
@@ -36,6 +36,8 @@ CHECK_JUMP_LIMIT = 1000
 #: under --check, total lines executed before jumps stop being followed
 CHECK_LINE_LIMIT = 1_000_000
 MAX_INCLUDE_DEPTH = 64
+#: the most values of a ``loop`` variable (they are made one at a time)
+MAX_LOOP_VALUES = 10 ** 15
 
 
 @dataclass(frozen=True)
@@ -288,8 +290,11 @@ class Interpreter:
             elif last < first:
                 raise args.error("last", f"value out of range for 'N2' of 'variable': "
                                  f"{last} is not >= {first}")
-            width = len(str(last)) if args.pad else 0
-            values = [str(i).zfill(width) for i in range(first, last + 1)]
+            if last - first >= MAX_LOOP_VALUES:
+                raise args.error("last" if args.last is not None else "first",
+                                 f"value out of range for 'variable' loop: {last - first + 1} "
+                                 f"values, at most {MAX_LOOP_VALUES:.0e}")
+            values = LoopValues(first, last, len(str(last)) if args.pad else 0)
         elif style == "string":
             values = [args.text or ""]
         else:

@@ -150,6 +150,25 @@ def _unquote_literal(word: Word) -> str:
 def parse_file(path: str, name: str | None = None) -> SourceFile:
     """Read and parse the deck file at ``path``; ``name`` is shown in messages
     (default: ``path`` as given).  Raises FileNotFoundError/OSError for I/O."""
-    with open(path, encoding="utf-8") as fh:
-        text = fh.read()
-    return parse_text(text, name if name is not None else path, path=os.path.abspath(path))
+    shown = name if name is not None else os.fspath(path)
+    with open(path, "rb") as fh:
+        data = fh.read()
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise _not_text(data, exc.start, shown) from None
+    return parse_text(text, shown, path=os.path.abspath(path))
+
+
+def _not_text(data: bytes, start: int, file: str) -> DeckError:
+    """The DeckError of a deck file whose bytes at ``start`` are not UTF-8
+    text (a binary file, or text in another encoding): line and column of
+    the first bad byte, the line shown with the bad bytes replaced."""
+    line = data.count(b"\n", 0, start) + 1
+    begin = data.rfind(b"\n", 0, start) + 1
+    end = data.find(b"\n", start)
+    shown = data[begin:end if end >= 0 else len(data)].decode("utf-8", "replace")
+    col = len(data[begin:start].decode("utf-8", "replace")) + 1
+    return DeckError(f"not UTF-8 text: byte 0x{data[start]:02x} (a binary file, or text saved "
+                     f"in another encoding; save the deck as UTF-8)",
+                     file=file, line=line, col=col, source_line=shown)

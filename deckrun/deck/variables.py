@@ -27,13 +27,32 @@ class VariableError(Exception):
         self.message, self.hint = message, hint
 
 
+class LoopValues:
+    """The values of a ``loop`` variable, ``first .. last`` as text (zero-padded
+    to ``width``), made one at a time: a loop of 10^9 values takes no memory."""
+
+    def __init__(self, first: int, last: int, width: int = 0):
+        self.first, self.last, self.width = first, last, width
+
+    def __len__(self) -> int:
+        return self.last - self.first + 1
+
+    def __getitem__(self, index: int) -> str:
+        if not 0 <= index < len(self):
+            raise IndexError(index)
+        return str(self.first + index).zfill(self.width)
+
+    def __iter__(self):
+        return (self[i] for i in range(len(self)))
+
+
 @dataclass
 class Variable:
     """One deck variable: its style, values (index/loop/string) or expression (equal)."""
 
     name: str
     style: str
-    values: list[str] = field(default_factory=list)
+    values: list[str] | LoopValues = field(default_factory=list)
     index: int = 0
     expression: Expression | None = None
     from_command_line: bool = False
@@ -79,7 +98,8 @@ class VariableStore:
                 where = " on the command line" if old.from_command_line else ""
                 raise VariableError(f"cannot redefine variable '{name}' (style {old.style}{where}) "
                                     f"as style {style}")
-        self._vars[name] = Variable(name, style, list(values or []), expression=expression)
+        kept = values if isinstance(values, LoopValues) else list(values or [])
+        self._vars[name] = Variable(name, style, kept, expression=expression)
         return True
 
     def delete(self, name: str) -> None:
