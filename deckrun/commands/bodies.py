@@ -4,6 +4,7 @@ walls box, wall add."""
 from __future__ import annotations
 
 from deckrun.deck.expression import closest
+from deckrun.errors import DeckError
 from .registry import Command, command
 from .schema import Choice, Float, Int, Keyword, Param, PathArg, Schema, Str
 
@@ -82,6 +83,9 @@ class Particles(Command):
         if args.subcommand == "create" and args.spread[0] > args.spread[1]:
             raise args.error("spread", f"value out of range for 'spread' of 'particles': "
                              f"min {args.spread[0]:g} is larger than max {args.spread[1]:g}")
+        if args.subcommand == "read" and getattr(ctx, "check_mode", False):
+            # --check reads the packing: a broken file is an error at check time
+            _packing_errors_at_file(args, ctx, read_packing_csv_at)
 
     def run(self, args, ctx):
         if args.subcommand == "create":
@@ -90,7 +94,28 @@ class Particles(Command):
                                      material=args.material, phi_init=args.phi_init,
                                      mesh=args.mesh)
         else:
-            ctx.sim.read_particles(path=ctx.resolve_input(args.file, args, "file"), material=args.material)
+            _packing_errors_at_file(args, ctx, lambda path: ctx.sim.read_particles(
+                path=path, material=args.material))
+
+
+def read_packing_csv_at(path):
+    """Read (and so validate) the packing CSV at ``path``."""
+    from deckrun.geometry import read_packing_csv
+    return read_packing_csv(path)
+
+
+def _packing_errors_at_file(args, ctx, read):
+    """``read(path)`` of the FILE of ``particles read``; a mistake in the CSV
+    (a DeckError naming the CSV and its line) becomes an error at FILE that
+    says where in the CSV."""
+    path = ctx.resolve_input(args.file, args, "file")
+    try:
+        return read(path)
+    except DeckError as exc:
+        if exc.file != str(path):
+            raise
+        where = args.file + (f":{exc.line}" if exc.line is not None else "")
+        raise args.error("file", f"packing file {where}: {exc.message}") from None
 
 
 @command("particle")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from deckrun.analysis.registry import COMPUTE_STYLES as _STYLES
 from deckrun.analysis.registry import StyleOption
+from deckrun.errors import DeckError
 from deckrun.run.dumps import DUMP_STYLES, dump_style_names
 from deckrun.simulation import DEFAULT_THERMO_COLUMNS, THERMO_DESCRIPTIONS, THERMO_KEYWORDS
 from .registry import Command, command
@@ -146,6 +147,9 @@ class WriteRestart(Command):
     lmgc90 = "WriteLastDof / WriteLastVlocRloc"
     category = "output"
 
+    def check(self, args, ctx):
+        ctx.defined.setdefault("restart_written", set()).add(args.file)
+
     def run(self, args, ctx):
         ctx.sim.write_restart(ctx.resolve_output(args.file))
 
@@ -162,6 +166,33 @@ class ReadRestart(Command):
 
     def check(self, args, ctx):
         ctx.defined["restart"] = {args.file}
+        if getattr(ctx, "check_mode", False):
+            _check_restart_file(args, ctx)
 
     def run(self, args, ctx):
-        ctx.sim.read_restart(ctx.resolve_input(args.file, args, "file"))
+        from deckrun.io.restart import RestartFileError
+
+        path = ctx.resolve_input(args.file, args, "file")
+        try:
+            ctx.sim.read_restart(path)
+        except RestartFileError as exc:
+            raise args.error("file", exc.message) from None
+
+
+def _check_restart_file(args, ctx):
+    """--check of ``read_restart FILE``: the file is read and validated
+    (header, format version, records), an error at FILE; a file that does
+    not exist yet is accepted when an earlier line writes restart files
+    (``write_restart``, ``restart``), else it is an error too."""
+    from deckrun.io.restart import RestartFileError, decode_restart, load_restart
+
+    try:
+        path = ctx.resolve_input(args.file, args, "file")
+    except DeckError:
+        if ctx.defined.get("restart_written"):
+            return
+        raise
+    try:
+        decode_restart(*load_restart(path), None, args.file)
+    except RestartFileError as exc:
+        raise args.error("file", exc.message) from None

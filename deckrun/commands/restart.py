@@ -33,6 +33,10 @@ class Restart(Command):
     lmgc90 = "WriteLastDof / WriteLastVlocRloc every N steps"
     category = "output"
 
+    def check(self, args, ctx):
+        # read_restart of a file this deck writes later is not a --check error
+        ctx.defined.setdefault("restart_written", set()).add(args.file)
+
     def run(self, args, ctx):
         ctx.sim.set_checkpoints(every=args.every, path=ctx.resolve_output(args.file),
                                 keep=args.keep, interpreter=ctx)

@@ -135,13 +135,14 @@ class Mesh(Command):
     origin do not matter.  Validation, each an error naming the node or
     element (numbered from 0 in the file's order): a third coordinate must
     be 0; ``vertex`` and ``line`` cells are ignored, other cells than
-    triangles refused; every node used by a triangle; no coincident nodes
-    (within 1e-9 of the mesh size); no degenerate elements; all elements
+    triangles refused; every node used by a triangle; no element given
+    twice; no coincident nodes (within 1e-9 of the mesh size); no
+    degenerate elements; all elements
     counter-clockwise, or all clockwise (then reversed, with a note), never
     mixed (an inverted mesh); at most two elements per edge, on opposite
     sides; the boundary one closed loop (holes and separate parts are
-    refused).  The file is read when the line runs (``--check`` checks
-    the name only, as for ``particles read``).
+    refused).  ``--check`` reads and validates the file too, so that these
+    errors come at check time.
     """
 
     default_subcommand = "settings"
@@ -180,6 +181,10 @@ class Mesh(Command):
             raise args.error("file", f"the file name '{name}' is not a shape name; give one "
                              f"with 'name NAME'") from None
         ctx.defined.setdefault("mesh", set()).add(name)
+        if getattr(ctx, "check_mode", False):
+            # --check reads and validates the file, so that a broken mesh is
+            # an error at check time, at this line
+            _read_shape(args, ctx)
 
     def run(self, args, ctx):
         if args.subcommand != "read":
@@ -191,18 +196,24 @@ class Mesh(Command):
             if args.boundary is not None:
                 _check_graded_boundary(args, ctx, ctx.sim.mesh_settings.triangles)
             return
-        from deckrun.mesh.reference import MeshError
-        from deckrun.mesh.user_shape import read_user_shape
-
-        path = ctx.resolve_input(args.file, args, "file")
-        try:
-            shape = read_user_shape(path, args.name or Path(args.file).stem, label=args.file)
-        except MeshError as exc:
-            raise args.error("file", str(exc)) from None
+        shape = _read_shape(args, ctx)
         ctx.sim.add_user_shape(shape)
         if shape.reoriented:
             print(f"mesh read: every element of '{args.file}' was clockwise; their node "
                   f"order was reversed", file=ctx.stdout)
+
+
+def _read_shape(args, ctx):
+    """The UserShape of ``mesh read FILE``: read and validated, any problem a
+    DeckError at the FILE argument."""
+    from deckrun.mesh.reference import MeshError
+    from deckrun.mesh.user_shape import read_user_shape
+
+    path = ctx.resolve_input(args.file, args, "file")
+    try:
+        return read_user_shape(path, args.name or Path(args.file).stem, label=args.file)
+    except MeshError as exc:
+        raise args.error("file", str(exc)) from None
 
 
 def _check_graded_boundary(args, ctx, triangles):

@@ -64,6 +64,9 @@ def read_packing_csv(path) -> Packing:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise DeckError(f"cannot read packing file: {exc.strerror or exc}", file=str(path)) from exc
+    except UnicodeDecodeError as exc:
+        raise DeckError(f"not a packing CSV: byte 0x{exc.object[exc.start]:02x} at offset "
+                        f"{exc.start} is not UTF-8 text", file=str(path)) from None
     return parse_packing_csv(text, file=str(path))
 
 
@@ -90,6 +93,8 @@ def parse_packing_csv(text: str, file: str | None = None) -> Packing:
                 box = tuple(float(v) for v in fields[1:])
             except ValueError:
                 fail("box values must be numbers: box,xmin,xmax,ymin,ymax")
+            if not np.isfinite(box).all():
+                fail(f"box values must be finite numbers, got {box}")
             if not (box[0] < box[1] and box[2] < box[3]):
                 fail(f"empty box {box}: expected xmin < xmax and ymin < ymax")
             continue
@@ -121,9 +126,12 @@ def parse_packing_csv(text: str, file: str | None = None) -> Packing:
 
         def number(name):
             try:
-                return float(row[name])
+                value = float(row[name])
             except ValueError:
                 fail(f"column {name!r}: {row[name]!r} is not a number")
+            if not np.isfinite(value):
+                fail(f"column {name!r}: {row[name]!r} is not a finite number")
+            return value
 
         centres[k] = number("x"), number("y")
         diameters[k] = number("diameter") if "diameter" in row else 2.0 * number("radius")

@@ -23,6 +23,7 @@ the file, triangles counted over every triangle block):
   elements) are ignored; at least one ``triangle`` block; any other cell
   type of dimension 2 or 3 (quads, ``triangle6``, tetrahedra) is refused;
 * every node is used by a triangle;
+* no element is given twice (the same three nodes);
 * no two nodes coincide (distance <= :data:`DUPLICATE_TOLERANCE` times the
   bounding-box diagonal);
 * no element is degenerate (area <= :data:`DEGENERATE_TOLERANCE` times its
@@ -142,6 +143,8 @@ def read_mesh_file(path, label: str | None = None) -> tuple[np.ndarray, list[tup
         raise MeshError(f"'{label}' is a folder, not a mesh file")
     if not path.is_file():
         raise MeshError(f"mesh file not found: '{label}'")
+    if path.stat().st_size == 0:
+        raise MeshError(f"cannot read mesh file '{label}': the file is empty")
     chatter = io.StringIO()
     try:
         # meshio prints its readers' complaints and then calls sys.exit when
@@ -162,7 +165,11 @@ def read_mesh_file(path, label: str | None = None) -> tuple[np.ndarray, list[tup
     except OSError as exc:
         raise MeshError(f"cannot read mesh file '{label}': {exc.strerror or exc}") from None
     except Exception as exc:       # a reader failing on damaged content
-        raise MeshError(f"cannot read mesh file '{label}': {type(exc).__name__}: {exc}") from None
+        formats = meshio.extension_to_filetypes.get(path.suffix.lower(), ["its format"])
+        said = "; ".join(ln.strip() for ln in chatter.getvalue().splitlines() if ln.strip())
+        raise MeshError(f"cannot read mesh file '{label}': damaged, truncated or not "
+                        f"{' or '.join(formats)} ({type(exc).__name__}: {exc}"
+                        f"{'; ' + said if said else ''})") from None
     blocks = [(str(c.type), np.asarray(c.data)) for c in mesh.cells]
     return np.asarray(mesh.points, dtype=float), blocks
 
@@ -243,6 +250,14 @@ def validate_triangles(nodes, triangles, label: str = "mesh") -> tuple[np.ndarra
         e = repeated[0]
         raise MeshError(f"{where}: element {e} is degenerate (nodes {tri[e, 0]}, {tri[e, 1]}, "
                         f"{tri[e, 2]}: a node repeated)")
+
+    corners = np.sort(tri, axis=1)
+    _, first, count = np.unique(corners, axis=0, return_index=True, return_counts=True)
+    if count.max() > 1:
+        k = int(np.flatnonzero(count > 1)[np.argmin(first[count > 1])])
+        same = np.flatnonzero((corners == corners[first[k]]).all(axis=1))
+        raise MeshError(f"{where}: elements {same[0]} and {same[1]} are the same triangle "
+                        f"(nodes {', '.join(map(str, tri[same[0]]))}); remove the duplicate")
 
     diagonal = float(np.linalg.norm(np.ptp(x, axis=0)))
     if not diagonal > 0:

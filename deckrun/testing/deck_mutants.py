@@ -46,7 +46,7 @@ RUN_STEPS = 3
 RUN_PARTICLES = 4
 #: seconds a short run may take before it is counted as timed out (not a bug:
 #: a mutant may ask for a huge mesh or a tiny step)
-RUN_TIMEOUT = 20.0
+RUN_TIMEOUT = 10.0
 
 #: numbers a mutant puts where a number was
 BAD_NUMBERS = ["0", "-1", "-0", "-1e300", "1e308", "1e400", "-1e400", "nan", "NaN", "inf", "-inf",
@@ -434,15 +434,27 @@ def run_cli(argv: list[str], stage: str, timeout: float | None = None) -> Verdic
     return Verdict(stage, status, seconds, tb, unpositioned, text)
 
 
-def prepare_folder(folder: Path, root: Path = ROOT) -> Path:
-    """A copy of the deck folders of ``root`` (and the bad files) in ``folder``."""
+def prepare_folder(folder: Path, root: Path = ROOT, warm_up: bool = True) -> Path:
+    """A copy of the deck folders of ``root`` in ``folder``, every deck and
+    include in it shortened (:func:`shorten`: the includes of a mutant's
+    short run are short too), the bad files beside each deck; ``warm_up``:
+    run one short deck first, so that the numba kernels are compiled before
+    a short run is timed."""
     folder.mkdir(parents=True, exist_ok=True)
     for sub in ("decks", "tests/decks"):
         dst = folder / sub
         if not dst.exists():
-            shutil.copytree(root / sub, dst, ignore=shutil.ignore_patterns("*.py", "__pycache__"))
+            shutil.copytree(root / sub, dst, ignore=shutil.ignore_patterns(
+                "*.py", "__pycache__", "*.json", "*.md", "*.expected"))
+    for path in folder.rglob("*"):
+        if path.is_file():
+            path.write_bytes(shorten(path.read_bytes()))
     for d in {p.parent for p in shipped_decks(folder)}:
         make_bad_files(d)
+    if warm_up:
+        run_cli([str(folder / "decks" / "in.pentagons"), "-o", str(folder / "out" / "warm_up"),
+                 "-var", "N", str(RUN_PARTICLES)], "warm-up")
+        shutil.rmtree(folder / "out" / "warm_up", ignore_errors=True)
     return folder
 
 
@@ -511,7 +523,7 @@ class Tally:
                  f"rejected by --check     {self.rejected_by_check}",
                  f"short runs              {self.run}",
                  f"rejected by a run       {self.rejected_by_run}",
-                 f"timed out (> {RUN_TIMEOUT:g} s)    {self.timeouts}",
+                 f"timed out (> {RUN_TIMEOUT:g} s)   {self.timeouts}",
                  f"passed                  {self.passed}",
                  f"tracebacks              {len(self.tracebacks)}",
                  f"errors without position {len(self.unpositioned)}",

@@ -38,6 +38,28 @@ PREAMBLE = ("material rubber neohookean E 1e6\nvariable mu index 0.4\nvariable i
             "variable E equal 1e6\n")
 
 
+#: a grain mesh (the unit square as two counter-clockwise triangles)
+SQUARE_MSH = ("$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n4\n1 0 0 0\n2 1 0 0\n3 1 1 0\n"
+              "4 0 1 0\n$EndNodes\n$Elements\n2\n1 2 2 0 1 1 2 3\n2 2 2 0 1 1 3 4\n$EndElements\n")
+
+
+@pytest.fixture(scope="module")
+def example_files(tmp_path_factory):
+    """The input files the examples name (--check reads them): a grain mesh,
+    a packing CSV and a restart file."""
+    import shutil
+
+    folder = tmp_path_factory.mktemp("examples")
+    (folder / "grains").mkdir()
+    for name in ("L.msh", "grains/L.msh"):
+        (folder / name).write_text(SQUARE_MSH)
+    (folder / "packing.csv").write_text("x,y,diameter\n0,0,1e-3\n2e-3,0,1e-3\n")
+    shutil.copy(ROOT / "tests" / "unit" / "data" / "format2_resume_step8.restart",
+                folder / "jammed.restart")
+    return folder
+
+
 @pytest.mark.parametrize("name", sorted(n for n in REGISTRY if n != "include"))
-def test_example_validates(name):
-    Interpreter(check=True).run_text(PREAMBLE + REGISTRY[name].example + "\n", f"example:{name}")
+def test_example_validates(name, example_files):
+    Interpreter(check=True, output_dir=example_files).run_text(
+        PREAMBLE + REGISTRY[name].example + "\n", f"example:{name}", folder=example_files)
