@@ -100,6 +100,12 @@ class Material(Command):
                              density=args.density)
 
 
+#: the most triangles (and graded boundary nodes) of a particle's mesh: gmsh
+#: makes 1e5 in about a second, and a count the mesher would spend hours on
+#: (a typo, 2147483648) is refused at the deck line
+MAX_TRIANGLES = 100_000
+
+
 @command("mesh")
 class Mesh(Command):
     """Set the reference mesh of soft particles, or read a grain shape from a mesh file.
@@ -148,14 +154,14 @@ class Mesh(Command):
     default_subcommand = "settings"
     subcommands = {
         "settings": Schema(keywords=[
-            Keyword("triangles", Int(min=1), default=_MESH_DEFAULTS.triangles,
+            Keyword("triangles", Int(min=1, max=MAX_TRIANGLES), default=_MESH_DEFAULTS.triangles,
                     doc="target number of triangles per particle (±10%)"),
             Keyword("formulation", Choice(FORMULATIONS), default=_MESH_DEFAULTS.formulation,
                     doc="element formulation: T3, T3-ANP (nodal-averaged volume), T6 "
                         "(P2/P0) or T6-ANP (P2 with a P1 dilatation)"),
             Keyword("min_angle", Float(gt=0, lt=60), default=_MESH_DEFAULTS.min_angle,
                     units="deg", doc="smallest angle allowed"),
-            Keyword("boundary", Int(min=3), default=_MESH_DEFAULTS.boundary,
+            Keyword("boundary", Int(min=3, max=MAX_TRIANGLES), default=_MESH_DEFAULTS.boundary,
                     doc="boundary nodes per particle of a mesh graded toward the boundary "
                         "(a multiple of a polygon's sides; default: a uniform mesh)"),
         ], renamed={"element": "formulation"}),

@@ -96,11 +96,16 @@ def read_index(outdir) -> list[dict]:
     if not isinstance(data, dict) or data.get("format") != INDEX_FORMAT:
         raise DeckError(f"--resume: '{path}' is not a deckrun checkpoint index")
     out = []
-    for entry in data.get("checkpoints", []):
-        entry = dict(entry)
-        f = Path(entry["file"])
-        entry["file"] = f if f.is_absolute() else Path(outdir) / f
-        out.append(entry)
+    try:
+        for entry in data.get("checkpoints", []):
+            entry = dict(entry)
+            f = Path(entry["file"])
+            entry["file"] = f if f.is_absolute() else Path(outdir) / f
+            out.append(entry)
+    except (TypeError, ValueError, KeyError) as err:
+        raise DeckError(f"--resume: the checkpoint index '{path}' is damaged (its checkpoints "
+                        f"are not a list of entries with a file: {type(err).__name__}: {err}); "
+                        f"give a checkpoint to read_restart instead") from None
     return out
 
 

@@ -170,6 +170,13 @@ def read_mesh_file(path, label: str | None = None) -> tuple[np.ndarray, list[tup
         raise MeshError(f"cannot read mesh file '{label}': damaged, truncated or not "
                         f"{' or '.join(formats)} ({type(exc).__name__}: {exc}"
                         f"{'; ' + said if said else ''})") from None
+    # a section the reader found unclosed (gmsh's "$Nodes not closed by
+    # $EndNodes."): the file ends early; other reader notes stay silent
+    unclosed = [ln.strip().removeprefix("Warning:").strip()
+                for ln in chatter.getvalue().splitlines() if "not closed" in ln]
+    if unclosed:
+        raise MeshError(f"cannot read mesh file '{label}': damaged or truncated "
+                        f"({'; '.join(unclosed)})")
     blocks = [(str(c.type), np.asarray(c.data)) for c in mesh.cells]
     return np.asarray(mesh.points, dtype=float), blocks
 
