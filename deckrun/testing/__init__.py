@@ -14,5 +14,8 @@ physics input, and never imported by a run.
   solution (locking test);
 * :mod:`deckrun.testing.theta_step` -- the theta step of one body without
   contacts (the FEM dynamics reference). The static Newton it builds on is
-  product code: :mod:`deckrun.fem.statics`.
+  product code: :mod:`deckrun.fem.statics`;
+* :mod:`deckrun.testing.deck_mutants` -- seeded mutants of the shipped
+  decks and what ``deckrun --check`` and a short run make of each (the
+  fuzzer ``benchmarks/fuzz_decks.py``).
 """

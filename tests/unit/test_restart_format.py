@@ -248,7 +248,8 @@ def test_read_restart_of_a_bad_file_is_one_line_without_traceback(tmp_path):
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
-    assert "in.read:1:1: error: read_restart:" in proc.stderr and "truncated" in proc.stderr
+    # at the FILE argument
+    assert "in.read:1:14: error: read_restart:" in proc.stderr and "truncated" in proc.stderr
 
 
 def test_restored_groups_share_the_process_mesh(restart, tmp_path):
