@@ -45,6 +45,14 @@ class DeckError(DeckrunError):
         self.hint = hint
 
 
+class FileAccessError(DeckrunError):
+    """A file or folder a deck command reads or writes cannot be opened
+    (a folder where a file is wanted, no permission, a full disk): the
+    user's environment, reported at the command (exit status 3)."""
+
+    exit_status = EXIT_RUNTIME_ERROR
+
+
 class NumericalFailure(DeckrunError):
     """The numerics could not continue (Newton or NLGS failed, inverted element,
     non-finite state). The message says which body/element/step and what to change;

@@ -28,7 +28,7 @@ from deckrun.deck.expression import ExpressionError, closest
 from deckrun.deck.parser import parse_file, parse_text
 from deckrun.deck.source import Line, SourceFile
 from deckrun.deck.variables import LoopValues, VariableError, VariableStore
-from deckrun.errors import DeckError, DeckrunError
+from deckrun.errors import DeckError, DeckrunError, FileAccessError
 from deckrun.simulation import THERMO_KEYWORDS, Simulation
 
 #: under --check, how often one jump is followed before the loop is assumed validated
@@ -240,6 +240,13 @@ class Interpreter:
             if getattr(exc, "deck_pos", None) is None:
                 exc.deck_pos = line.pos
             raise
+        except OSError as exc:
+            # an output or input path the environment refuses (a folder, no
+            # permission, a full disk): said at the command that used it
+            what = exc.strerror or str(exc)
+            err = FileAccessError(f"{what}: '{exc.filename}'" if exc.filename else what)
+            err.deck_pos = line.pos
+            raise err from None
 
     # ------------------------------------------------------------ services for commands
 

@@ -383,7 +383,8 @@ class Verdict:
 
 def _about_command_line(error: str) -> bool:
     """An error about the command line (a bad -var): it has no deck position."""
-    return error.startswith(("deckrun: error:", "usage:")) or "on the command line" in error
+    return (error.startswith(("deckrun: error: unrecognized arguments", "usage:"))
+            or "on the command line" in error or "needs a value: -var" in error)
 
 
 class _Timeout(BaseException):

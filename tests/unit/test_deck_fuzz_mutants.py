@@ -102,6 +102,15 @@ def test_a_huge_loop_variable_takes_no_memory():
                                              "'variable' loop")
 
 
+def test_an_output_path_the_system_refuses_is_an_error_at_its_command(tmp_path):
+    deck = tmp_path / "in.out"
+    (tmp_path / "taken").mkdir()
+    deck.write_text('units si\nprint "x" file taken\n')
+    status, err = cli([deck, "-o", tmp_path])
+    assert status == 3
+    assert err.splitlines()[0] == f"{deck}:2:1: error: Is a directory: '{tmp_path / 'taken'}'"
+
+
 # ---------------------------------------------------------------- mesh files
 
 def square_grid(nx, ny):
