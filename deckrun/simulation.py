@@ -298,6 +298,7 @@ class Simulation(RunSettings):
     def thermo_value(self, name: str) -> float:
         """Current value of thermo keyword ``name`` (used by expressions)."""
         scene = self.scene
-        if scene.output is None:
+        if scene.output is None or len(scene.ref.diameter) != len(scene.particles):
+            # no run yet, or particles added since the last one (as a run does)
             scene.make_reference()
         return scene.output.values([name])[name]

@@ -109,9 +109,16 @@ class Int(ArgType):
         return "int" if c == "an integer" else f"int, {c}"
 
 
+#: the magnitudes a deck number may have (or 0): a length, modulus, density,
+#: time or tolerance outside them is a typo, and its square or fourth power
+#: (areas, inertias, stiffness) would overflow or underflow float64 in the engine
+FLOAT_MAGNITUDE = (1e-30, 1e30)
+
+
 @dataclass(frozen=True)
 class Float(ArgType):
-    """A finite real number with optional bounds: gt/ge (lower), lt/le (upper)."""
+    """A finite real number with optional bounds: gt/ge (lower), lt/le
+    (upper); its magnitude, unless 0, within :data:`FLOAT_MAGNITUDE`."""
 
     gt: float | None = None
     ge: float | None = None
@@ -139,6 +146,9 @@ class Float(ArgType):
             raise ConversionError("type", "a number") from None
         if not math.isfinite(value):
             raise ConversionError("type", "a finite number")
+        small, large = FLOAT_MAGNITUDE
+        if value != 0 and not small <= abs(value) <= large:
+            raise ConversionError("range", f"0 or of magnitude in [{small:g}, {large:g}]")
         if ((self.gt is not None and not value > self.gt) or (self.ge is not None and not value >= self.ge)
                 or (self.lt is not None and not value < self.lt) or (self.le is not None and not value <= self.le)):
             raise ConversionError("range", self.constraint())

@@ -52,6 +52,9 @@ def bounding_boxes(snapshot: GeometrySnapshot) -> np.ndarray:
     if np.any(bad):
         raise NumericalFailure(f"body {int(np.flatnonzero(bad)[0])} has a non-finite position "
                                f"at contact detection")
+    if len(boxes) and not np.isfinite(np.ptp(boxes, axis=0)).all():
+        raise NumericalFailure("the bodies are too far apart for contact detection (their "
+                               "extent overflows float64)")
     return boxes
 
 

@@ -113,6 +113,11 @@ def grid_pairs_kernel(boxes, alert):
         y1 = max(y1, my)
     if not cell > 0.0:
         cell = 1.0
+    # bodies absurdly far apart for their size: a cell count that fits an
+    # integer (the loop below coarsens the grid further)
+    span = max(x1 - x0, y1 - y0)
+    if span / cell > 1.0e9:
+        cell = span / 1.0e9
     nx = int((x1 - x0) / cell) + 1
     ny = int((y1 - y0) / cell) + 1
     while nx * ny > 4 * n + 16:

@@ -369,6 +369,9 @@ class Engine:
         (the contact detection run with ``distance`` as its alert)."""
         if self.store.nbody == 0:
             return np.zeros(0, np.int64)
+        if not np.isfinite(distance):
+            raise NumericalFailure(f"the distance bodies can cover in a step is {distance} m "
+                                   f"(a time step or a speed out of range)")
         contacts = self.detector(self.store.snapshot(float(distance)))
         return np.unique(np.concatenate([contacts.body_a,
                                          contacts.body_b[contacts.body_b >= 0]])).astype(np.int64)

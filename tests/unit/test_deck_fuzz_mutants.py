@@ -19,7 +19,6 @@ import meshio
 import numpy as np
 import pytest
 
-from deckrun.cli import main
 from deckrun.deck.diagnostics import first_line
 from deckrun.errors import DeckError
 from deckrun.interpreter import Interpreter
@@ -303,4 +302,3 @@ def test_resume_from_a_bad_checkpoint_is_a_clean_message(tmp_path):
 def test_positioned_pattern():
     assert POSITIONED.match("in.deck:3:14: error: x")
     assert not POSITIONED.match("error: x") and not POSITIONED.match("in.deck:3: error: x")
-    assert main is not None
