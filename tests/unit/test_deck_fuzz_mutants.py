@@ -101,6 +101,42 @@ def test_a_huge_loop_variable_takes_no_memory():
                                              "'variable' loop")
 
 
+@pytest.mark.parametrize("line, col, value", [
+    ("timestep 1e308", 10, "1e308"), ("timestep 1e-320", 10, "1e-320"),
+    ("gravity 0 -1e31", 11, "-1e31")])
+def test_numbers_of_absurd_magnitude_are_range_errors(line, col, value):
+    with pytest.raises(DeckError) as info:
+        Interpreter(check=True).run_text(line + "\n", "t.deck")
+    assert first_line(info.value).startswith(f"t.deck:1:{col}: error: value out of range")
+    assert f"{value} is not 0 or of magnitude in [1e-30, 1e+30]" in info.value.message
+
+
+def test_a_mesh_of_more_triangles_than_a_mesher_makes_in_seconds_is_refused():
+    with pytest.raises(DeckError) as info:
+        Interpreter(check=True).run_text("mesh triangles 2147483648\n", "t.deck")
+    assert first_line(info.value) == ("t.deck:1:16: error: value out of range for 'triangles' "
+                                      "of 'mesh': 2147483648 is not in [1, 100000]")
+
+
+def test_broad_phase_of_bodies_absurdly_far_apart():
+    from deckrun.contact.broad_phase_kernels import grid_pairs_kernel
+
+    boxes = np.array([[0.0, 0.0, 1e-3, 1e-3], [1e29, 0.0, 1e29 + 1e-3, 1e-3],
+                      [5e-4, 0.0, 1.5e-3, 1e-3]])
+    pairs = grid_pairs_kernel(boxes, 1e-4)
+    assert sorted(map(tuple, pairs.tolist())) == [(0, 2)]
+
+
+def test_a_thermo_value_after_particles_were_added_to_a_run(tmp_path):
+    out = io.StringIO()
+    Interpreter(output_dir=tmp_path, stdout=out).run_text(
+        "material r neohookean E 1e6 density 1000\nmesh triangles 24\n"
+        "particle add shape disk x 0 y 0 diameter 1e-3 material r\nrun 1\n"
+        "particle add shape disk x 2e-3 y 0 diameter 1e-3 material r\n"
+        "variable n equal phi\nprint \"phi ${n}\"\n", "t.deck")
+    assert out.getvalue().splitlines()[-1].startswith("phi ")
+
+
 def test_an_output_path_the_system_refuses_is_an_error_at_its_command(tmp_path):
     deck = tmp_path / "in.out"
     (tmp_path / "taken").mkdir()
