@@ -54,6 +54,7 @@ import hashlib
 import io
 import math
 import os
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -133,7 +134,9 @@ def read_mesh_file(path, label: str | None = None) -> tuple[np.ndarray, list[tup
 
     Returns (points ndarray(shape=[n, 2 or 3]), [(cell type, ndarray(shape=
     [k, nodes per cell]))...]); ``label`` names the file in messages. Raises ``MeshError`` (never a traceback or
-    meshio's own exit) for a missing, unreadable or unknown file.
+    meshio's own exit) for a missing, unreadable or unknown file. What
+    meshio prints while reading (its notes on data it skips) is not shown;
+    a failure's message quotes it.
     """
     import meshio
 
@@ -147,9 +150,13 @@ def read_mesh_file(path, label: str | None = None) -> tuple[np.ndarray, list[tup
         raise MeshError(f"cannot read mesh file '{label}': the file is empty")
     chatter = io.StringIO()
     try:
-        # meshio prints its readers' complaints and then calls sys.exit when
-        # no reader accepts a file: capture both
-        with contextlib.redirect_stdout(chatter), contextlib.redirect_stderr(chatter):
+        # meshio prints its readers' notes ("Warning: ..." through rich, on
+        # stderr) and calls sys.exit when no reader accepts a file: all of it
+        # is captured, Python warnings too; a failure below says what it said
+        with contextlib.redirect_stdout(chatter), contextlib.redirect_stderr(chatter), \
+                warnings.catch_warnings():
+            warnings.simplefilter("always")
+            warnings.showwarning = lambda message, *rest: chatter.write(f"Warning: {message}\n")
             mesh = meshio.read(path)
     except SystemExit:
         # meshio's own last words are wrapped to the terminal width: say it here
