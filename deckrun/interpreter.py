@@ -27,8 +27,8 @@ from deckrun.deck.expand import expand
 from deckrun.deck.expression import ExpressionError, closest
 from deckrun.deck.parser import parse_file, parse_text
 from deckrun.deck.source import Line, SourceFile
-from deckrun.deck.variables import VariableError, VariableStore
-from deckrun.errors import DeckError, DeckrunError
+from deckrun.deck.variables import LoopValues, VariableError, VariableStore
+from deckrun.errors import DeckError, DeckrunError, FileAccessError
 from deckrun.simulation import THERMO_KEYWORDS, Simulation
 
 #: under --check, how often one jump is followed before the loop is assumed validated
@@ -36,6 +36,8 @@ CHECK_JUMP_LIMIT = 1000
 #: under --check, total lines executed before jumps stop being followed
 CHECK_LINE_LIMIT = 1_000_000
 MAX_INCLUDE_DEPTH = 64
+#: the most values of a ``loop`` variable (they are made one at a time)
+MAX_LOOP_VALUES = 10 ** 15
 
 
 @dataclass(frozen=True)
@@ -260,6 +262,13 @@ class Interpreter:
             if getattr(exc, "deck_pos", None) is None:
                 exc.deck_pos = line.pos
             raise
+        except OSError as exc:
+            # an output or input path the environment refuses (a folder, no
+            # permission, a full disk): said at the command that used it
+            what = exc.strerror or str(exc)
+            err = FileAccessError(f"{what}: '{exc.filename}'" if exc.filename else what)
+            err.deck_pos = line.pos
+            raise err from None
 
     # ------------------------------------------------------------ services for commands
 
@@ -310,8 +319,11 @@ class Interpreter:
             elif last < first:
                 raise args.error("last", f"value out of range for 'N2' of 'variable': "
                                  f"{last} is not >= {first}")
-            width = len(str(last)) if args.pad else 0
-            values = [str(i).zfill(width) for i in range(first, last + 1)]
+            if last - first >= MAX_LOOP_VALUES:
+                raise args.error("last" if args.last is not None else "first",
+                                 f"value out of range for 'variable' loop: {last - first + 1} "
+                                 f"values, at most {MAX_LOOP_VALUES:.0e}")
+            values = LoopValues(first, last, len(str(last)) if args.pad else 0)
         elif style == "string":
             values = [args.text or ""]
         else:

@@ -100,6 +100,12 @@ class Material(Command):
                              density=args.density)
 
 
+#: the most triangles (and graded boundary nodes) of a particle's mesh: gmsh
+#: makes 1e5 in about a second, and a count the mesher would spend hours on
+#: (a typo, 2147483648) is refused at the deck line
+MAX_TRIANGLES = 100_000
+
+
 @command("mesh")
 class Mesh(Command):
     """Set the reference mesh of soft particles, or read a grain shape from a mesh file.
@@ -135,26 +141,27 @@ class Mesh(Command):
     origin do not matter.  Validation, each an error naming the node or
     element (numbered from 0 in the file's order): a third coordinate must
     be 0; ``vertex`` and ``line`` cells are ignored, other cells than
-    triangles refused; every node used by a triangle; no coincident nodes
-    (within 1e-9 of the mesh size); no degenerate elements; all elements
+    triangles refused; every node used by a triangle; no element given
+    twice; no coincident nodes (within 1e-9 of the mesh size); no
+    degenerate elements; all elements
     counter-clockwise, or all clockwise (then reversed, with a note), never
     mixed (an inverted mesh); at most two elements per edge, on opposite
     sides; the boundary one closed loop (holes and separate parts are
-    refused).  The file is read when the line runs (``--check`` checks
-    the name only, as for ``particles read``).
+    refused).  ``--check`` reads and validates the file too, so that these
+    errors come at check time.
     """
 
     default_subcommand = "settings"
     subcommands = {
         "settings": Schema(keywords=[
-            Keyword("triangles", Int(min=1), default=_MESH_DEFAULTS.triangles,
+            Keyword("triangles", Int(min=1, max=MAX_TRIANGLES), default=_MESH_DEFAULTS.triangles,
                     doc="target number of triangles per particle (±10%)"),
             Keyword("formulation", Choice(FORMULATIONS), default=_MESH_DEFAULTS.formulation,
                     doc="element formulation: T3, T3-ANP (nodal-averaged volume), T6 "
                         "(P2/P0) or T6-ANP (P2 with a P1 dilatation)"),
             Keyword("min_angle", Float(gt=0, lt=60), default=_MESH_DEFAULTS.min_angle,
                     units="deg", doc="smallest angle allowed"),
-            Keyword("boundary", Int(min=3), default=_MESH_DEFAULTS.boundary,
+            Keyword("boundary", Int(min=3, max=MAX_TRIANGLES), default=_MESH_DEFAULTS.boundary,
                     doc="boundary nodes per particle of a mesh graded toward the boundary "
                         "(a multiple of a polygon's sides; default: a uniform mesh)"),
         ], renamed={"element": "formulation"}),
@@ -180,6 +187,10 @@ class Mesh(Command):
             raise args.error("file", f"the file name '{name}' is not a shape name; give one "
                              f"with 'name NAME'") from None
         ctx.defined.setdefault("mesh", set()).add(name)
+        if getattr(ctx, "check_mode", False):
+            # --check reads and validates the file, so that a broken mesh is
+            # an error at check time, at this line
+            _read_shape(args, ctx)
 
     def run(self, args, ctx):
         if args.subcommand != "read":
@@ -191,18 +202,24 @@ class Mesh(Command):
             if args.boundary is not None:
                 _check_graded_boundary(args, ctx, ctx.sim.mesh_settings.triangles)
             return
-        from deckrun.mesh.reference import MeshError
-        from deckrun.mesh.user_shape import read_user_shape
-
-        path = ctx.resolve_input(args.file, args, "file")
-        try:
-            shape = read_user_shape(path, args.name or Path(args.file).stem, label=args.file)
-        except MeshError as exc:
-            raise args.error("file", str(exc)) from None
+        shape = _read_shape(args, ctx)
         ctx.sim.add_user_shape(shape)
         if shape.reoriented:
             print(f"mesh read: every element of '{args.file}' was clockwise; their node "
                   f"order was reversed", file=ctx.stdout)
+
+
+def _read_shape(args, ctx):
+    """The UserShape of ``mesh read FILE``: read and validated, any problem a
+    DeckError at the FILE argument."""
+    from deckrun.mesh.reference import MeshError
+    from deckrun.mesh.user_shape import read_user_shape
+
+    path = ctx.resolve_input(args.file, args, "file")
+    try:
+        return read_user_shape(path, args.name or Path(args.file).stem, label=args.file)
+    except MeshError as exc:
+        raise args.error("file", str(exc)) from None
 
 
 def _check_graded_boundary(args, ctx, triangles):
