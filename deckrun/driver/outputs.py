@@ -76,6 +76,7 @@ class Progress:
         m = _SIMPLE_CONDITION.match(condition_text or "")
         self.name = m.group(1) if m else None
         self.target = float(m.group(3)) if m else None
+        self.relation = m.group(2) if m else None
         self.start_value = None
         self.t0 = time.perf_counter()
         self.fraction = 0.0
@@ -189,10 +190,17 @@ class Progress:
                 f"ETA {self._eta_text()}")
 
     def plain_text(self):
-        """A log's line: ``progress 35% (step 700 of 2000), 0:42 elapsed, ETA 1:18``."""
-        cap = f" of {self.max_steps}" if self.max_steps else ""
+        """A log's line: ``progress 35% (step 700 of 2000), 0:42 elapsed, ETA 1:18``
+        (``run N``); a ``run until`` condition's progress names its quantity
+        instead of the step cap: ``progress 35% of PE >= 0.3 (step 700), ...``."""
+        if self.target is not None:
+            cap = ""
+            share = f"{100 * self.fraction:.0f}% of {self.name} {self.relation} {self.target:g} " \
+                if self.known else ""
+        else:
+            cap = f" of {self.max_steps}" if self.max_steps else ""
+            share = f"{100 * self.fraction:.0f}% " if self.known else ""
         elapsed = _clock(time.perf_counter() - self.t0)
-        share = f"{100 * self.fraction:.0f}% " if self.known else ""
         return (f"progress {share}(step {self.steps_done}{cap}), {elapsed} elapsed, "
                 f"ETA {self._eta_text()}")
 

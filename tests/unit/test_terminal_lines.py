@@ -228,3 +228,15 @@ def test_a_run_on_a_terminal_leaves_only_its_rows(tmp_path, monkeypatch):
     assert [r.split()[0] for r in rows[1:-2]] == ["0", "10", "20", "25"]
     assert rows[0].split() == ["step", "time"] and rows[-2:] == ["done", ""]
     assert "#" in out.getvalue()                      # the bar was drawn, and cleared
+
+
+def test_a_plain_line_of_a_run_until_names_its_condition_not_the_step_cap():
+    # ``run until PE >= 0.3`` reports the condition's progress; the step cap
+    # (max_steps, often 10^7) says nothing about how far the run is
+    stream = io.StringIO()
+    progress = Progress("PE >= 0.3", 10_000_000, stream=stream)
+    progress.update(1, {"PE": 1e-4})
+    progress.update(50, {"PE": 0.03})
+    line = progress.plain_text()
+    assert line.startswith("progress ") and "of PE >= 0.3 (step 50)" in line
+    assert "10000000" not in line
