@@ -1,7 +1,8 @@
-"""The README's set-up lines are CI's: ``.ci/run`` runs the lines between
-README.md's ``<!-- setup -->`` and ``<!-- /setup -->`` markers as written
-(the install line, then the test command), so the two cannot drift apart;
-and the install line installs every package the tests and deckrun import.
+"""The README's set-up lines are CI's: ``.ci/run`` runs, word for word, the
+lines between README.md's ``<!-- setup -->`` and ``<!-- /setup -->`` markers
+(the install line, then the test command; ``--print`` shows them and is
+compared with the README here), so the two cannot drift apart; and the
+install line installs every package the tests and deckrun import.
 
 The shell side is tested by sourcing ``.ci/run`` (it defines its functions
 and runs nothing when sourced) on small READMEs, with ``pytest`` a shell
@@ -54,7 +55,8 @@ def run_setup_of(tmp_path: Path, readme_text: str, pytest_status: int = 0
     (tmp_path / "README.md").write_text(readme_text)
     script = (f'pytest() {{ echo "pytest ran: $*"; return {pytest_status}; }}\n'
               f'source "{CI_SCRIPT}"\n'
-              'status=0; run_setup_lines README.md || status=$?; echo "status $status"\n')
+              'status=0; run_setup_lines "$(setup_lines README.md)" || status=$?; '
+              'echo "status $status"\n')
     return subprocess.run(["bash", "-c", script], cwd=tmp_path, capture_output=True, text=True,
                           stdin=subprocess.DEVNULL, timeout=60)
 
