@@ -12,7 +12,6 @@ import json
 import shutil
 import subprocess
 import sys
-import zipfile
 from pathlib import Path
 
 import meshio
@@ -22,6 +21,8 @@ import pytest
 from deckrun.deck.diagnostics import first_line
 from deckrun.errors import DeckError
 from deckrun.interpreter import Interpreter
+from deckrun.io.restart import FORMAT_VERSION
+from deckrun.testing.restart_files import with_format_version
 from deckrun.testing.deck_mutants import (POSITIONED, Tally, describe, mutants, prepare_folder,
                                           run_cli, run_mutant)
 
@@ -263,29 +264,13 @@ def test_check_reads_the_packing(tmp_path):
                                            "packing CSV: byte 0xff")
 
 
-def newer_restart(path, out):
-    """``path`` with its header's format version raised by one."""
-    from deckrun.io.restart import FORMAT_VERSION, HEADER_KEY
-    with zipfile.ZipFile(path) as src, zipfile.ZipFile(out, "w") as dst:
-        for item in src.infolist():
-            blob = src.read(item)
-            if item.filename == f"{HEADER_KEY}.npy":
-                header = json.loads(np.load(io.BytesIO(blob)).tobytes())
-                header["format_version"] = FORMAT_VERSION + 1
-                buf = io.BytesIO()
-                np.save(buf, np.frombuffer(json.dumps(header).encode(), np.uint8))
-                blob = buf.getvalue()
-            dst.writestr(item, blob)
-    return out
-
-
 def bad_restarts(folder):
     """name -> expected words of the message, the files written in ``folder``."""
     data = RESTART.read_bytes()
     (folder / "cut.restart").write_bytes(data[: len(data) // 3])
     (folder / "text.restart").write_text("units si\n")
     np.savez(folder / "other.npz", x=np.arange(3))
-    newer_restart(RESTART, folder / "new.restart")
+    with_format_version(RESTART, folder / "new.restart", FORMAT_VERSION + 1)
     return {"cut.restart": "is damaged or truncated", "text.restart": "is not a deckrun restart",
             "other.npz": "not a deckrun restart file", "new.restart": "upgrade deckrun"}
 

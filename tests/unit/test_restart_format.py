@@ -14,7 +14,6 @@ import json
 import pickle
 import subprocess
 import sys
-import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +26,7 @@ from deckrun.io.restart import (FORMAT_VERSION, HEADER_KEY, DamagedRestartFile, 
                                 NotARestartFile, RestartEncodeError, RestartVersionError,
                                 load_restart, read_restart, restart_differences, write_restart)
 from deckrun.settings import MeshSettings
+from deckrun.testing.restart_files import with_format_version
 from deckrun.simulation import MaterialSpec, Simulation
 
 DECK = Path(__file__).resolve().parents[1] / "decks" / "checkpoint" / "in.resume"
@@ -204,16 +204,7 @@ def test_truncated_foreign_old_and_newer_files_are_refused(restart, tmp_path):
     expect_error(tmp_path / "old.restart", "format 1, a pickle", RestartVersionError)
     expect_error(tmp_path / "missing.restart", "file not found", NotARestartFile)
     # a newer format version: the same archive with the header's version raised
-    with zipfile.ZipFile(path) as src, zipfile.ZipFile(tmp_path / "new.restart", "w") as dst:
-        for item in src.infolist():
-            blob = src.read(item)
-            if item.filename == f"{HEADER_KEY}.npy":
-                header = json.loads(np.load(io.BytesIO(blob)).tobytes())
-                header["format_version"] = FORMAT_VERSION + 1
-                buf = io.BytesIO()
-                np.save(buf, np.frombuffer(json.dumps(header).encode(), np.uint8))
-                blob = buf.getvalue()
-            dst.writestr(item, blob)
+    with_format_version(path, tmp_path / "new.restart", FORMAT_VERSION + 1)
     err = expect_error(tmp_path / "new.restart", f"format {FORMAT_VERSION + 1}", RestartVersionError)
     assert "upgrade deckrun" in err.message
     # a damaged member (bad CRC)
