@@ -472,14 +472,13 @@ class RunOutput:
         reported matters more). Returns the paths written."""
         step = self.engine.step_count
         written = []
-        shared = [None]
+        ctx = None
         for spec in self.settings.dumps:
             if not spec.end or self._wrote(spec, step):
                 continue
             try:
-                if shared[0] is None:
-                    shared[0] = self.context()
-                written.append(self.dump(spec, shared[0]))
+                ctx = ctx or self.context()
+                written.append(self.dump(spec, ctx))
             except Exception:
                 if not keep_going:
                     raise

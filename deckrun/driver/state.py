@@ -20,13 +20,6 @@ from deckrun.solver.bodies import SOFT
 from deckrun.solver.records import ContactForces
 
 
-def _no_contacts() -> ContactForces:
-    zi = np.zeros(0, np.int64)
-    z = np.zeros(0)
-    z2 = np.zeros((0, 2))
-    return ContactForces(zi, zi, zi, z2, z2, z2, z, z, z, z, np.zeros(0, np.int8))
-
-
 @dataclass(frozen=True)
 class State:
     """One moment of a scene (N particles, nc nodal contacts, w walls), SI units.
@@ -80,7 +73,7 @@ def empty_state() -> State:
     """The state of a scene with no bodies (before any engine command)."""
     z2 = np.zeros((0, 2))
     return State(step=0, time=0.0, centre=z2, velocity=z2.copy(), diameter=np.zeros(0),
-                 area=np.zeros(0), soft=np.zeros(0, bool), nodes=(), contacts=_no_contacts(),
+                 area=np.zeros(0), soft=np.zeros(0, bool), nodes=(), contacts=ContactForces.empty(),
                  walls=np.zeros((0, 2, 2)), wall_normal=z2.copy(), wall_velocity=z2.copy(),
                  wall_force=np.zeros(0), box=np.array([0.0, 1.0, 0.0, 1.0]), thermo={})
 

@@ -411,10 +411,7 @@ class Engine:
         """Nodal contacts of the last step with forces on A (N/m)."""
         c = self._contacts
         if c is None:
-            z = np.zeros(0)
-            zi = np.zeros(0, np.int64)
-            return ContactForces(zi, zi, zi, np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)),
-                                 z, z, z, z, np.zeros(0, np.int8))
+            return ContactForces.empty()
         h = self._h_last
         fn = self._r[:, 0] / h
         ft = self._r[:, 1] / h

@@ -99,3 +99,11 @@ class ContactForces:
     gap: np.ndarray
     gap_end: np.ndarray
     status: np.ndarray
+
+    @classmethod
+    def empty(cls) -> "ContactForces":
+        """No contact (nc = 0), every array of its dtype and width."""
+        zi = np.zeros(0, np.int64)
+        z = np.zeros(0)
+        z2 = np.zeros((0, 2))
+        return cls(zi, zi, zi, z2, z2, z2, z, z, z, z, np.zeros(0, np.int8))
