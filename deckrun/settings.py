@@ -214,6 +214,19 @@ class SolverSettings:
               "region tens of microseconds: N = 16 and most of N = 100 stay whole)",
         engine="value", min=0)
 
+    contact_solve: str = setting(
+        "nlgs", "contact solve of the soft steps: nlgs (Gauss-Seidel to tol), newton (a "
+                "semismooth Newton on the Alart-Curnier equations with sparse LU solves, exact "
+                "to round-off; NLGS when its active sets do not settle) or hybrid (NLGS, "
+                "finished by the Newton solve when it needs more than newton_after sweeps); "
+                "rigid steps always use NLGS", engine="value", choices=("nlgs", "newton", "hybrid"))
+    newton_after: int = setting(
+        100, "contact_solve hybrid: NLGS sweeps after which an unconverged solve is "
+             "finished by the Newton solve", engine="value", min=1)
+    newton_set_max: int = setting(
+        30, "contact_solve newton | hybrid: active sets (sparse LU solves) the Newton solve "
+            "may try before it hands back to NLGS", engine="value", min=1)
+
     def engine_values(self, mean_diameter: float) -> dict:
         """The :class:`EngineSettings` keywords these settings give, lengths
         converted from mean diameters to m with ``mean_diameter`` (m)."""

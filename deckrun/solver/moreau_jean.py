@@ -43,7 +43,8 @@ from deckrun.solver import condensation_kernels as CK
 from deckrun.solver import nlgs_kernels as NK
 from deckrun.solver.factor_reuse import FactorRecord, keff_diagonal, rebuild, stale
 from deckrun.solver.layout import DofLayout
-from deckrun.solver.nlgs import ContactProblem, solve_nlgs
+from deckrun.solver.contact_solve import solve_contacts
+from deckrun.solver.nlgs import ContactProblem
 from deckrun.solver.records import StepStats
 from deckrun.solver.rotation_stabilisation import FollowerRotation
 from deckrun.solver.step_policies import InertiaRaise, StepPolicy
@@ -574,12 +575,19 @@ def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None,
     prob.G = lay.G
     prob.vfree = lay.vfree
     pen_tol = engine.penetration_tol()
-    out = solve_nlgs(prob, r, tol=s.tol, norm=s.norm, max_sweeps=cap,
-                     check_every=s.check_every, relax=s.relax, scramble=s.scramble,
-                     anderson=s.anderson, rng_state=engine.rng_state,
-                     penetration_tol=pen_tol if check_penetration else None,
-                     vary_order=s.anderson_order == "varied")
+    # the Newton solve is for soft bodies: a rigid packing's W is singular
+    # wherever it is hyperstatic (more contact rows than rigid dofs)
+    method = s.contact_solve if any(len(grp) for grp in st.groups) else "nlgs"
+    out, newton = solve_contacts(
+        prob, r, method, s.newton_after, s.newton_set_max, tol=s.tol, norm=s.norm,
+        max_sweeps=cap, check_every=s.check_every, relax=s.relax, scramble=s.scramble,
+        anderson=s.anderson, rng_state=engine.rng_state,
+        penetration_tol=pen_tol if check_penetration else None,
+        vary_order=s.anderson_order == "varied")
     stats.t_nlgs += time.perf_counter() - t0
+    stats.newton_solves += newton.solves
+    stats.newton_set_iterations += newton.iterations
+    stats.newton_fallbacks += newton.fallbacks
     r = out.r
     stats.sweeps += out.sweeps
     stats.sweeps_last = out.sweeps

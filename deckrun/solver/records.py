@@ -39,7 +39,10 @@ class StepStats:
     singular: moreau_jean.near_singular);
     penetration_graced (quasi-static: NLGS solves kept at their sweep cap
     with the norm met and the penetration within the integrator's grace,
-    ``StepPolicy.penetration_grace``); timings in s: t_detection, t_fem (internal forces and
+    ``StepPolicy.penetration_grace``); newton_solves, newton_set_iterations,
+    newton_fallbacks (``contact_solve newton | hybrid``: contact solves the
+    semismooth Newton took on, the active sets it solved, and the solves it
+    handed back to NLGS); timings in s: t_detection, t_fem (internal forces and
     tangents), t_condensation (K_eff, Cholesky, G_b, free velocities),
     t_nlgs, t_total; penetration (m): the deepest end-of-step penetration
     the final NLGS solve left (<= 0: every contact ends open or touching;
@@ -68,6 +71,9 @@ class StepStats:
     newton_restarts: int = 0
     inertia_raised: int = 0
     penetration_graced: int = 0
+    newton_solves: int = 0
+    newton_set_iterations: int = 0
+    newton_fallbacks: int = 0
     penetration: float = float("nan")
     t_detection: float = 0.0
     t_fem: float = 0.0

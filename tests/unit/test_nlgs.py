@@ -9,13 +9,8 @@ from deckrun.solver import condensation_kernels as CK
 from deckrun.solver import nlgs_kernels as NK
 from deckrun.solver.engine import Engine, _Layout
 from deckrun.solver.nlgs import ContactProblem, solve_nlgs, solve_reference
-from deckrun.testing.contact_problems import dense_operators
+from deckrun.testing.contact_problems import dense_operators, random_problem, random_spd
 from deckrun.testing.meshes import structured_disk
-
-
-def random_spd(rng, n, cond=10.0):
-    q, _ = np.linalg.qr(rng.normal(size=(n, n)))
-    return (q * np.geomspace(1.0, cond, n)) @ q.T
 
 
 # ------------------------------------------------------------------ local solve
@@ -46,36 +41,6 @@ def test_frictionless_local_solve_has_no_tangential_impulse():
 
 
 # ------------------------------------------------------------------ a random problem
-def random_problem(rng, n_bodies=6, nd=6, nc=14, mu=0.4):
-    nd_arr = np.full(n_bodies, nd, np.int64)
-    dof_off = np.concatenate([[0], np.cumsum(nd_arr)]).astype(np.int64)
-    g_off = np.concatenate([[0], np.cumsum(nd_arr ** 2)]).astype(np.int64)
-    Gs = [random_spd(rng, nd, 5.0) for _ in range(n_bodies)]
-    G = np.concatenate([g.ravel() for g in Gs])
-    sb = np.full((nc, 6), -1, np.int64)
-    ld = np.zeros((nc, 6), np.int64)
-    cn = np.zeros((nc, 6))
-    ct = np.zeros((nc, 6))
-    for c in range(nc):
-        a, b = rng.choice(n_bodies, 2, replace=False)
-        sb[c, :3] = a
-        sb[c, 3:] = b
-        ld[c, :3] = rng.choice(nd, 3, replace=False)
-        ld[c, 3:] = rng.choice(nd, 3, replace=False)
-        cn[c] = rng.normal(size=6)
-        ct[c] = rng.normal(size=6)
-    vfree = rng.normal(size=dof_off[-1])
-    ukn = rng.normal(size=nc) * 0.1
-    ukt = rng.normal(size=nc) * 0.1
-    gap = rng.uniform(-0.1, 0.3, nc)
-    prob = ContactProblem(sb, ld, cn, ct, ukn, ukt, gap, np.full(nc, mu), nd_arr, dof_off, g_off,
-                          G, vfree)
-    # dense reference: W = H G H^T, ufree = H vfree + uk
-    H, Gd = dense_operators(prob, Gs)
-    uf = H @ vfree + np.stack([ukn, ukt], 1).ravel()
-    return prob, H, Gd, uf
-
-
 def problem_with_reference(mu, seed=7):
     """A random problem, its dense H, G, W and the dense reference solution."""
     prob, H, Gd, uf = random_problem(np.random.default_rng(seed), mu=mu)
