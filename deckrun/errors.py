@@ -59,3 +59,10 @@ class NumericalFailure(DeckrunError):
     the caller writes the last good state before exiting with status 3."""
 
     exit_status = EXIT_RUNTIME_ERROR
+
+
+class NotJammed(NumericalFailure):
+    """``prepare jam`` could not meet its jamming criterion within its
+    ``max_steps`` steps. The message gives the values each test reached
+    against its tolerance and the keywords to change; the last state is
+    written before exiting with status 3, as for every NumericalFailure."""

@@ -228,6 +228,77 @@ class SolverSettings:
 
 
 @dataclass(frozen=True)
+class JamCriterion:
+    """When ``prepare jam`` counts the rigid packing as jammed, and when it
+    gives up; the ``prepare jam`` keywords of the same names are generated
+    from these fields (``deckrun.commands.protocol``).
+
+    Jammed is either of two tests (``deckrun.driver.protocol.jam``):
+
+    * quiet: for ``settle_steps`` consecutive steps the kinetic energy
+      KE / (N S <d>^2) < ``ke_tol`` and the walls' inertial number
+      I_w = (|v_wall| / L) <d> sqrt(rho / S) < ``inertial_tol``;
+    * stationary: over the last ``window`` steps the mean packing fraction
+      of the window's second half differs from that of its first half by
+      less than ``phi_tol`` (relative). A frictionless packing of near-disks
+      can keep a wall oscillation in a floppy mode of the box (one wall
+      in, the other out, the box area nearly constant) whose speed crosses
+      inertial_tol every few tens of steps, so that the quiet test never
+      holds for settle_steps steps; its mean packing fraction stands
+      still, which this test sees.
+
+    Measured on N = 100 pentagons (``decks/in.pentagons``, seed 2026, mu
+    0.4 and 0: quiet after 1052 and 2740 steps), 16 frictionless 44-gons
+    (quiet after 1599), 20 frictionless disks read back from a jammed
+    packing (three seeds, quiet after 451-767), and on 16 frictionless
+    disks (92-triangle mesh polygons) and 16 frictionless 14-gons that
+    never become quiet (the walls at I_w 1e-5 to 2e-4, period ~21 steps,
+    at most 9 and 19 quiet steps in a row in 6000 steps): at the defaults
+    the stationary test ends the last two after 1516 and 1541 steps and
+    none of the others before the quiet test (the same steps and phi_0).
+    """
+
+    max_steps: int = setting(
+        200000, "give up after this many rigid steps: the preparation stops with "
+        "NotJammed (a NumericalFailure, exit status 3), the criterion values it reached "
+        "in the message and the last state written (last_good_*.vtu, last_good.restart). "
+        "200000 is ~130x the steps the stationary test took on creeping frictionless "
+        "near-disks (1516, 1541) and 70-190x what N = 100 pentagons take to become quiet "
+        "(1052, 2740): a preparation that has met neither test by then will not; at N = 20 "
+        "it is ~10 min (103063 steps took 290 s)",
+        min=1)
+    ke_tol: float = setting(
+        1e-6, "quiet test: the translational kinetic energy / (N S <d>^2) stays below "
+        "this (and the walls' inertial number below inertial_tol) for settle_steps steps; "
+        "1e-6 is a mean particle speed of ~1.6e-3 <d> per confinement time <d> sqrt(rho/S)",
+        gt=0.0)
+    inertial_tol: float = setting(
+        1e-4, "quiet test: the walls' inertial number (|v_wall| / L) <d> sqrt(rho / S) "
+        "stays below this: the paper's quasi-static bound (a force-driven wall keeps a "
+        "creep of order the NLGS tolerance times the per-step velocity increment, so a "
+        "much tighter bound is never met)", gt=0.0)
+    settle_steps: int = setting(
+        20, "quiet test: consecutive steps both ke_tol and inertial_tol must hold (one "
+        "step below both happens in a creeping packing not yet jammed)", min=1)
+    window: int = setting(
+        1000, "stationary test: the steps over which the mean packing fraction must "
+        "stand still (20 confinement times at the default step, ~50 periods of the "
+        "walls' oscillation in frictionless near-disk packings, so that it averages "
+        "out). A 500-step window fired before the quiet test on packings still "
+        "compacting: N = 100 frictionless pentagons at phi_tol 1e-5 (step 2524 of "
+        "2740), 16 frictionless 44-gons at 3e-6 (1477 of 1599)", min=10)
+    phi_tol: float = setting(
+        3e-6, "stationary test: jammed when the mean packing fraction of the window's "
+        "second half differs from its first half's by less than this, relative: at the "
+        "default window and step a mean wall inertial number of 1.5e-7, ~700x below "
+        "inertial_tol. Measured over 1000 steps: the wall oscillation of jammed "
+        "frictionless near-disks leaves 0.9-1.4e-7 (20-30x below); packings still "
+        "compacting when they became quiet were at 1e-4 (N = 100 pentagons, mu 0), "
+        "6e-2 (mu 0.4) and 7e-6 (16 frictionless 44-gons), so the stationary test does "
+        "not end those before the quiet test does", gt=0.0)
+
+
+@dataclass(frozen=True)
 class FidelityPreset:
     """One ``fidelity`` preset: the values the fidelity knobs take where the
     deck names none (a ``mesh`` or ``solver`` keyword the deck gives wins).

@@ -20,8 +20,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping
 
-from deckrun.errors import DeckError
-from deckrun.driver.protocol import JAM_ANDERSON, JAM_INERTIAL_TOL, JAM_SETTLE_STEPS
+from deckrun.errors import DeckError, NumericalFailure
+from deckrun.driver.protocol import (JAM_ANDERSON, JAM_INERTIAL_TOL, JAM_PHI_TOL,
+                                     JAM_SETTLE_STEPS, JAM_WINDOW)
 # the settings dataclasses live in deckrun.settings; the names stay importable here
 from deckrun.settings import (  # noqa: F401
     DEFAULT_THERMO_COLUMNS, FIDELITY_PRESETS, THERMO_DESCRIPTIONS, THERMO_KEYWORDS, ComputeSpec,
@@ -239,18 +240,42 @@ class Simulation(RunSettings):
     def prepare_jam(self, stress: float, max_steps: int, ke_tol: float,
                     step: float | None = None, anderson: int = JAM_ANDERSON,
                     inertial_tol: float = JAM_INERTIAL_TOL,
-                    settle_steps: int = JAM_SETTLE_STEPS) -> None:
+                    settle_steps: int = JAM_SETTLE_STEPS, window: int = JAM_WINDOW,
+                    phi_tol: float = JAM_PHI_TOL) -> None:
         """Rigid isotropic compaction under wall stress ``stress`` (Pa) to the
-        jammed state (kinetic energy per particle / (stress d^2) < ke_tol),
-        then the particles become soft; records L0 and phi_0. ``step``: the
-        rigid step as a fraction of <d> sqrt(rho/S) (None: the default);
-        ``anderson``: the preparation's NLGS Anderson memory (0: plain);
-        jammed once the kinetic energy is below ke_tol and the walls'
-        inertial number below ``inertial_tol`` for ``settle_steps`` steps."""
-        jam = self.scene.prepare_jam(stress, max_steps, ke_tol, step, anderson, inertial_tol,
-                                     settle_steps)
+        jammed state, then the particles become soft; records L0 and phi_0.
+        ``step``: the rigid step as a fraction of <d> sqrt(rho/S) (None: the
+        default); ``anderson``: the preparation's NLGS Anderson memory (0:
+        plain). Jammed once the kinetic energy per particle / (stress d^2)
+        is below ke_tol and the walls' inertial number below
+        ``inertial_tol`` for ``settle_steps`` steps, or once the mean
+        packing fraction changed by less than ``phi_tol`` over ``window``
+        steps (:class:`deckrun.settings.JamCriterion`). Neither within
+        ``max_steps`` steps (or any other NumericalFailure of the
+        preparation): the state it stopped in is dumped (``last_good_*.vtu``)
+        and written as ``last_good.restart`` in the output folder (read it
+        back to go on from there), then the error goes up, naming both."""
+        try:
+            jam = self.scene.prepare_jam(stress, max_steps, ke_tol, step, anderson, inertial_tol,
+                                         settle_steps, window, phi_tol)
+        except NumericalFailure as err:
+            path = self._write_last_good_restart()
+            raise type(err)(f"{err} [restart written to {path}]") from None
+        how = "" if jam.criterion != "stationary" else \
+            f" (mean packing fraction stationary over {window} steps)"
         print(f"jammed after {jam.steps} rigid steps: phi_0 = {jam.phi0:.4f}, "
-              f"L0 = {jam.L0:.6g} m", file=self.stdout)
+              f"L0 = {jam.L0:.6g} m{how}", file=self.stdout)
+
+    def _write_last_good_restart(self) -> str:
+        """``last_good.restart`` in the output folder, the state as it is
+        (a preparation that stopped); returns its path, or why it could not
+        be written (the error being reported matters more)."""
+        path = Path(self.output_dir) / "last_good.restart"
+        try:
+            self.write_restart(path)
+        except Exception as exc:
+            return f"(could not write: {exc})"
+        return str(path)
 
     def compress_isotropic(self, inertial: float | None, velocity: float | None) -> None:
         """Move the four walls inward: at v = I0 L0 / (<d> sqrt(rho / S)) for

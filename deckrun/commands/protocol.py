@@ -2,10 +2,18 @@
 
 from __future__ import annotations
 
-from deckrun.driver.protocol import JAM_ANDERSON, JAM_INERTIAL_TOL, JAM_SETTLE_STEPS
+from dataclasses import fields
+
+from deckrun.driver.protocol import JAM_ANDERSON
+from deckrun.settings import JamCriterion
 from deckrun.simulation import THERMO_KEYWORDS, Condition
 from .registry import Command, command
 from .schema import Choice, Expr, Float, Int, Keyword, Param, Schema
+from .settings import _keyword
+
+#: the jamming criterion's keywords, generated from its declaration (defaults,
+#: bounds, docs: deckrun.settings.JamCriterion)
+_JAM_CRITERION_KEYWORDS = [_keyword(f) for f in fields(JamCriterion)]
 
 
 @command("prepare")
@@ -13,29 +21,23 @@ class Prepare(Command):
     """Jam the packing: rigid isotropic compaction under wall stress S.
 
     The particles are rigid while the four walls push with stress S until the
-    packing is jammed (kinetic energy and wall motion below thresholds); L0
-    and phi_0 are recorded, then the particles become soft. A soft disk is
-    jammed as the rigid polygon of its mesh boundary, the shape it softens
-    into, so that the jammed contacts stay closed when it does.
+    packing is jammed: kinetic energy and wall motion below thresholds for
+    settle_steps steps in a row (quiet), or the mean packing fraction
+    standing still over a window of steps (stationary: walls that oscillate
+    about a fixed box, as frictionless near-disks' do); L0 and phi_0 are
+    recorded, then the particles become soft. A soft disk is jammed as the
+    rigid polygon of its mesh boundary, the shape it softens into, so that
+    the jammed contacts stay closed when it does. Neither test met within
+    max_steps steps stops the run (NotJammed, exit status 3) with the values
+    each test reached, the last state written as ``last_good_*.vtu`` and
+    ``last_good.restart``.
     """
 
     schema = Schema(
         positional=[Param("method", Choice(("jam",)), doc="preparation method")],
         keywords=[
             Keyword("stress", Float(gt=0), required=True, units="Pa", doc="confining wall stress sigma_0"),
-            Keyword("max_steps", Int(min=1), default=200000, doc="give up (NumericalFailure) after this"),
-            Keyword("ke_tol", Float(gt=0), default=1e-6,
-                    doc="jammed when the translational kinetic energy / (N S <d>^2) stays below "
-                        "this (and the walls' inertial number below inertial_tol) for "
-                        "settle_steps steps"),
-            Keyword("inertial_tol", Float(gt=0), default=JAM_INERTIAL_TOL,
-                    doc="jammed only while the walls' inertial number (|v_wall| / L) <d> "
-                        "sqrt(rho / S) is below this: the paper's quasi-static bound (a "
-                        "force-driven wall keeps a creep of order the NLGS tolerance times the "
-                        "per-step velocity increment, so a much tighter bound is never met)"),
-            Keyword("settle_steps", Int(min=1), default=JAM_SETTLE_STEPS,
-                    doc="consecutive steps both criteria must hold (one step below both "
-                        "happens in a creeping packing not yet jammed)"),
+            *_JAM_CRITERION_KEYWORDS,
             Keyword("step", Float(gt=0, le=1), default=None,
                     doc="rigid step as a fraction of the confinement time <d> sqrt(rho/S) "
                         "(default 0.02; benchmarks/rigid_prep.py measures the others); "
@@ -56,7 +58,8 @@ class Prepare(Command):
     def run(self, args, ctx):
         ctx.sim.prepare_jam(stress=args.stress, max_steps=args.max_steps, ke_tol=args.ke_tol,
                             step=args.step, anderson=args.anderson,
-                            inertial_tol=args.inertial_tol, settle_steps=args.settle_steps)
+                            inertial_tol=args.inertial_tol, settle_steps=args.settle_steps,
+                            window=args.window, phi_tol=args.phi_tol)
 
 
 @command("compress")

@@ -4,9 +4,12 @@
    left, right, bottom, top (wall w is contact body ``-1 - w``).
 2. ``jam``: rigid particles, each wall pushed by a force ``S * L`` (S the
    preparation stress in Pa, L the current wall length) until the packing
-   is static: kinetic energy and wall speed below thresholds for a number
-   of consecutive steps (:class:`JamState`: where it stands between two
-   steps, so that a checkpoint inside it resumes).
+   is static (:class:`deckrun.settings.JamCriterion`): kinetic energy and
+   wall speed below thresholds for a number of consecutive steps, or the
+   mean packing fraction standing still over a window of steps
+   (:class:`JamState`: where it stands between two steps, so that a
+   checkpoint inside it resumes); :class:`~deckrun.errors.NotJammed` when
+   neither holds within ``max_steps``.
 3. ``compression_velocity``: the paper's wall speed
    ``v = I0 L0 / (<d> sqrt(rho / S))``; ``set_compression`` makes the four
    walls kinematic, moving inward at v.
@@ -17,12 +20,13 @@ Units SI, per unit thickness (2D): forces N/m, masses kg/m.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from deckrun.contact.snapshot import BOX_WALLS, box_walls
-from deckrun.errors import NumericalFailure
+from deckrun.errors import NotJammed
+from deckrun.settings import JamCriterion
 
 _INWARD = {"left": (1.0, 0.0), "right": (-1.0, 0.0), "bottom": (0.0, 1.0), "top": (0.0, -1.0)}
 
@@ -85,8 +89,9 @@ def set_confining_force(engine, walls, stress, wall_mass):
 class JamResult:
     """Outcome of :func:`jam`: steps taken, final time (s), box (4,) m, side
     L0 = sqrt of the box area (m), packing fraction phi_0, the final
-    kinetic energy per particle over S <d>^2 (-), and the NLGS Anderson
-    memory the preparation ran with (None: a restart from before it was
+    kinetic energy per particle over S <d>^2 (-), the NLGS Anderson
+    memory the preparation ran with and the test that found it jammed,
+    "quiet" or "stationary" (both None: a restart from before they were
     recorded)."""
 
     steps: int
@@ -96,6 +101,7 @@ class JamResult:
     phi0: float
     kinetic: float
     anderson: int | None = None
+    criterion: str | None = None
 
 
 #: the rigid preparation's NLGS Anderson memory by default (``prepare jam
@@ -105,13 +111,16 @@ class JamResult:
 #: came out 0.09-0.18 higher in four seeds: the rigid frictional forces
 #: are not unique at tol 1e-4); 0 is plain NLGS, LMGC90's solver
 JAM_ANDERSON = 5
-#: the preparation's jamming criterion by default (``prepare jam ...
-#: inertial_tol I settle_steps K``): the walls' inertial number below 1e-4
-#: (the paper's quasi-static regime, I0 = 1e-4) and the kinetic energy below
-#: ke_tol, both for 20 consecutive steps (one step below both happens in a
-#: creeping packing that is not yet jammed)
-JAM_INERTIAL_TOL = 1e-4
-JAM_SETTLE_STEPS = 20
+#: the preparation's jamming criterion by default (``prepare jam ...``
+#: keywords, declared with their measurements in
+#: :class:`deckrun.settings.JamCriterion`)
+JAM_CRITERION = JamCriterion()
+JAM_MAX_STEPS = JAM_CRITERION.max_steps
+JAM_KE_TOL = JAM_CRITERION.ke_tol
+JAM_INERTIAL_TOL = JAM_CRITERION.inertial_tol
+JAM_SETTLE_STEPS = JAM_CRITERION.settle_steps
+JAM_WINDOW = JAM_CRITERION.window
+JAM_PHI_TOL = JAM_CRITERION.phi_tol
 
 
 @dataclass
@@ -122,11 +131,15 @@ class JamState:
 
     The preparation: ``stress`` Pa, step ``h`` s, ``max_steps``,
     ``ke_tol``, ``inertial_tol``, ``settle_steps``, the NLGS ``anderson``
-    memory. The loop: ``steps`` done, ``quiet`` (the consecutive steps so
-    far that met the jamming criterion), the last step's scaled kinetic
-    energy ``kinetic`` and wall inertial number ``inertial``, and
-    ``restore``: the engine settings (theta, anderson, anderson_order) to
-    put back when the preparation ends.
+    memory, ``window`` and ``phi_tol`` (:class:`deckrun.settings.JamCriterion`).
+    The loop: ``steps`` done, ``quiet`` (the consecutive steps so far that
+    met the quiet test) and ``longest_quiet`` (the longest such run), the
+    last step's scaled kinetic energy ``kinetic`` and wall inertial number
+    ``inertial``, ``phi_recent`` (the packing fractions after the last
+    ``window`` steps, oldest first), ``drift`` (the stationary test's
+    relative change of the mean packing fraction over the last window; nan
+    before a whole window), and ``restore``: the engine settings (theta,
+    anderson, anderson_order) to put back when the preparation ends.
     """
 
     stress: float
@@ -136,38 +149,99 @@ class JamState:
     inertial_tol: float
     settle_steps: int
     anderson: int
+    window: int = JAM_WINDOW
+    phi_tol: float = JAM_PHI_TOL
     steps: int = 0
     quiet: int = 0
+    longest_quiet: int = 0
     kinetic: float = math.nan
     inertial: float = math.nan
+    phi_recent: list = field(default_factory=list)
+    drift: float = math.nan
     restore: dict | None = None
 
     def same_preparation(self, other: "JamState") -> bool:
         """``other`` is this preparation (the same parameters, whatever its loop state)."""
         names = ("stress", "h", "max_steps", "ke_tol", "inertial_tol", "settle_steps",
-                 "anderson")
+                 "anderson", "window", "phi_tol")
         return all(getattr(self, n) == getattr(other, n) for n in names)
 
+    def quiet_step(self) -> bool:
+        """The last step met the quiet test's thresholds."""
+        return self.kinetic < self.ke_tol and self.inertial < self.inertial_tol
 
-def jam(engine, walls, stress, h, mean_diameter, density, max_steps=200000,
-        ke_tol=1e-6, inertial_tol=None, settle_steps=None, on_step=None, anderson=JAM_ANDERSON,
-        after_step=None, resume=None):
+    def record_phi(self, phi: float) -> None:
+        """Keep the packing fraction after this step (the last ``window``
+        ones) and update :attr:`drift`: the relative difference between the
+        mean packing fraction of the window's second half and its first
+        half's. Means over halves, not the two ends, since the walls of a
+        jammed frictionless packing may oscillate about a fixed box: the
+        ends see the oscillation's phase, the means its centre."""
+        self.phi_recent.append(float(phi))
+        if len(self.phi_recent) > self.window:
+            del self.phi_recent[0]
+        if len(self.phi_recent) < self.window:
+            self.drift = math.nan
+            return
+        half = self.window // 2
+        values = np.asarray(self.phi_recent)
+        early = float(values[:half].mean())
+        late = float(values[-half:].mean())
+        self.drift = abs(late / early - 1.0)
+
+    def stationary(self) -> bool:
+        """The stationary test holds (a whole window recorded, drift below phi_tol)."""
+        return self.drift < self.phi_tol
+
+    def not_jammed_message(self) -> str:
+        """What the preparation reached against each test, and what to change."""
+        drift = ("no whole window yet" if math.isnan(self.drift)
+                 else f"{self.drift:.3g}")
+        return (
+            f"prepare jam: not jammed after {self.steps} steps (max_steps "
+            f"{self.max_steps}): quiet test: kinetic energy {self.kinetic:.3g} x N S <d>^2 "
+            f"(ke_tol {self.ke_tol:g}), wall inertial number {self.inertial:.3g} "
+            f"(inertial_tol {self.inertial_tol:g}), at most {self.longest_quiet} consecutive "
+            f"steps below both (settle_steps {self.settle_steps}); stationary test: mean "
+            f"packing fraction change over the last {self.window} steps {drift} (phi_tol "
+            f"{self.phi_tol:g}); raise max_steps, or loosen ke_tol, inertial_tol or phi_tol")
+
+
+def jam(engine, walls, stress, h, mean_diameter, density, max_steps=JAM_MAX_STEPS,
+        ke_tol=JAM_KE_TOL, inertial_tol=None, settle_steps=None, on_step=None,
+        anderson=JAM_ANDERSON, after_step=None, resume=None, window=JAM_WINDOW,
+        phi_tol=JAM_PHI_TOL):
     """Rigid isotropic compaction under ``stress`` (Pa) until jammed.
 
-    Jammed means, for ``settle_steps`` consecutive steps, both
-    ``KE / (N S <d>^2) < ke_tol`` (mean kinetic energy per particle against
-    the work scale of the confining stress) and the inertial number of the
-    walls ``I_w = (|v_wall| / L) <d> sqrt(rho / S) < inertial_tol``.
+    Jammed is the first of two tests to hold (defaults and their
+    measurements: :class:`deckrun.settings.JamCriterion`):
+
+    * quiet: for ``settle_steps`` consecutive steps both
+      ``KE / (N S <d>^2) < ke_tol`` (mean kinetic energy per particle
+      against the work scale of the confining stress) and the inertial
+      number of the walls ``I_w = (|v_wall| / L) <d> sqrt(rho / S) <
+      inertial_tol``;
+    * stationary: the mean packing fraction of the last ``window`` steps'
+      second half differs from their first half's by less than
+      ``phi_tol`` (relative): the box stands still on average while its
+      walls oscillate (frictionless near-disks), which the quiet test,
+      step by step, never sees.
+
+    The quiet test is looked at first, so a preparation it ends ends at the
+    same step, in the same state, as one without the stationary test.
     Left and bottom walls are fixed, right and top walls force-driven
     (:func:`set_confining_force`) with a mass of one row of particles
     (rho L <d>), which moves them across a loose box in a few
-    ``<d> sqrt(rho/S)``. ``on_step(k, stats, kinetic, inertial)`` is called
-    after each step k with its StepStats, the scaled kinetic energy and the
-    walls' inertial number (the quantities of the jamming criterion).
+    ``<d> sqrt(rho/S)``. ``on_step(k, stats, kinetic, inertial, state)`` is
+    called after each step k with its StepStats, the scaled kinetic energy
+    and the walls' inertial number (the quantities of the quiet test) and
+    the loop's :class:`JamState` (the quiet run, the stationary test's drift).
     ``inertial_tol`` (None: JAM_INERTIAL_TOL) defaults to the paper's quasi-static bound I < 1e-4
     (a force-driven wall keeps a creep of order the NLGS tolerance times
     the per-step velocity increment S h / (rho <d>), so a much tighter bound
-    is never met). Raises NumericalFailure after ``max_steps`` steps without jamming.
+    is never met). Raises :class:`~deckrun.errors.NotJammed` (a
+    NumericalFailure) after ``max_steps`` steps without either test holding,
+    its message the values each test reached.
     ``anderson``: the NLGS Anderson memory of the preparation (0: plain
     NLGS; the engine's own setting, the soft stage's, is restored after).
 
@@ -181,7 +255,8 @@ def jam(engine, walls, stress, h, mean_diameter, density, max_steps=200000,
     inertial_tol = JAM_INERTIAL_TOL if inertial_tol is None else inertial_tol
     settle_steps = JAM_SETTLE_STEPS if settle_steps is None else settle_steps
     state = JamState(float(stress), float(h), int(max_steps), float(ke_tol),
-                     float(inertial_tol), int(settle_steps), int(anderson))
+                     float(inertial_tol), int(settle_steps), int(anderson), int(window),
+                     float(phi_tol))
     if resume is not None:
         if not resume.same_preparation(state):
             raise ValueError("jam: the state to resume is another preparation's")
@@ -227,7 +302,9 @@ def _jam(engine, walls, state, mean_diameter, density, on_step, after_step):
     n = engine.nbody
     scale = stress * mean_diameter ** 2 * max(n, 1)
     t_inertial = mean_diameter * math.sqrt(density / stress)
-    jammed = False
+    # the rigid particles keep their areas: phi changes with the box only
+    particle_area = float(engine.particle_summary().area.sum())
+    criterion = None
     for k in range(state.steps + 1, state.max_steps + 1):
         box = box_of(engine, walls)
         side = math.sqrt((box[1] - box[0]) * (box[3] - box[2]))
@@ -236,23 +313,27 @@ def _jam(engine, walls, state, mean_diameter, density, on_step, after_step):
         kinetic = translational_kinetic_energy(engine) / scale
         wall_speed = max(abs(engine.store.walls[w].normal_speed) for w in walls)
         inertial = wall_speed / side * t_inertial
+        state.steps, state.kinetic, state.inertial = k, kinetic, inertial
+        state.quiet = state.quiet + 1 if state.quiet_step() else 0
+        state.longest_quiet = max(state.longest_quiet, state.quiet)
+        box = box_of(engine, walls)
+        state.record_phi(particle_area / ((box[1] - box[0]) * (box[3] - box[2])))
         if on_step is not None:
-            on_step(k, stats, kinetic, inertial)
-        quiet = state.quiet + 1 if (kinetic < state.ke_tol and inertial < state.inertial_tol) else 0
-        state.steps, state.quiet, state.kinetic, state.inertial = k, quiet, kinetic, inertial
-        if quiet >= state.settle_steps:
-            jammed = True
+            on_step(k, stats, kinetic, inertial, state)
+        if state.quiet >= state.settle_steps:
+            criterion = "quiet"
+        elif state.stationary():
+            criterion = "stationary"
+        if criterion is not None:
             break
         if after_step is not None:
             after_step(state)
-    if not jammed:
-        raise NumericalFailure(
-            f"prepare jam: not jammed after {state.max_steps} steps (kinetic energy "
-            f"{state.kinetic:.3g} x N S <d>^2, wall inertial number {state.inertial:.3g}); raise "
-            f"max_steps or loosen ke_tol")
+    if criterion is None:
+        raise NotJammed(state.not_jammed_message())
     # stop the walls where they are: the soft stage drives them kinematically
     set_compression(engine, walls, 0.0)
     box = box_of(engine, walls)
     area = (box[1] - box[0]) * (box[3] - box[2])
     phi0 = float(engine.particle_summary().area.sum() / area)
-    return JamResult(state.steps, engine.time, box, math.sqrt(area), phi0, state.kinetic)
+    return JamResult(state.steps, engine.time, box, math.sqrt(area), phi0, state.kinetic,
+                     criterion=criterion)

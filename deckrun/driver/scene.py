@@ -72,17 +72,26 @@ class JamProgress:
         self.every_s = 1.0 if self.tty else 10.0
         self.t0 = self.t_last = time.perf_counter()
 
-    def text(self, k, stats, kinetic, inertial, elapsed):
-        return (f"prepare jam: step {k}, {elapsed:.0f} s, kinetic {kinetic:.2e} "
+    def text(self, k, stats, kinetic, inertial, elapsed, state=None):
+        """The line of step k. With the loop's ``state``
+        (:class:`deckrun.driver.protocol.JamState`) it also says how far each
+        test is: the values shown are one step's, and the quiet test needs
+        settle_steps of them in a row, the stationary one a whole window."""
+        line = (f"prepare jam: step {k}, {elapsed:.0f} s, kinetic {kinetic:.2e} "
                 f"(jammed below {self.ke_tol:g}), wall I {inertial:.2e} (below "
-                f"{self.inertial_tol:g}), NLGS sweeps {stats.sweeps}")
+                f"{self.inertial_tol:g})")
+        if state is not None:
+            drift = "-" if math.isnan(state.drift) else f"{state.drift:.1e}"
+            line += (f", quiet {state.quiet} of {state.settle_steps} steps (longest "
+                     f"{state.longest_quiet}), phi drift {drift} (below {state.phi_tol:g})")
+        return line + f", NLGS sweeps {stats.sweeps}"
 
-    def __call__(self, k, stats, kinetic, inertial):
+    def __call__(self, k, stats, kinetic, inertial, state=None):
         now = time.perf_counter()
         if now - self.t_last < self.every_s:
             return
         self.t_last = now
-        line = self.text(k, stats, kinetic, inertial, now - self.t0)
+        line = self.text(k, stats, kinetic, inertial, now - self.t0, state)
         if self.tty:
             self.line.draw(line)
         else:
@@ -513,13 +522,17 @@ class Scene:
         return float(fraction * d.mean() * math.sqrt(rho / stress))
 
     def prepare_jam(self, stress, max_steps, ke_tol, step=None, anderson=protocol.JAM_ANDERSON,
-                    inertial_tol=protocol.JAM_INERTIAL_TOL, settle_steps=protocol.JAM_SETTLE_STEPS):
+                    inertial_tol=protocol.JAM_INERTIAL_TOL, settle_steps=protocol.JAM_SETTLE_STEPS,
+                    window=protocol.JAM_WINDOW, phi_tol=protocol.JAM_PHI_TOL):
         """``prepare jam`` (:func:`deckrun.driver.protocol.jam`), then the
         particles become soft. After each step that does not end it the
         loop's state is :attr:`jam_loop` and :attr:`after_step` is called
         (checkpoints: ``restart every N``, a stop on a signal). A Scene
         restored from a checkpoint written inside this same preparation
-        (the same parameters) goes on from that step."""
+        (the same parameters) goes on from that step. A preparation stopped
+        by a NumericalFailure (:class:`~deckrun.errors.NotJammed` after
+        ``max_steps``, a failed step) dumps the state it stopped in
+        (:meth:`write_last_good`) before the error goes up."""
         if self.box_walls is None:
             raise DeckError("prepare jam: needs the box walls ('walls box') first")
         if not self.configured:
@@ -537,7 +550,7 @@ class Scene:
         # the rigid preparation is dynamics (free flight, impacts): Moreau-Jean
         self.engine.configure(integrator="moreau_jean")
         resume = self._jam_to_resume(self.stress, h, max_steps, ke_tol, anderson, inertial_tol,
-                                     settle_steps)
+                                     settle_steps, window, phi_tol)
         report = JamProgress(None, ke_tol, inertial_tol)
 
         def after_step(state):
@@ -551,7 +564,12 @@ class Scene:
                                         self.mean_diameter(), rho, max_steps=max_steps,
                                         ke_tol=ke_tol, inertial_tol=inertial_tol,
                                         settle_steps=settle_steps, on_step=report,
-                                        anderson=anderson, after_step=after_step, resume=resume)
+                                        anderson=anderson, after_step=after_step, resume=resume,
+                                        window=window, phi_tol=phi_tol)
+        except NumericalFailure as err:
+            report.close()
+            path = self.write_last_good()
+            raise type(err)(f"{err} [last good state written to {path}]") from None
         finally:
             report.close()
             self.jam_loop = None
@@ -569,7 +587,8 @@ class Scene:
         self.ref.phi_jam = self.jam.phi0
         return self.jam
 
-    def _jam_to_resume(self, stress, h, max_steps, ke_tol, anderson, inertial_tol, settle_steps):
+    def _jam_to_resume(self, stress, h, max_steps, ke_tol, anderson, inertial_tol, settle_steps,
+                       window=protocol.JAM_WINDOW, phi_tol=protocol.JAM_PHI_TOL):
         """The restored loop state of this very preparation (None: start it).
         A restored state of another preparation (``read_restart`` of a
         checkpoint written inside one, then another ``prepare jam``) is
@@ -579,7 +598,8 @@ class Scene:
         if saved is None:
             return None
         wanted = protocol.JamState(float(stress), float(h), int(max_steps), float(ke_tol),
-                                   float(inertial_tol), int(settle_steps), int(anderson))
+                                   float(inertial_tol), int(settle_steps), int(anderson),
+                                   int(window), float(phi_tol))
         if saved.same_preparation(wanted):
             return saved
         if saved.restore:
@@ -717,9 +737,13 @@ class Scene:
     def write_last_good(self):
         """Dump the current (last good) state as ``last_good_*.vtu`` and into
         every dump series that takes the end state (``RunOutput.dump_end``);
-        returns the ``last_good`` file's path."""
+        returns the ``last_good`` file's path. Before the first run or
+        preparation ended (a ``prepare jam`` that failed) the outputs are
+        opened on the current state first."""
         from deckrun.settings import DumpSpec
 
+        if self.output is None:
+            self.make_reference()
         self.output.dump_end(keep_going=True)
         try:
             return self.output.dump(DumpSpec("particles", 1, self.settings.output_dir / "last_good"))

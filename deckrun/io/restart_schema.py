@@ -91,11 +91,12 @@ _SCHEMAS = (
                  "one particle as described: shape, n_sides, diameter m, angle rad, "
                  "material, rigid, mesh"),
     RecordSchema("jam_result", "deckrun.driver.protocol:JamResult",
-                 "the outcome of prepare jam: steps, time s, box m, L0 m, phi0, kinetic"),
+                 "the outcome of prepare jam: steps, time s, box m, L0 m, phi0, kinetic, the "
+                 "NLGS memory, the test that found it jammed"),
     RecordSchema("jam_state", "deckrun.driver.protocol:JamState",
                  "where prepare jam stands between two steps (a checkpoint inside it): its "
-                 "parameters, steps done, consecutive quiet steps, the engine settings to "
-                 "put back"),
+                 "parameters, steps done, consecutive quiet steps, the packing fractions of "
+                 "the stationary test's window, the engine settings to put back"),
     RecordSchema("analysis_reference", "deckrun.driver.observe:Reference",
                  "what the analysis compares against: diameters, n_sides, initial "
                  "areas, jamming centres, phi_jam, E, box walls"),

@@ -43,6 +43,9 @@ def test_run_time_failure_exits_3_with_one_line(tmp_path):
     assert len(lines) == 1
     assert lines[0].startswith(f"{deck}:4:1: error: prepare jam: not jammed after 1 steps")
     assert (tmp_path / "log.deckrun").exists()       # the log goes to OUTDIR
+    # the state it stopped in, to look at and to go on from
+    assert (tmp_path / "last_good_000001.vtu").exists()
+    assert (tmp_path / "last_good.restart").exists()
 
 
 def test_deck_error_exits_2_with_caret(tmp_path):

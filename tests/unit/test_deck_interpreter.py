@@ -180,11 +180,11 @@ compute f force_pdf bins 20
     assert str(sim.dumps[0].path) == "out/p" and sim.computes["f"].options["bins"] == 20
 
 
-def test_engine_failure_carries_the_deck_position():
+def test_engine_failure_carries_the_deck_position(tmp_path):
     deck = ("material m linear E 1e6\nparticles create 5 shape polygon 5 diameter 1e-3 material m\n"
             "walls box\nprepare jam stress 100 max_steps 2\n")
     with pytest.raises(NumericalFailure, match="prepare jam: not jammed after 2 steps") as info:
-        run(deck)
+        run(deck, output_dir=tmp_path)
     assert info.value.deck_pos.line == 4
 
 

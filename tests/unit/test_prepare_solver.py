@@ -24,8 +24,8 @@ DECK = ("material m neohookean E 1e6 nu 0.45 density 1000\n"
     ("solver nlgs anderson 3\n", "prepare jam stress 100", JAM_ANDERSON, 3),
     ("solver nlgs anderson 0\n", "prepare jam stress 100 anderson 2", 2, 0),
 ])
-def test_the_preparation_has_its_own_nlgs_acceleration(monkeypatch, solver, prepare, during,
-                                                       after):
+def test_the_preparation_has_its_own_nlgs_acceleration(monkeypatch, tmp_path, solver, prepare,
+                                                       during, after):
     seen = []
 
     def stop_at_once(engine, *args):
@@ -33,7 +33,8 @@ def test_the_preparation_has_its_own_nlgs_acceleration(monkeypatch, solver, prep
         raise NumericalFailure("prepare jam: stopped by the test")
 
     monkeypatch.setattr(protocol, "_jam", stop_at_once)
-    interp = Interpreter(stdout=io.StringIO())
+    # (a stopped preparation writes its last state into the output folder)
+    interp = Interpreter(output_dir=tmp_path, stdout=io.StringIO())
     with pytest.raises(NumericalFailure, match="stopped by the test"):
         interp.run_text(DECK.format(solver=solver, prepare=prepare), "t.deck")
     # the preparation varies Anderson's sweep order solve by solve; the

@@ -232,7 +232,9 @@ def test_run_time_failures_are_the_command_line_s(tmp_path, capsys):
     assert (exc.file, exc.line, exc.col) == (str(deck), 4, 1)
     assert str(exc).startswith(f"{deck}:4:1: error: prepare jam: not jammed after 1 steps")
     status, stderr = cli_stderr(capsys, deck, "-o", tmp_path / "cli", "--log", "none")
-    assert status == 3 and stderr == str(exc) + "\n"
+    # the message names the files of the last state, each in its run's folder
+    same = str(exc).replace(str(tmp_path / "api"), str(tmp_path / "cli"))
+    assert status == 3 and stderr == same + "\n"
 
 
 def test_a_missing_deck_file(tmp_path):
