@@ -124,6 +124,10 @@ def test_max_steps_stops_with_not_jammed_and_the_last_state_on_disk(tmp_path):
     read_restart(back, tmp_path / "last_good.restart")
     assert back.scene.engine.step_count == 30 and back.scene.jam is None
     assert back.scene.jam_loop is None
+    # a preparation goes on from it (afresh: its own steps, its own window)
+    with pytest.raises(NotJammed, match="not jammed after 10 steps"):
+        back.prepare_jam(stress=100.0, max_steps=10, ke_tol=1e-6)
+    assert back.scene.engine.step_count == 40
 
 
 @pytest.mark.parametrize("words, message", [
