@@ -240,30 +240,40 @@ class JamCriterion:
       I_w = (|v_wall| / L) <d> sqrt(rho / S) < ``inertial_tol``;
     * stationary: over the last ``window`` steps the mean packing fraction
       of the window's second half differs from that of its first half by
-      less than ``phi_tol`` (relative). A frictionless packing of near-disks
-      can keep a wall oscillation in a floppy mode of the box (one wall
-      in, the other out, the box area nearly constant) whose speed crosses
-      inertial_tol every few tens of steps, so that the quiet test never
-      holds for settle_steps steps; its mean packing fraction stands
+      less than ``phi_tol`` (relative). A frictionless packing at jamming
+      carries the isotropic stress but barely resists shear, and the two
+      force-driven walls leave the box's aspect ratio free: the walls keep
+      oscillating in antiphase (one in, the other out, the box area nearly
+      constant; the work S dA of the wall forces nearly zero), kept up by
+      the inexact contact solves (with plain NLGS, ``anderson 0``, the 16
+      disks below became quiet after 1394 steps, the 14-gons not). Their
+      speed crosses inertial_tol every few tens of steps (and the
+      particles' kinetic energy may sit at ke_tol), so the quiet test never
+      holds for settle_steps steps; the mean packing fraction stands
       still, which this test sees.
 
     Measured on N = 100 pentagons (``decks/in.pentagons``, seed 2026, mu
     0.4 and 0: quiet after 1052 and 2740 steps), 16 frictionless 44-gons
-    (quiet after 1599), 20 frictionless disks read back from a jammed
-    packing (three seeds, quiet after 451-767), and on 16 frictionless
-    disks (92-triangle mesh polygons) and 16 frictionless 14-gons that
-    never become quiet (the walls at I_w 1e-5 to 2e-4, period ~21 steps,
-    at most 9 and 19 quiet steps in a row in 6000 steps): at the defaults
-    the stationary test ends the last two after 1516 and 1541 steps and
-    none of the others before the quiet test (the same steps and phi_0).
+    (quiet after 1599), 20 frictionless disks jammed as circles, written to
+    a packing file and read back (their mesh polygons; 10 of 11 seeds
+    quiet after 326-1320 steps), and on three packings that never become
+    quiet: 16 frictionless disks (92-triangle mesh polygons), 16
+    frictionless 14-gons (the walls at I_w 1e-5 to 2e-4, period ~21
+    steps, at most 9 and 19 quiet steps in a row in 6000 steps) and the
+    11th read-back packing (box sides oscillating by 5.7e-4 in antiphase,
+    the area by 4.6e-5, I_w ~1e-3, at most 3 quiet steps in a row in
+    20000). At the defaults the stationary test ends the last three after
+    1516, 1541 and 1269 steps and none of the others before the quiet test
+    (the same steps and phi_0; on the pentagon decks the same restart
+    arrays).
     """
 
     max_steps: int = setting(
         200000, "give up after this many rigid steps: the preparation stops with "
         "NotJammed (a NumericalFailure, exit status 3), the criterion values it reached "
         "in the message and the last state written (last_good_*.vtu, last_good.restart). "
-        "200000 is ~130x the steps the stationary test took on creeping frictionless "
-        "near-disks (1516, 1541) and 70-190x what N = 100 pentagons take to become quiet "
+        "200000 is 130-160x the steps the stationary test took on creeping frictionless "
+        "near-disks (1269-1541) and 70-190x what N = 100 pentagons take to become quiet "
         "(1052, 2740): a preparation that has met neither test by then will not; at N = 20 "
         "it is ~10 min (103063 steps took 290 s)",
         min=1)
