@@ -180,6 +180,27 @@ def test_no_terminal_jam_lines_are_plain():
                               "wall I 1.00e-02 (below 0.0001), NLGS sweeps 7\n")
 
 
+def test_the_jam_line_says_how_far_each_test_is():
+    # one step's values are shown; the line also gives the quiet run
+    # against settle_steps and the stationary test's drift against phi_tol
+    from deckrun.driver.protocol import JamState
+
+    log = io.StringIO()
+    report = JamProgress(log, 1e-6, 1e-4)
+    report.every_s = 0.0
+    stats = StepStats()
+    stats.sweeps = 7
+    state = JamState(100.0, 1e-4, 1000, 1e-6, 1e-4, 20, 5, quiet=3, longest_quiet=9)
+    report(5, stats, 1e-7, 5e-5, state)
+    state.drift = 2.5e-7
+    report(6, stats, 1e-7, 5e-5, state)
+    first, second = log.getvalue().splitlines()
+    assert first == ("prepare jam: step 5, 0 s, kinetic 1.00e-07 (jammed below 1e-06), wall I "
+                     "5.00e-05 (below 0.0001), quiet 3 of 20 steps (longest 9), phi drift - "
+                     "(below 3e-06), NLGS sweeps 7")
+    assert "phi drift 2.5e-07 (below 3e-06)" in second
+
+
 def _compile_event():
     from numba.core import event
 
