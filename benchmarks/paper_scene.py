@@ -35,7 +35,9 @@ case's preparation time includes the numba compilation of the process.
 The table's columns (times in s of wall clock, sums over the soft stage):
 
 * prep steps, prep s: the rigid preparation's steps, and the wall time of
-  the deck up to its ``run`` line (meshing, ``prepare jam``, compilation);
+  the deck up to its ``run`` line (meshing, ``prepare jam``, compilation;
+  with ``--restart``, the restart's preparation steps and the time to
+  read it);
 * soft steps, soft s: the soft stage's accepted steps and wall time;
 * stop: ``reached``, or ``budget hit at P/E x``;
 * Newton med/mean: Newton iterations per step; sweeps med/mean: NLGS sweeps
