@@ -97,6 +97,8 @@ from pathlib import Path
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 ROOT = Path(__file__).resolve().parents[1]
+# this checkout's deckrun, the one its decks belong to, wherever the script is started from
+sys.path.insert(0, str(ROOT))
 #: the deck of each ``--shape``
 DECKS = {"pentagon": ROOT / "decks" / "in.pentagons", "disk": ROOT / "decks" / "in.disks"}
 DECK = DECKS["pentagon"]
