@@ -1,0 +1,34 @@
+"""The semismooth Newton contact solve on the regression scenes.
+
+``solver ... contact_solve newton`` solves every soft step's contact
+problem exactly (to round-off) instead of to NLGS's tol 1e-4; on the N = 16
+regression scenes the physics at the P/E marks must stay within the
+tolerances the regression tests allow NLGS itself (3x the spread of NLGS
+variants, ``regression/spread.json``). Measured on the four decks: disks
+and frictionless pentagons within 2e-4 of the reference in every compared
+column, Z identical; the frictional pentagons (10-1000x more sensitive to
+any change of the solves) within half their tolerance (Z +0.125, Gamma
+-0.022 at P/E 0.01).
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from regression_runs import COMPARED, SOLVER_LINE, run_deck, summary
+from test_regression_decks import stored, tolerance
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.mark.parametrize("name", ["pentagons_mu0", "disks_mu08"])
+def test_newton_contact_solve_gives_the_reference_physics(tmp_path, name):
+    _, rows, info = run_deck(name, tmp_path,
+                             [(SOLVER_LINE, SOLVER_LINE + " contact_solve newton")])
+    got = summary(rows, info)["marks"]
+    ref = stored("reference.json")[name]["marks"]
+    for mark in ref:
+        for key in COMPARED:
+            tol = tolerance(name, key, ref[mark][key])
+            assert abs(got[mark][key] - ref[mark][key]) <= tol, (
+                mark, key, got[mark][key], ref[mark][key], tol)
