@@ -182,4 +182,6 @@ class CheckpointInterpreter(Interpreter):
             # written by the first part of the run; the rest continues as if
             # never stopped
             scene.output.mark_written(scene.engine.step_count)
-        self.sim.resume_run(done)
+        # the progress bar goes on from the checkpoint's (None: a checkpoint
+        # of an earlier version, whose resumed run counts from here)
+        self.sim.resume_run(done, progress=info.get("progress"))

@@ -41,6 +41,8 @@ class Simulation(RunSettings):
     checkpoint: object = field(default=None, repr=False)
     #: steps already done of the next run (set by resume_run, taken by run / run_until)
     _resumed_steps: int = field(default=0, repr=False)
+    #: and its progress (a checkpoint's ProgressHistory, or None)
+    _resumed_progress: object = field(default=None, repr=False)
 
     # ------------------------------------------------------------ settings
 
@@ -259,25 +261,32 @@ class Simulation(RunSettings):
 
     def run(self, steps: int) -> None:
         """Advance ``steps`` time steps (fewer after :meth:`resume_run`)."""
-        done = self._take_resumed_steps()
-        self.scene.run(steps=steps - done)
+        done, progress = self._take_resumed_steps()
+        self.scene.run(steps=steps - done, steps_before=done, progress=progress)
 
     def run_until(self, condition: Condition, max_steps: int) -> None:
         """Advance until ``condition`` holds (checked every step) or
         ``max_steps`` steps have passed (then NumericalFailure; fewer after
         :meth:`resume_run`)."""
-        done = self._take_resumed_steps()
-        self.scene.run(condition=condition, max_steps=max_steps - done)
+        done, progress = self._take_resumed_steps()
+        self.scene.run(condition=condition, max_steps=max_steps - done, steps_before=done,
+                       progress=progress)
 
-    def resume_run(self, steps_done: int) -> None:
+    def resume_run(self, steps_done: int, progress=None) -> None:
         """The next :meth:`run` / :meth:`run_until` continues one that
         stopped after ``steps_done`` of its steps (``deckrun --resume`` from
-        a checkpoint inside a ``run``): it takes only the steps left."""
+        a checkpoint inside a ``run``): it takes only the steps left, and
+        its progress bar goes on from ``progress`` (the checkpoint's
+        :class:`~deckrun.driver.eta.ProgressHistory`; None: from the
+        steps done alone)."""
         self._resumed_steps = int(steps_done)
+        self._resumed_progress = progress
 
-    def _take_resumed_steps(self) -> int:
+    def _take_resumed_steps(self):
+        """(steps done, ProgressHistory or None) of the run being resumed, once."""
         done, self._resumed_steps = self._resumed_steps, 0
-        return done
+        progress, self._resumed_progress = self._resumed_progress, None
+        return done, progress
 
     def write_restart(self, path: Path) -> None:
         """Write everything needed to continue bit-for-bit to ``path``

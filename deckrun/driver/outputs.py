@@ -24,6 +24,7 @@ from deckrun.io.csv_output import ComputeCSV, ThermoCSV
 from deckrun.io.run_layout import PROGRESS_FILE_VARIABLE, THERMO_FILE
 from deckrun.driver import observe
 from deckrun.driver.dumps import dump_style
+from deckrun.driver.eta import EtaEstimator, ProgressHistory
 from deckrun.driver.terminal import StatusLine
 
 _SIMPLE_CONDITION = re.compile(
@@ -35,9 +36,6 @@ _SIMPLE_CONDITION = re.compile(
 #: case, whose output is no terminal, to show one ETA for the sweep)
 PROGRESS_FILE_EVERY = 10.0
 
-
-#: the fraction a run must advance before its ETA is shown
-ETA_AFTER = 0.01
 
 #: on a stream that is no terminal (a log, CI, a batch job), one plain
 #: progress line each time the run advances this fraction (5 %: 20 lines
@@ -51,9 +49,20 @@ PLAIN_MIN_S = 1.0
 
 
 class Progress:
-    """Fraction done and ETA of a run: from the until-condition's quantity
-    when the condition is ``NAME op NUMBER`` (linear in that quantity from
-    its value at the start), else from steps over the step cap.
+    """Fraction done and ETA of a run.
+
+    The time left is :class:`deckrun.driver.eta.EtaEstimator`'s, from the
+    run's own history (the steps left times the recent cost of a step;
+    ``--`` until it has enough of it). The fraction: for ``run N`` the
+    steps over N; for ``run until NAME op NUMBER`` the share of the time,
+    work done over work done plus the time left (it goes back when the
+    time left grows), and until the time left is known a first guess from
+    the quantity (:meth:`_condition_fraction`); for any other condition,
+    the steps over the step cap. ``resumed`` (a
+    :class:`~deckrun.driver.eta.ProgressHistory`, a checkpoint's) and
+    ``steps_before`` (the steps the run had done): a run continued by
+    ``deckrun --resume`` goes on with the fraction, start value, elapsed
+    time and history it had, ``max_steps`` being the steps left.
 
     On a terminal, drawn as a bar redrawn in place
     (:class:`deckrun.driver.terminal.StatusLine`: no leftover characters; the
@@ -64,10 +73,14 @@ class Progress:
     ``$DECKRUN_PROGRESS_FILE`` set, also written there every
     PROGRESS_FILE_EVERY s as ``{"fraction", "elapsed_s", "eta_s" (null
     while unknown), "written" (Unix time)}``. ``width``: the terminal's
-    columns (default: asked from the stream)."""
+    columns (default: asked from the stream). ``clock``: the wall clock
+    read, in s (tests give their own)."""
 
-    def __init__(self, condition_text, max_steps, stream=None, width=None):
-        self.max_steps = max_steps
+    def __init__(self, condition_text, max_steps, stream=None, width=None, resumed=None,
+                 steps_before=0, clock=time.perf_counter):
+        self.clock = clock
+        self.steps_before = int(steps_before)
+        self.max_steps = max_steps + self.steps_before if max_steps else max_steps
         self.stream = stream if stream is not None else sys.stderr
         self.line = StatusLine(self.stream, width)
         self.tty = self.line.tty
@@ -78,37 +91,79 @@ class Progress:
         self.target = float(m.group(3)) if m else None
         self.relation = m.group(2) if m else None
         self.start_value = None
-        self.t0 = time.perf_counter()
+        self.t0 = self.clock()
         self.fraction = 0.0
-        self.steps_done = 0
+        self.steps_done = self.steps_before
         self.known = bool(max_steps)      # whether the fraction means anything
         self.closed = False
         # the next fraction, and the time, at which a plain line is due
         self._next_plain = PLAIN_EVERY
         self._plain_at = self.t0 + PLAIN_EVERY_S
         self._plain_last = -math.inf
-        # (time, fraction) at the first update: the ETA's origin, so that
-        # what came before the first step (numba compiling the soft
-        # kernels, 37 s on a fresh install) does not count as progress time
-        self._origin = None
+        # the work clock: seconds between this process's updates, so that
+        # what came before its first step (numba compiling the soft
+        # kernels, 37 s on a fresh install; a resumed run reading its
+        # checkpoint) does not count as stepping time
+        self.work_s = 0.0
+        self._last_update = None
+        self._eta = float("nan")
+        self.estimator = EtaEstimator(self.target, self.relation, self.max_steps)
+        if resumed is not None:
+            self.start_value = resumed.start_value
+            self.t0 -= resumed.elapsed_s
+            self.work_s = resumed.work_s
+            self.fraction = resumed.fraction
+            self.known = self.known or (self.name is not None and self.start_value is not None)
+            self._next_plain = (math.floor(self.fraction / PLAIN_EVERY + 1e-9) + 1) * PLAIN_EVERY
+            self.estimator = EtaEstimator.from_history(resumed, self.target, self.relation,
+                                                       self.max_steps)
 
     def update(self, steps_done, values):
-        self.steps_done = steps_done
-        f = steps_done / self.max_steps if self.max_steps else 0.0
+        """Take the state after step ``steps_done`` (of this process's part
+        of the run) with the condition's values ``values`` (name -> value);
+        returns the fraction done."""
+        now = self.clock()
+        step = self.steps_before + steps_done
+        if self._last_update is None:
+            # the first step of this process: its time holds the start-up;
+            # counted at the recent cost of a step when that is known
+            cost = self.estimator.seconds_per_step()
+            last = self.estimator.latest_step
+            if math.isfinite(cost) and last is not None and step > last:
+                self.work_s += cost * (step - last)
+        else:
+            self.work_s += now - self._last_update
+        self._last_update = now
+        self.steps_done = step
+        f = step / self.max_steps if self.max_steps else 0.0
+        v = None
         if self.name is not None and self.name in values:
             v = values[self.name]
             if math.isfinite(v) and (self.start_value is None or v < self.start_value):
                 # the lowest value seen: P/E first relaxes when the particles soften
                 self.start_value = v
-            if self.start_value is not None and math.isfinite(v) and self.target != self.start_value:
-                f = max(f, self._condition_fraction(v))
-                self.known = True
+        self.estimator.add(step, self.work_s, v)
+        self._eta = self.estimator.time_left()
+        if v is not None and self.start_value is not None and math.isfinite(v) \
+                and self.target != self.start_value:
+            if math.isfinite(self._eta):
+                total = self.work_s + self._eta
+                share = self.work_s / total if total > 0 else 1.0
+            else:
+                share = self._condition_fraction(v)
+            f = max(f, share)
+            self.known = True
         self.fraction = min(max(f, 0.0), 1.0)
-        if self._origin is None:
-            self._origin = (time.perf_counter(), self.fraction)
         self._report()
         self._plain()
         return self.fraction
+
+    def history(self) -> ProgressHistory:
+        """What a checkpoint keeps of this progress (``--resume`` goes on from it)."""
+        start = None if self.start_value is None else float(self.start_value)
+        return self.estimator.history(start_value=start,
+                                      elapsed_s=self.clock() - self.t0,
+                                      work_s=self.work_s, fraction=self.fraction)
 
     def _plain(self):
         """On a stream that is no terminal: a plain line when the run has
@@ -116,7 +171,7 @@ class Progress:
         unknown), PLAIN_MIN_S s at least after the line before."""
         if self.tty or self.closed:
             return
-        now = time.perf_counter()
+        now = self.clock()
         if now - self._plain_last < PLAIN_MIN_S:
             return
         if self.known:
@@ -133,7 +188,7 @@ class Progress:
 
     def _report(self):
         """Write the progress file (atomically), at most every PROGRESS_FILE_EVERY s."""
-        now = time.perf_counter()
+        now = self.clock()
         if self.report_path is None or now - self._reported < PROGRESS_FILE_EVERY:
             return
         self._reported = now
@@ -147,18 +202,15 @@ class Progress:
             self.report_path = None
 
     def _condition_fraction(self, v):
-        """Fraction of the way from the start value to the target. A positive
-        quantity that must grow by more than a decade (P/E from jamming)
-        grows about exponentially at first and slower later, and the steps
-        cost more as it grows: the fraction of the *time* tracks the mean
-        of the square of its log-fraction and its linear fraction. Measured
-        (the paper's scene, N = 500 pentagons to P/E = 0.3, one run,
-        the start-up excluded): at 10, 20, 50, 90 % of the time the
-        log-fraction was 0.448, 0.627, 0.838, 0.983, where this mean is
-        0.106, 0.22, 0.485, 0.918; the square alone (the rule before, from
-        the steps of 16 pentagons to P/E = 0.1) gave ETAs at half the
-        time left, and the linear fraction alone is 0.02 at 7 % of the
-        steps (an ETA 50x too long)."""
+        """A first guess of the fraction of the time, from the quantity
+        alone, shown until the estimator knows the time left: the fraction
+        of the way from the start value to the target; for a positive
+        quantity that must grow by more than a decade (P/E from jamming),
+        the mean of the square of its log-fraction and its linear fraction
+        (P/E grows about exponentially at first and slower later, and the
+        steps cost more as it grows; measured on N = 500 pentagons to P/E =
+        0.3: at 10 % of the time the log-fraction was 0.448, where this mean
+        is 0.106)."""
         v0, target = self.start_value, self.target
         linear = (v - v0) / (target - v0)
         if v0 > 0 and v > 0 and target / v0 > 10.0:
@@ -167,16 +219,9 @@ class Progress:
         return linear
 
     def eta(self):
-        """Seconds left, from the progress since the first update; NaN
-        (drawn "--") until the fraction has moved ETA_AFTER from there:
-        an ETA from a fraction of 1e-7 once read 144 hours."""
-        if self._origin is None:
-            return float("nan")
-        t1, f1 = self._origin
-        done = self.fraction - f1
-        if done < ETA_AFTER:
-            return float("nan")
-        return (time.perf_counter() - t1) * (1 - self.fraction) / done
+        """Seconds left (:class:`~deckrun.driver.eta.EtaEstimator`, as of the
+        last update); NaN (drawn "--") while unknown."""
+        return self._eta
 
     def _eta_text(self):
         eta = self.eta()
@@ -200,7 +245,7 @@ class Progress:
         else:
             cap = f" of {self.max_steps}" if self.max_steps else ""
             share = f"{100 * self.fraction:.0f}% " if self.known else ""
-        elapsed = _clock(time.perf_counter() - self.t0)
+        elapsed = _clock(self.clock() - self.t0)
         return (f"progress {share}(step {self.steps_done}{cap}), {elapsed} elapsed, "
                 f"ETA {self._eta_text()}")
 

@@ -112,6 +112,7 @@ class Scene:
         self.box_walls = None         # engine wall indices left, right, bottom, top
         self.jam = None               # protocol.JamResult once prepared
         self.jam_loop = None          # protocol.JamState while prepare jam runs
+        self.run_progress = None      # the running run's Progress (checkpoints store it)
         self.stress = None            # preparation stress S, Pa
         self.ref = None
         self.output = None
@@ -124,7 +125,7 @@ class Scene:
     #: attributes that are not state: the settings (stored by the restart
     #: writer on their own), the engine (stored through its store and
     #: solver_state), open outputs and the step hook
-    _NOT_STATE = ("settings", "engine", "output", "after_step")
+    _NOT_STATE = ("settings", "engine", "output", "after_step", "run_progress")
 
     def __getstate__(self):
         """The Scene as data (restart files, ``deckrun.io.restart``; also pickle).
@@ -161,6 +162,7 @@ class Scene:
         from deckrun.solver.engine import Engine
 
         self.jam_loop = None          # restarts written before it was a field
+        self.run_progress = None
         self.__dict__.update(state["attributes"])
         self.settings = None
         self.after_step = None
@@ -656,7 +658,8 @@ class Scene:
         with atomic_open(path) as handle:
             json.dump(info, handle, indent=2, default=float)
 
-    def run(self, steps=None, condition=None, max_steps=None, deadline=None):
+    def run(self, steps=None, condition=None, max_steps=None, deadline=None, steps_before=0,
+            progress=None):
         """Advance ``steps`` steps, or until ``condition`` holds (at most
         ``max_steps``), or until the wall clock (``time.perf_counter``)
         passes ``deadline`` (benchmarks; ends the run normally). The end
@@ -664,14 +667,19 @@ class Scene:
         those with ``end no``), unless one already wrote that step. On a
         numerical failure the last good state is dumped (every dump
         series, but those with ``end no``, plus ``last_good`` particles)
-        before the error goes up."""
+        before the error goes up. ``steps_before``, ``progress``: a run
+        resumed inside (``deckrun --resume``) had done that many steps, and
+        its progress bar goes on from ``progress`` (the checkpoint's
+        :class:`~deckrun.driver.eta.ProgressHistory`, or None)."""
         h_run = self._prepare_run()
         integrator = self.engine.integrator
         integrator.before_run(self)
         self.write_run_info()
         out = self.output
         total = steps if steps is not None else max_steps
-        progress = Progress(condition.text if condition is not None else "", total)
+        progress = Progress(condition.text if condition is not None else "", total,
+                            resumed=progress, steps_before=steps_before)
+        self.run_progress = progress
         names = sorted(condition.names) if condition is not None else []
         soften_on_contact = self.settings.solver_settings.soften == "contact"
         done = 0
@@ -712,6 +720,7 @@ class Scene:
                 # whatever ends the run (its end, an error, a stop), the
                 # terminal's next line starts clean and no bar is redrawn
                 progress.close()
+                self.run_progress = None
             out.after_step(self.engine.last_stats, done, force=True, end=True)
 
     def write_last_good(self):

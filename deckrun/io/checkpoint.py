@@ -199,7 +199,9 @@ class Checkpointer:
         loop's state) or ``"after"`` (line ``ordinal`` done); where that line
         is; the thermo values the control flow read so far; the deck's
         sha256 and variables; this checkpointer's settings; the sizes of
-        the append-only CSV files (cut back to them on resume)."""
+        the append-only CSV files (cut back to them on resume); inside a
+        run, ``progress``: its :class:`~deckrun.driver.eta.ProgressHistory`
+        (the resumed run's progress bar goes on from it)."""
         sim = self.sim
         interp = self.interpreter
         if line is None and interp is not None:
@@ -224,7 +226,16 @@ class Checkpointer:
             "variables": sim.run_info.get("variables"),
             "restart": {"every": self.every, "stem": self.stem, "keep": self.keep},
             "file_sizes": sizes,
+            **self._progress(phase, scene),
         }
+
+    @staticmethod
+    def _progress(phase: str, scene) -> dict:
+        """``{"progress": the running run's ProgressHistory}`` inside a run, else {}."""
+        progress = None if scene is None else getattr(scene, "run_progress", None)
+        if phase != "run" or progress is None:
+            return {}
+        return {"progress": progress.history()}
 
     def write(self, phase: str, ordinal: int | None, steps_done: int, reason: str,
               line=None) -> Path:

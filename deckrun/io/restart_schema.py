@@ -96,6 +96,10 @@ _SCHEMAS = (
                  "where prepare jam stands between two steps (a checkpoint inside it): its "
                  "parameters, steps done, consecutive quiet steps, the engine settings to "
                  "put back"),
+    RecordSchema("run_progress", "deckrun.driver.eta:ProgressHistory",
+                 "the progress of a run a checkpoint stopped inside: the until-quantity's "
+                 "start value, elapsed and stepping s, the fraction shown, the ETA "
+                 "estimator's samples (steps, work s, values)"),
     RecordSchema("analysis_reference", "deckrun.driver.observe:Reference",
                  "what the analysis compares against: diameters, n_sides, initial "
                  "areas, jamming centres, phi_jam, E, box walls"),

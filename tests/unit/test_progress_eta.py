@@ -19,18 +19,21 @@ from deckrun.sweep.runner import PROGRESS_FILE, Progress
 def test_a_run_writes_its_progress_file(tmp_path, monkeypatch):
     path = tmp_path / "progress.json"
     monkeypatch.setenv(PROGRESS_FILE_VARIABLE, str(path))
-    run = RunProgress("PE >= 0.3", 10000, stream=io.StringIO())
+    clock = [0.0]
+    run = RunProgress("PE >= 0.3", 10000, stream=io.StringIO(), clock=lambda: clock[0])
     run.update(1, {"PE": 1e-4})                       # the start value: nothing known yet
     first = json.loads(path.read_text())
     assert first["fraction"] == pytest.approx(1e-4) and first["eta_s"] is None
-    run._reported = -math.inf                         # past the write interval
-    run.update(500, {"PE": 3e-3})
+    for step in range(2, 501):                        # P/E ~ step ** 2, 0.1 s a step
+        clock[0] += 0.1
+        run._reported = -math.inf                     # past the write interval
+        run.update(step, {"PE": 0.3 * (step / 1000) ** 2})
     data = json.loads(path.read_text())
-    # a log-type quantity over 3 decades: the mean of the log-fraction
-    # squared, ((log 30) / (log 3000))^2, and the linear one
-    assert data["fraction"] == pytest.approx(
-        0.5 * ((math.log(30) / math.log(3000)) ** 2 + (3e-3 - 1e-4) / (0.3 - 1e-4)))
-    assert data["eta_s"] > 0 and abs(data["written"] - time.time()) < 60
+    # the ETA from the run's history: 500 steps left at 0.1 s
+    assert data["eta_s"] == pytest.approx(50.0, rel=0.05)
+    assert data["fraction"] == pytest.approx(0.5, abs=0.02)
+    assert data["elapsed_s"] == pytest.approx(49.9)
+    assert abs(data["written"] - time.time()) < 60
     assert not list(tmp_path.glob(".*.tmp"))          # written atomically
 
 
