@@ -1,0 +1,87 @@
+"""The progress of a run resumed inside (``deckrun --resume``) goes on from
+where it was: its fraction from the run's start (not 0 %), its step count,
+and an ETA from the history before the resume. The checkpoint scene of
+test_checkpoint_resume.py (in.resume: eight particles squeezed by the
+walls, a checkpoint every 10 steps), killed in-process after step 35."""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import math
+from pathlib import Path
+
+import pytest
+
+from deckrun.checkpointing import CheckpointInterpreter
+from deckrun.driver import outputs
+from deckrun.driver.eta import ProgressHistory
+from deckrun.io.checkpoint import plan_resume
+
+DECK = Path(__file__).parent / "checkpoint" / "in.resume"
+
+
+class Killed(BaseException):
+    """Stands for SIGKILL in-process: nothing runs after it."""
+
+
+@pytest.fixture
+def seen(monkeypatch):
+    """(run step, fraction, ETA s) after every progress update."""
+    rows = []
+    update = outputs.Progress.update
+
+    def recording(self, steps_done, values):
+        fraction = update(self, steps_done, values)
+        rows.append((self.steps_done, fraction, self.eta()))
+        return fraction
+
+    monkeypatch.setattr(outputs.Progress, "update", recording)
+    return rows
+
+
+def run_deck(deck: Path, outdir: Path, kill_at=None, resume=None):
+    interp = CheckpointInterpreter(output_dir=outdir, stdout=io.StringIO(), resume=resume)
+    text = deck.read_bytes()
+    interp.sim.run_info.update(deck=str(deck), sha256=hashlib.sha256(text).hexdigest(),
+                               variables={})
+    if kill_at is not None:
+        ck = interp.sim.checkpoint
+        after_step = ck.after_step
+
+        def killing(scene, done, total):
+            after_step(scene, done, total)
+            if scene.engine.step_count == kill_at:
+                raise Killed
+
+        ck.after_step = killing
+    try:
+        interp.run_file(str(deck))
+    except Killed:
+        pass
+    finally:
+        interp.close()
+        if interp.sim._scene is not None and interp.sim.scene.output is not None:
+            interp.sim.scene.output.close()
+
+
+@pytest.mark.parametrize("run_line", ["run        60", "run        until PE >= 0.02 max_steps 80"])
+def test_the_progress_goes_on_after_resume(tmp_path, seen, run_line):
+    deck = tmp_path / "in.progress"
+    deck.write_text(DECK.read_text().replace("run        ${steps}", run_line))
+    run_deck(deck, tmp_path, kill_at=35)
+    killed = list(seen)
+    assert [r[0] for r in killed] == list(range(1, 36))
+    resume = plan_resume(tmp_path)
+    assert resume.step == 30 and resume.info["phase"] == "run"
+    saved = resume.info["progress"]
+    assert isinstance(saved, ProgressHistory) and list(saved.steps)[-1] == 30
+    assert saved.fraction == killed[29][1] > 0
+    seen.clear()
+    run_deck(deck, tmp_path, resume=resume)
+    step, fraction, eta = seen[0]
+    assert step == 31                                  # counted from the run's start
+    assert fraction >= killed[29][1] > 0.0            # not 0 %
+    if run_line.endswith("60"):
+        assert fraction == pytest.approx(31 / 60)
+    assert math.isfinite(eta) and eta >= 0            # from the history before the resume
