@@ -21,21 +21,22 @@ compiling, a resumed run reading its checkpoint -- left out) and, for
 
 The model of the quantity (``run until``): ``y = log Q`` (``y = Q`` when Q
 or the target is not positive) is fitted by least squares as a straight
-line in ``u = s ** p`` (``s`` the step; ``u = log s`` for p = 0) over the
-last :data:`TREND_WINDOW` of the steps, for each p of
-:data:`TREND_EXPONENTS` (0, 0.1, ..., 1), and the line that fits best is
-followed from the current value to the target. p = 0 is a power law ``Q ~
-s ** k``, p = 1 an exponential in the steps (a relaxation), both followed
-exactly; between them the curves whose local exponent ``k = d log Q / d
-log s`` grows, as P/E of a packing compressed from jamming does (it grew
-from 1.5 to 2.7 along ``decks/in.pentagons -var N 100``, 1346 quasi-static
-steps of a near constant strain step, so that the step counts the box
-strain). A power law fitted to the recent steps predicted 1.3 to 2.2x the
-steps left of that run and an exponential 0.3 to 0.95x; the best of the
-family was within 0.85 to 1.1x from 10 to 90 % of its wall time
-(``benchmarks/eta_replay.py`` replays such histories). The window's line
-bends less than a curve that keeps stiffening, so early in such a run the
-steps left tend to be overestimated.
+line in ``u = s ** p`` (``s`` the step) over the last :data:`TREND_WINDOW`
+of the steps, for each p of :data:`TREND_EXPONENTS` (0.2, 0.3, ..., 1),
+and the line that fits best is followed from the current value to the
+target. p = 1 is an exponential in the steps (a relaxation), followed
+exactly; p -> 0 (``u = log s``) would be a power law ``Q ~ s ** k``. P/E
+of a packing compressed from jamming stiffens: its local exponent ``k = d
+log Q / d log s`` grew from 1.5 to 2.7 along ``decks/in.pentagons -var N
+100`` (mu 0.4, 1346 quasi-static steps of a near constant strain step, so
+that the step counts the box strain). On that run's history a power law
+fitted to the recent steps predicted 1.3 to 2.2x the steps left, an
+exponential 0.3 to 0.95x, and the best line of the family 0.86 to 1.02x
+from 5 to 90 % of the steps; let p go down to 0 and the early window,
+whose exponent is still low, picks the power law and predicts 3x the steps
+left at 5 %, 2x at 10 % (``benchmarks/eta_replay.py`` replays such
+histories). The price: a pure power law is predicted short, 0.6x of the
+steps left at a tenth of the steps, 0.875x at half, 0.96x at 90 %.
 
 The samples are thinned to at most :data:`HISTORY_POINTS` (every other
 one dropped when full, the latest always kept), so that a run of 10^6
@@ -56,10 +57,11 @@ TREND_WINDOW = 0.3
 #: ... and over which the cost of a step is measured
 COST_WINDOW = 0.2
 #: samples a window needs before an estimate is given
-MIN_SAMPLES = 10
-#: the exponents p of the abscissae s ** p (0: log s) tried for the straight
-#: line of log Q; the one that fits the window best is followed
-TREND_EXPONENTS = tuple(np.round(np.linspace(0.0, 1.0, 11), 10))
+MIN_SAMPLES = 30
+#: the exponents p of the abscissae s ** p tried for the straight line of
+#: log Q; the one that fits the window best is followed (no p below 0.2:
+#: see the module doc)
+TREND_EXPONENTS = tuple(np.round(np.linspace(0.2, 1.0, 9), 10))
 #: a trend that would take more than this many windows to reach the target
 #: is taken as flat (the time left unknown)
 FLAT_TREND = 1000.0

@@ -56,8 +56,10 @@ class Progress:
     ``--`` until it has enough of it). The fraction: for ``run N`` the
     steps over N; for ``run until NAME op NUMBER`` the share of the time,
     work done over work done plus the time left (it goes back when the
-    time left grows), and until the time left is known a first guess from
-    the quantity (:meth:`_condition_fraction`); for any other condition,
+    time left grows, and holds while the time left is lost, the quantity
+    moving away from the target), before the time left is first known a
+    first guess from the quantity (:meth:`_condition_fraction`); for any
+    other condition,
     the steps over the step cap. ``resumed`` (a
     :class:`~deckrun.driver.eta.ProgressHistory`, a checkpoint's) and
     ``steps_before`` (the steps the run had done): a run continued by
@@ -107,6 +109,7 @@ class Progress:
         self.work_s = 0.0
         self._last_update = None
         self._eta = float("nan")
+        self._timed = False               # whether the fraction has been the share of the time
         self.estimator = EtaEstimator(self.target, self.relation, self.max_steps)
         if resumed is not None:
             self.start_value = resumed.start_value
@@ -117,6 +120,7 @@ class Progress:
             self._next_plain = (math.floor(self.fraction / PLAIN_EVERY + 1e-9) + 1) * PLAIN_EVERY
             self.estimator = EtaEstimator.from_history(resumed, self.target, self.relation,
                                                        self.max_steps)
+            self._timed = math.isfinite(self.estimator.time_left())
 
     def update(self, steps_done, values):
         """Take the state after step ``steps_done`` (of this process's part
@@ -149,6 +153,9 @@ class Progress:
             if math.isfinite(self._eta):
                 total = self.work_s + self._eta
                 share = self.work_s / total if total > 0 else 1.0
+                self._timed = True
+            elif self._timed:
+                share = self.fraction     # the trend lost for a while: hold
             else:
                 share = self._condition_fraction(v)
             f = max(f, share)

@@ -33,11 +33,14 @@ def power_law(s, total=1000, k=2.0, target=0.3):
 # ---------------------------------------------------------------- the quantity's trend
 @pytest.mark.parametrize("k", [1.0, 2.0, 3.0])
 def test_a_power_law_predicts_the_steps_left(k):
-    # the line in log s fits best and is the power law itself
-    for done in (100, 250, 500, 750, 900):
+    # a straight line in s ** 0.2, the family's flattest, bends less than
+    # log s: the steps left are predicted short, the more so the farther
+    # the target (0.59x at a tenth of the steps, 0.875x at half)
+    for done, low in ((100, 0.55), (250, 0.7), (500, 0.85), (750, 0.9), (900, 0.95)):
         est = EtaEstimator(0.3, ">=")
         feed(est, done, lambda s: 0.1, lambda s: power_law(s, k=k))
-        assert est.steps_left() == pytest.approx(1000 - done, rel=0.01)
+        ratio = est.steps_left() / (1000 - done)
+        assert low <= ratio <= 1.0, (done, ratio)
 
 
 def test_an_exponential_predicts_the_steps_left():
@@ -50,22 +53,19 @@ def test_an_exponential_predicts_the_steps_left():
 
 def test_a_stiffening_quantity_like_p_over_e_is_followed():
     # the local exponent d log Q / d log s growing from 1.5 to 2.7 over the
-    # run, as P/E of the measured pentagons (N = 100, 1346 steps): the
-    # window's best line bends less than the curve ahead, so the steps
-    # left are overestimated, 1.65x at a tenth of the run, within 15 %
-    # from half-way
+    # run, as P/E of the measured pentagons (N = 100, 1346 steps): within 20 %
     total = 1346
 
     def q(s):
         x = s / total
         return 0.3 * x ** (1.5 + 1.2 * x)
 
-    for fraction, high in ((0.1, 1.7), (0.25, 1.45), (0.5, 1.15), (0.75, 1.15), (0.9, 1.15)):
+    for fraction in (0.1, 0.25, 0.5, 0.75, 0.9):
         done = int(fraction * total)
         est = EtaEstimator(0.3, ">=")
         feed(est, done, lambda s: 0.1, q)
         ratio = est.steps_left() / (total - done)
-        assert 1.0 <= ratio <= high, (done, ratio)
+        assert 0.8 <= ratio <= 1.2, (done, ratio)
 
 
 def test_a_quantity_that_crosses_zero_is_followed_linearly():
