@@ -12,9 +12,9 @@ compiling, a resumed run reading its checkpoint -- left out) and, for
   (:meth:`EtaEstimator.steps_left`, the model below), at most the run's
   step cap;
 * the cost of a step: the work clock over the steps of the recent window
-  (:data:`COST_WINDOW`), not the average since the start: a step costs 3 to
-  15x more at P/E 0.2 than at 0.01 (N = 100 pentagons, the contact
-  network denser and the step cuts more frequent);
+  (:data:`COST_WINDOW`), not the average since the start: on the run
+  measured below a step took 0.07 s up to P/E 0.1 and 0.3 to 1.3 s past it
+  (step cuts, and the load of the shared machine);
 * the time left, their product (NaN, drawn ``--``, until the window holds
   :data:`MIN_SAMPLES` samples or while the quantity does not move towards
   the target; never negative).
@@ -29,13 +29,14 @@ exactly; p -> 0 (``u = log s``) would be a power law ``Q ~ s ** k``. P/E
 of a packing compressed from jamming stiffens: its local exponent ``k = d
 log Q / d log s`` grew from 1.5 to 2.7 along ``decks/in.pentagons -var N
 100`` (mu 0.4, 1346 quasi-static steps of a near constant strain step, so
-that the step counts the box strain). On that run's history a power law
-fitted to the recent steps predicted 1.3 to 2.2x the steps left, an
-exponential 0.3 to 0.95x, and the best line of the family 0.86 to 1.02x
-from 5 to 90 % of the steps; let p go down to 0 and the early window,
-whose exponent is still low, picks the power law and predicts 3x the steps
-left at 5 %, 2x at 10 % (``benchmarks/eta_replay.py`` replays such
-histories). The price: a pure power law is predicted short, 0.6x of the
+that the step counts the box strain). On that run's history, at 5 / 10
+/ 25 / 50 / 75 / 90 % of its steps, a power law fitted to the recent
+steps predicted 2.96 / 2.12 / 1.95 / 1.81 / 1.36 / 1.23x the steps left,
+an exponential 0.16 / 0.28 / 0.54 / 0.88 / 0.96 / 0.98x, and the best
+line of the family 0.86 / 0.98 / 0.96 / 0.98 / 1.02 / 1.02x; let p go
+down to 0 and the early window, whose exponent is still low, picks the
+power law (2.96 and 2.12x at 5 and 10 %; ``benchmarks/eta_replay.py``
+replays such histories). The price: a pure power law is predicted short, 0.6x of the
 steps left at a tenth of the steps, 0.875x at half, 0.96x at 90 %.
 
 The samples are thinned to at most :data:`HISTORY_POINTS` (every other
