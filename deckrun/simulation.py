@@ -262,7 +262,7 @@ class Simulation(RunSettings):
     def run(self, steps: int) -> None:
         """Advance ``steps`` time steps (fewer after :meth:`resume_run`)."""
         done, progress = self._take_resumed_steps()
-        self.scene.run(steps=steps - done, steps_before=done, progress=progress)
+        self.scene.run(steps=steps - done, steps_before=done, resumed_progress=progress)
 
     def run_until(self, condition: Condition, max_steps: int) -> None:
         """Advance until ``condition`` holds (checked every step) or
@@ -270,7 +270,7 @@ class Simulation(RunSettings):
         :meth:`resume_run`)."""
         done, progress = self._take_resumed_steps()
         self.scene.run(condition=condition, max_steps=max_steps - done, steps_before=done,
-                       progress=progress)
+                       resumed_progress=progress)
 
     def resume_run(self, steps_done: int, progress=None) -> None:
         """The next :meth:`run` / :meth:`run_until` continues one that

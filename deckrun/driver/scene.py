@@ -659,7 +659,7 @@ class Scene:
             json.dump(info, handle, indent=2, default=float)
 
     def run(self, steps=None, condition=None, max_steps=None, deadline=None, steps_before=0,
-            progress=None):
+            resumed_progress=None):
         """Advance ``steps`` steps, or until ``condition`` holds (at most
         ``max_steps``), or until the wall clock (``time.perf_counter``)
         passes ``deadline`` (benchmarks; ends the run normally). The end
@@ -667,9 +667,9 @@ class Scene:
         those with ``end no``), unless one already wrote that step. On a
         numerical failure the last good state is dumped (every dump
         series, but those with ``end no``, plus ``last_good`` particles)
-        before the error goes up. ``steps_before``, ``progress``: a run
-        resumed inside (``deckrun --resume``) had done that many steps, and
-        its progress bar goes on from ``progress`` (the checkpoint's
+        before the error goes up. ``steps_before``, ``resumed_progress``: a
+        run resumed inside (``deckrun --resume``) had done that many steps,
+        and its progress bar goes on from ``resumed_progress`` (the checkpoint's
         :class:`~deckrun.driver.eta.ProgressHistory`, or None)."""
         h_run = self._prepare_run()
         integrator = self.engine.integrator
@@ -678,7 +678,7 @@ class Scene:
         out = self.output
         total = steps if steps is not None else max_steps
         progress = Progress(condition.text if condition is not None else "", total,
-                            resumed=progress, steps_before=steps_before)
+                            resumed=resumed_progress, steps_before=steps_before)
         self.run_progress = progress
         names = sorted(condition.names) if condition is not None else []
         soften_on_contact = self.settings.solver_settings.soften == "contact"
