@@ -24,10 +24,14 @@ predicted time left over the true time left for
   fraction from the quantity (the mean of its squared log-fraction and its
   linear fraction from its lowest value), extrapolated at the average
   rate since the first step;
-* ``new``: :class:`deckrun.driver.eta.EtaEstimator` fed the same samples
-  (its work clock the wall clock from the first step);
+* ``new``: the ETA of :class:`deckrun.driver.outputs.Progress` (its
+  :class:`deckrun.driver.eta.EtaEstimator`) fed the same samples on the
+  replayed clock (its work clock the wall clock from the first step);
 * ``new steps``: the estimator's steps left over the true steps left (the
-  model of the quantity alone, without the cost of a step).
+  model of the quantity alone, without the cost of a step);
+* ``old fraction`` and ``new fraction``: the fraction the progress bar
+  showed over the fraction of the wall time gone (``new``: the
+  ``Progress`` of this checkout on the replayed clock).
 
 A ratio of 1 is exact, 2 an ETA twice the time left. The cost of a step
 also follows the machine's load (the 2-core machine is shared), which no
@@ -38,6 +42,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import io
 import math
 import sys
 import time
@@ -112,8 +117,9 @@ def read_history(path, clock="wall_s"):
 
 
 def old_eta(step, wall, q, target):
-    """The ETA of the rule before the estimator, at every sample (NaN: "--")."""
-    out = np.full(len(step), np.nan)
+    """The (ETA, fraction) of the rule before the estimator at every sample
+    (ETA NaN: "--")."""
+    out, fraction = np.full(len(step), np.nan), np.zeros(len(step))
     v0 = origin = None
     for i, v in enumerate(q):
         if v0 is None or v < v0:
@@ -124,25 +130,30 @@ def old_eta(step, wall, q, target):
             f = 0.5 * (log ** 2 + max(linear, 0.0))
         else:
             f = linear
-        f = min(max(f, 0.0), 1.0)
+        f = fraction[i] = min(max(f, 0.0), 1.0)
         if origin is None:
             origin = (wall[i], f)
         done = f - origin[1]
         if done >= 0.01:
             out[i] = (wall[i] - origin[0]) * (1 - f) / done
-    return out
+    return out, fraction
 
 
 def new_eta(step, wall, q, target, relation):
-    """The estimator's (time left, steps left) at every sample."""
-    from deckrun.driver.eta import EtaEstimator
+    """The estimator's (time left, steps left) at every sample, and the
+    fraction the progress bar shows (``Progress`` on a replayed clock)."""
+    from deckrun.driver.outputs import Progress
 
-    est = EtaEstimator(target, relation)
+    clock = [wall[0]]
+    progress = Progress(f"Q {relation} {target!r}", 10 ** 9, stream=io.StringIO(),
+                        clock=lambda: clock[0])
     eta, left = np.full(len(step), np.nan), np.full(len(step), np.nan)
+    fraction = np.zeros(len(step))
     for i in range(len(step)):
-        est.add(int(step[i]), wall[i] - wall[0], q[i])
-        eta[i], left[i] = est.time_left(), est.steps_left()
-    return eta, left
+        clock[0] = wall[i]
+        fraction[i] = progress.update(int(step[i]), {"Q": q[i]})
+        eta[i], left[i] = progress.eta(), progress.estimator.steps_left()
+    return eta, left, fraction
 
 
 def ratios(values, truth, wall):
@@ -159,12 +170,16 @@ def replay(paths, target, relation, clock="wall_s"):
     for path in paths:
         step, wall, q = read_history(path, clock)
         time_left, steps_left = wall[-1] - wall, (step[-1] - step).astype(float)
-        eta, left = new_eta(step, wall, q, target, relation)
+        eta, left, fraction = new_eta(step, wall, q, target, relation)
+        old, old_fraction = old_eta(step, wall, q, target)
+        elapsed = (wall - wall[0]) / (wall[-1] - wall[0])
         print(f"{path}: {len(step)} steps, {wall[-1] - wall[0]:.0f} s ({clock}), "
               f"{q[0]:.3g} -> {q[-1]:.3g}")
         print(f"  {'predicted / true left at':<26}{head}")
-        for name, values, truth in (("old", old_eta(step, wall, q, target), time_left),
-                                    ("new", eta, time_left), ("new steps", left, steps_left)):
+        for name, values, truth in (("old", old, time_left), ("new", eta, time_left),
+                                    ("new steps", left, steps_left),
+                                    ("old fraction / true", old_fraction, elapsed),
+                                    ("new fraction / true", fraction, elapsed)):
             cells = "  ".join(f"{r:6.2f}" for r in ratios(values, truth, wall))
             print(f"  {name:<26}{cells}")
 
