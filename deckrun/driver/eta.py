@@ -36,7 +36,13 @@ an exponential 0.16 / 0.28 / 0.54 / 0.88 / 0.96 / 0.98x, and the best
 line of the family 0.86 / 0.98 / 0.96 / 0.98 / 1.02 / 1.02x; let p go
 down to 0 and the early window, whose exponent is still low, picks the
 power law (2.96 and 2.12x at 5 and 10 %; ``benchmarks/eta_replay.py``
-replays such histories). The price: a pure power law is predicted short, 0.6x of the
+replays such histories). The frictionless run (``-var mu 0.0``, 1522
+steps) is harder: its P/E stalls during rearrangements (the trend is lost
+for a while near 25 % of the steps: ``--``) and its last 300 steps were
+cut to a quarter of the load increment, so the family's line predicted
+1.82 / 1.01 / 0.83 / 0.64 / 0.61x the steps left at 10 / 25 / 50 / 75 /
+90 % of its wall time (a power law 2.31 / 1.86 / 1.18 / 0.85 / 0.68x, an
+exponential 1.00 / 1.01 / 0.83 / 0.64 / 0.55x). The price: a pure power law is predicted short, 0.6x of the
 steps left at a tenth of the steps, 0.875x at half, 0.96x at 90 %.
 
 The samples are thinned to at most :data:`HISTORY_POINTS` (every other
