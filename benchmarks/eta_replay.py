@@ -4,6 +4,7 @@
     python benchmarks/eta_replay.py record decks/in.pentagons -var N 100 -o /tmp/eta_run
     # replay: the predicted over the true time left at 10 ... 90 % of the run
     python benchmarks/eta_replay.py /tmp/eta_run/eta_history.csv [more.csv ...]
+    python benchmarks/eta_replay.py          # the histories of benchmarks/eta_histories
 
 ``record`` runs a deck as ``deckrun DECK`` does (``deckrun.cli.main``, in
 this process; every argument after ``record`` is the command line's) and
@@ -54,6 +55,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 MARKS = (0.10, 0.25, 0.50, 0.75, 0.90)
+#: the histories recorded with ``record`` (2-core machine shared with other
+#: work, 23 Dec 2026): decks/in.pentagons -var N 100 (mu 0.4, 5 min 43 s)
+#: and -var N 100 -var mu 0.0 (56 min)
+HISTORIES = Path(__file__).resolve().parent / "eta_histories"
 
 
 # ---------------------------------------------------------------- record
@@ -189,7 +194,9 @@ def main(argv=None):
     if argv and argv[0] == "record":
         return record(argv[1:])
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("histories", nargs="+", help="eta_history.csv files (of 'record')")
+    ap.add_argument("histories", nargs="*", default=sorted(str(p) for p in HISTORIES.glob("*.csv")),
+                    help="eta_history.csv files (of 'record'; default: those in "
+                         "benchmarks/eta_histories)")
     ap.add_argument("--target", type=float, default=0.3, help="the run-until target (0.3)")
     ap.add_argument("--relation", default=">=", help="the run-until relation (>=)")
     ap.add_argument("--clock", default="wall_s", choices=("wall_s", "cpu_s"),
