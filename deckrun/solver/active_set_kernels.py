@@ -13,7 +13,19 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from deckrun.solver.nlgs_kernels import STICK, SLIP
+from deckrun.solver.nlgs_kernels import SLIP, STICK, contact_velocity
+
+
+@njit(cache=True)
+def _first_entry_of_body(sb, c, e):
+    """True when entry e of contact c is the first of its solver body."""
+    s = sb[c, e]
+    if s < 0:
+        return False
+    for f in range(e):
+        if sb[c, f] == s:
+            return False
+    return True
 
 
 @njit(cache=True)
@@ -24,37 +36,20 @@ def body_contacts(sb, active, nbodies):
     nc = sb.shape[0]
     count = np.zeros(nbodies + 1, np.int64)
     for c in range(nc):
-        if not active[c]:
-            continue
-        for e in range(sb.shape[1]):
-            s = sb[c, e]
-            if s < 0:
-                continue
-            seen = False
-            for f in range(e):
-                if sb[c, f] == s:
-                    seen = True
-                    break
-            if not seen:
-                count[s + 1] += 1
+        if active[c]:
+            for e in range(sb.shape[1]):
+                if _first_entry_of_body(sb, c, e):
+                    count[sb[c, e] + 1] += 1
     ptr = np.cumsum(count)
     fill = ptr[:-1].copy()
     con = np.empty(ptr[-1], np.int64)
     for c in range(nc):
-        if not active[c]:
-            continue
-        for e in range(sb.shape[1]):
-            s = sb[c, e]
-            if s < 0:
-                continue
-            seen = False
-            for f in range(e):
-                if sb[c, f] == s:
-                    seen = True
-                    break
-            if not seen:
-                con[fill[s]] = c
-                fill[s] += 1
+        if active[c]:
+            for e in range(sb.shape[1]):
+                if _first_entry_of_body(sb, c, e):
+                    s = sb[c, e]
+                    con[fill[s]] = c
+                    fill[s] += 1
     return ptr, con
 
 
@@ -150,14 +145,4 @@ def contact_velocities(sb, ld, cn, ct, ukn, ukt, dof_off, vc, u):
     """u (nc, 2) = (u_n, u_t) of every contact at the contact-space
     velocities vc (kinematic walls' ukn, ukt included)."""
     for c in range(sb.shape[0]):
-        un = ukn[c]
-        ut = ukt[c]
-        for e in range(sb.shape[1]):
-            s = sb[c, e]
-            if s < 0:
-                continue
-            v = vc[dof_off[s] + ld[c, e]]
-            un += cn[c, e] * v
-            ut += ct[c, e] * v
-        u[c, 0] = un
-        u[c, 1] = ut
+        u[c, 0], u[c, 1] = contact_velocity(c, sb, ld, cn, ct, ukn, ukt, dof_off, vc, True)
