@@ -23,8 +23,9 @@ rigid rotation,
     g(u) = kappa (w . (u - u_n)) w,    w = M r,
     kappa = -(1 + margin) r^T K_t r / (r^T M r)^2   (from the latest tangent),
 
-to the internal force and ``kappa w w^T`` to the tangent: the residual and
-the Newton matrix stay consistent (quadratic Newton), the rotation is left
+to the internal force and ``kappa w w^T`` to the tangent, kappa and w
+fixed for the step once made: the residual and the Newton matrix stay
+consistent (quadratic Newton), the rotation is left
 with its inertia and a stiffness of ``margin`` times the dead-load one, and
 every direction M-orthogonal to r is untouched. ``w . du = 0`` for any
 translation, so g is a pure torque that vanishes when the body does not
@@ -80,21 +81,30 @@ class FollowerRotation:
         self.update(K, x, mass, c2)
 
     def update(self, K, x, mass, c2, which=None):
-        """Recompute the correction from new tangents: of every body, or of
-        the members ``which`` (K, x, mass then hold only them). Called when
-        Newton assembles a new tangent, so that a body that becomes loaded
-        within the step (a step from rest) is corrected too."""
+        """Take new tangents: of every body, or of the members ``which``
+        (K, x, mass then hold only them). Called when Newton assembles a new
+        tangent. A body without a correction gets one if its new tangent
+        needs it (a body that becomes loaded within the step, a step from
+        rest); a body's correction, once made, is kept for the step
+        (kappa, w and r^T M r of the tangent it was made from), so that the
+        residual Newton solves is one function of the step's displacement
+        and the tangent its derivative. (A correction recomputed at every
+        iterate moved the residual with the iterate: on a frictionless
+        N = 100 stretch the residual fell ~10x an iteration instead of
+        quadratically and Newton stalled in 3 of 60 steps, 0 once kept.)
+        ``rKr``, what the new tangent holds along the rotation, is updated
+        for every body."""
         r = rotation_modes(x, mass)
         w = np.repeat(mass, 2, axis=1) * r
         rMr = np.einsum("bi,bi->b", r, w)
         rKr = np.einsum("bi,bi->b", r, np.matmul(K, r[..., None])[..., 0])   # batched mat-vec
         need = (rKr < 0.0) & (c2 * rKr < self.trigger * rMr)
         kappa = np.where(need, -(1.0 + self.margin) * rKr / rMr ** 2, 0.0)
-        if which is None:
-            self.w, self.kappa, self.rMr, self.rKr = w, kappa, rMr, rKr
-        else:
-            self.w[which], self.kappa[which] = w, kappa
-            self.rMr[which], self.rKr[which] = rMr, rKr
+        idx = np.arange(self.kappa.shape[0]) if which is None else np.asarray(which)
+        new = self.kappa[idx] <= 0.0
+        at = idx[new]
+        self.w[at], self.kappa[at], self.rMr[at] = w[new], kappa[new], rMr[new]
+        self.rKr[idx] = rKr
         self.active = np.flatnonzero(self.kappa > 0)
 
     def __bool__(self):
