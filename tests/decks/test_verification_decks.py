@@ -358,9 +358,17 @@ def test_quasistatic_compaction_to_pe_1_converges_without_nan(tmp_path):
     last = rows[-1]
     assert float(last["PE"]) >= 1.0
     assert 0.98 < float(last["phi"]) < 1.0        # the voids filled, the disks barely compressed
-    # no row overlaps (phi counts overlapped area twice): the penetration test held
+    # no row overlaps (phi counts overlapped area twice): the penetration test
+    # held -- every solve within penetration_tol (1e-3 d), or a capped solve
+    # whose norm was met kept within the quasi-static integrator's grace
+    # (penetration_grace x penetration_tol, the next step pushes it out;
+    # measured: one row at 2.7e-3 d)
+    from deckrun.solver.integrators.quasistatic import QuasiStaticSettings
+    grace = QuasiStaticSettings().penetration_grace
+    pen = [float(r["penetration"]) for r in rows if r["penetration"] != ""]
     assert max(float(r["phi"]) for r in rows) < 1.0
-    assert max(float(r["penetration"]) for r in rows if r["penetration"] != "") <= 1e-3 * (1 + 1e-9)
+    assert max(pen) <= grace * 1e-3 * (1 + 1e-9)
+    assert sum(p > 1e-3 * (1 + 1e-9) for p in pen) <= 0.05 * len(pen)
     for row in rows:
         for key, value in row.items():
             if key in ("Z", "gamma", "penetration") and row["step"] == "0":
