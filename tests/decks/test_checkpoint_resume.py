@@ -10,7 +10,6 @@ whose loops read thermo values resumes too (its reads are replayed).
 from __future__ import annotations
 
 import csv
-import hashlib
 import io
 import os
 import signal
@@ -23,11 +22,11 @@ import numpy as np
 import pytest
 
 from deckrun.errors import DeckError
-from deckrun.checkpointing import CheckpointInterpreter
 from deckrun.io.checkpoint import INDEX_NAME, plan_resume, read_index
 from deckrun.io.pvd import read_pvd
 from deckrun.io.restart import read_restart, restart_differences
 from deckrun.simulation import Simulation
+from deckrun.testing.killed_runs import run_checkpointed
 
 HERE = Path(__file__).parent / "checkpoint"
 DECK = HERE / "in.resume"
@@ -148,35 +147,8 @@ def test_ctrl_c_writes_a_checkpoint_and_resume_finishes(tmp_path, uninterrupted)
     assert_same_outputs(tmp_path, uninterrupted)
 
 
-class Killed(BaseException):
-    """Stands for SIGKILL in-process: nothing runs after it."""
-
-
 def run_loop(outdir: Path, kill_at: int | None = None, resume=None) -> str:
-    out = io.StringIO()
-    interp = CheckpointInterpreter(output_dir=outdir, stdout=out, resume=resume)
-    text = LOOP.read_bytes()
-    interp.sim.run_info.update(deck=str(LOOP), sha256=hashlib.sha256(text).hexdigest(),
-                               variables={})
-    if kill_at is not None:
-        ck = interp.sim.checkpoint
-        after_step = ck.after_step
-
-        def killing(scene, done, total):
-            after_step(scene, done, total)
-            if scene.engine.step_count == kill_at:
-                raise Killed
-
-        ck.after_step = killing
-    try:
-        interp.run_file(str(LOOP))
-    except Killed:
-        pass
-    finally:
-        interp.close()
-        if interp.sim._scene is not None and interp.sim.scene.output is not None:
-            interp.sim.scene.output.close()
-    return out.getvalue()
+    return run_checkpointed(LOOP, outdir, kill_at, resume)
 
 
 def test_a_loop_reading_thermo_values_resumes(tmp_path):

@@ -6,23 +6,18 @@ walls, a checkpoint every 10 steps), killed in-process after step 45."""
 
 from __future__ import annotations
 
-import hashlib
-import io
 import math
 from pathlib import Path
 
 import pytest
 
-from deckrun.checkpointing import CheckpointInterpreter
 from deckrun.driver import outputs
 from deckrun.driver.eta import ProgressHistory
 from deckrun.io.checkpoint import plan_resume
+from deckrun.testing.killed_runs import run_checkpointed
 
 DECK = Path(__file__).parent / "checkpoint" / "in.resume"
 
-
-class Killed(BaseException):
-    """Stands for SIGKILL in-process: nothing runs after it."""
 
 
 @pytest.fixture
@@ -41,28 +36,7 @@ def seen(monkeypatch):
 
 
 def run_deck(deck: Path, outdir: Path, kill_at=None, resume=None):
-    interp = CheckpointInterpreter(output_dir=outdir, stdout=io.StringIO(), resume=resume)
-    text = deck.read_bytes()
-    interp.sim.run_info.update(deck=str(deck), sha256=hashlib.sha256(text).hexdigest(),
-                               variables={})
-    if kill_at is not None:
-        ck = interp.sim.checkpoint
-        after_step = ck.after_step
-
-        def killing(scene, done, total):
-            after_step(scene, done, total)
-            if scene.engine.step_count == kill_at:
-                raise Killed
-
-        ck.after_step = killing
-    try:
-        interp.run_file(str(deck))
-    except Killed:
-        pass
-    finally:
-        interp.close()
-        if interp.sim._scene is not None and interp.sim.scene.output is not None:
-            interp.sim.scene.output.close()
+    run_checkpointed(deck, outdir, kill_at, resume)
 
 
 @pytest.mark.parametrize("run_line", ["run        60", "run        until PE >= 0.02 max_steps 80"])
