@@ -20,9 +20,12 @@ count grows with the packing's diameter and with the stiffness contrast of
 W (quasi-static steps: the bodies' rigid-mode compliance is ~1e5 times
 their deformation compliance); the direct solve does not.
 
-W is formed explicitly (:func:`delassus_matrix`): W = H G H^T with G the
-block-diagonal compliances of the solver bodies and H the contact map of
-:mod:`deckrun.solver.nlgs_kernels`.
+W = H G H^T (G the block-diagonal compliances of the solver bodies, H the
+contact map of :mod:`deckrun.solver.nlgs_kernels`) is never formed whole:
+each set's rows are assembled body by body
+(:func:`deckrun.solver.active_set_kernels.active_set_triplets`). What it
+costs and how its answers compare with NLGS's: docs/speed_accuracy.md
+("The contact solve").
 """
 
 from __future__ import annotations
@@ -35,65 +38,7 @@ import scipy.sparse.linalg as spla
 
 from deckrun.solver import active_set_kernels as AK
 from deckrun.solver import nlgs_kernels as K
-from deckrun.solver.nlgs import ContactProblem, NLGSResult
-
-
-def contact_map_matrix(prob: ContactProblem) -> sp.csr_matrix:
-    """H (2 nc, ndof) sparse: rows 2c (normal) and 2c + 1 (tangential) of
-    contact c map the contact-space velocities vc to (u_n, u_t) (without the
-    kinematic walls' ukn, ukt)."""
-    nc = prob.nc
-    used = prob.sb >= 0
-    cols = prob.dof_off[np.maximum(prob.sb, 0)] + prob.ld
-    crow = np.broadcast_to(np.arange(nc)[:, None], prob.sb.shape)
-    rows = np.concatenate([2 * crow[used], 2 * crow[used] + 1])
-    cc = np.concatenate([cols[used], cols[used]])
-    vals = np.concatenate([prob.cn[used], prob.ct[used]])
-    ndof = int(prob.vfree.shape[0])
-    return sp.csr_matrix((vals, (rows, cc)), shape=(2 * nc, ndof))
-
-
-def compliance_matrix(prob: ContactProblem, bodies: np.ndarray) -> sp.csr_matrix:
-    """G (ndof, ndof) sparse block diagonal: the dense compliance blocks of
-    the solver bodies ``bodies`` (the others left out: no contact uses them)."""
-    nd = prob.nd[bodies]
-    size = nd * nd
-    total = int(size.sum())
-    rows = np.empty(total, np.int64)
-    cols = np.empty(total, np.int64)
-    vals = np.empty(total)
-    at = 0
-    for m in np.unique(nd):
-        sel = bodies[nd == m]
-        k = np.arange(m * m)
-        r_loc, c_loc = k // m, k % m
-        n = sel.size * m * m
-        rows[at:at + n] = (prob.dof_off[sel][:, None] + r_loc[None, :]).ravel()
-        cols[at:at + n] = (prob.dof_off[sel][:, None] + c_loc[None, :]).ravel()
-        vals[at:at + n] = prob.G[prob.g_off[sel][:, None] + k[None, :]].ravel()
-        at += n
-    ndof = int(prob.vfree.shape[0])
-    return sp.csr_matrix((vals, (rows, cols)), shape=(ndof, ndof))
-
-
-def delassus_matrix(prob: ContactProblem, frictionless: bool = False):
-    """(W, q): W (2nc, 2nc) CSR, 1/(kg/m), rows and columns [n0, t0, n1,
-    t1, ...]; q (2nc,) m/s the contact velocities of the free motion,
-    ``H vfree + uk``, with the gap anticipation ``g_m / (theta h)`` added
-    to the normal rows. ``frictionless``: the tangential rows and columns
-    are left empty (never read)."""
-    H = contact_map_matrix(prob)
-    if frictionless:
-        H = sp.csr_matrix(sp.diags(np.tile([1.0, 0.0], prob.nc)) @ H)
-    bodies = np.unique(prob.sb[prob.sb >= 0])
-    G = compliance_matrix(prob, bodies)
-    W = (H @ G @ H.T).tocsr()
-    q = H @ prob.vfree
-    q[0::2] += prob.ukn + prob.gap_rate
-    q[1::2] += prob.ukt
-    if frictionless:
-        q[1::2] = 0.0
-    return W, q
+from deckrun.solver.nlgs import ContactProblem
 
 
 @dataclass
