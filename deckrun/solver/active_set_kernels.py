@@ -71,24 +71,33 @@ def active_set_triplets(sb, ld, cn, ct, nd, g_off, G, status, sign, mu, idx_n, i
     on s), not a double loop over both contacts' entries.
     """
     total = 0
+    kmax = 0
+    mmax = 0
     for s in range(ptr.shape[0] - 1):
         k = ptr[s + 1] - ptr[s]
         total += 4 * k * k
+        if k > 0:
+            kmax = max(kmax, k)
+            mmax = max(mmax, nd[s])
     rows = np.empty(total, np.int64)
     cols = np.empty(total, np.int64)
     vals = np.empty(total)
     ne = sb.shape[1]
+    ent = np.zeros((kmax, ne), np.int64)
+    nent = np.zeros(kmax, np.int64)
+    a_n = np.zeros((kmax, mmax))
+    a_t = np.zeros((kmax, mmax))
     at = 0
     for s in range(ptr.shape[0] - 1):
         k = ptr[s + 1] - ptr[s]
         if k == 0:
             continue
         m = nd[s]
-        # the entries of each listed contact on s, and G_s H_cs^T
-        ent = np.zeros((k, ne), np.int64)
-        nent = np.zeros(k, np.int64)
-        a_n = np.zeros((k, m))
-        a_t = np.zeros((k, m))
+        # the entries of each listed contact on s, and G_s H_cs^T (scratch
+        # sized for the largest body, allocated once)
+        nent[:k] = 0
+        a_n[:k, :m] = 0.0
+        a_t[:k, :m] = 0.0
         for i in range(k):
             c = con[ptr[s] + i]
             for e in range(ne):
