@@ -284,9 +284,18 @@ def newton(engine, ss: StepState, r, params: StepPolicy, stats):
     defer = params.defer_penetration and any(len(gr) for gr in st.groups)
     pen_tol = engine.penetration_tol() if defer else None
     pen_met = True
+    # inexact Newton (StepPolicy.first_solve_tol, solve_forcing) once the
+    # last step needed more than inexact_after iterations: a solve whose
+    # answer the next linearisation moves needs no more accuracy than the
+    # residual it leaves; Newton may only stop after a solve to tol (a step
+    # that converges in 1-2 iterations would pay an extra one for it)
+    last = engine.last_stats
+    inexact = any(len(gr) for gr in st.groups) and last is not None \
+        and last.newton_iterations > params.inexact_after
+    tol_met = True
     for k in range(s.newton_max + 1):
         res_err = residuals(engine, ss, k, params, stats)
-        if k > 0 and res_err <= s.newton_tol and pen_met:
+        if k > 0 and res_err <= s.newton_tol and pen_met and tol_met:
             newton_ok = True
             break
         history.append(res_err)
@@ -298,13 +307,15 @@ def newton(engine, ss: StepState, r, params: StepPolicy, stats):
         reassemble_tangents(engine, ss, stats)
         condense(engine, ss, params, stats)
         check = not (defer and k == 0)
+        tol_k = solve_tolerance(s.tol, params, k, res_err) if inexact else s.tol
         r, move = contact_solve(engine, ss, r, stats, params.max_sweeps, params.penetration_grace,
-                                check_penetration=check)
+                                check_penetration=check, tol=tol_k)
         if move > alert and stats.redetections < 3:
             alert = 2.0 * move
             r = redetect(engine, ss, r, alert, stats, params.max_sweeps, params.penetration_grace,
-                         check_penetration=check)
+                         check_penetration=check, tol=tol_k)
         pen_met = check or pen_tol is None or ss.prob.nc == 0 or stats.penetration <= pen_tol
+        tol_met = tol_k <= s.tol
         if not st.groups or all(len(gr) == 0 for gr in st.groups):
             newton_ok = True
             stats.newton_iterations = k + 1
@@ -324,6 +335,21 @@ def newton(engine, ss: StepState, r, params: StepPolicy, stats):
             f"{res_err:.3g} > newton_tol = {s.newton_tol:g}; reduce h (or enable adaptive), "
             "or raise newton_max")
     return r
+
+
+def solve_tolerance(tol, params: StepPolicy, k, res_err) -> float:
+    """The NLGS tolerance of Newton iteration k's contact solve:
+    ``first_solve_tol`` x tol at k = 0 (the warm start is the last step's
+    answer: the first solve's answer is moved by the next linearisation
+    anyway), then ``max(tol, solve_forcing x res_err)`` -- the residual the
+    iterate left, within [tol, first_solve_tol x tol] -- so that the solves
+    tighten as Newton converges (an inexact Newton's forcing term)."""
+    loose = tol * params.first_solve_tol
+    if k == 0:
+        return loose
+    if params.solve_forcing > 0.0:
+        return min(max(tol, params.solve_forcing * res_err), loose)
+    return tol
 
 
 def residuals(engine, ss: StepState, k, params, stats):
@@ -552,7 +578,7 @@ def condense(engine, ss: StepState, params: StepPolicy, stats):
 
 
 def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None,
-                  check_penetration=True):
+                  check_penetration=True, tol=None):
     """NLGS on the current problem (at most ``max_sweeps``, default the
     settings' cap), then the soft bodies' velocities
     ``v = v_free + K_eff^-1 H^T r`` (ss.v_k, ss.P_full updated).
@@ -565,7 +591,9 @@ def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None,
     kept: the next step's Signorini condition (its gap starts negative)
     pushes the contact out. ``check_penetration`` False: the solve stops on
     its norm alone (the deepest penetration is still reported in
-    stats.penetration; see StepPolicy.defer_penetration)."""
+    stats.penetration; see StepPolicy.defer_penetration). ``tol``: the
+    solve's NLGS tolerance (default the settings' tol; see
+    :func:`solve_tolerance`)."""
     s = engine.settings
     cap = s.max_sweeps if max_sweeps is None else min(max_sweeps, s.max_sweeps)
     st = engine.store
@@ -579,7 +607,8 @@ def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None,
     # wherever it is hyperstatic (more contact rows than rigid dofs)
     method = s.contact_solve if any(len(grp) for grp in st.groups) else "nlgs"
     out, newton = solve_contacts(
-        prob, r, method, s.newton_after, s.newton_set_max, tol=s.tol, norm=s.norm,
+        prob, r, method, s.newton_after, s.newton_set_max, tol=s.tol if tol is None else tol,
+        norm=s.norm,
         max_sweeps=cap, check_every=s.check_every, relax=s.relax, scramble=s.scramble,
         anderson=s.anderson, rng_state=engine.rng_state,
         penetration_tol=pen_tol if check_penetration else None,
@@ -595,8 +624,8 @@ def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None,
     stats.penetration = out.penetration
     stats.converged = out.converged
     stats.tangential_updates += out.tangential_updates
-    if not out.converged and grace is not None and grace.keeps(out.error, out.penetration, s.tol,
-                                                                pen_tol):
+    if not out.converged and grace is not None and grace.keeps(
+            out.error, out.penetration, s.tol if tol is None else tol, pen_tol):
         stats.penetration_graced += 1
     elif not out.converged:
         stats.cap_hit = True
@@ -637,7 +666,7 @@ def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None,
 
 
 def redetect(engine, ss: StepState, r, alert, stats, max_sweeps=None, grace=None,
-             check_penetration=True):
+             check_penetration=True, tol=None):
     """A pair farther than alert at q_m could close within the step: detect
     again at q_m with the larger ``alert``, carry the reactions of the
     contacts found again, and re-solve."""
@@ -656,7 +685,7 @@ def redetect(engine, ss: StepState, r, alert, stats, max_sweeps=None, grace=None
                                     theta=ss.theta)
     stats.redetections += 1
     stats.t_detection += time.perf_counter() - t0
-    r, _ = contact_solve(engine, ss, r_new, stats, max_sweeps, grace, check_penetration)
+    r, _ = contact_solve(engine, ss, r_new, stats, max_sweeps, grace, check_penetration, tol)
     return r
 
 

@@ -127,8 +127,11 @@ class StepPolicy:
     max_sweeps: the NLGS cap per solve (None: the settings' max_sweeps);
     defer_penetration: the first Newton iteration's NLGS solve stops on its
     norm alone, and Newton converges only once a solve meets the
-    penetration test too. The other fields are the policies above (None:
-    off).
+    penetration test too; first_solve_tol, solve_forcing: the NLGS
+    tolerances of an inexact Newton
+    (:func:`deckrun.solver.moreau_jean.solve_tolerance`; 1 and 0: every
+    solve to tol), used in a step whose predecessor needed more than
+    inexact_after Newton iterations. The other fields are the policies above (None: off).
     """
 
     theta: float
@@ -139,3 +142,6 @@ class StepPolicy:
     penetration_grace: PenetrationGrace | None = None
     factor_reuse: FactorReuse | None = None
     defer_penetration: bool = False
+    first_solve_tol: float = 1.0
+    solve_forcing: float = 0.0
+    inexact_after: int = 0

@@ -34,19 +34,25 @@ class _Group:
 
 
 def _run(monkeypatch, residual_of_k, newton_stall, defer=False, penetration=0.0, groups=1,
-         solves=None):
+         solves=None, tolerances=None, last_iterations=None, inexact=None):
     """newton() on stubs whose relative residual at iteration k is
     residual_of_k(k); a contact solve without the penetration test leaves
     ``penetration`` (m, against a penetration_tol of 1e-6 m), one with it
-    none; ``solves`` (a list) gets each solve's check_penetration. Returns
+    none; ``solves`` (a list) gets each solve's check_penetration,
+    ``tolerances`` (a list) its NLGS tolerance; ``last_iterations``: the
+    Newton iterations of the previous step (None: none); ``inexact``: the
+    StepPolicy's (first_solve_tol, solve_forcing, inexact_after). Returns
     the stats (or raises)."""
-    engine = SimpleNamespace(settings=SimpleNamespace(newton_max=20, newton_tol=1e-4),
+    last = None if last_iterations is None else SimpleNamespace(newton_iterations=last_iterations)
+    engine = SimpleNamespace(settings=SimpleNamespace(newton_max=20, newton_tol=1e-4, tol=1e-4),
                              store=SimpleNamespace(groups=[_Group()] * groups), time=0.0,
-                             alert=lambda: 1.0, penetration_tol=lambda: 1e-6)
+                             alert=lambda: 1.0, penetration_tol=lambda: 1e-6, last_stats=last)
     solves = [] if solves is None else solves
+    tolerances = [] if tolerances is None else tolerances
 
-    def contact_solve(engine, ss, r, stats, *caps, check_penetration=True):
+    def contact_solve(engine, ss, r, stats, *caps, check_penetration=True, tol=None):
         solves.append(check_penetration)
+        tolerances.append(tol)
         stats.penetration = 0.0 if check_penetration else penetration
         return r, 0.0
 
@@ -57,7 +63,9 @@ def _run(monkeypatch, residual_of_k, newton_stall, defer=False, penetration=0.0,
     ss = SimpleNamespace(h=1e-3, prob=SimpleNamespace(nc=3))
     stats = SimpleNamespace(redetections=0, newton_iterations=0, step=7, newton_error=0.0,
                             penetration=float("nan"))
-    params = StepPolicy(theta=1.0, newton_stall=newton_stall, defer_penetration=defer)
+    first, forcing, after = (1.0, 0.0, 0) if inexact is None else inexact
+    params = StepPolicy(theta=1.0, newton_stall=newton_stall, defer_penetration=defer,
+                        first_solve_tol=first, solve_forcing=forcing, inexact_after=after)
     MJ.newton(engine, ss, np.zeros((0, 2)), params, stats)
     return stats
 
@@ -108,3 +116,36 @@ def test_without_deferral_or_soft_bodies_every_solve_is_checked(monkeypatch):
         _run(monkeypatch, converged_at_once, NEWTON_STALL, defer=defer, penetration=2e-6,
              groups=groups, solves=solves)
         assert solves == [True]
+
+
+def test_solve_tolerance_is_loose_first_then_follows_the_residual_down_to_tol():
+    params = StepPolicy(theta=1.0, first_solve_tol=10.0, solve_forcing=0.1)
+    assert MJ.solve_tolerance(1e-4, params, 0, 0.0) == pytest.approx(1e-3)
+    assert MJ.solve_tolerance(1e-4, params, 1, 0.5) == pytest.approx(1e-3)     # capped
+    assert MJ.solve_tolerance(1e-4, params, 2, 3e-3) == pytest.approx(3e-4)
+    assert MJ.solve_tolerance(1e-4, params, 3, 2e-4) == pytest.approx(1e-4)    # floored at tol
+    exact = StepPolicy(theta=1.0)
+    assert [MJ.solve_tolerance(1e-4, exact, k, 0.5) for k in range(3)] == [1e-4] * 3
+
+
+def test_an_inexact_newton_does_not_end_on_a_loose_solve(monkeypatch):
+    """After a step of 5 iterations the first solve is at 10 tol and the
+    second at 0.1 x its residual (1e-2, so 1e-3): the residual 5e-5 that
+    follows meets newton_tol, but Newton goes on to a solve to tol."""
+    residual = {1: 1e-2, 2: 5e-5, 3: 1e-5}
+    tolerances = []
+    stats = _run(monkeypatch, lambda k: residual.get(k, 0.0), None, tolerances=tolerances,
+                 last_iterations=5, inexact=(10.0, 0.1, 3))
+    assert tolerances == pytest.approx([1e-3, 1e-3, 1e-4])
+    assert stats.newton_iterations == 3
+
+
+def test_after_an_easy_step_every_solve_is_to_tol(monkeypatch):
+    """A step whose predecessor converged in 2 iterations (<= inexact_after)
+    solves every contact problem to tol and ends as soon as it may."""
+    residual = {1: 1e-2, 2: 5e-5}
+    tolerances = []
+    stats = _run(monkeypatch, lambda k: residual.get(k, 0.0), None, tolerances=tolerances,
+                 last_iterations=2, inexact=(10.0, 0.1, 3))
+    assert tolerances == [1e-4, 1e-4]
+    assert stats.newton_iterations == 2
