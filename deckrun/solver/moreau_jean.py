@@ -135,12 +135,13 @@ class StepState:
 
 
 # ---------------------------------------------------------------- one attempt
-def cap_reason(engine, error, penetration):
+def cap_reason(engine, error, penetration, tol=None):
     """Why an NLGS solve ran to its sweep cap, for the failure message: the
     norm short of tol, or the norm met and the penetration test not (at
     N = 500, P/E 0.2, a third of the cap hits: a few loaded contacts
-    ending the step 1.2-11e-6 m inside against 1e-6 m)."""
-    tol = engine.settings.tol
+    ending the step 1.2-11e-6 m inside against 1e-6 m). ``tol``: the
+    solve's (default the settings')."""
+    tol = engine.settings.tol if tol is None else tol
     if error <= tol:
         return (f"error {error:.3g} <= tol {tol:g}, but a contact ends the step "
                 f"{penetration:.3g} m inside, > penetration_tol {engine.penetration_tol():.3g} m")
@@ -631,7 +632,7 @@ def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None,
         stats.cap_hit = True
         if max_sweeps is not None and s.cap_is_failure:
             raise SweepCapHit(f"NLGS hit max_sweeps = {cap} "
-                              f"({cap_reason(engine, out.error, out.penetration)}) at step "
+                              f"({cap_reason(engine, out.error, out.penetration, tol)}) at step "
                               f"{stats.step}")
     t0 = time.perf_counter()
     p = np.zeros_like(lay.vfree)

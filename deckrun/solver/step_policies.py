@@ -131,7 +131,8 @@ class StepPolicy:
     tolerances of an inexact Newton
     (:func:`deckrun.solver.moreau_jean.solve_tolerance`; 1 and 0: every
     solve to tol), used in a step whose predecessor needed more than
-    inexact_after Newton iterations. The other fields are the policies above (None: off).
+    inexact_after Newton iterations. The other fields are the policies
+    above (None: off).
     """
 
     theta: float

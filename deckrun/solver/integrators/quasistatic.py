@@ -155,7 +155,7 @@ class QuasiStaticSettings:
     first_solve_tol: float = setting(
         10.0, "quasistatic: the NLGS tolerance of a soft step's first Newton iteration, as a "
               "multiple of tol (its answer is moved by the next linearisation; N = 100 and 500 "
-              "frictionless pentagons: with solve_forcing 0.1, 0.83-0.88x the time of solving "
+              "frictionless pentagons: with solve_forcing 0.1, 0.84-0.95x the time of solving "
               "each iteration to tol, docs/speed_accuracy.md); 1: to tol", ge=1.0, le=1e3)
     solve_forcing: float = setting(
         0.1, "quasistatic: later Newton iterations solve the contacts to max(tol, this x the "
