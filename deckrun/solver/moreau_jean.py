@@ -282,7 +282,8 @@ def newton(engine, ss: StepState, r, params: StepPolicy, stats):
     # (the deepest penetration it leaves is still measured); Newton may only
     # stop once the last solve's answer meets the penetration test. Without
     # soft bodies the first solve is the step's only one, and is checked.
-    defer = params.defer_penetration and any(len(gr) for gr in st.groups)
+    soft = any(len(gr) for gr in st.groups)
+    defer = params.defer_penetration and soft
     pen_tol = engine.penetration_tol() if defer else None
     pen_met = True
     # inexact Newton (StepPolicy.first_solve_tol, solve_forcing) once the
@@ -291,8 +292,7 @@ def newton(engine, ss: StepState, r, params: StepPolicy, stats):
     # residual it leaves; Newton may only stop after a solve to tol (a step
     # that converges in 1-2 iterations would pay an extra one for it)
     last = engine.last_stats
-    inexact = any(len(gr) for gr in st.groups) and last is not None \
-        and last.newton_iterations > params.inexact_after
+    inexact = soft and last is not None and last.newton_iterations > params.inexact_after
     tol_met = True
     for k in range(s.newton_max + 1):
         res_err = residuals(engine, ss, k, params, stats)
@@ -317,7 +317,7 @@ def newton(engine, ss: StepState, r, params: StepPolicy, stats):
                          check_penetration=check, tol=tol_k)
         pen_met = check or pen_tol is None or ss.prob.nc == 0 or stats.penetration <= pen_tol
         tol_met = tol_k <= s.tol
-        if not st.groups or all(len(gr) == 0 for gr in st.groups):
+        if not soft:
             newton_ok = True
             stats.newton_iterations = k + 1
             break
@@ -596,6 +596,7 @@ def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None,
     solve's NLGS tolerance (default the settings' tol; see
     :func:`solve_tolerance`)."""
     s = engine.settings
+    tol = s.tol if tol is None else tol
     cap = s.max_sweeps if max_sweeps is None else min(max_sweeps, s.max_sweeps)
     st = engine.store
     lay, prob = ss.lay, ss.prob
@@ -608,9 +609,8 @@ def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None,
     # wherever it is hyperstatic (more contact rows than rigid dofs)
     method = s.contact_solve if any(len(grp) for grp in st.groups) else "nlgs"
     out, newton = solve_contacts(
-        prob, r, method, s.newton_after, s.newton_set_max, tol=s.tol if tol is None else tol,
-        norm=s.norm,
-        max_sweeps=cap, check_every=s.check_every, relax=s.relax, scramble=s.scramble,
+        prob, r, method, s.newton_after, s.newton_set_max, tol=tol, norm=s.norm, max_sweeps=cap,
+        check_every=s.check_every, relax=s.relax, scramble=s.scramble,
         anderson=s.anderson, rng_state=engine.rng_state,
         penetration_tol=pen_tol if check_penetration else None,
         vary_order=s.anderson_order == "varied")
@@ -625,8 +625,8 @@ def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None,
     stats.penetration = out.penetration
     stats.converged = out.converged
     stats.tangential_updates += out.tangential_updates
-    if not out.converged and grace is not None and grace.keeps(
-            out.error, out.penetration, s.tol if tol is None else tol, pen_tol):
+    if not out.converged and grace is not None and grace.keeps(out.error, out.penetration, tol,
+                                                                pen_tol):
         stats.penetration_graced += 1
     elif not out.converged:
         stats.cap_hit = True
