@@ -113,11 +113,11 @@ class QuasiStaticSettings:
                "load-stiffness correction is applied (any compressed body at load-increment "
                "steps; the round-off of an unloaded one stays below it)", ge=-1.0, lt=0.0)
     easy_newton: int = setting(
-        8, "quasistatic: Newton iterations of a step that lets the next one grow by sqrt 2 "
-           "(frictionless pentagons take 5-6 at any step with every contact solve to tol, "
-           "7-8 with the inexact ones of first_solve_tol: with 4 a cut step never grew back "
-           "and ran at 18 % of the increment, 4x slower; with 6 and inexact solves, 286 "
-           "steps instead of 172 from P/E 0.03 to 0.05 at N = 100)", min=1)
+        6, "quasistatic: Newton iterations of a step that lets the next one grow by sqrt 2 "
+           "(frictionless pentagons take 5-6 at any step: with 4 a cut step never grew back "
+           "and ran at 18 % of the increment, 4x slower; with the inexact solves of "
+           "first_solve_tol they take 7-8: use 8 with them, 6 left 286 steps instead of 172 "
+           "from P/E 0.03 to 0.05 at N = 100)", min=1)
     newton_stall_after: int = setting(
         8, "quasistatic: from this Newton iteration on, a residual that has not fallen below "
            "newton_stall_ratio x its value three iterations earlier fails the attempt at once "
@@ -153,14 +153,15 @@ class QuasiStaticSettings:
               "with the penetration test), and Newton ends only once a solve meets the "
               "penetration test")
     first_solve_tol: float = setting(
-        10.0, "quasistatic: the NLGS tolerance of a soft step's first Newton iteration, as a "
-              "multiple of tol (its answer is moved by the next linearisation; N = 100 and 500 "
-              "frictionless pentagons: with solve_forcing 0.1, 0.84-0.95x the time of solving "
-              "each iteration to tol, docs/speed_accuracy.md); 1: to tol", ge=1.0, le=1e3)
+        1.0, "quasistatic: the NLGS tolerance of a soft step's first Newton iteration, as a "
+             "multiple of tol (an inexact Newton: its answer is moved by the next "
+             "linearisation). Measured on frictionless pentagons with 10, solve_forcing 0.1 "
+             "and easy_newton 8: 0.84-0.95x the time on stretches at N = 100 and 500, but "
+             "1.11x on a whole N = 100 run (docs/speed_accuracy.md); 1: to tol", ge=1.0, le=1e3)
     solve_forcing: float = setting(
-        0.1, "quasistatic: later Newton iterations solve the contacts to max(tol, this x the "
+        0.0, "quasistatic: later Newton iterations solve the contacts to max(tol, this x the "
              "relative residual of the iterate), at most first_solve_tol x tol; Newton ends only "
-             "after a solve to tol; 0: every solve to tol", ge=0.0, le=1.0)
+             "after a solve to tol; 0: every solve to tol (see first_solve_tol)", ge=0.0, le=1.0)
     inexact_after: int = setting(
         3, "quasistatic: first_solve_tol and solve_forcing apply in a step whose predecessor "
            "needed more than this many Newton iterations (frictionless pentagons take 5-8; "
