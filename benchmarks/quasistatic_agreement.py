@@ -13,6 +13,12 @@ the steps and wall time of each run.
     python benchmarks/quasistatic_agreement.py --shape "polygon 5" --mu 0.8 \\
         --ref-inertial 1e-3 --strain-step 3e-5
     python benchmarks/quasistatic_agreement.py --anderson 5    # + QS with Anderson NLGS
+    python benchmarks/quasistatic_agreement.py --mu 0 --strain-step 1e-4 \
+        --strain-step 4e-4      # several load steps against one reference
+
+With several ``--strain-step`` values each case runs its dynamic reference
+once and one quasi-static compaction per step; the table has a row per
+mark and step.
 
 Every run here uses plain NLGS (the "QS" columns: how the tables of
 docs/speed_accuracy.md were made), though the decks' default for the
@@ -105,7 +111,8 @@ def main():
     ap.add_argument("--shape", action="append", help='"polygon 5" or disk (repeatable)')
     ap.add_argument("--mu", type=float, action="append", help="friction (repeatable)")
     ap.add_argument("--target", type=float, default=0.1)
-    ap.add_argument("--strain-step", type=float, default=1e-4)
+    ap.add_argument("--strain-step", type=float, action="append",
+                    help="quasi-static load step (repeatable; default 1e-4)")
     ap.add_argument("--ref-inertial", type=float, default=1e-2)
     ap.add_argument("--anderson", type=int, default=0,
                     help="also run the quasi-static case with Anderson NLGS of this memory")
@@ -113,46 +120,52 @@ def main():
     args = ap.parse_args()
     shapes = args.shape or ["polygon 5", "disk"]
     mus = args.mu or [0.0, 0.8]
+    steps = args.strain_step or [1e-4]
     root = Path(args.out or tempfile.mkdtemp(prefix="qs_agreement_"))
-    print(f"N = {args.n}, seed {args.seed}; QS: I0 = 1e-4, strain_step {args.strain_step:g}; "
-          f"reference: dynamic theta 1, 10 h0, I0 = {args.ref_inertial:g}; runs in {root}")
+    print(f"N = {args.n}, seed {args.seed}; QS: I0 = 1e-4, strain_step "
+          f"{', '.join(f'{x:g}' for x in steps)}; reference: dynamic theta 1, 10 h0, "
+          f"I0 = {args.ref_inertial:g}; runs in {root}")
     extra = (" phi QS-A | dphi A | Z QS-A | Gamma QS-A | P_stress/P QS-A |" if args.anderson
              else "")
-    print("| case | P/E | phi QS | phi dyn | dphi | Z QS | Z dyn | Gamma QS | Gamma dyn | "
-          "P_stress/P QS |" + extra)
-    print("|---|---|---|---|---|---|---|---|---|---|" + "---|" * (5 if args.anderson else 0))
+    print("| case | strain step | P/E | phi QS | phi dyn | dphi | Z QS | Z dyn | Gamma QS | "
+          "Gamma dyn | P_stress/P QS |" + extra)
+    print("|---|---|---|---|---|---|---|---|---|---|---|" + "---|" * (5 if args.anderson else 0))
     costs = []
     for shape in shapes:
         for mu in mus:
             tag = f"{shape.split()[0]}_mu{mu:g}"
             common = dict(N=args.n, seed=args.seed, shape=shape, mu=mu, target=args.target)
-            (root / f"qs_{tag}").mkdir(parents=True, exist_ok=True)
             (root / f"dyn_{tag}").mkdir(parents=True, exist_ok=True)
-            qs, t_qs, n_qs = run_case(root / f"qs_{tag}", integ="quasistatic", I0=1e-4,
-                                      ss=args.strain_step, **common)
             dyn, t_dyn, n_dyn = run_case(root / f"dyn_{tag}", integ="dynamic",
                                          I0=args.ref_inertial, hx=10, **common)
-            acc = None
-            if args.anderson:
-                (root / f"qsA_{tag}").mkdir(parents=True, exist_ok=True)
-                acc, t_acc, n_acc = run_case(root / f"qsA_{tag}", integ="quasistatic", I0=1e-4,
-                                             ss=args.strain_step, nlgsacc=args.anderson,
-                                             **common)
-            costs.append((tag, n_qs, t_qs, n_dyn, t_dyn) + ((n_acc, t_acc) if acc else ()))
-            for mark in MARKS:
-                a, b = at_mark(qs, mark), at_mark(dyn, mark)
-                if a is None or b is None:
-                    continue
-                row = (f"| {shape} mu {mu:g} | {mark:g} | {a['phi']:.4f} | {b['phi']:.4f} | "
-                       f"{a['phi'] - b['phi']:+.4f} | {a['Z']:.3f} | {b['Z']:.3f} | "
-                       f"{a['gamma']:.3f} | {b['gamma']:.3f} | {a['ratio']:.4f} |")
-                c = at_mark(acc, mark) if acc else None
-                if acc and c is None:
-                    row += " - | - | - | - | - |"
-                elif c is not None:
-                    row += (f" {c['phi']:.4f} | {c['phi'] - b['phi']:+.4f} | {c['Z']:.3f} | "
-                            f"{c['gamma']:.3f} | {c['ratio']:.4f} |")
-                print(row, flush=True)
+            for ss in steps:
+                stag = tag if len(steps) == 1 else f"{tag}_ss{ss:g}"
+                (root / f"qs_{stag}").mkdir(parents=True, exist_ok=True)
+                qs, t_qs, n_qs = run_case(root / f"qs_{stag}", integ="quasistatic", I0=1e-4,
+                                          ss=ss, **common)
+                acc = None
+                if args.anderson:
+                    (root / f"qsA_{stag}").mkdir(parents=True, exist_ok=True)
+                    acc, t_acc, n_acc = run_case(root / f"qsA_{stag}", integ="quasistatic",
+                                                 I0=1e-4, ss=ss, nlgsacc=args.anderson,
+                                                 **common)
+                costs.append((f"{tag}, strain step {ss:g}", n_qs, t_qs, n_dyn, t_dyn)
+                             + ((n_acc, t_acc) if acc else ()))
+                for mark in MARKS:
+                    a, b = at_mark(qs, mark), at_mark(dyn, mark)
+                    if a is None or b is None:
+                        continue
+                    row = (f"| {shape} mu {mu:g} | {ss:g} | {mark:g} | {a['phi']:.4f} | "
+                           f"{b['phi']:.4f} | {a['phi'] - b['phi']:+.4f} | {a['Z']:.3f} | "
+                           f"{b['Z']:.3f} | {a['gamma']:.3f} | {b['gamma']:.3f} | "
+                           f"{a['ratio']:.4f} |")
+                    c = at_mark(acc, mark) if acc else None
+                    if acc and c is None:
+                        row += " - | - | - | - | - |"
+                    elif c is not None:
+                        row += (f" {c['phi']:.4f} | {c['phi'] - b['phi']:+.4f} | {c['Z']:.3f} | "
+                                f"{c['gamma']:.3f} | {c['ratio']:.4f} |")
+                    print(row, flush=True)
     print("\ncost (steps from jamming to the target, wall s including the preparation):")
     for tag, n_qs, t_qs, n_dyn, t_dyn, *acc in costs:
         print(f"  {tag}: quasi-static {n_qs} steps {t_qs:.0f} s; dynamic reference "
