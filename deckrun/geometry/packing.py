@@ -43,8 +43,14 @@ class Packing:
     diameters : ndarray(shape=[N]) circumdiameters
     angles : ndarray(shape=[N]) orientations (rad), as in ``shapes``: at 0 a
         polygon's first vertex is straight above its centre
-    n_sides : ndarray(shape=[N], int64) number of sides, 0 for a disk
+    n_sides : ndarray(shape=[N], int64) number of sides, 0 for a disk or a
+        mesh grain
     box : (xmin, xmax, ymin, ymax)
+    meshes : tuple of N str: the name of the grain shape (``mesh read``) of
+        each particle, ``""`` for a disk or a polygon; None: no mesh grains.
+        A mesh grain's centre is its area centroid, its diameter twice its
+        circumradius about it, its angle the rotation of the mesh file's
+        orientation
     """
 
     centres: np.ndarray
@@ -52,6 +58,7 @@ class Packing:
     angles: np.ndarray
     n_sides: np.ndarray
     box: tuple
+    meshes: tuple | None = None
 
     def __post_init__(self):
         centres = np.ascontiguousarray(self.centres, dtype=float).reshape(-1, 2)
@@ -66,6 +73,13 @@ class Packing:
             raise ValueError("Packing: diameters must be positive")
         if np.any((n_sides != 0) & (n_sides < 3)):
             raise ValueError("Packing: n_sides must be 0 (disk) or >= 3")
+        meshes = ("",) * n if self.meshes is None else tuple(str(m) for m in self.meshes)
+        if len(meshes) != n:
+            raise ValueError(f"Packing: meshes has {len(meshes)} entries, centres {n}")
+        if any(m and s for m, s in zip(meshes, n_sides)):
+            raise ValueError("Packing: a mesh grain has n_sides 0")
+        if any(m and (len(m.split()) != 1 or m != m.strip() or "," in m) for m in meshes):
+            raise ValueError("Packing: a mesh name is one word without commas")
         box = tuple(float(v) for v in self.box)
         if len(box) != 4 or not (box[0] < box[1] and box[2] < box[3]):
             raise ValueError(f"Packing: box must be (xmin, xmax, ymin, ymax), got {self.box}")
@@ -76,6 +90,7 @@ class Packing:
         object.__setattr__(self, "angles", angles)
         object.__setattr__(self, "n_sides", n_sides)
         object.__setattr__(self, "box", box)
+        object.__setattr__(self, "meshes", meshes)
 
     @property
     def n(self) -> int:
@@ -87,16 +102,20 @@ class Packing:
 
     @property
     def shapes(self) -> np.ndarray:
-        """ndarray(shape=[N], str): ``"disk"`` or ``"polygon"`` per particle."""
-        return np.where(self.n_sides == 0, "disk", "polygon")
+        """ndarray(shape=[N], str): ``"disk"``, ``"polygon"`` or ``"mesh"`` per particle."""
+        mesh = np.array([m != "" for m in self.meshes], dtype=bool)
+        return np.where(mesh, "mesh", np.where(self.n_sides == 0, "disk", "polygon"))
 
     @property
     def areas(self) -> np.ndarray:
-        """Exact particle areas, ndarray(shape=[N]) (length^2)."""
+        """Exact particle areas, ndarray(shape=[N]) (length^2); NaN for a
+        mesh grain (its area is its ``UserShape``'s, which a packing lacks)."""
         disk = 0.25 * math.pi * self.diameters ** 2
         ns = np.maximum(self.n_sides, 3)
         poly = ns * self.diameters ** 2 / 8.0 * np.sin(2.0 * math.pi / ns)
-        return np.where(self.n_sides == 0, disk, poly)
+        area = np.where(self.n_sides == 0, disk, poly)
+        area[[m != "" for m in self.meshes]] = np.nan
+        return area
 
     @property
     def box_area(self) -> float:

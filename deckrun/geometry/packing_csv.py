@@ -10,6 +10,7 @@ Plain comma-separated text, UTF-8::
     x,y,diameter,angle,shape,n_sides
     1.02,3.51,0.93,0.44,polygon,5
     5.80,2.17,1.11,0.00,disk,0
+    3.40,6.02,1.05,2.10,mesh L,0    <- the grain of 'mesh read L.msh'
 
 Columns, named by the header line (any order, names case-insensitive):
 
@@ -19,11 +20,22 @@ column      required meaning
 x, y        yes      centre (length; the deck's unit)
 diameter    yes*     circumdiameter (length); *or ``radius`` = diameter / 2
 angle       no       orientation in radians (default 0); at 0 a polygon's first
-                     vertex is straight above its centre
-shape       no       ``disk`` (also ``circle``, ``sphere``) or ``polygon``
-                     (also ``triangle``, ``square``, ``pentagon``, ``hexagon``)
+                     vertex is straight above its centre, a mesh grain is as
+                     in its file
+shape       no       ``disk`` (also ``circle``, ``sphere``), ``polygon`` or
+                     ``polygon K`` (also ``triangle``, ``square``, ``pentagon``,
+                     ``hexagon``), or ``mesh NAME``: the grain shape NAME of a
+                     ``mesh read`` earlier in the deck
 n_sides     no       number of sides, >= 3 for a polygon, 0 for a disk
+                     (ignored for shapes ``disk`` and ``mesh NAME``)
 =========== ======== ==========================================================
+
+The shape is spelt as the deck's ``shape`` keyword spells it, one word
+after another in one field: ``polygon 5``, ``mesh L``. A mesh grain is
+placed as ``particle add shape mesh NAME`` places it: x, y is its area
+centroid, the diameter twice its circumradius about that centroid (the mesh
+is scaled to it), and the angle rotates the mesh file's own orientation
+about the centroid. Mesh names are case-sensitive, the shape words are not.
 
 Without ``shape``, a row is a polygon when ``n_sides >= 3`` and a disk
 otherwise (so a disk sample needs neither column). Other columns (ids,
@@ -52,12 +64,14 @@ _SHAPE_ALIASES = {
 }
 
 
-def read_packing_csv(path) -> Packing:
+def read_packing_csv(path, mesh_names=None) -> Packing:
     """Read a packing CSV (format above) into a ``Packing``.
 
-    Raises ``DeckError`` carrying the file and 1-based line of the first
-    problem (missing column, unparsable number, unknown shape, polygon
-    without n_sides, non-positive diameter, no particles).
+    ``mesh_names``: the grain shapes a ``mesh NAME`` row may name (a
+    collection of str); None: any name. Raises ``DeckError`` carrying the
+    file and 1-based line of the first problem (missing column, unparsable
+    number, unknown shape or mesh name, polygon without n_sides,
+    non-positive diameter, no particles), its message naming the column.
     """
     path = Path(path)
     try:
@@ -67,11 +81,12 @@ def read_packing_csv(path) -> Packing:
     except UnicodeDecodeError as exc:
         raise DeckError(f"not a packing CSV: byte 0x{exc.object[exc.start]:02x} at offset "
                         f"{exc.start} is not UTF-8 text", file=str(path)) from None
-    return parse_packing_csv(text, file=str(path))
+    return parse_packing_csv(text, file=str(path), mesh_names=mesh_names)
 
 
-def parse_packing_csv(text: str, file: str | None = None) -> Packing:
-    """Parse the text of a packing CSV; ``file`` only names it in errors."""
+def parse_packing_csv(text: str, file: str | None = None, mesh_names=None) -> Packing:
+    """Parse the text of a packing CSV; ``file`` only names it in errors,
+    ``mesh_names`` as in ``read_packing_csv``."""
     box = None
     header = None
     rows = []
@@ -120,9 +135,10 @@ def parse_packing_csv(text: str, file: str | None = None) -> Packing:
     diameters = np.empty(n)
     angles = np.zeros(n)
     n_sides = np.zeros(n, dtype=np.int64)
+    meshes = [""] * n
     for k, (lineno, raw, row) in enumerate(rows):
-        def fail(msg, _lineno=lineno, _raw=raw):
-            raise DeckError(msg, file=file, line=_lineno, source_line=_raw)
+        def fail(msg, hint=None, _lineno=lineno, _raw=raw):
+            raise DeckError(msg, file=file, line=_lineno, source_line=_raw, hint=hint)
 
         def number(name):
             try:
@@ -145,27 +161,61 @@ def parse_packing_csv(text: str, file: str | None = None) -> Packing:
             if s != int(s) or (s != 0 and s < 3):
                 fail(f"n_sides must be 0 (disk) or an integer >= 3, got {row['n_sides']!r}")
             sides = int(s)
-        shape_name = row.get("shape", "").lower()
-        if shape_name:
-            if shape_name not in _SHAPE_ALIASES:
-                fail(f"unknown shape {row['shape']!r}; expected disk or polygon "
-                     f"(or {', '.join(k for k in _SHAPE_ALIASES if k not in ('disk', 'polygon'))})")
-            shape, implied = _SHAPE_ALIASES[shape_name]
-            if shape == "disk":
-                sides = 0
-            elif implied is not None:
-                if sides not in (None, implied):
-                    fail(f"shape {shape_name} has {implied} sides but n_sides is {sides}")
-                sides = implied
-            elif sides is None or sides < 3:
-                fail("shape polygon needs an n_sides column with a value >= 3")
+        if row.get("shape", "") != "":
+            sides, meshes[k] = _row_shape(row["shape"], sides, mesh_names, fail)
         n_sides[k] = sides or 0
 
     if box is None:
         r = 0.5 * diameters
         box = (float((centres[:, 0] - r).min()), float((centres[:, 0] + r).max()),
                float((centres[:, 1] - r).min()), float((centres[:, 1] + r).max()))
-    return Packing(centres, diameters, angles, n_sides, box)
+    return Packing(centres, diameters, angles, n_sides, box,
+                   meshes=meshes if any(meshes) else None)
+
+
+def _row_shape(cell: str, sides: int | None, mesh_names, fail) -> tuple[int, str]:
+    """(n_sides, mesh name) of a row whose shape field is ``cell`` and whose
+    n_sides column gave ``sides`` (None: empty); ``fail(message, hint)``
+    raises the row's DeckError."""
+    words = cell.split()
+    keyword = words[0].lower()
+    if keyword == "mesh":
+        if len(words) != 2:
+            fail(f"column 'shape': {cell!r} is not a mesh shape; expected 'mesh NAME', "
+                 f"NAME a shape read by 'mesh read'")
+        name = words[1]
+        if mesh_names is not None and name not in mesh_names:
+            from ..deck.expression import closest   # the deck's suggestions, loaded on error only
+            fail(f"column 'shape': undefined mesh shape '{name}' (read it first with "
+                 f"'mesh read FILE name {name}')", closest(name, mesh_names))
+        return 0, name
+    if keyword not in _SHAPE_ALIASES:
+        if len(words) == 1 and mesh_names is not None and words[0] in mesh_names:
+            hint = f"mesh {words[0]}"
+        else:
+            from ..deck.expression import closest
+            hint = closest(keyword, [*_SHAPE_ALIASES, "mesh"])
+        others = ", ".join(k for k in _SHAPE_ALIASES if k not in ("disk", "polygon"))
+        fail(f"column 'shape': unknown shape {cell!r}; expected disk, polygon, polygon K or "
+             f"mesh NAME (or {others})", hint)
+    shape, implied = _SHAPE_ALIASES[keyword]
+    if len(words) > 1:
+        implied = None
+        if keyword == "polygon" and len(words) == 2 and words[1].isdigit():
+            implied = int(words[1])
+        if implied is None or implied < 3:
+            fail(f"column 'shape': {cell!r} is not a shape; expected disk, polygon K (K >= 3 "
+                 f"sides) or mesh NAME")
+    if shape == "disk":
+        return 0, ""
+    if implied is not None:
+        if sides not in (None, implied):
+            fail(f"column 'n_sides': shape {cell!r} has {implied} sides but n_sides is {sides}")
+        return implied, ""
+    if sides is None or sides < 3:
+        fail("column 'shape': shape polygon needs an n_sides column with a value >= 3 "
+             "(or the shape 'polygon K')")
+    return sides, ""
 
 
 def format_packing_csv(packing: Packing, comment: str | None = None) -> str:
@@ -177,9 +227,9 @@ def format_packing_csv(packing: Packing, comment: str | None = None) -> str:
             out.write(f"# {line}\n")
     out.write("box," + ",".join(repr(float(v)) for v in packing.box) + "\n")
     out.write("x,y,diameter,angle,shape,n_sides\n")
-    for (x, y), d, a, s in zip(packing.centres, packing.diameters, packing.angles,
-                               packing.n_sides):
-        shape = "disk" if s == 0 else "polygon"
+    for (x, y), d, a, s, mesh in zip(packing.centres, packing.diameters, packing.angles,
+                                     packing.n_sides, packing.meshes):
+        shape = f"mesh {mesh}" if mesh else "disk" if s == 0 else "polygon"
         out.write(f"{float(x)!r},{float(y)!r},{float(d)!r},{float(a)!r},{shape},{int(s)}\n")
     return out.getvalue()
 

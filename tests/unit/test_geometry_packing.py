@@ -120,6 +120,70 @@ def test_csv_errors_name_the_line(text, line, words):
     assert info.value.file == "sample.csv"
 
 
+def test_csv_mesh_shapes_and_the_deck_spelling():
+    text = """x,y,diameter,angle,shape,n_sides
+0.5,0.25,2e-3,0.7,mesh L,
+1.0,0.0,1e-3,0,polygon 6,
+2.0,0.0,1e-3,0,"mesh star",0
+3.0,0.0,1e-3,0,Disk,
+"""
+    p = parse_packing_csv(text, mesh_names={"L", "star"})
+    assert p.meshes == ("L", "", "star", "")
+    assert list(p.n_sides) == [0, 6, 0, 0]
+    assert list(p.shapes) == ["mesh", "polygon", "mesh", "disk"]
+    assert p.angles[0] == 0.7 and p.diameters[0] == 2e-3
+    # a mesh grain's area is its shape's, which the packing does not know
+    assert np.isnan(p.areas[[0, 2]]).all() and np.isfinite(p.areas[[1, 3]]).all()
+    # without the names, any mesh name is taken (the reader of the packing checks them)
+    assert parse_packing_csv(text).meshes == p.meshes
+    # no mesh row: no mesh names
+    assert parse_packing_csv("x,y,diameter\n0,0,1\n").meshes == ("",)
+
+
+def test_csv_round_trip_of_mesh_shapes(tmp_path):
+    p = Packing([[0.0, 0.0], [3.0, 0.0], [0.0, 3.0]], [1.5, 1.0, 1.25], [0.3, 0.0, 6.1],
+                [0, 5, 0], (-1, 4, -1, 4), meshes=("L", "", "star"))
+    path = tmp_path / "grains.csv"
+    write_packing_csv(path, p)
+    assert "0.3,mesh L,0\n" in path.read_text()
+    q = read_packing_csv(path, mesh_names=("L", "star"))
+    assert q.meshes == p.meshes
+    assert np.array_equal(q.n_sides, p.n_sides) and np.array_equal(q.angles, p.angles)
+    assert np.array_equal(q.centres, p.centres) and np.array_equal(q.diameters, p.diameters)
+    assert q.box == p.box
+    with pytest.raises(ValueError, match="one word"):
+        Packing([[0.0, 0.0]], [1.0], [0.0], 0, (-1, 1, -1, 1), meshes=("my grain",))
+    with pytest.raises(ValueError, match="n_sides 0"):
+        Packing([[0.0, 0.0]], [1.0], [0.0], 5, (-1, 1, -1, 1), meshes=("L",))
+
+
+@pytest.mark.parametrize("shape,words,hint", [
+    ("mesh Ll", "column 'shape': undefined mesh shape 'Ll' (read it first with "
+                "'mesh read FILE name Ll')", "L"),
+    ("mesh grain", "column 'shape': undefined mesh shape 'grain'", None),
+    ("mesh", "column 'shape': 'mesh' is not a mesh shape; expected 'mesh NAME'", None),
+    ("mesh L star", "column 'shape': 'mesh L star' is not a mesh shape", None),
+    ("star", "column 'shape': unknown shape 'star'; expected disk, polygon, polygon K or "
+             "mesh NAME", "mesh star"),
+    ("pentagn", "column 'shape': unknown shape 'pentagn'", "pentagon"),
+    ("polygon 2", "column 'shape': 'polygon 2' is not a shape; expected disk, polygon K", None),
+    ("pentagon 5", "column 'shape': 'pentagon 5' is not a shape", None),
+])
+def test_csv_shape_errors_name_line_column_and_closest(shape, words, hint):
+    text = f"x,y,diameter,shape\n0,0,1,disk\n1,0,1,{shape}\n"
+    with pytest.raises(DeckError) as info:
+        parse_packing_csv(text, file="grains.csv", mesh_names={"L", "star"})
+    assert info.value.message.startswith(words), info.value.message
+    assert (info.value.file, info.value.line, info.value.hint) == ("grains.csv", 3, hint)
+
+
+def test_csv_polygon_k_agrees_with_n_sides():
+    assert list(parse_packing_csv("x,y,diameter,shape,n_sides\n0,0,1,polygon 5,5\n").n_sides) == [5]
+    with pytest.raises(DeckError, match="column 'n_sides': shape 'polygon 5' has 5 sides but "
+                                        "n_sides is 4"):
+        parse_packing_csv("x,y,diameter,shape,n_sides\n0,0,1,polygon 5,4\n")
+
+
 def test_csv_without_particles_or_file_is_a_deck_error(tmp_path):
     with pytest.raises(DeckError, match="no particles"):
         parse_packing_csv("# nothing\n")
