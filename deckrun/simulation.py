@@ -212,10 +212,13 @@ class Simulation(RunSettings):
 
     def read_particles(self, path: Path, material: str) -> None:
         """Read a packing (CSV of x, y, diameter, angle, shape per particle,
-        plus the box; format in ``deckrun.geometry.packing_csv``)."""
+        plus the box; format in ``deckrun.geometry.packing_csv``). A row of
+        shape ``mesh NAME`` is the user shape NAME (``read_mesh``), placed
+        as ``add_particle`` places it; an undefined NAME is a DeckError at
+        its row."""
         from deckrun.geometry import read_packing_csv
 
-        self.scene.add_packing(read_packing_csv(path), material)
+        self.scene.add_packing(read_packing_csv(path, mesh_names=self.user_shapes), material)
 
     def add_particle(self, shape: str, sides: int | None, x: float, y: float, diameter: float,
                      angle: float, material: str, rigid: bool | None,

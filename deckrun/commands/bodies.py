@@ -48,8 +48,14 @@ class Particles(Command):
     grain read by ``mesh read`` (its diameter is twice its circumradius
     about its area centroid; the placement keeps those circumcircles apart,
     and phi_init counts the grain's own area).  ``read`` takes a CSV with columns x, y,
-    diameter, angle, shape per particle and the box, e.g. a packing made by
-    LMGC90 or YADE.
+    diameter (or radius), angle, shape, n_sides per particle and the box, e.g. a
+    packing made by LMGC90 or YADE (format: ``deckrun/geometry/packing_csv.py``).
+    Its shape field is spelt as the ``shape`` keyword: ``disk``, ``polygon K``
+    (or ``polygon`` and the n_sides column), or ``mesh NAME``, the grain of an
+    earlier ``mesh read ... name NAME``, placed as ``particle add shape mesh
+    NAME`` places it: x, y its area centroid, the mesh scaled to the row's
+    diameter (twice its circumradius) and turned by the row's angle from the
+    mesh file's orientation.  ``--check`` reads the CSV, mesh names included.
     """
 
     subcommands = {
@@ -71,7 +77,7 @@ class Particles(Command):
     example = ("particles create 500 shape polygon 5 diameter 1.0e-3 spread 0.8 1.2 material rubber\n"
                "mesh read L.msh\n"
                "particles create 100 shape mesh L diameter 1.0e-3 material rubber\n"
-               "particles read packing.csv material rubber")
+               "particles read packing.csv material rubber    # a row of grain L: 2e-3,0,1e-3,0.5,mesh L")
     lammps = "create_atoms random / read_data"
     lmgc90 = "deposit2D / readBodies"
     category = "bodies"
@@ -84,8 +90,11 @@ class Particles(Command):
             raise args.error("spread", f"value out of range for 'spread' of 'particles': "
                              f"min {args.spread[0]:g} is larger than max {args.spread[1]:g}")
         if args.subcommand == "read" and getattr(ctx, "check_mode", False):
-            # --check reads the packing: a broken file is an error at check time
-            _packing_errors_at_file(args, ctx, read_packing_csv_at)
+            # --check reads the packing: a broken file, or a mesh shape no
+            # earlier 'mesh read' defines, is an error at check time (any
+            # name after read_restart, which may define shapes)
+            known = None if ctx.defined.get("restart") else ctx.defined.get("mesh", set())
+            _packing_errors_at_file(args, ctx, lambda path: read_packing_csv_at(path, known))
 
     def run(self, args, ctx):
         if args.subcommand == "create":
@@ -98,10 +107,11 @@ class Particles(Command):
                 path=path, material=args.material))
 
 
-def read_packing_csv_at(path):
-    """Read (and so validate) the packing CSV at ``path``."""
+def read_packing_csv_at(path, mesh_names=None):
+    """Read (and so validate) the packing CSV at ``path``; ``mesh_names``:
+    the shapes its ``mesh NAME`` rows may name (None: any)."""
     from deckrun.geometry import read_packing_csv
-    return read_packing_csv(path)
+    return read_packing_csv(path, mesh_names)
 
 
 def _packing_errors_at_file(args, ctx, read):
@@ -115,7 +125,7 @@ def _packing_errors_at_file(args, ctx, read):
         if exc.file != str(path):
             raise
         where = args.file + (f":{exc.line}" if exc.line is not None else "")
-        raise args.error("file", f"packing file {where}: {exc.message}") from None
+        raise args.error("file", f"packing file {where}: {exc.message}", exc.hint) from None
 
 
 @command("particle")

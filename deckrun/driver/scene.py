@@ -314,13 +314,16 @@ class Scene:
     def add_packing(self, packing, material, mesh=None):
         """Add every particle of a geometry.Packing as a rigid body (they
         become soft when the run needs them soft); ``mesh``: every particle
-        is the user shape of that name (the packing placed its circumcircles)."""
+        is the user shape of that name (the packing placed its circumcircles),
+        else each of the packing's ``meshes`` that is not empty."""
         self.material(material)        # fails early on an unknown material
         rigid = self.settings.materials[material].model == "rigid"
-        for c, d, a, ns in zip(packing.centres, packing.diameters, packing.angles, packing.n_sides):
-            shape = "mesh" if mesh else "disk" if ns == 0 else "polygon"
+        for c, d, a, ns, name in zip(packing.centres, packing.diameters, packing.angles,
+                                     packing.n_sides, packing.meshes):
+            name = mesh or name
+            shape = "mesh" if name else "disk" if ns == 0 else "polygon"
             self._add_rigid(Particle(shape, int(ns), float(d), float(a), material, rigid,
-                                     mesh or ""), c)
+                                     name), c)
         self._grow_box(packing.box)
 
     def add_particle(self, shape, n_sides, x, y, diameter, angle, material, rigid, velocity,

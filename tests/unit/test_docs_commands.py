@@ -53,7 +53,8 @@ def example_files(tmp_path_factory):
     (folder / "grains").mkdir()
     for name in ("L.msh", "grains/L.msh"):
         (folder / name).write_text(SQUARE_MSH)
-    (folder / "packing.csv").write_text("x,y,diameter\n0,0,1e-3\n2e-3,0,1e-3\n")
+    (folder / "packing.csv").write_text("x,y,diameter,angle,shape\n0,0,1e-3,0,disk\n"
+                                        "2e-3,0,1e-3,0.5,mesh L\n")
     shutil.copy(ROOT / "tests" / "unit" / "data" / "format2_resume_step8.restart",
                 folder / "jammed.restart")
     return folder
