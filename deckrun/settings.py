@@ -36,17 +36,29 @@ THERMO_DESCRIPTIONS: dict[str, tuple[str, str]] = {
     "time": ("physical time", "s"),
     "dt": ("current time step h", "s"),
     "phi": ("packing fraction: current particle area / box area", ""),
-    "phi_initial": ("packing fraction with the particles' initial (undeformed) areas", ""),
+    "phi_initial": ("packing fraction with the particles' initial (undeformed) areas (after "
+                    "prepare jam: phi_0 V_0 / V, the box's strain alone)", ""),
     "P": ("pressure from the wall forces", "Pa"),
     "P_stress": ("pressure tr(sigma)/2 from the granular stress tensor", "Pa"),
     "PE": ("reduced pressure P / E", ""),
-    "Z": ("coordination (2 N_pp + N_pw) / N_p over non-rattlers", ""),
-    "Z_pp": ("particle-particle coordination 2 N_pp / N_p", ""),
+    "Z": ("coordination (2 N_pp + N_pw) / N_p over non-rattlers: a wall contact counts for "
+          "its particle", ""),
+    "Z_pp": ("particle-particle coordination 2 N_pp / N_p (wall contacts left out)", ""),
+    "Z_Nc": ("coordination 2 N_c / N_p, N_c = N_pp + N_pw every contact (the paper's formula "
+             "taken literally: a wall contact counts twice; 4 at the isostatic jamming of "
+             "frictionless disks)", ""),
     "gamma": ("participation number Gamma = <f>^2 / <f^2> of the normal forces", ""),
     "R": ("mean circularity < 4 pi V_i / a_i^2 >", ""),
     "theta": ("mean rearrangement angle / pi (0 affine, 0.5 random)", ""),
     "eps": ("volumetric strain ln(phi / phi_0)", ""),
-    "eps_l": ("mean local strain < ln(l / l_0) > over pair branch vectors", ""),
+    "eps_l": ("mean local strain < ln(l / l_0) > over the force-bearing particle pairs, l the "
+              "branch length, l_0 the distance of the same two centres at jamming (ours)", ""),
+    "eps_l_paper": ("the paper's local strain < ln(l / <d>) > over the force-bearing particle "
+                    "pairs, <d> the mean diameter", ""),
+    "eps_l_paper_persist": ("the paper's local strain < ln(l / <d>) > over the pairs in "
+                            "contact since jamming", ""),
+    "eps_l_persist": ("< ln(l / l_0) > over the pairs in contact since jamming: the paper's "
+                      "form less its value at jamming on the same contacts", ""),
     "nlgs_sweeps": ("NLGS sweeps of the last step", ""),
     "nlgs_error": ("final NLGS convergence error of the last step", ""),
     "penetration": ("deepest end-of-step contact penetration left by the last step's final "

@@ -9,17 +9,19 @@ and thermo keywords by name). Definitions follow REFERENCE.md §A.
 """
 
 from deckrun.analysis.compaction import (
-    CompactionFit, CoordinationFit, bulk_modulus, bulk_modulus_model, fit_coordination,
-    fit_phi_max, pressure_model, pressure_small_deformation, shape_factor)
+    CompactionFit, CoordinationFit, XiEstimates, bulk_modulus, bulk_modulus_model,
+    fit_coordination, fit_phi_max, pressure_model, pressure_small_deformation, shape_factor,
+    xi_end_points, xi_estimates)
 from deckrun.analysis.distributions import (
     PDF_HEADER, PdfTable, normal_force_pdf, pair_normal_forces, participation_number,
     pdf_table)
 from deckrun.analysis.geometry import (
-    assembly_centre, circularities, circularity, jamming_branch_lengths, local_strain,
-    rearrangement, regular_polygon_circularity)
+    LocalStrains, assembly_centre, circularities, circularity, jamming_branch_lengths,
+    jamming_pair_listed, local_strain, local_strains, rearrangement,
+    regular_polygon_circularity)
 from deckrun.analysis.network import (
-    ForceNetwork, connectivity, contact_pairs, coordination, force_bearing,
-    force_network)
+    ForceNetwork, bearing_particle_pairs, connectivity, contact_pairs, coordination, force_bearing,
+    force_network, touching_wall)
 from deckrun.analysis.registry import (
     COMPUTE_STYLES, THERMO_KEYWORDS, AnalysisContext, check_compute_options,
     check_thermo_keywords, compute_kind, compute_style, compute_table, thermo_keyword,

@@ -9,8 +9,11 @@ Pglobal and Kglobal with their typos corrected):
     P/E     = -(A / c) [Z_0 + xi (phi - phi_0)^a] phi ln((phi_max - phi) / (phi_max - phi_0))
     K/E     ~  (A / c) [Z_0 + xi (phi - phi_0)^a] phi^2 / (phi_max - phi)
 
-phi_max is the only parameter fitted to P(phi); Z_0, xi, a come from the
-Z(phi) fit and phi_0 from the jammed state.
+phi_max is the only parameter fitted to P(phi); Z_0 and phi_0 come from the
+jammed state, a = 0.5, and xi from Z(phi): the paper defines it from the end
+points, xi = (Z_max - Z_0)/(phi_max - phi_0)^a (:func:`xi_end_points`); a
+least-squares fit of Z(phi) over every sample (:func:`fit_coordination`) is
+ours; :func:`xi_estimates` gives both.
 """
 
 from __future__ import annotations
@@ -186,6 +189,59 @@ def fit_coordination(phi, z, phi_jam: float, z_jam: float | None = None,
     resid = z - (z0 + xi * dphi ** a)
     rms = float(np.sqrt(np.mean(resid ** 2))) if resid.size else float("nan")
     return CoordinationFit(float(xi), float(a), float(z0), float(phi_jam), rms)
+
+
+def xi_end_points(phi_end: float, z_end: float, phi_jam: float, z_jam: float,
+                  exponent: float = 0.5) -> float:
+    """The paper's structural parameter xi = (Z_max - Z_0) / (phi_max - phi_0)^a.
+
+    The paper takes Z_max, phi_max as P/E -> infinity; a run gives its end
+    state (``phi_end``, ``z_end``). NaN unless phi_end > phi_0.
+    """
+    if not (phi_end > phi_jam):
+        return float("nan")
+    return float((z_end - z_jam) / (phi_end - phi_jam) ** exponent)
+
+
+@dataclass(frozen=True)
+class XiEstimates:
+    """xi of Z - Z_0 = xi (phi - phi_0)^a by the paper's definition and by ours.
+
+    Attributes: end (the paper's, :func:`xi_end_points` of the last sample),
+    fit (ours, the least-squares xi of :func:`fit_coordination` over every
+    sample with Z_0 and a fixed), phi_end and z_end (the last sample),
+    phi_jam, z_jam, exponent. NaN where no sample lies above phi_0.
+    """
+
+    end: float
+    fit: float
+    phi_end: float
+    z_end: float
+    phi_jam: float
+    z_jam: float
+    exponent: float
+
+
+def xi_estimates(phi, z, phi_jam: float, z_jam: float,
+                 exponent: float = 0.5) -> XiEstimates:
+    """Both estimates of xi from a recorded (phi, Z) series in step order.
+
+    phi, z : ndarray(shape=[n]); samples with a NaN or below phi_0 are left
+    out; the end state is the last sample left.
+    """
+    phi = np.asarray(phi, dtype=np.float64)
+    z = np.asarray(z, dtype=np.float64)
+    keep = np.isfinite(phi) & np.isfinite(z) & (phi >= phi_jam)
+    phi, z = phi[keep], z[keep]
+    nan = float("nan")
+    if not np.any(phi > phi_jam):
+        return XiEstimates(nan, nan, float(phi[-1]) if phi.size else nan,
+                           float(z[-1]) if z.size else nan, float(phi_jam), float(z_jam),
+                           float(exponent))
+    fit = fit_coordination(phi, z, phi_jam, z_jam, exponent).xi
+    return XiEstimates(xi_end_points(phi[-1], z[-1], phi_jam, z_jam, exponent), float(fit),
+                       float(phi[-1]), float(z[-1]), float(phi_jam), float(z_jam),
+                       float(exponent))
 
 
 #: a fitted phi_max this close to an end of its interval (in units of the

@@ -133,38 +133,74 @@ def force_network(snapshot: Snapshot, min_contacts: int = 2,
 def coordination(network: ForceNetwork) -> dict:
     """Coordination numbers over non-rattlers (REFERENCE.md §A).
 
-    Z = (2 N_pp + N_pw) / N_p and Z_pp = 2 N_pp / N_p, with N_pp the
-    force-bearing particle pairs, N_pw the force-bearing particle-wall
-    pairs (each counted once, not per node) and N_p the non-rattlers.
-    NaN when every particle is a rattler.
+    Z = (2 N_pp + N_pw) / N_p, the mean number of contacts of a particle (a
+    wall contact counts for its particle), Z_pp = 2 N_pp / N_p (particle
+    pairs only) and Z_Nc = 2 N_c / N_p with N_c = N_pp + N_pw (the paper's
+    formula Z = 2 N_c / N_p with every contact in N_c: a wall contact
+    counts twice; the number of contact constraints per particle, twice
+    the contacts per degree of freedom of frictionless disks, so 4 at
+    their isostatic jamming). N_pp are the force-bearing particle pairs,
+    N_pw the force-bearing particle-wall pairs (each counted once, not per
+    node) and N_p the non-rattlers. Without walls the three agree. NaN when
+    every particle is a rattler.
 
     Returns
     -------
-    dict with Z, Z_pp (dimensionless), N_p, N_pp, N_pw, n_rattlers (int)
+    dict with Z, Z_pp, Z_Nc (dimensionless), N_p, N_pp, N_pw, n_rattlers (int)
     """
     n_p, n_pp, n_pw = network.n_nonrattlers, network.n_particle_pairs, network.n_wall_pairs
-    z = (2 * n_pp + n_pw) / n_p if n_p else float("nan")
-    z_pp = 2 * n_pp / n_p if n_p else float("nan")
+    nan = float("nan")
+    z = (2 * n_pp + n_pw) / n_p if n_p else nan
+    z_pp = 2 * n_pp / n_p if n_p else nan
+    z_nc = 2 * (n_pp + n_pw) / n_p if n_p else nan
     return {"Z": z, "Z_pp": z_pp, "N_p": n_p, "N_pp": n_pp, "N_pw": n_pw,
-            "n_rattlers": int(network.rattler.sum())}
+            "n_rattlers": int(network.rattler.sum()), "Z_Nc": z_nc}
 
 
-def connectivity(network: ForceNetwork, c_max: int | None = None):
+def bearing_particle_pairs(network: ForceNetwork) -> np.ndarray:
+    """ndarray(shape=[k, 2], int): the force-bearing particle-particle pairs
+    (i, j), i < j, rattlers' included (the pairs the local strain averages over)."""
+    pairs = network.pairs
+    select = network.bearing & ~pairs.is_wall
+    return np.column_stack([pairs.first[select], pairs.second[select]]).astype(np.int64)
+
+
+def touching_wall(network: ForceNetwork) -> np.ndarray:
+    """ndarray(shape=[N], bool): particles with a force-bearing contact with a wall.
+
+    The complement, among the non-rattlers, is the interior of the packing
+    that :func:`connectivity` reports on with ``interior=True``.
+    """
+    pairs = network.pairs
+    wall = network.bearing & pairs.is_wall
+    touching = np.zeros(network.rattler.shape[0], dtype=bool)
+    touching[pairs.first[wall]] = True
+    return touching
+
+
+def connectivity(network: ForceNetwork, c_max: int | None = None, interior: bool = False):
     """Connectivity P_c: fraction of non-rattlers with exactly c contacts.
 
     Contacts count particle and wall pairs, as in Z, so sum_c c P_c = Z and
-    sum_c P_c = 1.
+    sum_c P_c = 1. With ``interior`` the fractions run over the interior
+    non-rattlers only, those with no force-bearing wall contact
+    (:func:`touching_wall`); their contacts are all particle pairs, so
+    there sum_c c P_c is the interior particles' mean number of contacts.
 
     Returns
     -------
-    c : ndarray(shape=[k], int)      0..c_max (c_max default: the largest c found)
-    count : ndarray(shape=[k], int)  non-rattlers with c contacts
-    P_c : ndarray(shape=[k])         count / N_p (NaN when N_p = 0)
+    c : ndarray(shape=[k], int)      0..c_max (c_max default: the largest c found
+                                     among all non-rattlers, interior or not)
+    count : ndarray(shape=[k], int)  particles (of the set) with c contacts
+    P_c : ndarray(shape=[k])         count / their number (NaN when the set is empty)
     """
-    counts = network.n_contacts[~network.rattler]
-    top = int(counts.max()) if counts.size else 0
+    alive = ~network.rattler
+    top = int(network.n_contacts[alive].max()) if alive.any() else 0
     if c_max is not None:
         top = max(top, int(c_max))
+    if interior:
+        alive = alive & ~touching_wall(network)
+    counts = network.n_contacts[alive]
     hist = np.bincount(counts, minlength=top + 1)
     n_p = counts.size
     p_c = hist / n_p if n_p else np.full(hist.shape, np.nan)

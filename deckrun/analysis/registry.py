@@ -82,6 +82,10 @@ class AnalysisContext:
     def coordination(self) -> dict:
         return network.coordination(self.network)
 
+    @cached_property
+    def local_strains(self) -> geometry.LocalStrains:
+        return geometry.local_strains(self.snapshot, self.network)
+
 
 @dataclass(frozen=True)
 class StyleOption:
@@ -357,6 +361,12 @@ def _t_z_pp(ctx, stats):
     return ctx.coordination["Z_pp"]
 
 
+@thermo_keyword("Z_Nc")
+def _t_z_nc(ctx, stats):
+    """Coordination 2 (N_pp + N_pw) / N_p over non-rattlers: the paper's 2 N_c / N_p."""
+    return ctx.coordination["Z_Nc"]
+
+
 @thermo_keyword("gamma")
 def _t_gamma(ctx, stats):
     """Participation number over force-bearing particle pairs."""
@@ -378,8 +388,26 @@ def _t_theta(ctx, stats):
 
 @thermo_keyword("eps_l")
 def _t_eps_l(ctx, stats):
-    """Local strain <ln(l / l_0)> over force-bearing particle pairs."""
-    return geometry.local_strain(ctx.snapshot, ctx.network)[0]
+    """Local strain <ln(l / l_0)> over force-bearing particle pairs (ours)."""
+    return ctx.local_strains.eps_l
+
+
+@thermo_keyword("eps_l_paper")
+def _t_eps_l_paper(ctx, stats):
+    """The paper's local strain <ln(l / <d>)> over force-bearing particle pairs."""
+    return ctx.local_strains.paper
+
+
+@thermo_keyword("eps_l_paper_persist")
+def _t_eps_l_paper_persist(ctx, stats):
+    """The paper's local strain <ln(l / <d>)> over the pairs in contact since jamming."""
+    return ctx.local_strains.paper_persist
+
+
+@thermo_keyword("eps_l_persist")
+def _t_eps_l_persist(ctx, stats):
+    """<ln(l / l_0)> over the pairs in contact since jamming."""
+    return ctx.local_strains.persist
 
 
 # ---------------------------------------------------------------- compute styles
@@ -420,9 +448,9 @@ def _c_stress(ctx):
 
 @compute_style("coordination")
 def _c_coordination(ctx):
-    """Coordination Z, Z_pp and the counts N_p, N_pp, N_pw, rattlers."""
+    """Coordination Z, Z_pp and the counts N_p, N_pp, N_pw, rattlers; Z_Nc = 2 N_c / N_p."""
     c = ctx.coordination
-    keys = ("Z", "Z_pp", "N_p", "N_pp", "N_pw", "n_rattlers")
+    keys = ("Z", "Z_pp", "N_p", "N_pp", "N_pw", "n_rattlers", "Z_Nc")
     return keys, [tuple(c[k] for k in keys)]
 
 
@@ -430,9 +458,14 @@ def _c_coordination(ctx):
     StyleOption("c_max", int, None, "largest contact number c in the table (default: the "
                 "largest found)", min=0)])
 def _c_connectivity(ctx, c_max):
-    """P_c: fraction of non-rattlers with c contacts (particle and wall pairs)."""
+    """P_c: fraction of non-rattlers with c contacts (particle and wall pairs),
+    over all of them (count, P_c) and over the interior ones, with no
+    force-bearing wall contact (count_interior, P_c_interior)."""
     c, count, p_c = network.connectivity(ctx.network, c_max)
-    return ("c", "count", "P_c"), list(zip(c.tolist(), count.tolist(), p_c.tolist()))
+    _, count_in, p_in = network.connectivity(ctx.network, int(c[-1]), interior=True)
+    return (("c", "count", "P_c", "count_interior", "P_c_interior"),
+            list(zip(c.tolist(), count.tolist(), p_c.tolist(), count_in.tolist(),
+                     p_in.tolist())))
 
 
 def _histogram_options(variable: str):
@@ -537,10 +570,16 @@ def _c_rearrangement(ctx, output, centre):
 
 @compute_style("local_strain")
 def _c_local_strain(ctx):
-    """Local strain eps_l = <ln(l/l_0)> over force-bearing particle pairs, and eps."""
-    eps_l, n = geometry.local_strain(ctx.snapshot, ctx.network)
+    """Local strain eps_l = <ln(l/l_0)> over force-bearing particle pairs (ours), and
+    eps; the paper's <ln(l/<d>)> over them (eps_l_paper) and over the pairs in
+    contact since jamming (eps_l_paper_persist), <ln(l/l_0)> over those
+    (eps_l_persist, n_persist), and the paper's form at jamming (eps_l_paper_jam)."""
+    ls = ctx.local_strains
     eps = stress.volumetric_strain(ctx.phi, ctx.snapshot.phi_jam)
-    return ("eps_l", "eps", "n_pairs"), [(eps_l, eps, n)]
+    return (("eps_l", "eps", "n_pairs", "eps_l_paper", "eps_l_paper_persist", "eps_l_persist",
+             "n_persist", "eps_l_paper_jam"),
+            [(ls.eps_l, eps, ls.n_pairs, ls.paper, ls.paper_persist, ls.persist, ls.n_persist,
+              ls.paper_jam)])
 
 
 @compute_style("bulk_modulus", kind="table", supplied=("history",), options=[

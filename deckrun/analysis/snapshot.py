@@ -112,9 +112,12 @@ class Snapshot:
     centre_jam : ndarray(shape=[N, 2])
         Centroids at jamming (m), reference of the local strain. Default: ``centre``.
     jam_pairs : ndarray(shape=[npj, 2], int)
-        Optional particle pairs (i, j) whose branch length at jamming is
-        given explicitly in ``jam_branch_length``; pairs not listed use
-        ``|centre_jam[i] - centre_jam[j]|``. Default: none.
+        The particle pairs (i, j) in contact (force-bearing) at jamming,
+        whose branch length then is ``jam_branch_length``: the contacts
+        that can persist from jamming (the paper's local strain over them,
+        ``analysis.geometry.local_strains``); pairs not listed take
+        ``|centre_jam[i] - centre_jam[j]|`` as their length at jamming.
+        Default: none (no pair known to persist).
     jam_branch_length : ndarray(shape=[npj])
         Branch lengths l0 of ``jam_pairs`` at jamming (m).
     phi_jam : float

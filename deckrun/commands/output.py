@@ -23,6 +23,11 @@ class Thermo(Command):
     Default columns: {default}.  The keywords:
 
     {rows}
+
+    Where the paper defines a quantity otherwise than we do, both are
+    keywords: phi and phi_initial, Z and Z_pp, eps_l (ours) and
+    eps_l_paper, eps_l_paper_persist, eps_l_persist (docs/plots.md, "The
+    paper's definitions and ours").
     """
 
     schema = Schema(positional=[

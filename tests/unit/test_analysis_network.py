@@ -38,7 +38,8 @@ def test_wall_pairs_keep_the_particle_first():
 def test_square_lattice_coordination(nodes):
     net = force_network(snapshots.square_lattice(4, 4, nodes_per_contact=nodes))
     z = coordination(net)
-    assert z == {"Z": 4.0, "Z_pp": 3.0, "N_p": 16, "N_pp": 24, "N_pw": 16, "n_rattlers": 0}
+    assert z == {"Z": 4.0, "Z_pp": 3.0, "N_p": 16, "N_pp": 24, "N_pw": 16, "n_rattlers": 0,
+                 "Z_Nc": 5.0}
     # every disk has 4 contacts counting walls; the 4 interior ones only particles
     assert np.all(net.n_contacts == 4)
     interior = [5, 6, 9, 10]

@@ -82,7 +82,11 @@ def test_kinds_follow_the_output_option():
 def test_tables_agree_with_the_known_lattice_answers():
     ctx = AnalysisContext(snapshots.square_lattice(4, 4, force=1.5))
     header, rows = compute_table("connectivity", ctx)
-    assert dict((c, p) for c, _, p in rows)[4] == 1.0
+    assert header == ("c", "count", "P_c", "count_interior", "P_c_interior")
+    table = {row[0]: dict(zip(header, row)) for row in rows}
+    assert table[4]["P_c"] == 1.0 and table[4]["count"] == 16
+    # the 2 x 2 disks in the middle touch no wall, and have 4 contacts each
+    assert table[4]["count_interior"] == 4 and table[4]["P_c_interior"] == 1.0
     header, rows = compute_table("particle_stress", ctx, output="summary")
     assert rows[0][1] == pytest.approx(0.0, abs=1e-12)
     header, rows = compute_table("stress", ctx)
