@@ -25,7 +25,11 @@ class Reference:
     diameter (N,) m, n_sides (N,) (0 disk), area_initial (N,) m^2 (the
     undeformed areas), centre_jam (N,2) m (centres at jamming), phi_jam,
     E (Pa, the soft material's Young modulus, NaN when none),
-    box_walls: wall indices of the box (left, right, bottom, top) or None.
+    box_walls: wall indices of the box (left, right, bottom, top) or None,
+    jam_pairs (k,2) int: the particle pairs force-bearing in the jammed
+    network (``prepare jam``; none without it), the contacts that can
+    persist from jamming; jam_branch_length (k,) m: their centroid
+    distance at jamming.
     """
 
     diameter: np.ndarray
@@ -36,6 +40,16 @@ class Reference:
     E: float = float("nan")
     box_walls: list | None = None
     extra: dict = field(default_factory=dict)
+    jam_pairs: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
+    jam_branch_length: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def set_jam_pairs(self, pairs) -> None:
+        """Record ``pairs`` ((k, 2) particle indices) as the contacts at jamming,
+        with their branch lengths from :attr:`centre_jam`."""
+        pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+        self.jam_pairs = pairs
+        self.jam_branch_length = np.linalg.norm(
+            self.centre_jam[pairs[:, 0]] - self.centre_jam[pairs[:, 1]], axis=1)
 
 
 def current_box(engine, ref: Reference, summary=None):
@@ -82,6 +96,7 @@ def snapshot(engine, ref: Reference) -> Snapshot:
         contact_point=cf.point[keep], contact_normal=cf.normal[keep],
         contact_force=cf.force[keep], contact_status=cf.status[keep],
         wall_force=wall_force, centre_jam=ref.centre_jam,
+        jam_pairs=ref.jam_pairs, jam_branch_length=ref.jam_branch_length,
         phi_jam=ref.phi_jam, E=ref.E)
 
 

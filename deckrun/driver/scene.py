@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from deckrun.analysis.network import bearing_particle_pairs
 from deckrun.errors import DeckError, NumericalFailure
 from deckrun.driver import observe, protocol, terminal
 from deckrun.driver.outputs import Progress, RunOutput
@@ -127,6 +128,8 @@ class Scene:
         self.output = None
         self.configured = False
         self.jam_Z = None             # Z of the rigid jammed network (before softening)
+        self.jam_Z_pp = None          # its particle-particle coordination Z_pp
+        self.jam_Z_Nc = None          # and its 2 N_c / N_p
         self.compression_speed = None     # inward wall speed of `compress`, m/s
         self.compression_inertial = None  # its inertial number I0 (given or implied)
 
@@ -172,6 +175,8 @@ class Scene:
 
         self.jam_loop = None          # restarts written before it was a field
         self.run_progress = None
+        self.jam_Z_pp = None
+        self.jam_Z_Nc = None
         self.__dict__.update(state["attributes"])
         self.settings = None
         self.after_step = None
@@ -575,9 +580,13 @@ class Scene:
         finally:
             report.close()
             self.jam_loop = None
-        # Z_0 of the rigid jammed network, before the particles soften
+        # Z_0 of the rigid jammed network, before the particles soften, and
+        # its particle pairs (the contacts that can persist from jamming)
         self.make_reference()
-        self.jam_Z = self.output.values(["Z"])["Z"]
+        ctx = self.output.context()
+        jammed = self.output.values(["Z", "Z_pp", "Z_Nc"], ctx)
+        self.jam_Z, self.jam_Z_pp, self.jam_Z_Nc = jammed["Z"], jammed["Z_pp"], jammed["Z_Nc"]
+        jam_pairs = bearing_particle_pairs(ctx.network)
         # the soft stage starts at rest, from the jammed configuration
         self.engine.store.rigid.velocity[:] = 0.0
         self.soften_all()
@@ -587,6 +596,7 @@ class Scene:
         box = self.jam.box
         self.jam.phi0 = float(self.ref.area_initial.sum() / ((box[1] - box[0]) * (box[3] - box[2])))
         self.ref.phi_jam = self.jam.phi0
+        self.ref.set_jam_pairs(jam_pairs)
         return self.jam
 
     def _jam_to_resume(self, stress, h, max_steps, ke_tol, anderson, inertial_tol, settle_steps,
@@ -662,6 +672,8 @@ class Scene:
             mu_wall=self.settings.friction.particle_wall, E=self.soft_E(),
             phi_jam=None if self.jam is None else self.jam.phi0,
             Z_jam=None if self.jam is None else self.jam_Z,
+            Z_pp_jam=None if self.jam is None else self.jam_Z_pp,
+            Z_Nc_jam=None if self.jam is None else self.jam_Z_Nc,
             L0=None if self.jam is None else self.jam.L0,
             stress=self.stress, compression_speed=self.compression_speed,
             integrator=self.engine.integrator.name, strain_step=None,

@@ -103,7 +103,8 @@ _SCHEMAS = (
                  "estimator's samples (steps, work s, values)"),
     RecordSchema("analysis_reference", "deckrun.driver.observe:Reference",
                  "what the analysis compares against: diameters, n_sides, initial "
-                 "areas, jamming centres, phi_jam, E, box walls"),
+                 "areas, jamming centres, phi_jam, E, box walls, the particle pairs in "
+                 "contact at jamming and their branch lengths"),
     RecordSchema("user_shape", "deckrun.mesh.user_shape:UserShape",
                  "a grain read by mesh read: its triangles, boundary and corners"),
     # the engine's bodies

@@ -108,7 +108,12 @@ RUN_INFO_KEYS: dict[str, RunInfoKey] = {
     "mu_wall": RunInfoKey(_NUM, "", "particle-wall friction coefficient"),
     "E": RunInfoKey(_NUM, "Pa", "Young modulus of the soft material (P/E)"),
     "phi_jam": RunInfoKey(_NUM, "", "packing fraction phi_0 of the jammed state"),
-    "Z_jam": RunInfoKey(_NUM, "", "coordination Z_0 at jamming"),
+    "Z_jam": RunInfoKey(_NUM, "", "coordination Z_0 at jamming, (2 N_pp + N_pw) / N_p over "
+                                  "non-rattlers: a wall contact counts for its particle"),
+    "Z_pp_jam": RunInfoKey(_NUM, "", "particle-particle coordination at jamming, 2 N_pp / N_p "
+                                     "over non-rattlers (wall contacts left out)"),
+    "Z_Nc_jam": RunInfoKey(_NUM, "", "coordination at jamming 2 N_c / N_p, N_c = N_pp + N_pw "
+                                     "every contact (a wall contact counted twice)"),
     "L0": RunInfoKey(_NUM, "m", "box size at jamming"),
     "stress": RunInfoKey(_NUM, "Pa", "stress S of the jamming preparation"),
     "compression_speed": RunInfoKey(_NUM, "m/s", "wall speed of the compression"),

@@ -3,11 +3,16 @@ xi from the end points and by least squares, phi on current and undeformed
 areas, Z_0 with wall contacts counted once, twice (the paper's 2 N_c / N_p)
 or not at all, the local strain <ln(l/<d>)> (over every contact and over
 those since jamming) beside ours <ln(l/l_0)>, and P_c over the interior
-particles beside all of them. Where a user gets them (run.json, figures,
-report, sweep summary): test_paper_definitions_outputs.py."""
+particles beside all of them; then the jammed state's contacts and
+coordinations as a run records them (Reference, run.json). Where the
+figures, the report and the sweep summary show them:
+test_paper_definitions_outputs.py."""
 
 from __future__ import annotations
 
+import csv
+import io
+import json
 import math
 
 import numpy as np
@@ -16,6 +21,7 @@ import pytest
 from deckrun.analysis import (AnalysisContext, compute_table, connectivity, coordination,
                               force_network, local_strains, thermo_values, touching_wall,
                               xi_end_points, xi_estimates)
+from deckrun.driver.observe import Reference
 from deckrun.testing import snapshots
 
 # ------------------------------------------------------------------ xi
@@ -139,3 +145,64 @@ def test_local_strain_keywords_and_compute_columns():
     # no contact known from jamming: nothing persists
     bare = snap.replace(jam_pairs=np.zeros((0, 2), int), jam_branch_length=[])
     assert math.isnan(thermo_values(bare, ["eps_l_persist"])["eps_l_persist"])
+
+
+# ------------------------------------------------------------------ the jammed state
+
+def test_the_reference_records_the_jammed_contacts_with_their_lengths():
+    ref = Reference(diameter=np.ones(3), n_sides=np.zeros(3, int), area_initial=np.ones(3),
+                    centre_jam=np.array([[0.0, 0.0], [3.0, 4.0], [3.0, 0.0]]))
+    assert ref.jam_pairs.shape == (0, 2)
+    ref.set_jam_pairs([[0, 1], [1, 2]])
+    np.testing.assert_allclose(ref.jam_branch_length, [5.0, 4.0])
+
+
+def read_rows(path):
+    with open(path, newline="") as handle:
+        return [{k: float(v) for k, v in r.items()} for r in csv.DictReader(handle)]
+
+
+def test_a_jammed_scene_records_both_z0_and_its_contacts(tmp_path):
+    """12 pentagons jammed under a stress, two soft steps (~3 s): run.json's Z_0
+    by each count, the contacts at jamming, and phi_initial = phi_0 V_0 / V."""
+    from deckrun.driver.observe import current_box
+    from deckrun.interpreter import Interpreter
+
+    deck = ("seed 3\nmaterial m neohookean E 1e6 nu 0.45 density 1000\n"
+            "particles create 12 shape polygon 5 diameter 1e-3 material m\n"
+            "walls box\nprepare jam stress 100\ncompress isotropic inertial 1e-2\n"
+            "thermo 1 step phi phi_initial Z Z_pp eps_l eps_l_paper eps_l_paper_persist "
+            "eps_l_persist\ncompute ls local_strain every 1\ncompute z coordination every 1\n"
+            "run 2\n")
+    interp = Interpreter(output_dir=tmp_path, stdout=io.StringIO())
+    interp.run_text(deck, "t.deck")
+    interp.close()
+    scene = interp.sim.scene
+    info = json.loads((tmp_path / "run.json").read_text())
+    rows, ls, z = (read_rows(tmp_path / name) for name in ("thermo.csv", "ls.csv", "z.csv"))
+    jam = rows[0]                                   # the jammed state, just softened
+    # Z_0 = (2 N_pp + N_pw) / N_p and Z_pp_0 = 2 N_pp / N_p of the jammed network
+    n_p, n_pp, n_pw = z[0]["N_p"], z[0]["N_pp"], z[0]["N_pw"]
+    assert n_pw > 0
+    assert info["Z_jam"] == pytest.approx((2 * n_pp + n_pw) / n_p, rel=1e-15)
+    assert info["Z_pp_jam"] == pytest.approx(2 * n_pp / n_p, rel=1e-15)
+    assert info["Z_Nc_jam"] == pytest.approx(2 * (n_pp + n_pw) / n_p, rel=1e-15)
+    assert (info["Z_jam"], info["Z_pp_jam"]) == (jam["Z"], jam["Z_pp"])
+    # the contacts at jamming with their lengths then; at jamming they all persist
+    ref = scene.ref
+    assert ref.jam_pairs.shape[0] == ls[0]["n_persist"] == ls[0]["n_pairs"] > 0
+    np.testing.assert_allclose(ref.jam_branch_length, np.linalg.norm(
+        ref.centre_jam[ref.jam_pairs[:, 0]] - ref.centre_jam[ref.jam_pairs[:, 1]], axis=1))
+    assert jam["eps_l_persist"] == 0.0 and jam["eps_l"] == 0.0
+    assert jam["eps_l_paper"] == jam["eps_l_paper_persist"] == pytest.approx(
+        ls[0]["eps_l_paper_jam"], rel=1e-12)
+    # phi_initial: phi_0 at jamming, then phi_0 V_0 / V (the particles' own areas shrink)
+    assert jam["phi"] == jam["phi_initial"] == pytest.approx(info["phi_jam"], rel=1e-12)
+
+    def area(box):
+        return (box[1] - box[0]) * (box[3] - box[2])
+
+    now = current_box(scene.engine, ref)
+    assert rows[-1]["phi_initial"] == pytest.approx(
+        info["phi_jam"] * area(scene.jam.box) / area(now), rel=1e-12)
+    assert rows[-1]["phi_initial"] > rows[-1]["phi"]
