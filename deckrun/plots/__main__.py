@@ -20,7 +20,7 @@ import warnings
 from deckrun.errors import EXIT_DECK_ERROR, EXIT_OK
 from deckrun.plots import FIGURES, PlotDataError, plot_figure
 from deckrun.plots.registry import figure_names
-from deckrun.plots.run_data import MissingJammingReference, PlotWarning
+from deckrun.plots.run_data import Z_COLUMNS, MissingJammingReference, PlotWarning
 
 PROG = "python -m deckrun.plots"
 #: pseudo-figures of the command line
@@ -73,11 +73,31 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--eps-max", type=float, help="local_strain: keep eps_v <= EPS_MAX")
     g.add_argument("--c", dest="c_values", nargs="+", type=int,
                    help="connectivity: the c of the P_c curves (default 3 4 5 6 7)")
+    g.add_argument("--particles", choices=("all", "interior"),
+                   help="connectivity: P_c over every non-rattler (all, the default) or over "
+                        "those with no wall contact (interior)")
+    g.add_argument("--xi", choices=("fit", "end"),
+                   help="phi_pe, bulk_modulus: the model's xi, least squares over Z(phi) (fit, "
+                        "the default) or the paper's (Z_max - Z_0)/(phi_max - phi_0)^0.5 from "
+                        "the end state (end)")
+    g.add_argument("--strain", choices=("ours", "paper", "persist"),
+                   help="local_strain: eps_l (ours, the default), the paper's <ln(l/<d>)> less "
+                        "its jamming value (paper), or <ln(l/l_0)> over the contacts since "
+                        "jamming (persist)")
     g.add_argument("--field", help="snapshot: cell field to colour by (default pressure)")
     g.add_argument("--dump", help="snapshot: particle dump stem in the run folder (default: found)")
     g.add_argument("--index", type=int, help="snapshot: dump index (default -1, the last)")
     g.add_argument("--no-chains", dest="chains", action="store_const", const=False,
                    help="snapshot: leave the force chains out")
+    p.add_argument("--phi-from", dest="phi_from", choices=("current", "initial"),
+                   default="current",
+                   help="the packing fraction of every figure: thermo phi, on current areas "
+                        "(current, the default), or phi_initial, on undeformed areas (initial)")
+    p.add_argument("--z-from", dest="z_from", choices=("Z", "Z_pp", "Z_Nc"), default="Z",
+                   help="the coordination of every figure, a thermo column, Z_0 its run.json "
+                        "value at jamming: Z (Z_jam: a wall contact counted for its particle, "
+                        "the default), Z_pp (Z_pp_jam: particle pairs only), Z_Nc (Z_Nc_jam: "
+                        "2 N_c / N_p); --z-jam gives that Z_0")
     p.add_argument("--list", action="store_true", help="list the figures and exit")
     return p
 
@@ -91,8 +111,10 @@ def _meta(args, n_runs: int) -> list[dict]:
         if len(values) not in (1, n_runs):
             raise PlotDataError(f"{flag} takes one value or one per run folder "
                                 f"({n_runs}), got {len(values)}")
+        # --z-jam gives Z_0 of the coordination the figures draw
+        target = Z_COLUMNS[args.z_from] if key == "Z_jam" else key
         for k in range(n_runs):
-            metas[k][key] = values[0] if len(values) == 1 else values[k]
+            metas[k][target] = values[0] if len(values) == 1 else values[k]
     return metas
 
 
@@ -111,7 +133,8 @@ def _all(args) -> int:
     from deckrun.plots.gallery import draw_every_figure
 
     folder = args.output or "figures"
-    runs = load_runs(args.run_dirs, args.label, _meta(args, len(args.run_dirs)))
+    runs = load_runs(args.run_dirs, args.label, _meta(args, len(args.run_dirs)), args.phi_from,
+                     args.z_from)
     outcomes = draw_every_figure(runs, folder, dpi=args.dpi or 150)
     for o in outcomes:
         for text in o.warnings:
@@ -152,8 +175,8 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return EXIT_DECK_ERROR
     options = {k: getattr(args, k) for k in ("table", "steps", "phi", "max_curves", "window",
-                                             "eps_max", "c_values", "field", "dump", "index",
-                                             "chains")}
+                                             "eps_max", "c_values", "particles", "xi", "strain",
+                                             "field", "dump", "index", "chains")}
     output = args.output or f"{args.figure}.png"
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", PlotWarning)
@@ -163,7 +186,8 @@ def main(argv: list[str] | None = None) -> int:
             if args.figure == REPORT:
                 return _report(args)
             plot_figure(args.figure, args.run_dirs, output, labels=args.label,
-                        meta=_meta(args, len(args.run_dirs)), dpi=args.dpi or 150, **options)
+                        meta=_meta(args, len(args.run_dirs)), dpi=args.dpi or 150,
+                        phi_from=args.phi_from, z_from=args.z_from, **options)
         except MissingJammingReference as err:
             print(f"{PROG}: skipped {args.figure}, nothing written: {err}", file=sys.stderr)
             return EXIT_DECK_ERROR

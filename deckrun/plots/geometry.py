@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from deckrun.plots.definitions import paper_local_strain_at_jamming
 from deckrun.plots.registry import figure
+from deckrun.plots.run_data import PlotDataError
 from deckrun.plots.style import (MARKER, finite, group_by_shape, legend, new_figure, note, proxy,
                                  run_color)
 
@@ -87,28 +89,60 @@ def circularity(runs):
     return fig
 
 
+#: local_strain's ``strain`` option -> (what it is, legend symbol)
+LOCAL_STRAINS = {
+    "ours": ("eps_l = <ln(l/l_0)> over the current contacts", r"\varepsilon_\ell"),
+    "paper": ("the paper's <ln(l/<d>)> over the current contacts, less its value at jamming",
+              r"\varepsilon_\ell^{paper}"),
+    "persist": ("<ln(l/l_0)> over the contacts that last from jamming",
+                r"\varepsilon_\ell^{persist}"),
+}
+
+
+def local_strain_series(run, strain: str = "ours"):
+    """(eps_l, eps_v) of a run, both ndarray(shape=[n]), on the steps where both
+    are recorded. ``strain`` (:data:`LOCAL_STRAINS`): "ours" the thermo
+    ``eps_l``; "paper" ``eps_l_paper`` less its value at jamming
+    (:func:`deckrun.plots.definitions.paper_local_strain_at_jamming`);
+    "persist" ``eps_l_persist``. eps_v is ``eps`` (ln(phi/phi_0), current
+    areas), or ln(phi/phi_0) of the run's phi (``--phi-from``)."""
+    if strain not in LOCAL_STRAINS:
+        raise PlotDataError(f"local_strain: strain must be one of {', '.join(LOCAL_STRAINS)}, "
+                            f"got {strain!r}")
+    column = {"ours": "eps_l", "paper": "eps_l_paper", "persist": "eps_l_persist"}[strain]
+    if run.has_column("eps") and run.phi_from == "current":
+        eps_l, eps_v = finite(*run.series(column, "eps"))
+    else:
+        eps_l, phi = finite(*run.series(column, "phi"))
+        eps_v = np.log(phi / run.phi_jam)
+    if strain == "paper":
+        eps_l = eps_l - paper_local_strain_at_jamming(run)
+    return eps_l, eps_v
+
+
 @figure("local_strain", paper="Fig. 13",
         summary="eps_v vs |eps_l| with the line |eps_l| = eps_v/4", jamming=("phi_0",))
-def local_strain(runs, eps_max=None):
-    """Volumetric strain eps_v = ln(phi/phi_0) vs local strain |eps_l|,
-    eps_l = <ln(l/l_0)> over force-bearing pairs (negative in compression),
-    with the paper's line |eps_l| = eps_v / 4.
+def local_strain(runs, eps_max=None, strain="ours"):
+    """Volumetric strain eps_v = ln(phi/phi_0) vs local strain |eps_l|
+    (negative in compression), with the paper's line |eps_l| = eps_v / 4.
 
-    eps_v is the ``eps`` column, else ln(phi/phi_jam). ``eps_max`` keeps only
-    eps_v <= eps_max (the small-deformation domain of the paper's figure).
-    One panel per particle shape.
+    ``strain`` chooses the local strain: "ours" (default; thermo ``eps_l``,
+    <ln(l/l_0)> over the force-bearing pairs, l_0 the distance of the same
+    two centres at jamming), "paper" (``eps_l_paper``, the paper's
+    <ln(l/<d>)> over them, less its value at jamming) or "persist"
+    (``eps_l_persist``, <ln(l/l_0)> over the pairs in contact since
+    jamming). eps_v is the ``eps`` column, else ln(phi/phi_jam).
+    ``eps_max`` keeps only eps_v <= eps_max (the small-deformation domain
+    of the paper's figure). One panel per particle shape.
     """
     groups = group_by_shape(runs)
     fig, axes = new_figure(1, len(groups))
+    symbol = LOCAL_STRAINS.get(strain, LOCAL_STRAINS["ours"])[1]
     for col, (title, members) in enumerate(groups):
         ax = axes[0, col]
         top = 0.0
         for k, run in members:
-            if run.has_column("eps"):
-                eps_l, eps_v = finite(*run.series("eps_l", "eps"))
-            else:
-                eps_l, phi = finite(*run.series("eps_l", "phi"))
-                eps_v = np.log(phi / run.phi_jam)
+            eps_l, eps_v = local_strain_series(run, strain)
             if eps_max is not None:
                 keep = eps_v <= float(eps_max)
                 eps_l, eps_v = eps_l[keep], eps_v[keep]
@@ -118,10 +152,10 @@ def local_strain(runs, eps_max=None):
             ax.plot(x, eps_v, color=run_color(k), label=run.label, **MARKER)
         line = np.linspace(0.0, top if top > 0 else 1.0, 50)
         ax.plot(line, 4.0 * line, color="k", linestyle="-", linewidth=1.2)
-        ax.set_xlabel(r"$|\varepsilon_\ell|$")
+        ax.set_xlabel(f"$|{symbol}|$")
         ax.set_ylabel(r"$\varepsilon_v$")
         ax.set_title(title, fontsize="medium")
         handles, _ = ax.get_legend_handles_labels()
-        legend(ax, handles + [proxy(r"$|\varepsilon_\ell| = \varepsilon_v/4$")], loc="upper left")
+        legend(ax, handles + [proxy(f"$|{symbol}| = \\varepsilon_v/4$")], loc="upper left")
     fig.suptitle("Fig. 13: volumetric vs local strain", fontsize="medium")
     return fig

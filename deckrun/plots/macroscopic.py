@@ -3,9 +3,12 @@
 Both overlay the corrected compaction model of REFERENCE.md §A
 (deckrun.analysis.compaction) on each run: phi_max is fitted to the run's
 (phi, P/E) series; Z_0 is run.json's ``Z_jam`` or the first recorded Z; xi
-is fitted to the run's Z(phi) with the exponent 0.5 when Z is recorded
-(otherwise Z_0 = 4, xi = 5.1, the paper's values); phi_0 is the run's
-``phi_jam``; c(n_s) needs ``n_sides``.
+comes from the run's Z(phi) with the exponent 0.5 when Z is recorded, by
+the figure's option ``xi``: ``"fit"`` (ours, the default: least squares
+over every sample, Z_0 fixed) or ``"end"`` (the paper's definition,
+(Z_max - Z_0)/(phi_max - phi_0)^0.5 from the run's end state); without Z,
+Z_0 = 4 and xi = 5.1, the paper's values. phi_0 is the run's ``phi_jam``;
+c(n_s) needs ``n_sides``.
 
 A fit whose phi_max ends at a bound of its search (at the upper bound: the
 data rise too slowly for any asymptote, as on a run without a jamming
@@ -22,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from deckrun.analysis import compaction
+from deckrun.plots.definitions import XI_CHOICES, run_xi
 from deckrun.plots.registry import figure
 from deckrun.plots.run_data import PlotDataError, PlotWarning, RunData
 from deckrun.plots.style import (MARKER, finite, group_by_shape, legend, new_figure, positive,
@@ -38,41 +42,54 @@ class RunCompaction:
 
     phi, pe : ndarray(shape=[n])  packing fraction and P/E (dimensionless), by step
     fit : compaction.CompactionFit (phi_max, phi_jam, n_sides, z_jam, xi, exponent, rms)
-    xi_fitted : bool  True when xi comes from the run's Z(phi), False for the paper's 5.1
+    xi_source : str  where xi comes from: "fit" or "end" (the run's Z(phi), see
+                     the module docstring), "paper" (5.1, assumed: no Z(phi) to use)
     """
 
     phi: np.ndarray
     pe: np.ndarray
     fit: compaction.CompactionFit
-    xi_fitted: bool
+    xi_source: str
+
+    @property
+    def xi_fitted(self) -> bool:
+        """True when xi comes from the run's Z(phi), False for the paper's 5.1."""
+        return self.xi_source != "paper"
 
 
-def run_compaction(run: RunData, figure_name: str) -> RunCompaction:
-    """Fit the compaction model to one run (see the module docstring)."""
+def run_compaction(run: RunData, figure_name: str, xi: str = "fit") -> RunCompaction:
+    """Fit the compaction model to one run (see the module docstring); ``xi``:
+    "fit" or "end", which estimate of xi the model takes."""
+    if xi not in XI_CHOICES:
+        raise PlotDataError(f"{figure_name}: xi must be one of {', '.join(XI_CHOICES)}, got "
+                            f"{xi!r}")
     n_sides = run.require_n_sides(figure_name)
     phi, pe = finite(*run.series("phi", "PE"))
     phi_jam = run.phi_jam
+    source = "paper"
     if run.has_column("Z"):
         z_jam = run.z_jam
-        phi_z, z = finite(*run.series("phi", "Z"))
-        above = phi_z > phi_jam
-        if above.sum() >= 2:
-            xi = compaction.fit_coordination(phi_z, z, phi_jam, z_jam, EXPONENT).xi
-            xi_fitted = True
-        else:
-            xi, xi_fitted = XI_PAPER, False
+        phi_z, _ = finite(*run.series("phi", "Z"))
+        if np.count_nonzero(phi_z > phi_jam) >= 2:
+            estimates = run_xi(run)
+            value = estimates.fit if xi == "fit" else estimates.end
+            if np.isfinite(value):
+                source = xi
+        if source == "paper":
+            value = XI_PAPER
     else:
         z_jam = float(run.meta.get("Z_jam", Z_JAM_PAPER))
-        xi, xi_fitted = XI_PAPER, False
+        value = XI_PAPER
+    xi_value = float(value)
     if not np.any(phi > phi_jam):
         raise PlotDataError(f"run folder '{run.folder}': no recorded phi above phi_jam = "
                             f"{phi_jam:g}; the compaction model cannot be fitted")
     try:
-        fit = compaction.fit_phi_max(phi, pe, phi_jam, n_sides, z_jam, xi, EXPONENT,
+        fit = compaction.fit_phi_max(phi, pe, phi_jam, n_sides, z_jam, xi_value, EXPONENT,
                                      phi_max_upper=phi_max_bound(phi))
     except ValueError as err:
         raise PlotDataError(f"run folder '{run.folder}': cannot fit phi_max ({err})") from None
-    comp = RunCompaction(phi, pe, fit, xi_fitted)
+    comp = RunCompaction(phi, pe, fit, source)
     if fit.failed:
         warnings.warn(PlotWarning(
             f"{figure_name}: run folder '{run.folder}': {fit_failure(comp)} -- the compaction "
@@ -104,6 +121,13 @@ def phi_max_bound(phi) -> float:
     return max(1.5, float(np.nanmax(phi)) + 0.5)
 
 
+def xi_label(comp: RunCompaction) -> str:
+    """'xi_fit = 4.14', 'xi_end = 4.50' or 'xi = 5.1 assumed': the xi of the model."""
+    if comp.xi_source == "paper":
+        return f"$\\xi$ = {XI_PAPER} assumed"
+    return f"$\\xi_{{{comp.xi_source}}}$ = {comp.fit.xi:.2f}"
+
+
 def phi_max_label(comp: RunCompaction) -> str:
     """'phi_max = 0.9749', or the failure ('fit failed: phi_max at bound 1.5')
     when the fit ended at a bound (no asymptote in the data)."""
@@ -121,12 +145,14 @@ def model_phi_grid(fit: compaction.CompactionFit, n: int = 400) -> np.ndarray:
 @figure("phi_pe", paper="Fig. 2",
         summary="phi vs P/E, lin and log, with Eq. Pgsd (dashed) and fitted Eq. Pglobal (solid)",
         jamming=("phi_0", "Z_0"))
-def phi_pe(runs):
+def phi_pe(runs, xi="fit"):
     """Packing fraction phi vs reduced pressure P/E, lin-lin and log-lin.
 
     Markers: the runs. Solid: the compaction model (corrected Eq. Pglobal)
-    with phi_max fitted to each run. Dashed: the small-deformation limit
-    P_sd/E = phi ln(phi/phi_0)/c(n_s) (Eq. Pgsd). One row per particle shape.
+    with phi_max fitted to each run, xi by ``xi`` ("fit": ours, least
+    squares; "end": the paper's, from the end points; the legend names it).
+    Dashed: the small-deformation limit P_sd/E = phi ln(phi/phi_0)/c(n_s)
+    (Eq. Pgsd). One row per particle shape.
     """
     groups = group_by_shape(runs)
     fig, axes = new_figure(len(groups), 2)
@@ -135,11 +161,9 @@ def phi_pe(runs):
         failures = []
         for k, run in members:
             c = run_color(k)
-            comp = run_compaction(run, "phi_pe")
+            comp = run_compaction(run, "phi_pe", xi)
             fit = comp.fit
-            label = f"{run.label}: {phi_max_label(comp)}"
-            if not comp.xi_fitted:
-                label += f", $\\xi$ = {XI_PAPER} assumed"
+            label = f"{run.label}: {phi_max_label(comp)}, {xi_label(comp)}"
             limit = 1.05 * float(np.nanmax(comp.pe))
             if fit.failed:
                 failures.append((run.label, phi_max_label(comp)))
@@ -186,13 +210,13 @@ def phi_pe(runs):
 @figure("bulk_modulus", paper="Fig. 3",
         summary="K/E vs phi from the (phi, P/E) series, with Eq. Kglobal",
         jamming=("phi_0", "Z_0"))
-def bulk_modulus(runs, window=7):
+def bulk_modulus(runs, window=7, xi="fit"):
     """Bulk modulus K/E = phi d(P/E)/dphi vs phi, with the model (corrected Eq. Kglobal).
 
     Markers: K/E from each run's (phi, P/E) series by local least-squares
     slopes (deckrun.analysis.compaction.bulk_modulus, ``window`` samples).
-    Solid: the model with the phi_max fitted as in phi_pe. Log K axis.
-    One panel per particle shape.
+    Solid: the model with phi_max and xi (option ``xi``) as in phi_pe. Log
+    K axis. One panel per particle shape.
     """
     groups = group_by_shape(runs)
     fig, axes = new_figure(1, len(groups))
@@ -201,11 +225,12 @@ def bulk_modulus(runs, window=7):
         failures = []
         for k, run in members:
             c = run_color(k)
-            comp = run_compaction(run, "bulk_modulus")
+            comp = run_compaction(run, "bulk_modulus", xi)
             fit = comp.fit
             phi_u, _, k_e = compaction.bulk_modulus(comp.phi, comp.pe, window=int(window))
             x, y = positive(phi_u, k_e)
-            ax.plot(x, y, color=c, label=f"{run.label}: {phi_max_label(comp)}", **MARKER)
+            ax.plot(x, y, color=c, label=f"{run.label}: {phi_max_label(comp)}, {xi_label(comp)}",
+                    **MARKER)
             if fit.failed:
                 failures.append((run.label, phi_max_label(comp)))
                 continue

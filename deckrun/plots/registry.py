@@ -100,11 +100,18 @@ def build_figure(name: str, runs: list[RunData], **options):
             takes = ", ".join(spec.options) or "none"
             raise PlotDataError(f"figure {name} does not take option '{key}' (it takes: {takes})")
     check_jamming_reference(name, runs)
-    return spec.function(runs, **options)
+    fig = spec.function(runs, **options)
+    notes = [text for flag, text in (
+        (any(run.phi_from == "initial" for run in runs), "$\\phi$ on undeformed areas"),
+        (any(run.z_from == "Z_pp" for run in runs), "Z without wall contacts"),
+        (any(run.z_from == "Z_Nc" for run in runs), "Z = 2 N_c / N_p")) if flag]
+    if notes and fig.get_suptitle():
+        fig.suptitle(f"{fig.get_suptitle()} ({'; '.join(notes)})", fontsize="medium")
+    return fig
 
 
 def plot_figure(name: str, run_dirs, path, labels=None, meta=None, dpi: int = DPI,
-                **options):
+                phi_from: str = "current", z_from: str = "Z", **options):
     """Draw figure ``name`` from run folders and write it as a PNG (atomically).
 
     Parameters
@@ -117,13 +124,18 @@ def plot_figure(name: str, run_dirs, path, labels=None, meta=None, dpi: int = DP
     meta : mapping or list   metadata overriding run.json: one mapping for all runs
                              or one per run (keys: run_data.META_KEYS)
     dpi : int                resolution of the PNG (dots per inch; 150 by default)
+    phi_from : str           the packing fraction drawn: "current" (thermo phi, current
+                             areas) or "initial" (phi_initial, undeformed areas)
+    z_from : str             the coordination drawn: "Z" (thermo Z and run.json Z_jam, a
+                             wall contact counted for its particle), "Z_pp" (Z_pp and
+                             Z_pp_jam, particle pairs only) or "Z_Nc" (Z_Nc, Z_Nc_jam)
     **options                the figure's options (see docs/plots.md)
 
     Returns the matplotlib Figure (for inspection; it is not shown).
     Raises PlotDataError when a file, column or metadata item is missing.
     """
     get_figure(name)
-    runs = load_runs(run_dirs, labels, meta)
+    runs = load_runs(run_dirs, labels, meta, phi_from, z_from)
     fig = build_figure(name, runs, **options)
     save_png(fig, path, dpi=dpi)
     return fig

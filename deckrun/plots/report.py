@@ -38,6 +38,7 @@ from matplotlib.figure import Figure
 from deckrun.io.atomic import atomic_open
 from deckrun.io.run_layout import (CHECKPOINT_INDEX_FILE, DONE_FILE, FAILED_FILE, RUN_INFO_FILE,
                                    RUN_INFO_KEYS, SUMMARY_FILE, SWEEP_FILE, THERMO_FILE)
+from deckrun.plots.definitions import definition_rows
 from deckrun.plots.gallery import draw_every_figure
 from deckrun.plots.run_data import PlotDataError, RunData, read_csv_table
 from deckrun.plots.style import run_color
@@ -148,6 +149,29 @@ def state_section(folder: Path) -> list[str]:
                    f"<code>deckrun DECK -o {_e(folder)} --resume</code> continues).</p>")
     if out:
         out.insert(0, "<h2 id=\"state\">State</h2>")
+    return out
+
+
+def definitions_section(folder: Path) -> list[str]:
+    """The paper's definitions beside ours (:func:`deckrun.plots.definitions.definition_rows`):
+    one row per quantity, the paper's name and value, ours, how they differ."""
+    out = ["<h2 id=\"definitions\">The paper's definitions and ours</h2>"]
+    try:
+        rows = definition_rows(RunData(folder))
+    except PlotDataError as err:
+        out.append(f"<p class=\"warning\">{_e(err)}</p>")
+        return out
+
+    def cell(name, value):
+        shown = "&ndash;" if not math.isfinite(value) else _e(f"{value:.6g}")
+        return f"<code>{_e(name)}</code> = {shown}"
+
+    out.append(_table(["quantity", "the paper's (or the alternative)",
+                       "ours (the figures' default)", "difference"],
+                      [[_e(r.quantity), cell(*r.paper), cell(*r.ours), _e(r.note)]
+                       for r in rows]))
+    out.append("<p class=\"muted\">&ndash;: not recorded (add the thermo keyword) or "
+               "undefined; docs/plots.md, \"The paper's definitions and ours\".</p>")
     return out
 
 
@@ -281,11 +305,13 @@ def run_report_html(folder, dpi: int = REPORT_DPI, names=None) -> tuple[str, lis
     label = folder.resolve().name
     body = [f"<h1>Run {_e(label)}</h1>", f"<p class=\"muted\">{_e(folder.resolve())}</p>",
             "<p>Sections: <a href=\"#metadata\">metadata</a> &middot; <a href=\"#thermo\">"
-            "thermo</a> &middot; <a href=\"#figures\">figures</a> &middot; <a href=\"#skipped\">"
-            "skipped figures</a> &middot; <a href=\"#files\">files</a></p>"]
+            "thermo</a> &middot; <a href=\"#definitions\">definitions</a> &middot; "
+            "<a href=\"#figures\">figures</a> &middot; <a href=\"#skipped\">skipped figures</a> "
+            "&middot; <a href=\"#files\">files</a></p>"]
     body += metadata_section(folder)
     body += state_section(folder)
     body += thermo_section(folder, dpi)
+    body += definitions_section(folder)
     figures, outcomes = figures_sections(folder, dpi, names)
     body += figures
     body += files_section(folder)

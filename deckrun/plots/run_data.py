@@ -40,12 +40,14 @@ from deckrun.io.run_layout import (RUN_INFO_FILE as META_FILE, RUN_INFO_KEYS,
 META_KEYS: dict[str, tuple[type, str]] = {
     key: (kind, RUN_INFO_KEYS[key].doc)
     for key, kind in (("label", str), ("shape", str), ("n_sides", int), ("mu", float),
-                      ("E", float), ("phi_jam", float), ("Z_jam", float))}
+                      ("E", float), ("phi_jam", float), ("Z_jam", float),
+                      ("Z_pp_jam", float), ("Z_Nc_jam", float))}
 META_ALIASES = {"phi_0": "phi_jam", "Z_0": "Z_jam", "z_jam": "Z_jam", "n_s": "n_sides"}
 
 #: how to get each column recorded (used in error messages)
 COLUMN_HINTS = {
     "phi": "add phi to the thermo keywords (or a 'compute ID phi')",
+    "phi_initial": "add phi_initial to the thermo keywords (or a 'compute ID phi')",
     "PE": "add PE (or P, with E in run.json / --E) to the thermo keywords",
     "P": "add P to the thermo keywords",
     "Z": "add Z to the thermo keywords (or a 'compute ID coordination')",
@@ -53,9 +55,21 @@ COLUMN_HINTS = {
     "R": "add R to the thermo keywords (or a 'compute ID circularity')",
     "theta": "add theta to the thermo keywords (or 'compute ID rearrangement output summary')",
     "eps_l": "add eps_l to the thermo keywords (or a 'compute ID local_strain')",
+    "eps_l_paper": "add eps_l_paper to the thermo keywords (or a 'compute ID local_strain')",
+    "eps_l_persist": "add eps_l_persist to the thermo keywords (or a 'compute ID "
+                     "local_strain')",
     "eps": "add eps to the thermo keywords, or give phi_jam in run.json / --phi-jam",
     "SD_rel": "add 'compute ID particle_stress output summary' to the deck",
 }
+
+
+#: the packing fraction a figure plots (``--phi-from``): the thermo column of each
+#: choice -- current (deformed) areas, ours and REFERENCE.md's; undeformed areas
+PHI_COLUMNS = {"current": "phi", "initial": "phi_initial"}
+#: the coordination a figure plots (``--z-from``): thermo column -> the run.json key of
+#: its value at jamming. Z: a wall contact counted for its particle (the default);
+#: Z_pp: particle pairs only; Z_Nc: 2 N_c / N_p, a wall contact counted twice
+Z_COLUMNS = {"Z": "Z_jam", "Z_pp": "Z_pp_jam", "Z_Nc": "Z_Nc_jam"}
 
 
 class PlotDataError(DeckrunError):
@@ -160,12 +174,27 @@ class RunData:
     folder : str or Path        the run's output folder
     label : str or None         legend label (overrides run.json's ``label``)
     meta : mapping or None      metadata overriding run.json (keys of :data:`META_KEYS`)
+    phi_from : str              the packing fraction of every figure: "current" (the
+                                thermo column ``phi``, current areas) or "initial"
+                                (``phi_initial``, undeformed areas); :data:`PHI_COLUMNS`
+    z_from : str                the coordination of every figure, a thermo column of
+                                :data:`Z_COLUMNS`: "Z" (Z_0 run.json's ``Z_jam``: a wall
+                                contact counted for its particle), "Z_pp" (``Z_pp_jam``:
+                                particle pairs only) or "Z_Nc" (``Z_Nc_jam``)
     """
 
-    def __init__(self, folder, label: str | None = None, meta: Mapping | None = None):
+    def __init__(self, folder, label: str | None = None, meta: Mapping | None = None,
+                 phi_from: str = "current", z_from: str = "Z"):
         self.folder = Path(folder)
         if not self.folder.is_dir():
             raise PlotDataError(f"run folder '{self.folder}' does not exist")
+        if phi_from not in PHI_COLUMNS:
+            raise PlotDataError(f"phi_from must be one of {', '.join(PHI_COLUMNS)}, got "
+                                f"{phi_from!r}")
+        self.phi_from = phi_from
+        if z_from not in Z_COLUMNS:
+            raise PlotDataError(f"z_from must be one of {', '.join(Z_COLUMNS)}, got {z_from!r}")
+        self.z_from = z_from
         self.meta = self._read_meta()
         for key, value in (meta or {}).items():
             if value is not None:
@@ -242,7 +271,11 @@ class RunData:
         finite somewhere (a run without a jammed state logs eps = NaN)."""
         if self._find("eps") is None or self._find("phi") is None:
             return None
-        phi, eps = self.series("phi", "eps")
+        # eps = ln(phi / phi_0) with phi on current areas, whatever phi_from
+        s_phi, phi = self._raw_column("phi")
+        s_eps, eps = self._raw_column("eps")
+        _, i_phi, i_eps = np.intersect1d(s_phi, s_eps, return_indices=True)
+        phi, eps = phi[i_phi], eps[i_eps]
         ok = np.isfinite(phi) & np.isfinite(eps)
         return float(np.median(phi[ok] / np.exp(eps[ok]))) if ok.any() else None
 
@@ -275,15 +308,19 @@ class RunData:
     def z_jam(self) -> float:
         """Z_0: run.json / --z-jam, else Z at the first recorded step (the jammed
         state: only when the run has a jamming reference, see
-        :attr:`has_jamming_reference`; MissingJammingReference otherwise)."""
-        if "Z_jam" in self.meta:
-            return float(self.meta["Z_jam"])
+        :attr:`has_jamming_reference`; MissingJammingReference otherwise).
+        Of the coordination of :attr:`z_from`: ``Z_pp``'s from run.json's
+        ``Z_pp_jam``, else its first recorded value (``Z_Nc`` alike)."""
+        key = Z_COLUMNS[self.z_from]
+        if key in self.meta:
+            return float(self.meta[key])
         if not self.has_jamming_reference:
             raise self.missing_jamming_reference("Z_0")
         _, z = self.column("Z")
         finite = z[np.isfinite(z)]
         if finite.size == 0:
-            raise PlotDataError(f"run folder '{self.folder}': column 'Z' holds no numbers")
+            raise PlotDataError(f"run folder '{self.folder}': column "
+                                f"'{self.column_name('Z')}' holds no numbers")
         return float(finite[0])
 
     @property
@@ -321,8 +358,18 @@ class RunData:
                 return table
         return None
 
+    def column_name(self, name: str) -> str:
+        """The recorded column a figure's ``name`` reads: ``phi`` is the column of
+        :attr:`phi_from` (:data:`PHI_COLUMNS`), ``Z`` the column of :attr:`z_from`
+        (:data:`Z_COLUMNS`); every other name itself."""
+        if name == "phi":
+            return PHI_COLUMNS[self.phi_from]
+        if name == "Z":
+            return self.z_from
+        return name
+
     def has_column(self, name: str) -> bool:
-        return self._find(name) is not None
+        return self._find(self.column_name(name)) is not None
 
     def _missing_column(self, name: str) -> PlotDataError:
         thermo = self.folder / THERMO_FILE
@@ -341,8 +388,13 @@ class RunData:
         """(steps, values) of a scalar column, sorted by step, one value per step.
 
         Returns two ndarray(shape=[n]) of float64. A file without ``step`` uses
-        the row number as step.
+        the row number as step. ``phi`` and ``Z`` are read from the columns of
+        :attr:`phi_from` and :attr:`z_from` (:meth:`column_name`).
         """
+        return self._raw_column(self.column_name(name))
+
+    def _raw_column(self, name: str):
+        """:meth:`column` of the recorded column ``name`` itself."""
         table = self._find(name)
         if table is None:
             raise self._missing_column(name)
@@ -421,11 +473,14 @@ class RunData:
         return found
 
 
-def load_runs(run_dirs, labels=None, meta=None) -> list[RunData]:
+def load_runs(run_dirs, labels=None, meta=None, phi_from: str = "current",
+              z_from: str = "Z") -> list[RunData]:
     """RunData for each folder.
 
     ``labels``: None or one label per folder. ``meta``: None, one mapping for
     every run, or a sequence of mappings (one per run) overriding run.json.
+    ``phi_from``, ``z_from``: the packing fraction ("current" or "initial") and the
+    coordination ("Z", "Z_pp" or "Z_Nc") of every run (:class:`RunData`).
     """
     run_dirs = [Path(d) for d in run_dirs]
     if not run_dirs:
@@ -439,7 +494,7 @@ def load_runs(run_dirs, labels=None, meta=None) -> list[RunData]:
         metas = list(meta)
         if len(metas) != len(run_dirs):
             raise PlotDataError(f"{len(metas)} metadata sets for {len(run_dirs)} run folders")
-    return [RunData(d, None if labels is None else labels[k], metas[k])
+    return [RunData(d, None if labels is None else labels[k], metas[k], phi_from, z_from)
             for k, d in enumerate(run_dirs)]
 
 

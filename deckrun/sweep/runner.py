@@ -58,7 +58,8 @@ from deckrun.sweep.cases import Case
 
 EVENT_TOPIC = "deckrun-sweep"
 #: run.json keys copied into the summary (the jamming state and the scene)
-RUN_INFO_COLUMNS = ("phi_jam", "Z_jam", "L0", "stress", "n_particles", "shape", "mu")
+RUN_INFO_COLUMNS = ("phi_jam", "Z_jam", "Z_pp_jam", "Z_Nc_jam", "L0", "stress", "n_particles",
+                    "shape", "mu")
 #: set in a case's environment: deckrun then stops with a checkpoint when its parent dies
 WATCH_PARENT_VARIABLE = "DECKRUN_WATCH_PARENT"
 THREAD_VARIABLES = ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
@@ -512,9 +513,14 @@ def write_summary(outroot, cases: list[Case], records: dict[str, dict] | None = 
     ``status`` (done, failed, or not run), ``skipped`` (1: finished before
     this sweep), ``exit_status``, ``wall_s`` (s), ``resumed``, the last
     thermo row (its columns, prefixed ``final_`` where a name is also a
-    variable) and the run.json values of :data:`RUN_INFO_COLUMNS` (prefixed
-    ``run_`` where a name is also a variable), and ``error``; written
-    atomically."""
+    variable), the run.json values of :data:`RUN_INFO_COLUMNS` (prefixed
+    ``run_`` where a name is also a variable), ``xi_end`` and ``xi_fit``
+    (xi of Z - Z_0 = xi (phi - phi_0)^0.5 by the paper's end-point
+    definition and by our least-squares fit,
+    :func:`deckrun.plots.definitions.summary_values`; empty without Z or a
+    jamming reference), and ``error``; written atomically."""
+    from deckrun.plots.definitions import SUMMARY_COLUMNS, summary_values
+
     outroot = Path(outroot)
     records = records or {}
     var_names: list[str] = []
@@ -527,13 +533,13 @@ def write_summary(outroot, cases: list[Case], records: dict[str, dict] | None = 
         thermo[c.name] = row
         thermo_cols += [k for k in row if k not in thermo_cols]
     reserved = set(var_names) | {"case", "status", "skipped", "exit_status", "wall_s", "resumed",
-                                 "error"} | set(RUN_INFO_COLUMNS)
+                                 "error"} | set(RUN_INFO_COLUMNS) | set(SUMMARY_COLUMNS)
     shown = {k: (f"final_{k}" if k in reserved else k) for k in thermo_cols}
     # a run.json value under a variable's name (shape, mu) is the run's own
     # reading of it ("polygon" for -var shape pentagon): kept, as run_NAME
     info_shown = [f"run_{k}" if k in var_names else k for k in RUN_INFO_COLUMNS]
     header = (["case", *var_names, "status", "skipped", "exit_status", "wall_s", "resumed"]
-              + [shown[k] for k in thermo_cols] + info_shown + ["error"])
+              + [shown[k] for k in thermo_cols] + info_shown + list(SUMMARY_COLUMNS) + ["error"])
     rows = []
     for c in cases:
         folder = outroot / c.name
@@ -551,6 +557,8 @@ def write_summary(outroot, cases: list[Case], records: dict[str, dict] | None = 
                "" if rec.get("wall_s") is None else rec["wall_s"], int(bool(rec.get("resumed")))]
         row += [thermo[c.name].get(k, "") for k in thermo_cols]
         row += ["" if info.get(k) is None else info[k] for k in RUN_INFO_COLUMNS]
+        derived = summary_values(folder) if folder.is_dir() else {}
+        row += [derived.get(k, "") for k in SUMMARY_COLUMNS]
         row.append((rec.get("error") or "").replace("\n", " | ") if status == "failed" else "")
         rows.append(row)
     return write_table_csv(outroot / SUMMARY_FILE, header, rows)

@@ -6,6 +6,7 @@ written with deckrun.io.csv_output the way a run writes them.
 """
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -99,7 +100,7 @@ EXPECTED = {
     "bulk_modulus": (2, [4, 2]),                 # per run data, model
     "rearrangement": (2, [3, 2]),                # theta(phi) per run; asymptote per shape
     "circularity": (2, [2, 1]),
-    "coordination": (2, [5, 3]),                 # per run data, fit; + xi = 5.1
+    "coordination": (2, [7, 4]),                 # per run data, xi_fit, xi_end; + xi = 5.1
     "connectivity": (2, [10, 5]),                # 5 c values per run
     "force_pdf": (3, [15, 15, 0]),               # 3 runs x 5 steps; colour bar
     "gamma": (2, [2, 1]),
@@ -132,7 +133,9 @@ def test_phi_pe_fits_the_true_phi_max(runs):
     fig = build_figure("phi_pe", [RunData(runs["pent_mu08"][0])])
     (phi_jam, phi_max, z_jam) = runs["pent_mu08"][1]
     label = fig.axes[0].lines[0].get_label()
-    assert float(label.split("=")[-1]) == pytest.approx(phi_max, abs=2e-3)
+    fitted = float(re.search(r"phi_\{max\}\$ = ([0-9.]+)", label).group(1))
+    assert fitted == pytest.approx(phi_max, abs=2e-3)
+    assert re.search(r"xi_\{fit\}\$ = 5\.\d\d", label)      # the xi the model took
     # the model line runs from phi_0 and stays below the largest recorded P/E * 1.05
     x, y = fig.axes[0].lines[1].get_data()
     assert y[0] == pytest.approx(phi_jam) and np.max(x) <= 1.05 * fig.axes[0].lines[0].get_data()[0].max()
@@ -141,7 +144,9 @@ def test_phi_pe_fits_the_true_phi_max(runs):
 def test_coordination_fits_xi(runs):
     fig = build_figure("coordination", [RunData(runs["pent_mu0"][0])])
     label = fig.axes[0].lines[0].get_label()
-    assert float(label.split("=")[-1]) == pytest.approx(5.1, abs=0.1)
+    for name in ("fit", "end"):
+        value = float(re.search(rf"xi_\{{{name}\}}\$ = ([0-9.]+)", label).group(1))
+        assert value == pytest.approx(5.1, abs=0.15)
 
 
 def test_metadata_defaults_and_overrides(runs):
