@@ -144,10 +144,9 @@ def summary_values(folder) -> dict:
     reference, or is no run folder)."""
     nan = {name: math.nan for name in SUMMARY_COLUMNS}
     try:
-        run = RunData(folder)
-    except PlotDataError:
+        xi = _xi_or_nan(RunData(folder))
+    except (PlotDataError, OSError, UnicodeDecodeError):    # a case killed early
         return nan
-    xi = _xi_or_nan(run)
     if xi is None:
         return nan
     return {"xi_end": xi.end, "xi_fit": xi.fit}

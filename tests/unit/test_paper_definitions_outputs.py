@@ -114,7 +114,12 @@ def test_report_and_summary_give_both_definitions(tmp_path):
     page, _ = run_report_html(case, names=[])
     assert 'id="definitions"' in page and re.search(r"<code>xi_end</code> = 4<", page)
     assert summary_values(case) == {"xi_end": pytest.approx(4.0), "xi_fit": pytest.approx(67 / 15)}
-    path = write_summary(tmp_path, [Case("shape=pentagon", {"shape": "pentagon"})])
+    broken = tmp_path / "shape=disk"                  # killed before its thermo header
+    broken.mkdir()
+    (broken / "thermo.csv").write_text("")
+    assert all(math.isnan(v) for v in summary_values(broken).values())
+    path = write_summary(tmp_path, [Case("shape=pentagon", {"shape": "pentagon"}),
+                                    Case("shape=disk", {"shape": "disk"})])
     with open(path, newline="") as handle:
         row = next(csv.DictReader(handle))
     assert float(row["xi_end"]) == pytest.approx(4.0) and row["Z_pp_jam"] == "3.0"
