@@ -230,8 +230,10 @@ class SolverSettings:
         "nlgs", "contact solve of the soft steps: nlgs (Gauss-Seidel to tol), newton (a "
                 "semismooth Newton on the Alart-Curnier equations with sparse LU solves, exact "
                 "to round-off; NLGS when its active sets do not settle) or hybrid (NLGS, "
-                "finished by the Newton solve when it needs more than newton_after sweeps); "
-                "rigid steps always use NLGS", engine="value", choices=("nlgs", "newton", "hybrid"))
+                "finished by the Newton solve when it needs more than newton_after sweeps) or "
+                "blocks (frictionless problems swept by blocks, one per pair of bodies, each "
+                "solved exactly; NLGS where there is friction); rigid steps always use NLGS",
+        engine="value", choices=("nlgs", "newton", "hybrid", "blocks"))
     newton_after: int = setting(
         100, "contact_solve hybrid: NLGS sweeps after which an unconverged solve is "
              "finished by the Newton solve", engine="value", min=1)

@@ -9,7 +9,11 @@
   when it does not (its active sets cycle, or a matrix is singular);
 * ``hybrid``: NLGS for at most ``newton_after`` sweeps; a solve not
   converged by then is finished by the Newton solve from NLGS's answer, or,
-  if that does not converge, by NLGS for the rest of its cap.
+  if that does not converge, by NLGS for the rest of its cap;
+* ``blocks``: a frictionless problem by Gauss-Seidel over blocks, one per
+  pair of bodies, each block solved exactly
+  (:mod:`deckrun.solver.block_nlgs_kernels`); a problem with friction by
+  NLGS.
 
 Every choice returns an :class:`~deckrun.solver.nlgs.NLGSResult`; a
 Newton answer reports the NLGS sweeps that preceded it, its Alart-Curnier
@@ -26,7 +30,7 @@ from deckrun.solver import nlgs_kernels as K
 from deckrun.solver.active_set import solve_active_set
 from deckrun.solver.nlgs import ContactProblem, NLGSResult, solve_nlgs
 
-METHODS = ("nlgs", "newton", "hybrid")
+METHODS = ("nlgs", "newton", "hybrid", "blocks")
 
 
 @dataclass
@@ -48,8 +52,8 @@ def solve_contacts(prob: ContactProblem, r0, method: str, newton_after: int,
     :func:`~deckrun.solver.nlgs.solve_nlgs` (its ``max_sweeps`` the cap of
     the whole solve). Returns (result, what the Newton solves did)."""
     count = NewtonCount()
-    if method == "nlgs" or prob.nc == 0:
-        return solve_nlgs(prob, r0, **nlgs), count
+    if method in ("nlgs", "blocks") or prob.nc == 0:
+        return solve_nlgs(prob, r0, blocks=method == "blocks", **nlgs), count
     if method not in METHODS:
         raise ValueError(f"contact_solve {method!r} must be one of {', '.join(METHODS)}")
     cap = int(nlgs.get("max_sweeps", 1000))

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from deckrun.solver import block_nlgs_kernels as BK
 from deckrun.solver import nlgs_kernels as K
 from deckrun.solver.partition import split_order
 
@@ -101,7 +102,7 @@ class NLGSResult:
 
 def solve_nlgs(prob: ContactProblem, r0=None, tol=1e-4, norm="quad", max_sweeps=1000,
                check_every=10, relax=1.0, scramble=True, rng_state=None, penetration_tol=None,
-               anderson=0, vary_order=False):
+               anderson=0, vary_order=False, blocks=False):
     """Solve the contact problem by NLGS.
 
     Parameters
@@ -123,6 +124,11 @@ def solve_nlgs(prob: ContactProblem, r0=None, tol=1e-4, norm="quad", max_sweeps=
     anderson : 0, or the memory m of Anderson mixing over the sweeps
         (:func:`deckrun.solver.nlgs_kernels.anderson_loop_kernel`); the
         sweeps then run in the detection order (``scramble`` is not used).
+    blocks : a frictionless problem is swept by blocks, one per pair of
+        solver bodies, each solved exactly
+        (:mod:`deckrun.solver.block_nlgs_kernels`; ``anderson``,
+        ``scramble`` and ``relax`` are then not used); a problem with
+        friction is swept contact by contact whatever this says.
     """
     nc = prob.nc
     frictionless = bool(np.all(prob.mu == 0.0))
@@ -148,6 +154,17 @@ def solve_nlgs(prob: ContactProblem, r0=None, tol=1e-4, norm="quad", max_sweeps=
     rate_tol = np.inf
     if penetration_tol is not None and prob.theta_h:
         rate_tol = float(penetration_tol) / float(prob.theta_h)
+    if blocks and frictionless:
+        block_off, block_contacts = BK.pair_blocks(prob.sb)
+        wb_off, WB = BK.block_delassus(block_off, block_contacts, prob.sb, prob.ld, prob.cn,
+                                       prob.nd, prob.g_off, prob.G)
+        sweeps, err, converged, n_t, pen_rate = BK.block_loop_kernel(
+            block_off, block_contacts, wb_off, WB, prob.sb, prob.ld, prob.cn, prob.ct, prob.ukn,
+            prob.ukt, prob.gap_rate, W, prob.nd, prob.dof_off, prob.g_off, prob.G, vc, r, status,
+            NORMS[norm], float(tol), int(max_sweeps), int(check_every), rate_tol)
+        pen = float(pen_rate) * float(prob.theta_h) if prob.theta_h and np.isfinite(pen_rate) \
+            else float("nan")
+        return NLGSResult(r, status, vc, sweeps, float(err), converged, n_t, pen)
     order, seg = split_order(prob.sb, prob.body_part, prob.nparts, prob.split_min)
     state = np.array([0x9E3779B97F4A7C15], np.uint64) if rng_state is None else rng_state
     if anderson and scramble and vary_order:

@@ -1,0 +1,291 @@
+"""Block Gauss-Seidel of a frictionless contact problem, one block per pair
+of bodies.
+
+Two soft bodies pressed face to face touch at nodes of each on segments of
+the other (the two-pass node-to-segment rule). Those constraints are nearly
+redundant: their split of the pair's load barely changes any velocity, so
+a contact-by-contact sweep moves along it slowly (docs/speed_accuracy.md,
+"Where NLGS's remaining error sits"). Here every pair of solver bodies is
+one block: its normal impulses are found together, exactly, as the small
+linear complementarity problem
+
+    u_B = b_B + W_BB r_B >= 0,   r_B >= 0,   u_B . r_B = 0
+
+with W_BB = H_B G H_B^T the block's Delassus matrix and b_B the velocity
+the rest of the problem leaves (plus the gap rate, see
+:mod:`deckrun.solver.nlgs`), by a primal-dual active-set iteration, and the
+bodies' contact-space velocities are updated as in the point sweep
+(:func:`deckrun.solver.nlgs_kernels.apply_impulse`).
+
+Layout: ``block_off`` (nblocks + 1,) int64 offsets into ``block_contacts``
+(the contacts of each block, in detection order); ``wb_off`` (nblocks + 1,)
+offsets into the flat ``WB`` holding each block's k x k matrix row-major.
+Only normal impulses (frictionless problems); ``r[:, 1]`` stays 0.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from deckrun.solver.nlgs_kernels import (OPEN, SLIP, apply_impulse, contact_velocity,
+                                         convergence_error, deepest_penetration_rate)
+
+#: active-set iterations of one block solve before it falls back to
+#: projected Gauss-Seidel on the block (a cycling set)
+SET_ITERATIONS = 30
+#: a pivot below this fraction of the block's largest diagonal entry makes
+#: the active set's matrix singular (redundant constraints: the two-pass
+#: contacts of matching nodes)
+PIVOT_FRACTION = 1e-13
+#: a singular set is solved again with this fraction of the largest
+#: diagonal entry added to its diagonal: of the exact answers (they differ
+#: only in the split of a load between redundant constraints) it picks the
+#: one of least norm, the velocities off by this fraction of the impulses'
+#: (a tie-break, not a compliance of the contact law)
+SHIFT_FRACTION = 1e-10
+
+
+def pair_blocks(sb: np.ndarray):
+    """Contacts grouped by the pair of solver bodies they join.
+
+    sb : (nc, MAX_ENTRIES) int64 solver body of each H entry (-1 unused;
+        entry 0 is body A's).
+    Returns (block_off (nblocks + 1,), block_contacts (nc,)) int64: the
+    blocks in the order of their first contact, each block's contacts in
+    detection order. A contact with a kinematic wall is a block of its own
+    body and the wall.
+    """
+    nc = sb.shape[0]
+    if nc == 0:
+        return np.zeros(1, np.int64), np.zeros(0, np.int64)
+    a = sb[:, 0]
+    other = (sb >= 0) & (sb != a[:, None])
+    b = np.where(other.any(axis=1), sb[np.arange(nc), np.argmax(other, axis=1)], -1)
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    key = (lo + 1) * (int(sb.max()) + 2) + (hi + 1)
+    _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+    rank = np.argsort(np.argsort(first, kind="stable"), kind="stable")   # blocks by first contact
+    block = rank[inverse]
+    order = np.argsort(block, kind="stable")
+    counts = np.bincount(block, minlength=first.size)
+    block_off = np.zeros(first.size + 1, np.int64)
+    np.cumsum(counts, out=block_off[1:])
+    return block_off, order.astype(np.int64)
+
+
+@njit(cache=True)
+def block_delassus(block_off, block_contacts, sb, ld, cn, nd, g_off, G):
+    """(wb_off, WB): every block's normal Delassus matrix W_BB = H_B G H_B^T,
+    1/(kg/m), flat row-major (see the module docstring)."""
+    nblocks = block_off.shape[0] - 1
+    wb_off = np.zeros(nblocks + 1, np.int64)
+    for k in range(nblocks):
+        m = block_off[k + 1] - block_off[k]
+        wb_off[k + 1] = wb_off[k] + m * m
+    WB = np.zeros(wb_off[nblocks])
+    ne = sb.shape[1]
+    for k in range(nblocks):
+        a0 = block_off[k]
+        m = block_off[k + 1] - a0
+        base_k = wb_off[k]
+        for i in range(m):
+            ci = block_contacts[a0 + i]
+            for j in range(i, m):
+                cj = block_contacts[a0 + j]
+                w = 0.0
+                for e in range(ne):
+                    s = sb[ci, e]
+                    if s < 0:
+                        continue
+                    row = g_off[s] + ld[ci, e] * nd[s]
+                    for f in range(ne):
+                        if sb[cj, f] == s:
+                            w += cn[ci, e] * G[row + ld[cj, f]] * cn[cj, f]
+                WB[base_k + i * m + j] = w
+                WB[base_k + j * m + i] = w
+    return wb_off, WB
+
+
+@njit(cache=True)
+def _solve_active(M, b, act, z, pivot_tol, shift):
+    """z_A = -(M_AA + shift I)^-1 b_A on the active entries (z = 0
+    elsewhere), by Gaussian elimination with partial pivoting; False when a
+    pivot is below ``pivot_tol`` (a singular set)."""
+    m = b.shape[0]
+    idx = np.flatnonzero(act)
+    n = idx.shape[0]
+    z[:] = 0.0
+    if n == 0:
+        return True
+    A = np.empty((n, n))
+    y = np.empty(n)
+    for i in range(n):
+        y[i] = -b[idx[i]]
+        for j in range(n):
+            A[i, j] = M[idx[i] * m + idx[j]]
+        A[i, i] += shift
+    for col in range(n):
+        piv = col
+        best = abs(A[col, col])
+        for i in range(col + 1, n):
+            if abs(A[i, col]) > best:
+                best = abs(A[i, col])
+                piv = i
+        if best <= pivot_tol:
+            return False
+        if piv != col:
+            for j in range(n):
+                t = A[col, j]
+                A[col, j] = A[piv, j]
+                A[piv, j] = t
+            t = y[col]
+            y[col] = y[piv]
+            y[piv] = t
+        for i in range(col + 1, n):
+            f = A[i, col] / A[col, col]
+            if f != 0.0:
+                for j in range(col, n):
+                    A[i, j] -= f * A[col, j]
+                y[i] -= f * y[col]
+    for i in range(n - 1, -1, -1):
+        s = y[i]
+        for j in range(i + 1, n):
+            s -= A[i, j] * y[j]
+        y[i] = s / A[i, i]
+    for i in range(n):
+        z[idx[i]] = y[i]
+    return True
+
+
+@njit(cache=True)
+def block_lcp(M, b, z):
+    """Solve u = b + M z >= 0, z >= 0, u.z = 0 for a small block (M (m*m,)
+    row-major, symmetric positive semi-definite), z in/out (warm start in,
+    answer out). Primal-dual active set from the warm start's set; a set
+    that cycles (or stays singular) hands over to projected Gauss-Seidel on the
+    block (200 passes from the warm start). A singular set (redundant
+    constraints) is solved with the tie-break of ``SHIFT_FRACTION``. Returns
+    the active-set iterations used (0 for m = 1)."""
+    m = b.shape[0]
+    if m == 1:
+        z[0] = max(0.0, -b[0] / M[0]) if M[0] > 0.0 else 0.0
+        return 0
+    dmax = 0.0
+    for i in range(m):
+        dmax = max(dmax, M[i * m + i])
+    pivot_tol = PIVOT_FRACTION * dmax
+    act = np.empty(m, np.bool_)
+    for i in range(m):
+        if z[i] > 0.0:
+            act[i] = True
+        else:
+            u = b[i]
+            for j in range(m):
+                u += M[i * m + j] * z[j]
+            act[i] = u < 0.0
+    trial = np.empty(m)
+    for it in range(1, SET_ITERATIONS + 1):
+        if not _solve_active(M, b, act, trial, pivot_tol, 0.0):
+            if not _solve_active(M, b, act, trial, pivot_tol, SHIFT_FRACTION * dmax):
+                break
+        changed = False
+        for i in range(m):
+            if act[i]:
+                keep = trial[i] > 0.0
+            else:
+                u = b[i]
+                for j in range(m):
+                    u += M[i * m + j] * trial[j]
+                keep = u < 0.0
+            if keep != act[i]:
+                act[i] = keep
+                changed = True
+        if not changed:
+            for i in range(m):
+                z[i] = max(trial[i], 0.0)
+            return it
+    # fallback: projected Gauss-Seidel on the block from the warm start
+    for i in range(m):
+        z[i] = max(z[i], 0.0)
+    for _ in range(200):
+        for i in range(m):
+            if M[i * m + i] <= 0.0:
+                continue
+            u = b[i]
+            for j in range(m):
+                u += M[i * m + j] * z[j]
+            z[i] = max(0.0, z[i] - u / M[i * m + i])
+    return SET_ITERATIONS
+
+
+@njit(cache=True)
+def block_sweep(block_off, block_contacts, wb_off, WB, sb, ld, cn, ct, ukn, ukt, gap_rate, W,
+                nd, dof_off, g_off, G, vc, r, status, sums):
+    """One Gauss-Seidel pass over the blocks (r, status, vc updated in
+    place); sums as :func:`deckrun.solver.nlgs_kernels.nlgs_sweep_kernel`'s
+    (sum and max of dr W_nn dr, sum of r W_nn r; no tangential updates)."""
+    s_e = 0.0
+    m_e = 0.0
+    s_w = 0.0
+    nblocks = block_off.shape[0] - 1
+    for k in range(nblocks):
+        a0 = block_off[k]
+        m = block_off[k + 1] - a0
+        M = WB[wb_off[k]:wb_off[k + 1]]
+        b = np.empty(m)
+        z = np.empty(m)
+        for i in range(m):
+            c = block_contacts[a0 + i]
+            un, _ = contact_velocity(c, sb, ld, cn, ct, ukn, ukt, dof_off, vc, False)
+            z[i] = r[c, 0]
+            b[i] = un + gap_rate[c]
+        # b: the velocity without the block's own impulses
+        for i in range(m):
+            for j in range(m):
+                b[i] -= M[i * m + j] * z[j]
+        z0 = z.copy()
+        block_lcp(M, b, z)
+        for i in range(m):
+            c = block_contacts[a0 + i]
+            drn = z[i] - z0[i]
+            if drn != 0.0:
+                apply_impulse(c, drn, 0.0, sb, ld, cn, ct, nd, dof_off, g_off, G, vc, False)
+            r[c, 0] = z[i]
+            status[c] = SLIP if z[i] > 0.0 else OPEN
+            e = W[c, 0] * drn * drn
+            s_e += e
+            if e > m_e:
+                m_e = e
+            s_w += W[c, 0] * z[i] * z[i]
+    sums[0] = s_e
+    sums[1] = m_e
+    sums[2] = s_w
+    sums[3] = 0.0
+
+
+@njit(cache=True)
+def block_loop_kernel(block_off, block_contacts, wb_off, WB, sb, ld, cn, ct, ukn, ukt, gap_rate,
+                      W, nd, dof_off, g_off, G, vc, r, status, norm, tol, max_sweeps,
+                      check_every, penetration_rate_tol):
+    """Block sweeps until a checked one (every ``check_every``-th, and the
+    last) meets ``tol`` on the norm and the penetration test, as
+    :func:`deckrun.solver.nlgs_kernels.nlgs_loop_kernel` (same returns)."""
+    sums = np.zeros(4)
+    sweeps = 0
+    err = np.inf
+    pen = -np.inf
+    converged = False
+    nc = sb.shape[0]
+    while sweeps < max_sweeps:
+        sweeps += 1
+        block_sweep(block_off, block_contacts, wb_off, WB, sb, ld, cn, ct, ukn, ukt, gap_rate, W,
+                    nd, dof_off, g_off, G, vc, r, status, sums)
+        if sweeps % check_every == 0 or sweeps == max_sweeps:
+            err = convergence_error(norm, sums, nc)
+            if err <= tol:
+                pen = deepest_penetration_rate(sb, ld, cn, ct, ukn, ukt, gap_rate, dof_off, vc)
+                if pen <= penetration_rate_tol:
+                    converged = True
+                    break
+    return sweeps, err, converged, 0, pen
