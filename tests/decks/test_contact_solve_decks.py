@@ -1,4 +1,5 @@
-"""The semismooth Newton contact solve on the regression scenes.
+"""The semismooth Newton and the body-pair block contact solves on the
+regression scenes.
 
 ``solver ... contact_solve newton`` solves every soft step's contact
 problem exactly (to round-off) instead of to NLGS's tol 1e-4; on the N = 16
@@ -8,7 +9,9 @@ variants, ``regression/spread.json``). Measured on the four decks: disks
 and frictionless pentagons within 2e-4 of the reference in every compared
 column, Z identical; the frictional pentagons (10-1000x more sensitive to
 any change of the solves) within half their tolerance (Z +0.125, Gamma
--0.022 at P/E 0.01).
+-0.022 at P/E 0.01). ``contact_solve blocks`` (exact per pair of bodies,
+frictionless problems only) is held to the same tolerances on the
+frictionless pentagons.
 """
 
 from __future__ import annotations
@@ -25,6 +28,21 @@ pytestmark = pytest.mark.slow
 def test_newton_contact_solve_gives_the_reference_physics(tmp_path, name):
     _, rows, info = run_deck(name, tmp_path,
                              [(SOLVER_LINE, SOLVER_LINE + " contact_solve newton")])
+    got = summary(rows, info)["marks"]
+    ref = stored("reference.json")[name]["marks"]
+    for mark in ref:
+        for key in COMPARED:
+            tol = tolerance(name, key, ref[mark][key])
+            assert abs(got[mark][key] - ref[mark][key]) <= tol, (
+                mark, key, got[mark][key], ref[mark][key], tol)
+
+
+def test_block_contact_solve_gives_the_reference_physics(tmp_path):
+    """``contact_solve blocks`` (frictionless problems by body-pair blocks)
+    on the frictionless pentagons: within the regression tolerances."""
+    name = "pentagons_mu0"
+    _, rows, info = run_deck(name, tmp_path,
+                             [(SOLVER_LINE, SOLVER_LINE + " contact_solve blocks sweep_cap_min 3000")])
     got = summary(rows, info)["marks"]
     ref = stored("reference.json")[name]["marks"]
     for mark in ref:
