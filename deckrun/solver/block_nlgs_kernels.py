@@ -108,18 +108,21 @@ def block_delassus(block_off, block_contacts, sb, ld, cn, nd, g_off, G):
 
 
 @njit(cache=True)
-def _solve_active(M, b, act, z, pivot_tol, shift):
+def _solve_active(M, b, act, z, pivot_tol, shift, idx, A, y):
     """z_A = -(M_AA + shift I)^-1 b_A on the active entries (z = 0
     elsewhere), by Gaussian elimination with partial pivoting; False when a
-    pivot is below ``pivot_tol`` (a singular set)."""
+    pivot is below ``pivot_tol`` (a singular set). idx (>= m,) int64,
+    A (>= m, >= m), y (>= m,): scratch."""
     m = b.shape[0]
-    idx = np.flatnonzero(act)
-    n = idx.shape[0]
-    z[:] = 0.0
+    n = 0
+    for i in range(m):
+        if act[i]:
+            idx[n] = i
+            n += 1
+    for i in range(m):
+        z[i] = 0.0
     if n == 0:
         return True
-    A = np.empty((n, n))
-    y = np.empty(n)
     for i in range(n):
         y[i] = -b[idx[i]]
         for j in range(n):
@@ -158,15 +161,33 @@ def _solve_active(M, b, act, z, pivot_tol, shift):
     return True
 
 
+class BlockScratch:
+    """Work arrays of :func:`block_lcp` for blocks of up to ``size``
+    contacts, made once per solve (the sweeps allocate nothing)."""
+
+    def __init__(self, size: int):
+        size = max(int(size), 1)
+        self.b = np.empty(size)
+        self.z = np.empty(size)
+        self.z0 = np.empty(size)
+        self.trial = np.empty(size)
+        self.act = np.empty(size, np.bool_)
+        self.idx = np.empty(size, np.int64)
+        self.A = np.empty((size, size))
+        self.y = np.empty(size)
+
+
 @njit(cache=True)
-def block_lcp(M, b, z):
+def block_lcp(M, b, z, act, trial, idx, A, y):
     """Solve u = b + M z >= 0, z >= 0, u.z = 0 for a small block (M (m*m,)
     row-major, symmetric positive semi-definite), z in/out (warm start in,
     answer out). Primal-dual active set from the warm start's set; a set
     that cycles (or stays singular) hands over to projected Gauss-Seidel on the
     block (200 passes from the warm start). A singular set (redundant
-    constraints) is solved with the tie-break of ``SHIFT_FRACTION``. Returns
-    the active-set iterations used (0 for m = 1)."""
+    constraints) is solved with the tie-break of ``SHIFT_FRACTION``. act
+    (bool), trial, idx (int64), A (square), y: scratch of at least m
+    entries (:class:`BlockScratch`). Returns the active-set iterations used
+    (0 for m = 1)."""
     m = b.shape[0]
     if m == 1:
         z[0] = max(0.0, -b[0] / M[0]) if M[0] > 0.0 else 0.0
@@ -175,7 +196,6 @@ def block_lcp(M, b, z):
     for i in range(m):
         dmax = max(dmax, M[i * m + i])
     pivot_tol = PIVOT_FRACTION * dmax
-    act = np.empty(m, np.bool_)
     for i in range(m):
         if z[i] > 0.0:
             act[i] = True
@@ -184,10 +204,9 @@ def block_lcp(M, b, z):
             for j in range(m):
                 u += M[i * m + j] * z[j]
             act[i] = u < 0.0
-    trial = np.empty(m)
     for it in range(1, SET_ITERATIONS + 1):
-        if not _solve_active(M, b, act, trial, pivot_tol, 0.0):
-            if not _solve_active(M, b, act, trial, pivot_tol, SHIFT_FRACTION * dmax):
+        if not _solve_active(M, b, act, trial, pivot_tol, 0.0, idx, A, y):
+            if not _solve_active(M, b, act, trial, pivot_tol, SHIFT_FRACTION * dmax, idx, A, y):
                 break
         changed = False
         for i in range(m):
@@ -221,10 +240,11 @@ def block_lcp(M, b, z):
 
 @njit(cache=True)
 def block_sweep(block_off, block_contacts, wb_off, WB, sb, ld, cn, ct, ukn, ukt, gap_rate, W,
-                nd, dof_off, g_off, G, vc, r, status, sums):
+                nd, dof_off, g_off, G, vc, r, status, sums, bs, zs, z0s, act, trial, idx, A, y):
     """One Gauss-Seidel pass over the blocks (r, status, vc updated in
     place); sums as :func:`deckrun.solver.nlgs_kernels.nlgs_sweep_kernel`'s
-    (sum and max of dr W_nn dr, sum of r W_nn r; no tangential updates)."""
+    (sum and max of dr W_nn dr, sum of r W_nn r; no tangential updates);
+    bs ... y: the scratch of :class:`BlockScratch`."""
     s_e = 0.0
     m_e = 0.0
     s_w = 0.0
@@ -233,8 +253,9 @@ def block_sweep(block_off, block_contacts, wb_off, WB, sb, ld, cn, ct, ukn, ukt,
         a0 = block_off[k]
         m = block_off[k + 1] - a0
         M = WB[wb_off[k]:wb_off[k + 1]]
-        b = np.empty(m)
-        z = np.empty(m)
+        b = bs[:m]
+        z = zs[:m]
+        z0 = z0s[:m]
         for i in range(m):
             c = block_contacts[a0 + i]
             un, _ = contact_velocity(c, sb, ld, cn, ct, ukn, ukt, dof_off, vc, False)
@@ -244,8 +265,8 @@ def block_sweep(block_off, block_contacts, wb_off, WB, sb, ld, cn, ct, ukn, ukt,
         for i in range(m):
             for j in range(m):
                 b[i] -= M[i * m + j] * z[j]
-        z0 = z.copy()
-        block_lcp(M, b, z)
+        z0[:] = z
+        block_lcp(M, b, z, act, trial, idx, A, y)
         for i in range(m):
             c = block_contacts[a0 + i]
             drn = z[i] - z0[i]
@@ -267,10 +288,11 @@ def block_sweep(block_off, block_contacts, wb_off, WB, sb, ld, cn, ct, ukn, ukt,
 @njit(cache=True)
 def block_loop_kernel(block_off, block_contacts, wb_off, WB, sb, ld, cn, ct, ukn, ukt, gap_rate,
                       W, nd, dof_off, g_off, G, vc, r, status, norm, tol, max_sweeps,
-                      check_every, penetration_rate_tol):
+                      check_every, penetration_rate_tol, bs, zs, z0s, act, trial, idx, A, y):
     """Block sweeps until a checked one (every ``check_every``-th, and the
     last) meets ``tol`` on the norm and the penetration test, as
-    :func:`deckrun.solver.nlgs_kernels.nlgs_loop_kernel` (same returns)."""
+    :func:`deckrun.solver.nlgs_kernels.nlgs_loop_kernel` (same returns);
+    bs ... y: the scratch of :class:`BlockScratch`."""
     sums = np.zeros(4)
     sweeps = 0
     err = np.inf
@@ -280,7 +302,8 @@ def block_loop_kernel(block_off, block_contacts, wb_off, WB, sb, ld, cn, ct, ukn
     while sweeps < max_sweeps:
         sweeps += 1
         block_sweep(block_off, block_contacts, wb_off, WB, sb, ld, cn, ct, ukn, ukt, gap_rate, W,
-                    nd, dof_off, g_off, G, vc, r, status, sums)
+                    nd, dof_off, g_off, G, vc, r, status, sums, bs, zs, z0s, act, trial, idx,
+                    A, y)
         if sweeps % check_every == 0 or sweeps == max_sweeps:
             err = convergence_error(norm, sums, nc)
             if err <= tol:

@@ -158,10 +158,12 @@ def solve_nlgs(prob: ContactProblem, r0=None, tol=1e-4, norm="quad", max_sweeps=
         block_off, block_contacts = BK.pair_blocks(prob.sb)
         wb_off, WB = BK.block_delassus(block_off, block_contacts, prob.sb, prob.ld, prob.cn,
                                        prob.nd, prob.g_off, prob.G)
+        ws = BK.BlockScratch(int(np.diff(block_off).max()))
         sweeps, err, converged, n_t, pen_rate = BK.block_loop_kernel(
             block_off, block_contacts, wb_off, WB, prob.sb, prob.ld, prob.cn, prob.ct, prob.ukn,
             prob.ukt, prob.gap_rate, W, prob.nd, prob.dof_off, prob.g_off, prob.G, vc, r, status,
-            NORMS[norm], float(tol), int(max_sweeps), int(check_every), rate_tol)
+            NORMS[norm], float(tol), int(max_sweeps), int(check_every), rate_tol, ws.b, ws.z,
+            ws.z0, ws.act, ws.trial, ws.idx, ws.A, ws.y)
         pen = float(pen_rate) * float(prob.theta_h) if prob.theta_h and np.isfinite(pen_rate) \
             else float("nan")
         return NLGSResult(r, status, vc, sweeps, float(err), converged, n_t, pen)

@@ -24,10 +24,10 @@ from test_regression_decks import stored, tolerance
 pytestmark = pytest.mark.slow
 
 
-@pytest.mark.parametrize("name", ["pentagons_mu0", "disks_mu08"])
-def test_newton_contact_solve_gives_the_reference_physics(tmp_path, name):
-    _, rows, info = run_deck(name, tmp_path,
-                             [(SOLVER_LINE, SOLVER_LINE + " contact_solve newton")])
+def assert_reference_physics(name, tmp_path, solver_words):
+    """Deck ``name`` with ``solver_words`` added to its solver line: every
+    compared column at every P/E mark within the regression tolerance."""
+    _, rows, info = run_deck(name, tmp_path, [(SOLVER_LINE, f"{SOLVER_LINE} {solver_words}")])
     got = summary(rows, info)["marks"]
     ref = stored("reference.json")[name]["marks"]
     for mark in ref:
@@ -35,18 +35,14 @@ def test_newton_contact_solve_gives_the_reference_physics(tmp_path, name):
             tol = tolerance(name, key, ref[mark][key])
             assert abs(got[mark][key] - ref[mark][key]) <= tol, (
                 mark, key, got[mark][key], ref[mark][key], tol)
+
+
+@pytest.mark.parametrize("name", ["pentagons_mu0", "disks_mu08"])
+def test_newton_contact_solve_gives_the_reference_physics(tmp_path, name):
+    assert_reference_physics(name, tmp_path, "contact_solve newton")
 
 
 def test_block_contact_solve_gives_the_reference_physics(tmp_path):
     """``contact_solve blocks`` (frictionless problems by body-pair blocks)
     on the frictionless pentagons: within the regression tolerances."""
-    name = "pentagons_mu0"
-    _, rows, info = run_deck(name, tmp_path,
-                             [(SOLVER_LINE, SOLVER_LINE + " contact_solve blocks sweep_cap_min 3000")])
-    got = summary(rows, info)["marks"]
-    ref = stored("reference.json")[name]["marks"]
-    for mark in ref:
-        for key in COMPARED:
-            tol = tolerance(name, key, ref[mark][key])
-            assert abs(got[mark][key] - ref[mark][key]) <= tol, (
-                mark, key, got[mark][key], ref[mark][key], tol)
+    assert_reference_physics("pentagons_mu0", tmp_path, "contact_solve blocks sweep_cap_min 3000")

@@ -23,6 +23,12 @@ def test_contacts_are_grouped_by_the_pair_of_bodies_they_join():
     assert blocks == [[0, 1, 4], [2], [3]]
 
 
+def solve_block(M, b, z):
+    """block_lcp on the dense block M (m, m) with its own scratch."""
+    ws = BK.BlockScratch(b.size)
+    return BK.block_lcp(M.ravel().copy(), b, z, ws.act, ws.trial, ws.idx, ws.A, ws.y)
+
+
 def lcp_by_enumeration(M, b):
     """Every z of the LCP u = b + M z >= 0, z >= 0, z.u = 0, by trying each
     active set (small m only)."""
@@ -51,7 +57,7 @@ def test_the_block_solve_is_the_exact_complementarity_solution(seed):
     b = rng.normal(size=m)
     (z_ref,) = lcp_by_enumeration(M, b)
     z = np.abs(rng.normal(size=m)) * (rng.random(m) < 0.5)     # any warm start
-    BK.block_lcp(M.ravel().copy(), b, z)
+    solve_block(M, b, z)
     assert np.abs(z - z_ref).max() <= 1e-12 * max(np.abs(z_ref).max(), 1.0)
 
 
@@ -63,7 +69,7 @@ def test_redundant_constraints_in_a_block_still_meet_the_laws():
     M = H @ H.T
     b = np.array([-1.0, -1.0, 0.3])
     z = np.zeros(3)
-    BK.block_lcp(M.ravel().copy(), b, z)
+    solve_block(M, b, z)
     u = b + M @ z
     assert z.min() >= 0.0 and u.min() >= -1e-10
     assert np.abs(z * u).max() <= 1e-10
