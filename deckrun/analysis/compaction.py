@@ -248,6 +248,8 @@ def xi_estimates(phi, z, phi_jam: float, z_jam: float,
 #: interval's width) counts as at the bound: the geometric scan starts 1e-9
 #: above max(phi), so an optimum inside the interval lies farther than that
 BOUND_TOLERANCE = 1e-9
+#: the largest packing fraction a fitted phi_max may have and describe a packing
+PHI_MAX_PHYSICAL = 1.0
 
 
 @dataclass(frozen=True)
@@ -258,7 +260,9 @@ class CompactionFit:
     phi_max_lower, phi_max_upper: the interval searched; at_bound: None when phi_max
     lies inside it, else "upper" or "lower" -- the least-squares optimum was not
     found, the data show no asymptote the model can follow (a plot must not
-    draw such a fit as if it described the run).
+    draw such a fit as if it described the run). A fit inside the interval
+    whose phi_max exceeds :data:`PHI_MAX_PHYSICAL` (1: the bodies would fill
+    more than the box) is ``unphysical`` and failed as well.
     """
 
     phi_max: float
@@ -273,9 +277,15 @@ class CompactionFit:
     at_bound: str | None = None
 
     @property
+    def unphysical(self) -> bool:
+        """True when the optimum lies inside the search but above phi = 1."""
+        return self.at_bound is None and self.phi_max > PHI_MAX_PHYSICAL
+
+    @property
     def failed(self) -> bool:
-        """True when phi_max ended at a bound of its search interval."""
-        return self.at_bound is not None
+        """True when phi_max ended at a bound of its search interval or is
+        unphysical: the model does not describe the run."""
+        return self.at_bound is not None or self.unphysical
 
 
 def fit_phi_max(phi, p_over_e, phi_jam: float, n_sides: int, z_jam: float = 4.0,
@@ -326,3 +336,30 @@ def fit_phi_max(phi, p_over_e, phi_jam: float, n_sides: int, z_jam: float = 4.0,
     return CompactionFit(best, float(phi_jam), int(n_sides), float(z_jam), float(xi),
                          float(exponent), float(np.sqrt(cost(best))), top,
                          float(phi_max_upper), at_bound)
+
+
+def phi_max_from_modulus(phi, p_over_e, fraction: float = 1.0 / 3.0, window: int = 7):
+    """The packing fraction at which the recorded bulk modulus diverges.
+
+    K/E ~ C phi^2 / (phi_max - phi) near phi_max (Eq. Kglobal, any slowly
+    varying C), so phi^2 / (K/E) falls linearly to zero there: a straight
+    line fitted by least squares to phi^2 / (K/E) over the top ``fraction``
+    of the recorded phi range (K from :func:`bulk_modulus` with ``window``)
+    crosses zero at the phi_max the data imply, without the model's other
+    assumptions (Z_0, xi, the prefactor). NaN when fewer than three samples
+    lie in that range or the line does not fall (no divergence in sight).
+
+    phi, p_over_e : ndarray(shape=[n]), dimensionless.
+    """
+    phi_u, _, k = bulk_modulus(phi, p_over_e, window=window)
+    keep = np.isfinite(k) & (k > 0)
+    phi_u, k = phi_u[keep], k[keep]
+    if phi_u.size < 3:
+        return float("nan")
+    top = phi_u >= phi_u.max() - fraction * (phi_u.max() - phi_u.min())
+    if np.count_nonzero(top) < 3:
+        return float("nan")
+    slope, intercept = np.polyfit(phi_u[top], phi_u[top] ** 2 / k[top], 1)
+    if not slope < 0:
+        return float("nan")
+    return float(-intercept / slope)

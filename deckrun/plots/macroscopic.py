@@ -98,8 +98,11 @@ def run_compaction(run: RunData, figure_name: str, xi: str = "fit") -> RunCompac
 
 
 def fit_failure(comp: RunCompaction) -> str:
-    """'fit failed: phi_max at bound 1.5' (upper) or '... at bound max(phi) = 0.86' (lower)."""
+    """'fit failed: phi_max at bound 1.5' (upper), '... at bound max(phi) = 0.86'
+    (lower) or 'fit failed: phi_max = 1.0228 > 1' (unphysical)."""
     fit = comp.fit
+    if fit.unphysical:
+        return f"fit failed: phi_max = {fit.phi_max:.4f} > {compaction.PHI_MAX_PHYSICAL:g}"
     if fit.at_bound == "upper":
         return f"fit failed: phi_max at bound {fit.phi_max_upper:g}"
     return f"fit failed: phi_max at bound max(phi) = {fit.phi_max_lower:.4g}"

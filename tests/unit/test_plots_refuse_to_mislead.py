@@ -126,3 +126,38 @@ def test_gallery_outcomes(tmp_path):
     outcomes = {o.name: o for o in draw_every_figure(runs, names=["gamma", "phi_pe"])}
     assert outcomes["gamma"].drawn and outcomes["gamma"].png_bytes(30)[:4] == b"\x89PNG"
     assert not outcomes["phi_pe"].drawn and outcomes["phi_pe"].needs_jamming
+
+
+def beyond_one(phi):
+    """The model with phi_max = 1.05: a fit that finds it describes no packing."""
+    return float(compaction.pressure_model(phi, PHI_JAM, 1.05, 5, Z_JAM, 5.1, 0.5))
+
+
+def test_a_fit_above_phi_one_is_unphysical():
+    phi = np.linspace(PHI_JAM, 0.90, 30)
+    fit = compaction.fit_phi_max(phi, [beyond_one(p) for p in phi], PHI_JAM, 5, Z_JAM)
+    # the least-squares optimum is found (inside the search), and it is 1.05
+    assert fit.at_bound is None and fit.phi_max == pytest.approx(1.05, rel=1e-6)
+    assert fit.unphysical and fit.failed
+
+
+@pytest.mark.parametrize("name", ["phi_pe", "bulk_modulus"])
+def test_an_unphysical_fit_is_drawn_as_failed_with_its_reason(tmp_path, name):
+    good = build_figure(name, [RunData(write_run(tmp_path / "good", the_model))])
+    with pytest.warns(PlotWarning, match=r"fit failed: phi_max = 1\.0500 > 1"):
+        bad = build_figure(name, [RunData(write_run(tmp_path / "bad", beyond_one))])
+    assert len(bad.axes[0].lines) == len(good.axes[0].lines) - 1
+    notes = [t.get_text() for ax in bad.axes for t in ax.texts]
+    assert any("> 1" in t for t in notes)
+
+
+def test_the_modulus_divergence_gives_phi_max_without_the_model():
+    # model data up to 0.012 below phi_max: the straight line of phi^2 / K over
+    # the top third of the range lands within 1e-3 of it (measured 3e-4 at
+    # 0.97 and 1.05: the model's prefactor varies slowly over that range)
+    for phi_max in (0.97, 1.05):
+        phi = np.linspace(0.80, phi_max - 0.012, 60)
+        pe = compaction.pressure_model(phi, 0.80, phi_max, 5, 3.9, 5.1, 0.5)
+        assert compaction.phi_max_from_modulus(phi, pe) == pytest.approx(phi_max, abs=1e-3)
+    flat = np.linspace(0.80, 0.90, 30)
+    assert np.isnan(compaction.phi_max_from_modulus(flat, 0.01 * (flat - 0.80)))
