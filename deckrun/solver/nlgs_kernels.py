@@ -476,28 +476,30 @@ def partitioned_sweep(order, seg, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, rel
                           relax, nd, dof_off, g_off, G, vc, r, status, frictionless, part[p])
     nlgs_sweep_kernel(order[seg[nparts]:seg[nparts + 1]], sb, ld, cn, ct, ukn, ukt, gap_rate, W,
                       mu, relax, nd, dof_off, g_off, G, vc, r, status, frictionless, part[nparts])
+    sum_parts(part, out)
+
+
+def prange_only() -> dict:
+    """numba ``parallel`` options that parallelise explicit prange loops
+    only (a new dict each time: numba consumes it)."""
+    return {"prange": True, "comprehension": False, "reduction": False, "inplace_binop": False,
+            "setitem": False, "numpy": False, "stencil": False, "fusion": False}
+
+
+@njit(cache=True)
+def sum_parts(part, out):
+    """out[:4] = the sums of :func:`nlgs_sweep_kernel`'s ``out`` over the rows
+    of part (P + 1, 4), in row order (out[1]: their max), so that a split
+    sweep's sums do not depend on the threads."""
     out[0] = 0.0
     out[1] = 0.0
     out[2] = 0.0
     out[3] = 0.0
-    for p in range(nparts + 1):
+    for p in range(part.shape[0]):
         out[0] += part[p, 0]
         out[1] = max(out[1], part[p, 1])
         out[2] += part[p, 2]
         out[3] += part[p, 3]
-
-
-@njit(cache=True)
-def any_sweep(order, seg, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
-              nd, dof_off, g_off, G, vc, r, status, frictionless, out):
-    """A sweep over ``order``: in one piece when ``seg`` is [0, nc]
-    (:func:`nlgs_sweep_kernel`), else split (:func:`partitioned_sweep`)."""
-    if seg.shape[0] > 2:
-        partitioned_sweep(order, seg, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
-                          nd, dof_off, g_off, G, vc, r, status, frictionless, out)
-    else:
-        nlgs_sweep_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
-                          nd, dof_off, g_off, G, vc, r, status, frictionless, out)
 
 
 @njit(cache=True)
@@ -509,19 +511,16 @@ def scramble_parts(order, seg, state):
 
 
 @njit(cache=True)
-def checked_sweep(order, seg, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax, nd, dof_off, g_off,
-                  G, vc, r, status, frictionless, sums, sweeps, max_sweeps, check_every, norm,
-                  tol, penetration_rate_tol, err, pen):
-    """Sweep number ``sweeps`` (:func:`nlgs_sweep_kernel`, its sums in
-    ``sums``) and, when it is a checked one (every ``check_every``-th and
-    the last), the stop test of the solver loops: the norm <= tol and then
-    no contact ending the step deeper than ``penetration_rate_tol``.
-    Returns (err, pen, converged), err and pen unchanged from the
-    arguments when not checked (see :func:`nlgs_loop_kernel`)."""
-    any_sweep(order, seg, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
-              nd, dof_off, g_off, G, vc, r, status, frictionless, sums)
+def stop_test(sb, ld, cn, ct, ukn, ukt, gap_rate, dof_off, vc, nc, sums, sweeps, max_sweeps,
+              check_every, norm, tol, penetration_rate_tol, err, pen):
+    """The stop test of the solver loops after sweep number ``sweeps``
+    (its sums in ``sums``), when it is a checked one (every
+    ``check_every``-th and the last): the norm <= tol and then no contact
+    ending the step deeper than ``penetration_rate_tol``. Returns (err,
+    pen, converged), err and pen unchanged from the arguments when not
+    checked (see :func:`nlgs_loop_kernel`)."""
     if sweeps % check_every == 0 or sweeps == max_sweeps:
-        err = convergence_error(norm, sums, order.shape[0])
+        err = convergence_error(norm, sums, nc)
         if err <= tol:
             # one pass over the contacts (a fraction of a sweep) once the
             # norm is met; also what thermo's penetration reports
@@ -531,7 +530,18 @@ def checked_sweep(order, seg, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax, 
     return err, pen, False
 
 
-@njit(cache=True)
+# The two solver loops below sweep split problems with their own prange
+# (the body of partitioned_sweep, written out) instead of calling
+# partitioned_sweep: a cached function that calls a parallel one segfaults
+# when it is loaded from a cache written by a process that had loaded that
+# parallel callee from the cache itself (numba issue #8578; reproduced with
+# an Anderson solve, then two plain ones, in three processes). Without the
+# cache they cost ~29 s of compilation in every process. Only their prange
+# runs in parallel (:func:`prange_only`): numba would otherwise turn each
+# array assignment of the Anderson loop into a parallel region, and on a
+# machine whose cores are busy every such region waits for a thread (a
+# solve took 10x as long beside two other jobs).
+@njit(parallel=prange_only(), cache=True)
 def nlgs_loop_kernel(order, seg, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
                      nd, dof_off, g_off, G, vc, r, status, frictionless,
                      norm, tol, max_sweeps, check_every, scramble, state,
@@ -556,6 +566,9 @@ def nlgs_loop_kernel(order, seg, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, rela
     tangential updates, deepest penetration rate at the last check whose
     norm met tol (m/s; -inf if none did))."""
     sums = np.zeros(4)
+    nparts = seg.shape[0] - 2
+    part = np.zeros((nparts + 1, 4))
+    nc = order.shape[0]
     sweeps = 0
     err = np.inf
     pen = -np.inf
@@ -565,10 +578,21 @@ def nlgs_loop_kernel(order, seg, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, rela
         if scramble:
             scramble_parts(order, seg, state)
         sweeps += 1
-        err, pen, converged = checked_sweep(
-            order, seg, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax, nd, dof_off, g_off, G, vc,
-            r, status, frictionless, sums, sweeps, max_sweeps, check_every, norm, tol,
-            penetration_rate_tol, err, pen)
+        if nparts > 0:
+            for p in prange(nparts):
+                nlgs_sweep_kernel(order[seg[p]:seg[p + 1]], sb, ld, cn, ct, ukn, ukt, gap_rate,
+                                  W, mu, relax, nd, dof_off, g_off, G, vc, r, status,
+                                  frictionless, part[p])
+            nlgs_sweep_kernel(order[seg[nparts]:seg[nparts + 1]], sb, ld, cn, ct, ukn, ukt,
+                              gap_rate, W, mu, relax, nd, dof_off, g_off, G, vc, r, status,
+                              frictionless, part[nparts])
+            sum_parts(part, sums)
+        else:
+            nlgs_sweep_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
+                              nd, dof_off, g_off, G, vc, r, status, frictionless, sums)
+        err, pen, converged = stop_test(
+            sb, ld, cn, ct, ukn, ukt, gap_rate, dof_off, vc, nc, sums, sweeps, max_sweeps,
+            check_every, norm, tol, penetration_rate_tol, err, pen)
         n_t += int(sums[3])
         if converged:
             break
@@ -583,7 +607,7 @@ def _dot(a, b):
     return s
 
 
-@njit(cache=True)
+@njit(parallel=prange_only(), cache=True)
 def anderson_loop_kernel(order, seg, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
                          nd, dof_off, g_off, G, vc, r, status, frictionless,
                          norm, tol, max_sweeps, check_every, penetration_rate_tol, memory):
@@ -640,15 +664,28 @@ def anderson_loop_kernel(order, seg, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, 
     n_t = 0
     n_mixed = 0
     converged = False
+    nparts = seg.shape[0] - 2
+    part = np.zeros((nparts + 1, 4))
     while sweeps < max_sweeps:
         for c in range(nc):
             x[2 * c] = r[c, 0]
             x[2 * c + 1] = r[c, 1]
         sweeps += 1
-        err, pen, converged = checked_sweep(
-            order, seg, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax, nd, dof_off, g_off, G, vc,
-            r, status, frictionless, sums, sweeps, max_sweeps, check_every, norm, tol,
-            penetration_rate_tol, err, pen)
+        if nparts > 0:
+            for p in prange(nparts):
+                nlgs_sweep_kernel(order[seg[p]:seg[p + 1]], sb, ld, cn, ct, ukn, ukt, gap_rate,
+                                  W, mu, relax, nd, dof_off, g_off, G, vc, r, status,
+                                  frictionless, part[p])
+            nlgs_sweep_kernel(order[seg[nparts]:seg[nparts + 1]], sb, ld, cn, ct, ukn, ukt,
+                              gap_rate, W, mu, relax, nd, dof_off, g_off, G, vc, r, status,
+                              frictionless, part[nparts])
+            sum_parts(part, sums)
+        else:
+            nlgs_sweep_kernel(order, sb, ld, cn, ct, ukn, ukt, gap_rate, W, mu, relax,
+                              nd, dof_off, g_off, G, vc, r, status, frictionless, sums)
+        err, pen, converged = stop_test(
+            sb, ld, cn, ct, ukn, ukt, gap_rate, dof_off, vc, nc, sums, sweeps, max_sweeps,
+            check_every, norm, tol, penetration_rate_tol, err, pen)
         n_t += int(sums[3])
         if converged or sweeps == max_sweeps:
             break
