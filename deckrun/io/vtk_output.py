@@ -296,3 +296,20 @@ def read_dump_meshio(path):
                  for name, values in _arrays(data.GetCellData()).items()}
     return meshio.Mesh(points, blocks, point_data=_arrays(data.GetPointData()),
                        cell_data=cell_data, field_data=_arrays(data.GetFieldData()))
+
+
+def write_reduced_dump(source, target, keep_point=(), keep_cell=(), compressor="zlib") -> Path:
+    """Copy the dump ``source`` (.vtu or .vtp) to ``target`` with only the
+    point arrays ``keep_point`` and cell arrays ``keep_cell`` (names; the
+    others, and any not present, are dropped), the geometry and the time
+    unchanged, written with ``compressor`` (zlib by default: about 3.5x
+    smaller than our LZ4 dumps once the stress tensor and velocities are
+    gone, and readable by meshio). For data shipped with documentation."""
+    _, vtu, data, _ = _read_xml(source)
+    for fields, keep in ((data.GetPointData(), keep_point), (data.GetCellData(), keep_cell)):
+        names = [fields.GetArrayName(i) for i in range(fields.GetNumberOfArrays())]
+        for name in names:
+            if name not in keep:
+                fields.RemoveArray(name)
+    writer = vtkXMLUnstructuredGridWriter() if vtu else vtkXMLPolyDataWriter()
+    return _write(writer, data, target, compressor)

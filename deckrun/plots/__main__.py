@@ -2,7 +2,10 @@
 ``python -m deckrun.plots all RUN_DIR [RUN_DIR ...] -o FOLDER`` (every figure
 the data allow, the others skipped with the reason) and
 ``python -m deckrun.plots report RUN_DIR|SWEEP_DIR [-o page.html]`` (one HTML
-page per run; a sweep's index page, :mod:`deckrun.plots.report`).
+page per run; a sweep's index page, :mod:`deckrun.plots.report`),
+``python -m deckrun.plots paper STUDY_DIR -o FOLDER [--page PAGE.md]`` (the
+study's figures and tables, :mod:`deckrun.plots.study_page`) and
+``python -m deckrun.plots study-data SWEEP_DIR -o FOLDER`` (its reduced data).
 
 Exit status: 0 written; 2 a missing file/column/metadata or a bad argument
 (the message names what is missing; no traceback), or a figure skipped for
@@ -24,7 +27,7 @@ from deckrun.plots.run_data import Z_COLUMNS, MissingJammingReference, PlotWarni
 
 PROG = "python -m deckrun.plots"
 #: pseudo-figures of the command line
-ALL, REPORT = "all", "report"
+ALL, REPORT, PAPER, STUDY_DATA = "all", "report", "paper", "study-data"
 
 # CLI option -> run.json key; each takes one value (all runs) or one per run folder
 META_OPTIONS = {"n_sides": ("--n-sides", int), "mu": ("--mu", float), "E": ("--E", float),
@@ -48,7 +51,10 @@ def _parser() -> argparse.ArgumentParser:
                     "index page of a sweep folder and its cases' pages).",
         epilog=f"figures:\n{listing}\n  {ALL:<16} {'':<12} every figure above the data allow "
                f"(-o FOLDER, default figures/)\n  {REPORT:<16} {'':<12} RUN_DIR or SWEEP_DIR -> "
-               f"report.html / index.html (-o HTML)\n\nexit status: 0 ok, 2 missing data "
+               f"report.html / index.html (-o HTML)\n  {PAPER:<16} {'':<12} STUDY_DIR -> every "
+               f"figure over its cases and tables.md (-o FOLDER; --page PAGE.md rewrites the "
+               f"page's generated block)\n  {STUDY_DATA:<16} {'':<12} SWEEP_DIR -> the reduced "
+               f"data of its cases (-o FOLDER)\n\nexit status: 0 ok, 2 missing data "
                f"(or no jamming reference for the figure) or bad arguments")
     p.add_argument("figure", nargs="?", help="figure name (see below), 'all' or 'report'")
     p.add_argument("run_dirs", nargs="*", metavar="RUN_DIR", help="run output folders")
@@ -98,6 +104,11 @@ def _parser() -> argparse.ArgumentParser:
                         "value at jamming: Z (Z_jam: a wall contact counted for its particle, "
                         "the default), Z_pp (Z_pp_jam: particle pairs only), Z_Nc (Z_Nc_jam: "
                         "2 N_c / N_p); --z-jam gives that Z_0")
+    p.add_argument("--dumps-of", nargs="+", metavar="CASE",
+                   help="study-data: cases whose dumps nearest P/E 0.025 and 0.3 are copied "
+                        "(reduced to the fields the snapshot figures draw)")
+    p.add_argument("--page", metavar="PAGE.md",
+                   help="paper: the Markdown page whose generated block takes the tables")
     p.add_argument("--list", action="store_true", help="list the figures and exit")
     return p
 
@@ -161,6 +172,36 @@ def _report(args) -> int:
     return EXIT_OK
 
 
+def _paper(args) -> int:
+    from deckrun.plots.study_page import write_study_page
+
+    if len(args.run_dirs) != 1 or not args.output:
+        raise PlotDataError("paper takes one STUDY_DIR and -o FOLDER")
+    outcomes, tables = write_study_page(args.run_dirs[0], args.output, page=args.page,
+                                        dpi=args.dpi or 110)
+    for o in outcomes:
+        for text in o.warnings:
+            print(f"{PROG}: warning: {text}", file=sys.stderr)
+        if o.drawn:
+            print(o.path)
+        else:
+            print(f"{PROG}: skipped {o.name}: {o.skipped}", file=sys.stderr)
+    print(tables)
+    if args.page:
+        print(args.page)
+    return EXIT_OK
+
+
+def _study_data(args) -> int:
+    from deckrun.plots.study_page import copy_reduced_data
+
+    if len(args.run_dirs) != 1 or not args.output:
+        raise PlotDataError("study-data takes one SWEEP_DIR and -o FOLDER")
+    for folder in copy_reduced_data(args.run_dirs[0], args.output, dumps_of=args.dumps_of or ()):
+        print(folder)
+    return EXIT_OK
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     parser = _parser()
@@ -185,6 +226,10 @@ def main(argv: list[str] | None = None) -> int:
                 return _all(args)
             if args.figure == REPORT:
                 return _report(args)
+            if args.figure == PAPER:
+                return _paper(args)
+            if args.figure == STUDY_DATA:
+                return _study_data(args)
             plot_figure(args.figure, args.run_dirs, output, labels=args.label,
                         meta=_meta(args, len(args.run_dirs)), dpi=args.dpi or 150,
                         phi_from=args.phi_from, z_from=args.z_from, **options)

@@ -135,20 +135,25 @@ def stress_sd_series(run, table: str):
 
 @figure("particle_stress", paper="Fig. 12",
         summary="PDF of P_i/<P_i> at several steps; SD/<P_i> vs phi")
-def particle_stress(runs, table="particle_stress", steps=None, phi=None, max_curves=5):
+def particle_stress(runs, table="particle_stress", steps=None, phi=None, max_curves=5,
+                    pdf_of="all"):
     """(a) PDF of the particle stress P_i/<P_i> at several output steps (table
     files TABLE_NNNNNN.csv of 'compute ID particle_stress'), colour: phi;
     (b) its relative standard deviation SD/<P_i> vs phi, one panel per shape:
     the ``SD_rel`` column ('compute ID particle_stress output summary')
     when recorded, else estimated from the PDF tables of every step.
 
-    Step selection as in force_pdf.
+    Step selection as in force_pdf. ``pdf_of``: "all" runs in (a), or
+    "first": the first run's only (the paper's Fig. 12a shows one case, (b)
+    every friction).
     """
+    if pdf_of not in ("all", "first"):
+        raise PlotDataError(f"particle_stress: pdf_of must be 'all' or 'first', got {pdf_of!r}")
     groups = group_by_shape(runs)
     fig, axes = new_figure(1, 1 + len(groups))
     ax_pdf = axes[0, 0]
     with_tables = []
-    for run in runs:
+    for run in runs[:1] if pdf_of == "first" else runs:
         try:
             run.tables(table, "particle_stress", required=("pdf",))
             with_tables.append(run)
@@ -165,7 +170,9 @@ def particle_stress(runs, table="particle_stress", steps=None, phi=None, max_cur
         note(ax_pdf, f"no {table}_NNNNNN.csv tables")
         ax_pdf.set_xlabel(r"$P_i/\langle P_i\rangle$")
         ax_pdf.set_ylabel("PDF")
-    ax_pdf.set_title("(a) particle stress PDF", fontsize="medium")
+    title = "(a) particle stress PDF" + (f", {runs[0].shape_name} {runs[0].label}"
+                                         if pdf_of == "first" else "")
+    ax_pdf.set_title(title, fontsize="medium")
     for col, (title, members) in enumerate(groups, start=1):
         ax = axes[0, col]
         for k, run in members:
