@@ -232,7 +232,8 @@ class SolverSettings:
                 "to round-off; NLGS when its active sets do not settle) or hybrid (NLGS, "
                 "finished by the Newton solve when it needs more than newton_after sweeps) or "
                 "blocks (frictionless problems swept by blocks, one per pair of bodies, each "
-                "solved exactly; NLGS where there is friction); rigid steps always use NLGS",
+                "solved exactly, the sweeps Anderson-mixed when anderson > 0; NLGS where "
+                "there is friction); rigid steps always use NLGS",
         engine="value", choices=("nlgs", "newton", "hybrid", "blocks"))
     newton_after: int = setting(
         100, "contact_solve hybrid: NLGS sweeps after which an unconverged solve is "

@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from deckrun.solver.nlgs_kernels import (OPEN, SLIP, apply_impulse, contact_velocity,
+from deckrun.solver.nlgs_kernels import (OPEN, SLIP, _dot, apply_impulse, contact_velocity,
                                          convergence_error, deepest_penetration_rate)
 
 #: active-set iterations of one block solve before it falls back to
@@ -312,3 +312,196 @@ def block_loop_kernel(block_off, block_contacts, wb_off, WB, sb, ld, cn, ct, ukn
                     converged = True
                     break
     return sweeps, err, converged, 0, pen
+
+
+@njit(cache=True)
+def _solve_gram(A, b, nh, gamma, M):
+    """gamma[:nh] = A[:nh, :nh]^-1 b[:nh] by Gaussian elimination with
+    partial pivoting on the copy M (>= nh, >= nh + 1; scratch); False when
+    a pivot is zero or the answer is not finite."""
+    for i in range(nh):
+        for j in range(nh):
+            M[i, j] = A[i, j]
+        M[i, nh] = b[i]
+    for col in range(nh):
+        piv = col
+        best = abs(M[col, col])
+        for i in range(col + 1, nh):
+            if abs(M[i, col]) > best:
+                best = abs(M[i, col])
+                piv = i
+        if not best > 0.0:
+            return False
+        if piv != col:
+            for j in range(nh + 1):
+                t = M[col, j]
+                M[col, j] = M[piv, j]
+                M[piv, j] = t
+        for i in range(col + 1, nh):
+            f = M[i, col] / M[col, col]
+            if f != 0.0:
+                for j in range(col, nh + 1):
+                    M[i, j] -= f * M[col, j]
+    for i in range(nh - 1, -1, -1):
+        s = M[i, nh]
+        for j in range(i + 1, nh):
+            s -= M[i, j] * gamma[j]
+        gamma[i] = s / M[i, i]
+        if not np.isfinite(gamma[i]):
+            return False
+    return True
+
+
+@njit(cache=True)
+def anderson_block_loop_kernel(block_off, block_contacts, wb_off, WB, sb, ld, cn, ct, ukn, ukt,
+                               gap_rate, W, nd, dof_off, g_off, G, vc, r, status, norm, tol,
+                               max_sweeps, check_every, penetration_rate_tol, memory,
+                               bs, zs, z0s, act, trial, idx, A, y, revert=True):
+    """Block sweeps (:func:`block_sweep`), Anderson-accelerated: the loop
+    of :func:`block_loop_kernel` (same stop test, same returns, plus the
+    number of mixed iterates last) with each sweep's result mixed with the
+    last ``memory`` ones, as
+    :func:`deckrun.solver.nlgs_kernels.anderson_loop_kernel` mixes point
+    sweeps (frictionless: only the normal impulses r[:, 0], N s).
+
+    Why: the block solves leave the coupling between blocks, a smooth
+    packing-wide mode whose error falls by a nearly constant factor per
+    sweep -- the regime where a few past iterates predict the limit. With x
+    (nc,) the normal impulses before a sweep, g(x) after it and the
+    residual f = sqrt(W_nn) (g(x) - x) (W_nn (nc,) m/s per N s: |f|^2 is
+    in J, the Quad norm's numerator), the next iterate is
+    ``g_k - sum_a gamma_a (g_a+1 - g_a)``, gamma minimising
+    ``|f_k - sum_a gamma_a (f_a+1 - f_a)|`` (type-II Anderson), then
+    projected onto r_n >= 0.
+
+    The contact-space velocities vc (nv,) m/s are affine in the impulses,
+    so they are mixed with the same gamma from their own history, and only
+    the contacts the projection moved are applied again
+    (:func:`deckrun.solver.nlgs_kernels.apply_impulse`). The block order is
+    fixed (the map must be the same every sweep). Safeguard: a sweep whose
+    weighted change grew restarts the memory; with ``revert`` (the
+    default), when that sweep started from a mixed iterate, its result is
+    dropped and the next sweep starts again from the last plain sweep's
+    result (impulses and velocities, kept for the differences anyway).
+    Without it -- the point kernel's rule, the bad extrapolation kept --
+    a captured N = 100 problem (step 3500, 1932 contacts) took 310 sweeps
+    to tol 1e-4 against 80 unmixed (its iterates jumped back to 5-10 %
+    error each time the active set moved), 50 with it; along the N = 100
+    compaction stretch of docs/speed_accuracy.md: 287 steps, 10 cuts
+    without, 243 steps, none with. The stop test is on the plain sweep's
+    change, so ``tol`` means what it means without mixing; the returned
+    impulses are the last sweep's. bs ... y: the scratch of
+    :class:`BlockScratch`; the mixing's own arrays (memory x (nc + nv)
+    floats) are made once per call. Returns (sweeps, error at the last
+    check, converged, 0, deepest penetration rate m/s, mixed iterates).
+    """
+    nc = sb.shape[0]
+    nv = vc.shape[0]
+    sums = np.zeros(4)
+    w = np.empty(nc)
+    for c in range(nc):
+        w[c] = np.sqrt(W[c, 0])
+    dF = np.zeros((memory, nc))             # weighted residual differences
+    dG = np.zeros((memory, nc))             # sweep-result differences (N s)
+    dV = np.zeros((memory, nv))             # the same in velocities (m/s)
+    gram = np.zeros((memory, memory))       # dF[a] . dF[q]
+    Ag = np.zeros((memory, memory))         # regularised gram (scratch)
+    Mg = np.zeros((memory, memory + 1))     # its elimination (scratch)
+    bg = np.zeros(memory)
+    gamma = np.zeros(memory)
+    f = np.zeros(nc)
+    x = np.empty(nc)
+    f_prev = np.zeros(nc)
+    g_prev = np.zeros(nc)
+    v_prev = np.zeros(nv)
+    nh = 0
+    head = 0
+    fnorm_prev = np.inf
+    have_prev = False
+    sweeps = 0
+    err = np.inf
+    pen = -np.inf
+    n_mixed = 0
+    mixed_last = False
+    converged = False
+    while sweeps < max_sweeps:
+        for c in range(nc):
+            x[c] = r[c, 0]
+        sweeps += 1
+        block_sweep(block_off, block_contacts, wb_off, WB, sb, ld, cn, ct, ukn, ukt, gap_rate, W,
+                    nd, dof_off, g_off, G, vc, r, status, sums, bs, zs, z0s, act, trial, idx,
+                    A, y)
+        if sweeps % check_every == 0 or sweeps == max_sweeps:
+            err = convergence_error(norm, sums, nc)
+            if err <= tol:
+                pen = deepest_penetration_rate(sb, ld, cn, ct, ukn, ukt, gap_rate, dof_off, vc)
+                if pen <= penetration_rate_tol:
+                    converged = True
+                    break
+        if sweeps == max_sweeps:
+            break
+        fnorm = 0.0
+        for c in range(nc):
+            f[c] = w[c] * (r[c, 0] - x[c])
+            fnorm += f[c] * f[c]
+        if have_prev:
+            if fnorm > fnorm_prev:
+                nh = 0                      # the change grew: restart the memory
+                head = 0
+                if revert and mixed_last:
+                    # and drop the mixed iterate: back to the last plain sweep's result
+                    for c in range(nc):
+                        r[c, 0] = g_prev[c]
+                    vc[:] = v_prev
+                    mixed_last = False
+                    continue
+            else:
+                for c in range(nc):
+                    dF[head, c] = f[c] - f_prev[c]
+                    dG[head, c] = r[c, 0] - g_prev[c]
+                for i in range(nv):
+                    dV[head, i] = vc[i] - v_prev[i]
+                nh = min(nh + 1, memory)
+                for a in range(nh):
+                    gram[head, a] = _dot(dF[head], dF[a])
+                    gram[a, head] = gram[head, a]
+                head = (head + 1) % memory
+        for c in range(nc):
+            g_prev[c] = r[c, 0]
+        f_prev[:] = f
+        v_prev[:] = vc
+        fnorm_prev = fnorm
+        have_prev = True
+        mixed_last = False
+        if nh == 0:
+            continue
+        # gamma = argmin |f - dF^T gamma|: the normal equations with a
+        # Tikhonov term (successive differences turn nearly parallel)
+        trace = 0.0
+        for a in range(nh):
+            bg[a] = _dot(dF[a], f)
+            trace += gram[a, a]
+            for q in range(nh):
+                Ag[a, q] = gram[a, q]
+        for a in range(nh):
+            Ag[a, a] += 1e-10 * trace / nh + 1e-300
+        if not _solve_gram(Ag, bg, nh, gamma, Mg):
+            nh = 0
+            head = 0
+            continue
+        n_mixed += 1
+        mixed_last = True
+        for a in range(nh):
+            ga = gamma[a]
+            for i in range(nv):
+                vc[i] -= ga * dV[a, i]
+        for c in range(nc):
+            rn = r[c, 0]
+            for a in range(nh):
+                rn -= gamma[a] * dG[a, c]
+            # vc now holds the mixed, unprojected impulses' velocities
+            pn = max(rn, 0.0)
+            if pn != rn:
+                apply_impulse(c, pn - rn, 0.0, sb, ld, cn, ct, nd, dof_off, g_off, G, vc, False)
+            r[c, 0] = pn
+    return sweeps, err, converged, 0, pen, n_mixed

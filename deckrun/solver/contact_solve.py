@@ -12,8 +12,8 @@
   if that does not converge, by NLGS for the rest of its cap;
 * ``blocks``: a frictionless problem by Gauss-Seidel over blocks, one per
   pair of bodies, each block solved exactly
-  (:mod:`deckrun.solver.block_nlgs_kernels`); a problem with friction by
-  NLGS.
+  (:mod:`deckrun.solver.block_nlgs_kernels`), the sweeps Anderson-mixed
+  when ``anderson`` > 0; a problem with friction by NLGS.
 
 Every choice returns an :class:`~deckrun.solver.nlgs.NLGSResult`; a
 Newton answer reports the NLGS sweeps that preceded it, its Alart-Curnier

@@ -126,9 +126,10 @@ def solve_nlgs(prob: ContactProblem, r0=None, tol=1e-4, norm="quad", max_sweeps=
         sweeps then run in the detection order (``scramble`` is not used).
     blocks : a frictionless problem is swept by blocks, one per pair of
         solver bodies, each solved exactly
-        (:mod:`deckrun.solver.block_nlgs_kernels`; ``anderson``,
-        ``scramble`` and ``relax`` are then not used); a problem with
-        friction is swept contact by contact whatever this says.
+        (:mod:`deckrun.solver.block_nlgs_kernels`; ``scramble`` and
+        ``relax`` are then not used, ``anderson`` > 0 mixes the block
+        sweeps: :func:`~deckrun.solver.block_nlgs_kernels.anderson_block_loop_kernel`);
+        a problem with friction is swept contact by contact whatever this says.
     """
     nc = prob.nc
     frictionless = bool(np.all(prob.mu == 0.0))
@@ -159,11 +160,18 @@ def solve_nlgs(prob: ContactProblem, r0=None, tol=1e-4, norm="quad", max_sweeps=
         wb_off, WB = BK.block_delassus(block_off, block_contacts, prob.sb, prob.ld, prob.cn,
                                        prob.nd, prob.g_off, prob.G)
         ws = BK.BlockScratch(int(np.diff(block_off).max()))
-        sweeps, err, converged, n_t, pen_rate = BK.block_loop_kernel(
-            block_off, block_contacts, wb_off, WB, prob.sb, prob.ld, prob.cn, prob.ct, prob.ukn,
-            prob.ukt, prob.gap_rate, W, prob.nd, prob.dof_off, prob.g_off, prob.G, vc, r, status,
-            NORMS[norm], float(tol), int(max_sweeps), int(check_every), rate_tol, ws.b, ws.z,
-            ws.z0, ws.act, ws.trial, ws.idx, ws.A, ws.y)
+        if anderson:
+            sweeps, err, converged, n_t, pen_rate, _ = BK.anderson_block_loop_kernel(
+                block_off, block_contacts, wb_off, WB, prob.sb, prob.ld, prob.cn, prob.ct,
+                prob.ukn, prob.ukt, prob.gap_rate, W, prob.nd, prob.dof_off, prob.g_off, prob.G,
+                vc, r, status, NORMS[norm], float(tol), int(max_sweeps), int(check_every),
+                rate_tol, int(anderson), ws.b, ws.z, ws.z0, ws.act, ws.trial, ws.idx, ws.A, ws.y)
+        else:
+            sweeps, err, converged, n_t, pen_rate = BK.block_loop_kernel(
+                block_off, block_contacts, wb_off, WB, prob.sb, prob.ld, prob.cn, prob.ct,
+                prob.ukn, prob.ukt, prob.gap_rate, W, prob.nd, prob.dof_off, prob.g_off, prob.G,
+                vc, r, status, NORMS[norm], float(tol), int(max_sweeps), int(check_every),
+                rate_tol, ws.b, ws.z, ws.z0, ws.act, ws.trial, ws.idx, ws.A, ws.y)
         pen = float(pen_rate) * float(prob.theta_h) if prob.theta_h and np.isfinite(pen_rate) \
             else float("nan")
         return NLGSResult(r, status, vc, sweeps, float(err), converged, n_t, pen)

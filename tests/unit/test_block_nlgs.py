@@ -121,3 +121,75 @@ def test_contact_solve_blocks_leaves_frictional_problems_to_nlgs():
     ref, _ = solve_contacts(prob, None, "nlgs", newton_after=3, newton_iterations=30, **kw)
     assert np.array_equal(out.r, ref.r) and out.sweeps == ref.sweeps
     assert np.any(out.status == NK.STICK) or np.any(out.r[:, 1] != 0.0)
+
+
+
+def packed_grid(rng, side=4, nd=8, per_pair=2, noise=1e-2):
+    """A frictionless problem shaped like a compressed packing's: side x
+    side bodies on a periodic grid, each pressed on its four neighbours
+    through ``per_pair`` contacts whose rows nearly coincide (the two-pass
+    contacts of a face, rows 1 % apart), so that about half the contacts
+    carry load and the load is shared packing-wide."""
+    pairs = []
+    for i in range(side):
+        for j in range(side):
+            a = i * side + j
+            pairs.append((a, ((i + 1) % side) * side + j))
+            pairs.append((a, i * side + (j + 1) % side))
+    prob, *_ = random_problem(rng, n_bodies=side * side, nd=nd, nc=len(pairs) * per_pair, mu=0.0)
+    c = 0
+    for a, b in pairs:
+        ld_a = rng.choice(nd, 3, replace=False)
+        ld_b = rng.choice(nd, 3, replace=False)
+        face = rng.normal(size=6)
+        for _ in range(per_pair):
+            prob.sb[c, :3] = a
+            prob.sb[c, 3:] = b
+            prob.ld[c, :3] = ld_a
+            prob.ld[c, 3:] = ld_b
+            prob.cn[c] = face + noise * rng.normal(size=6)
+            prob.gap_rate[c] = -1.0 + 0.1 * rng.normal()      # pressed
+            c += 1
+    prob.vfree *= 0.1
+    return prob
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_mixed_block_sweeps_reach_the_exact_solution(seed):
+    """Anderson-mixed block sweeps (blocks, anderson 5) against the exact
+    answer: the active-set solve from the plain block sweeps' answer, whose
+    complementarity is checked on the dense W. Both sweeps stop at a
+    relative change of 1e-12 per sweep; the error left is about that
+    change times rho / (1 - rho) (rho the sweep's contraction, here
+    ~0.5-0.6 a sweep) in the energy norm, at most a few 1e-13 in l2
+    (W's closed-set condition number 15-200): measured <= 7e-13 on seeds
+    0-5. 1e-10 leaves a margin of 100x, still six orders below the
+    tolerances the solver is run at (1e-4 to 1e-6)."""
+    from deckrun.solver.active_set import solve_active_set
+    from deckrun.testing.contact_problems import dense_operators
+
+    prob = packed_grid(np.random.default_rng(seed))
+    Gs = [prob.G[prob.g_off[s]:prob.g_off[s + 1]].reshape(prob.nd[s], prob.nd[s])
+          for s in range(prob.nd.size)]
+    H, Gd = dense_operators(prob, Gs)
+    Hn = H[0::2]
+    W = Hn @ Gd @ Hn.T
+    q = Hn @ prob.vfree + prob.ukn + prob.gap_rate
+    kw = dict(tol=1e-12, max_sweeps=100000, check_every=1, blocks=True)
+    plain = solve_nlgs(prob, None, anderson=0, **kw)
+    mixed = solve_nlgs(prob, None, anderson=5, **kw)
+    assert plain.converged and mixed.converged
+    exact = solve_active_set(prob, plain.r, max_iterations=80)
+    assert exact.converged
+    rn = exact.r[:, 0]
+    u = W @ rn + q
+    assert rn.min() >= 0.0 and u.min() >= -1e-13 * np.abs(u).max()
+    assert np.abs(rn * u).max() <= 1e-13 * np.abs(rn).max() * np.abs(u).max()
+    assert np.linalg.norm(mixed.r[:, 0] - rn) <= 1e-10 * np.linalg.norm(rn)
+    assert np.all(mixed.r[:, 1] == 0.0) and mixed.r[:, 0].min() >= 0.0
+    # the mixing moves the velocities with the impulses: they stay those
+    # of the returned impulses
+    vc = prob.vfree + Gd @ (H.T @ mixed.r.ravel())
+    assert np.allclose(mixed.vc, vc, rtol=0, atol=1e-10 * np.abs(vc).max())
+    # and the packing-wide load sharing takes it fewer sweeps
+    assert mixed.sweeps < plain.sweeps
