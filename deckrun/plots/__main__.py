@@ -95,6 +95,9 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--index", type=int, help="snapshot: dump index (default -1, the last)")
     g.add_argument("--no-chains", dest="chains", action="store_const", const=False,
                    help="snapshot: leave the force chains out")
+    g.add_argument("--zoom", type=float, metavar="F",
+                   help="snapshot: a close-up, the central F x F of the box (0 < F <= 1), "
+                        "with the mesh drawn (default 1: the whole box)")
     p.add_argument("--phi-from", dest="phi_from", choices=("current", "initial"),
                    default="current",
                    help="the packing fraction of every figure: thermo phi, on current areas "
@@ -217,7 +220,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_DECK_ERROR
     options = {k: getattr(args, k) for k in ("table", "steps", "phi", "max_curves", "window",
                                              "eps_max", "c_values", "particles", "xi", "strain",
-                                             "field", "dump", "index", "chains")}
+                                             "field", "dump", "index", "chains", "zoom")}
     output = args.output or f"{args.figure}.png"
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", PlotWarning)

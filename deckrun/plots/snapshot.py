@@ -57,12 +57,17 @@ def _read(path):
 
 @figure("snapshot", paper="Figs. 1, 4, 9",
         summary="deformed particles coloured by a field, with force chains")
-def snapshot(runs, field="pressure", dump=None, index=-1, chains=True):
+def snapshot(runs, field="pressure", dump=None, index=-1, chains=True, zoom=1.0):
     """The assembly at dump ``index`` (default: the last) of each run: the
     deformed meshes coloured by cell ``field`` (pressure, von_mises, J,
     rearrangement, particle_id) and, with ``chains``, one line per
     load-bearing pair, width proportional to f_n, red where f_n >= <f_n>.
-    ``dump``: the particle series stem in the run folder (default: found)."""
+    ``dump``: the particle series stem in the run folder (default: found).
+    ``zoom`` in (0, 1]: the central zoom x zoom of the picture's extent, a
+    close-up with the element edges drawn (the paper's Fig. 1)."""
+    zoom = float(zoom)
+    if not 0.0 < zoom <= 1.0:
+        raise PlotDataError(f"snapshot: zoom must lie in (0, 1], got {zoom:g}")
     fig, axes = new_figure(1, len(runs))
     for col, run in enumerate(runs):
         ax = axes[0, col]
@@ -81,10 +86,15 @@ def snapshot(runs, field="pressure", dump=None, index=-1, chains=True):
         if hi <= lo:                        # a uniform field: matplotlib's own range
             lo = hi = None
         clipped = lo is not None and bool(np.nanmin(values) < lo or np.nanmax(values) > hi)
+        close_up = zoom < 1.0
         art = ax.tripcolor(points[:, 0], points[:, 1], tri, facecolors=values, cmap="coolwarm",
-                           alpha=0.75 if chains else 1.0, edgecolors="none", vmin=lo, vmax=hi)
+                           alpha=0.75 if chains else 1.0, vmin=lo, vmax=hi,
+                           edgecolors="#404040" if close_up else "none",
+                           linewidth=0.2 if close_up else 0.0)
+        unit = FIELD_UNITS.get(field, "")
         fig.colorbar(art, ax=ax, shrink=0.7, extend="both" if clipped else "neither",
-                     label=field + (" (1-99th percentile)" if clipped else ""))
+                     label=field + (f" ({unit})" if unit else "")
+                     + (", 1st-99th percentile" if clipped else ""))
         if chains and contacts is not None:
             times = [e.time for e in read_pvd(contacts)]
             k = int(np.argmin(np.abs(np.array(times) - entry.time)))
@@ -101,9 +111,14 @@ def snapshot(runs, field="pressure", dump=None, index=-1, chains=True):
                 colors = np.where(strong[:, None], [[0.8, 0.0, 0.0, 1.0]], [[0.0, 0.0, 0.0, 1.0]])
                 ax.add_collection(LineCollection(segs, linewidths=width, colors=colors))
         ax.set_aspect("equal")
+        if close_up:
+            lo_xy, hi_xy = points.min(axis=0), points.max(axis=0)
+            centre, half = 0.5 * (lo_xy + hi_xy), 0.5 * zoom * (hi_xy - lo_xy)
+            ax.set_xlim(centre[0] - half[0], centre[0] + half[0])
+            ax.set_ylim(centre[1] - half[1], centre[1] + half[1])
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
-        ax.set_title(f"{run.label}: t = {entry.time:.4g} s", fontsize="medium")
+        ax.set_title(f"{run.label}: {_state_label(run, entry)}", fontsize="medium")
     fig.suptitle(f"assembly coloured by {field}" + (", force chains (red: strong)" if chains else ""),
                  fontsize="medium")
     return fig
@@ -202,6 +217,29 @@ def _read_shapes_dump(path, field):
     values = np.asarray(cells[field], float)
     values = values if values.ndim == 1 else np.linalg.norm(values, axis=1)
     return x, ref, conn.reshape(-1, 3), np.asarray(cells["particle_id"]).astype(np.int64), values
+
+
+#: units of the dumps' cell fields (docs/commands.md, dump particles)
+FIELD_UNITS = {"pressure": "Pa", "von_mises": "Pa", "J": "-", "rearrangement": "-",
+               "particle_id": "-"}
+
+
+def _state_label(run, entry) -> str:
+    """'step 2434, P/E = 0.301, phi = 0.978' for a dump whose step thermo
+    covers (each quantity when recorded), else 't = 1.783 s'."""
+    step = _dump_step(entry)
+    parts = []
+    if step is not None:
+        for name, label, fmt in (("PE", "P/E", ".3g"), ("phi", "phi", ".3f")):
+            if not run.has_column(name):
+                continue
+            steps, values = run.pressure_over_e() if name == "PE" else run.column(name)
+            ok = np.isfinite(values)
+            if ok.any() and steps[ok].min() <= step <= steps[ok].max():
+                parts.append(f"{label} = {np.interp(step, steps[ok], values[ok]):{fmt}}")
+    if not parts:
+        return f"t = {entry.time:.4g} s"
+    return f"step {step}, " + ", ".join(parts)
 
 
 def _phi_label(run, entry) -> str:

@@ -55,10 +55,11 @@ DUMP_CELL_FIELDS = ("pressure", "rearrangement", "particle_id")
 ONE_CASE_FIGURES = ("snapshot", "shapes", "force_pdf")
 #: snapshots of that case drawn besides (file stem, options): its first and last
 #: copied dumps (P/E ~ 0.025 and 0.3, :data:`DUMP_PE`) as the paper's Fig. 1
-#: (element pressure), Fig. 4 (rearrangement theta_i) and Fig. 9 (force chains)
+#: (close-ups of the central third with the mesh, element pressure), Fig. 4
+#: (rearrangement theta_i) and Fig. 9 (force chains)
 SNAPSHOTS = (
-    ("fig01_first", {"field": "pressure", "index": 0, "chains": False}),
-    ("fig01_last", {"field": "pressure", "index": -1, "chains": False}),
+    ("fig01_first", {"field": "pressure", "index": 0, "chains": False, "zoom": 0.35}),
+    ("fig01_last", {"field": "pressure", "index": -1, "chains": False, "zoom": 0.35}),
     ("fig04_first", {"field": "rearrangement", "index": 0, "chains": False}),
     ("fig04_last", {"field": "rearrangement", "index": -1, "chains": False}),
     ("fig09_first", {"field": "pressure", "index": 0, "chains": True}),

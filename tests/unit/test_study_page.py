@@ -67,3 +67,22 @@ def test_the_shipped_data_regenerate_the_page(tmp_path):
     assert shown, "the page shows no figure of the study"
     drawn = {p.name for p in out.glob("*.png")}
     assert shown <= drawn, f"figures the page shows but the command did not draw: {shown - drawn}"
+
+
+def test_a_snapshot_close_up_shows_the_centre_with_its_mesh_and_the_state():
+    from deckrun.plots import RunData, build_figure
+    run = RunData(DATA / "shape=pentagon_mu=0.0")
+    from deckrun.io.pvd import read_pvd
+    from deckrun.io.vtk_output import read_dump
+    series = run.folder / "out" / "pentagons.pvd"
+    points = read_dump(series.parent / read_pvd(series)[-1].file)[0]
+    close = build_figure("snapshot", [run], chains=False, zoom=0.25)
+    c0, c1 = close.axes[0].get_xlim()
+    width = points[:, 0].max() - points[:, 0].min()
+    assert c1 - c0 == pytest.approx(0.25 * width, rel=1e-9)
+    assert 0.5 * (c0 + c1) == pytest.approx(0.5 * (points[:, 0].max() + points[:, 0].min()))
+    assert close.axes[0].collections[0].get_linewidth()[0] > 0     # element edges drawn
+    assert "P/E = " in close.axes[0].get_title() and "phi = " in close.axes[0].get_title()
+    assert "(Pa)" in close.axes[1].get_ylabel()                     # the colour bar's unit
+    with pytest.raises(PlotDataError, match="zoom must lie in"):
+        build_figure("snapshot", [run], zoom=0.0)
