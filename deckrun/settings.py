@@ -401,6 +401,9 @@ class DumpSpec:
     every: int
     path: Path
     end: bool = True
+    #: (thermo keyword, levels): also the first step of each run at which the
+    #: quantity reaches each level from the side the run started on; None: none
+    at: tuple | None = None
 
 
 @dataclass

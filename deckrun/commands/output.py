@@ -65,8 +65,11 @@ class Dump(Command):
     Besides the steps that are multiples of N, a dump writes the state at
     the start of each run and, unless `end no`, at its end (the final
     state of a run whose length N does not divide) and the last good state
-    of a run stopped by a numerical failure (with `last_good_*.vtu`). A
-    step is never written twice.
+    of a run stopped by a numerical failure (with `last_good_*.vtu`). With
+    `at KEYWORD V1 V2 ...` it also writes the first step of each run at
+    which that thermo quantity reaches each value from the side the run
+    started on (`at PE 0.025 0.3`: the compaction levels of the paper's
+    Fig. 1). A step is never written twice.
     """
 
     schema = Schema(
@@ -77,8 +80,12 @@ class Dump(Command):
             Keyword("end", Bool(), default=True,
                     doc="also write the end state of each run (and the last good state "
                         "on a numerical failure), whatever N"),
+            Keyword("at", [Param("quantity", Choice(THERMO_KEYWORDS), metavar="KEYWORD"),
+                           Param("levels", Float(), nargs="+", metavar="VALUE")],
+                    doc="also the first step of each run at which thermo KEYWORD reaches "
+                        "each VALUE"),
         ])
-    example = "dump particles every 1000 file out/pentagons"
+    example = "dump particles every 1000 file out/pentagons at PE 0.025 0.3"
     lammps = "dump custom / dump vtk"
     lmgc90 = "WriteOutVtk / postpro"
     category = "output"
@@ -86,7 +93,7 @@ class Dump(Command):
     def run(self, args, ctx):
         ctx.sim.add_dump(kind=args.kind, every=args.every,
                          path=ctx.resolve_output(args.file if args.file is not None else args.kind),
-                         end=args.end)
+                         end=args.end, at=args.at)
 
 
 Dump.__doc__ = Dump.__doc__.replace("{kinds}", ", ".join(dump_style_names())).replace(

@@ -314,6 +314,10 @@ class RunOutput:
         self._written_default = None
         # the step whose forced opening output writes nothing (mark_written)
         self._opened = None
+        # dumps with levels (DumpSpec.at), by output_key: the quantity's value
+        # at the run's start and the levels not yet reached in this run
+        self._level_start = {}
+        self._levels_left = {}
 
     # ---------------------------------------------------------- values
     def solver_stats(self, names=("I", "ke_ratio")):
@@ -497,8 +501,11 @@ class RunOutput:
             computes = [c for c in computes if not self._wrote(c, step)]
         else:
             due_thermo = every > 0 and step % every == 0
-            dumps = [d for d in dumps if step % d.every == 0]
+            leveled = self._dumps_at_levels()
+            dumps = [d for d in dumps if step % d.every == 0 or d in leveled]
             computes = [c for c in computes if step % c.every == 0]
+        if force and not end:
+            self._start_levels()
         vals = None
         if due_thermo or dumps or computes:
             ctx = self.context()
@@ -515,6 +522,47 @@ class RunOutput:
         elif progress is not None:
             progress.draw()
         return vals
+
+    def _level_values(self):
+        """{thermo keyword: value} of the quantities the dumps' levels follow
+        (empty when no dump has levels)."""
+        names = sorted({d.at[0] for d in self.settings.dumps if d.at})
+        return self.values(names) if names else {}
+
+    def _start_levels(self):
+        """At a run's start: every level of every leveled dump is ahead,
+        measured from the quantity's value now."""
+        vals = self._level_values()
+        for spec in self.settings.dumps:
+            if spec.at:
+                key = self.output_key(spec)
+                self._level_start[key] = vals[spec.at[0]]
+                self._levels_left[key] = list(spec.at[1])
+
+    def _dumps_at_levels(self):
+        """The leveled dumps whose quantity reached one of its levels left
+        (from the side of its value at the run's start) at this step; those
+        levels are then done for this run."""
+        if not any(d.at for d in self.settings.dumps):
+            return []
+        vals = self._level_values()
+        due = []
+        for spec in self.settings.dumps:
+            if not spec.at:
+                continue
+            key = self.output_key(spec)
+            value, start = vals[spec.at[0]], self._level_start.get(key)
+            if start is None or not (math.isfinite(value) and math.isfinite(start)):
+                if math.isfinite(value) and start is None:
+                    self._level_start[key] = value
+                    self._levels_left[key] = list(spec.at[1])
+                continue
+            left = self._levels_left.get(key, [])
+            reached = [v for v in left if (value - v) * (v - start) >= 0.0 and v != start]
+            if reached:
+                self._levels_left[key] = [v for v in left if v not in reached]
+                due.append(spec)
+        return due
 
     def dump_end(self, keep_going=False):
         """Write the current state to every dump that takes the end state

@@ -114,3 +114,21 @@ def test_a_run_after_read_restart_does_not_dump_the_restart_step_again(tmp_path)
     assert dumped_steps(tmp_path, "p") == [0, 30, 50]
     assert dumped_steps(tmp_path, "w") == [0, 30]      # `end no`: the second run's start
     assert thermo_steps(tmp_path) == [0, 30, 50]
+
+
+def test_a_dump_at_levels_writes_the_first_step_past_each(tmp_path):
+    # time grows by the 1e-5 s timestep: 1.055e-3 s is first reached at step
+    # 106, 2.505e-3 s at 251; the second run starts past both levels (behind
+    # it, seen from its start), so it dumps its start and end only
+    sim = run_deck(tmp_path, "thermo 1000 step time\n"
+                             "dump particles every 100000 file p at time 1.055e-3 2.505e-3\n"
+                             "run 400\nrun 100\n")
+    assert sim.dumps[0].at == ("time", (1.055e-3, 2.505e-3))
+    assert dumped_steps(tmp_path, "p") == [0, 106, 251, 400, 500]
+
+
+def test_levels_and_the_interval_share_a_step_once(tmp_path):
+    run_deck(tmp_path, "thermo 1000 step time\n"
+                       "dump particles every 100 file p at time 9.95e-4 9.99e-4\nrun 150\n")
+    # both levels are first reached at step 100, which the interval dumps anyway
+    assert dumped_steps(tmp_path, "p") == [0, 100, 150]
