@@ -141,6 +141,18 @@ def _print_warnings(caught) -> None:
             warnings.showwarning(item.message, item.category, item.filename, item.lineno)
 
 
+def _print_outcomes(outcomes) -> None:
+    """Each drawn figure's path on stdout; its warnings, or why it was skipped, on stderr."""
+    for o in outcomes:
+        for text in o.warnings:
+            print(f"{PROG}: warning: {text}", file=sys.stderr)
+        if o.drawn:
+            print(o.path)
+        else:
+            why = "needs a jamming reference" if o.needs_jamming else "missing data"
+            print(f"{PROG}: skipped {o.name} ({why}): {o.skipped}", file=sys.stderr)
+
+
 def _all(args) -> int:
     """Every figure the runs allow into a folder; the skipped ones said on stderr."""
     from deckrun.plots import load_runs
@@ -150,14 +162,7 @@ def _all(args) -> int:
     runs = load_runs(args.run_dirs, args.label, _meta(args, len(args.run_dirs)), args.phi_from,
                      args.z_from)
     outcomes = draw_every_figure(runs, folder, dpi=args.dpi or 150)
-    for o in outcomes:
-        for text in o.warnings:
-            print(f"{PROG}: warning: {text}", file=sys.stderr)
-        if o.drawn:
-            print(o.path)
-        else:
-            why = "needs a jamming reference" if o.needs_jamming else "missing data"
-            print(f"{PROG}: skipped {o.name} ({why}): {o.skipped}", file=sys.stderr)
+    _print_outcomes(outcomes)
     drawn = sum(o.drawn for o in outcomes)
     print(f"{PROG}: {drawn} figure(s) written to {folder}, {len(outcomes) - drawn} skipped",
           file=sys.stderr)
@@ -182,13 +187,7 @@ def _paper(args) -> int:
         raise PlotDataError("paper takes one STUDY_DIR and -o FOLDER")
     outcomes, tables = write_study_page(args.run_dirs[0], args.output, page=args.page,
                                         dpi=args.dpi or 110)
-    for o in outcomes:
-        for text in o.warnings:
-            print(f"{PROG}: warning: {text}", file=sys.stderr)
-        if o.drawn:
-            print(o.path)
-        else:
-            print(f"{PROG}: skipped {o.name}: {o.skipped}", file=sys.stderr)
+    _print_outcomes(outcomes)
     print(tables)
     if args.page:
         print(args.page)
