@@ -114,8 +114,9 @@ def first_crossing(x, y, level: float) -> float:
 class CaseValues:
     """The numbers of one case that the study's tables quote.
 
-    All dimensionless; NaN where the case lacks the data or does not reach
-    the level. ``at_phi[level]`` and ``at_pe[level]`` are dicts of thermo
+    ``wall_s`` in s (the sweep's done.json: the last segment's when
+    ``resumed``), the rest dimensionless; NaN where the case lacks the data
+    or does not reach the level. ``at_phi[level]`` and ``at_pe[level]`` are dicts of thermo
     quantities at that phi or P/E; ``fit_note`` is "" for a compaction fit
     that describes the run, else the reason it failed.
     """
