@@ -29,7 +29,7 @@ import numpy as np
 from numba import njit
 
 from deckrun.solver.nlgs_kernels import (OPEN, SLIP, _dot, apply_impulse, contact_velocity,
-                                         convergence_error, deepest_penetration_rate)
+                                         stop_test)
 
 #: active-set iterations of one block solve before it falls back to
 #: projected Gauss-Seidel on the block (a cycling set)
@@ -304,13 +304,11 @@ def block_loop_kernel(block_off, block_contacts, wb_off, WB, sb, ld, cn, ct, ukn
         block_sweep(block_off, block_contacts, wb_off, WB, sb, ld, cn, ct, ukn, ukt, gap_rate, W,
                     nd, dof_off, g_off, G, vc, r, status, sums, bs, zs, z0s, act, trial, idx,
                     A, y)
-        if sweeps % check_every == 0 or sweeps == max_sweeps:
-            err = convergence_error(norm, sums, nc)
-            if err <= tol:
-                pen = deepest_penetration_rate(sb, ld, cn, ct, ukn, ukt, gap_rate, dof_off, vc)
-                if pen <= penetration_rate_tol:
-                    converged = True
-                    break
+        err, pen, converged = stop_test(
+            sb, ld, cn, ct, ukn, ukt, gap_rate, dof_off, vc, nc, sums, sweeps, max_sweeps,
+            check_every, norm, tol, penetration_rate_tol, err, pen)
+        if converged:
+            break
     return sweeps, err, converged, 0, pen
 
 
@@ -431,13 +429,11 @@ def anderson_block_loop_kernel(block_off, block_contacts, wb_off, WB, sb, ld, cn
         block_sweep(block_off, block_contacts, wb_off, WB, sb, ld, cn, ct, ukn, ukt, gap_rate, W,
                     nd, dof_off, g_off, G, vc, r, status, sums, bs, zs, z0s, act, trial, idx,
                     A, y)
-        if sweeps % check_every == 0 or sweeps == max_sweeps:
-            err = convergence_error(norm, sums, nc)
-            if err <= tol:
-                pen = deepest_penetration_rate(sb, ld, cn, ct, ukn, ukt, gap_rate, dof_off, vc)
-                if pen <= penetration_rate_tol:
-                    converged = True
-                    break
+        err, pen, converged = stop_test(
+            sb, ld, cn, ct, ukn, ukt, gap_rate, dof_off, vc, nc, sums, sweeps, max_sweeps,
+            check_every, norm, tol, penetration_rate_tol, err, pen)
+        if converged:
+            break
         if sweeps == max_sweeps:
             break
         fnorm = 0.0
