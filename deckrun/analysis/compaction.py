@@ -18,6 +18,7 @@ ours; :func:`xi_estimates` gives both.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -114,6 +115,30 @@ def pressure_model(phi, phi_jam: float, phi_max: float, n_sides: int,
     with np.errstate(invalid="ignore", divide="ignore"):
         return -(a / shape_factor(n_sides)) * z * phi * np.log(
             (phi_max - phi) / (phi_max - phi_jam))
+
+
+def model_phi_at_pressure(p_over_e: float, phi_jam: float, phi_max: float, n_sides: int,
+                          z_jam: float = 4.0, xi: float = 5.1, exponent: float = 0.5) -> float:
+    """The packing fraction at which :func:`pressure_model` reaches ``p_over_e``.
+
+    The model rises monotonically from 0 at phi_0 to infinity at phi_max
+    (each of its factors grows with phi), so the root in (phi_0, phi_max)
+    is unique (Brent's method, to round-off). NaN for a P/E that is not
+    finite and positive, or a phi_max not above phi_0.
+    """
+    from scipy import optimize    # deferred: keeps `import deckrun.analysis` light
+
+    if not (math.isfinite(p_over_e) and p_over_e > 0 and phi_max > phi_jam):
+        return math.nan
+
+    def excess(phi):
+        return float(pressure_model(phi, phi_jam, phi_max, n_sides, z_jam, xi, exponent)) - p_over_e
+
+    # the model is finite up to phi_max less round-off; this side is above any P/E of a run
+    top = phi_max - 1e-12 * (phi_max - phi_jam)
+    if excess(top) <= 0.0:
+        return math.nan
+    return float(optimize.brentq(excess, phi_jam, top, xtol=1e-14, rtol=1e-14))
 
 
 def bulk_modulus_model(phi, phi_jam: float, phi_max: float, n_sides: int,

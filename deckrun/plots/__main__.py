@@ -125,6 +125,9 @@ def _parser() -> argparse.ArgumentParser:
                         "-var formulation T3), tabled beside the cases of STUDY_DIR or --seeds "
                         "that differ from them only in the element; the figures of one at "
                         "STUDY_DIR's N are drawn into FOLDER/ELEMENT")
+    p.add_argument("--protocol-study", dest="protocol_study", metavar="DIR",
+                   help="paper: a study of the --seeds cases jammed otherwise (the study deck "
+                        "with -var jam_mu 0: jammed frictionless), tabled beside them")
     p.add_argument("--list", action="store_true", help="list the figures and exit")
     return p
 
@@ -146,12 +149,15 @@ def _meta(args, n_runs: int) -> list[dict]:
 
 
 def _print_warnings(caught) -> None:
-    """PlotWarnings as 'python -m deckrun.plots: warning: ...'; others as Python shows them."""
-    for item in caught:
+    """PlotWarnings as 'python -m deckrun.plots: warning: ...'; others as Python
+    formats them. Written to stderr directly: inside ``catch_warnings(record=True)``
+    warnings.showwarning would append to ``caught`` while it is being read."""
+    for item in list(caught):
         if issubclass(item.category, PlotWarning):
             print(f"{PROG}: warning: {item.message}", file=sys.stderr)
         else:
-            warnings.showwarning(item.message, item.category, item.filename, item.lineno)
+            sys.stderr.write(warnings.formatwarning(item.message, item.category, item.filename,
+                                                    item.lineno))
 
 
 def _print_outcomes(outcomes) -> None:
@@ -200,7 +206,8 @@ def _paper(args) -> int:
         raise PlotDataError("paper takes one STUDY_DIR and -o FOLDER")
     outcomes, tables = write_study_page(args.run_dirs[0], args.output, page=args.page,
                                         dpi=args.dpi or 110, seeds_dir=args.seeds,
-                                        element_dirs=args.element_study or ())
+                                        element_dirs=args.element_study or (),
+                                        protocol_dir=args.protocol_study)
     _print_outcomes(outcomes)
     print(tables)
     if args.page:

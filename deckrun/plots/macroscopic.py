@@ -10,11 +10,17 @@ over every sample, Z_0 fixed) or ``"end"`` (the paper's definition,
 Z_0 = 4 and xi = 5.1, the paper's values. phi_0 is the run's ``phi_jam``;
 c(n_s) needs ``n_sides``.
 
-A fit whose phi_max ends at a bound of its search (at the upper bound: the
-data rise too slowly for any asymptote, as on a run without a jamming
-stage; at the lower bound: the model diverges at the last sample) is not
-drawn: a PlotWarning says so, the legend and a red note in the panel say
-"fit failed", and only the data (and, in phi_pe, P_sd) are drawn.
+A fit that does not describe its run is drawn as failed: a PlotWarning
+says so, the legend and a red note in the panel say "fit failed" and why.
+It fails when phi_max ends at a bound of its search (at the upper bound:
+the data rise too slowly for any asymptote, as on a run without a jamming
+stage; at the lower bound: the model diverges at the last sample; no model
+curve is drawn, there is no optimum to draw), when phi_max exceeds 1, and,
+for a run whose ``model_scatter`` holds the seed spread of its case
+(:class:`deckrun.plots.model_spread.SeedScatter`), when either curve misses
+the data by more than that spread (:func:`deckrun.plots.model_spread.judge_fit`;
+the note gives the level, data - model and its t). The last two keep their
+model curve, dotted, so that the reader sees how it fails.
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ import numpy as np
 
 from deckrun.analysis import compaction
 from deckrun.plots.definitions import XI_CHOICES, run_xi
+from deckrun.plots.model_spread import ModelJudgement, curve_samples, judge_fit
 from deckrun.plots.registry import figure
 from deckrun.plots.run_data import PlotDataError, PlotWarning, RunData
 from deckrun.plots.style import (MARKER, finite, group_by_shape, legend, new_figure, positive,
@@ -44,12 +51,23 @@ class RunCompaction:
     fit : compaction.CompactionFit (phi_max, phi_jam, n_sides, z_jam, xi, exponent, rms)
     xi_source : str  where xi comes from: "fit" or "end" (the run's Z(phi), see
                      the module docstring), "paper" (5.1, assumed: no Z(phi) to use)
+    judgement : model_spread.ModelJudgement or None  the fit's curves against the
+                     seed spread of the run's case (None: no spread to judge by, or
+                     the fit failed already)
     """
 
     phi: np.ndarray
     pe: np.ndarray
     fit: compaction.CompactionFit
     xi_source: str
+    judgement: ModelJudgement | None = None
+
+    @property
+    def failed(self) -> bool:
+        """True when the fit failed (:attr:`CompactionFit.failed`) or misses
+        the data by more than the seed spread."""
+        return self.fit.failed or (self.judgement is not None
+                                   and self.judgement.miss is not None)
 
     @property
     def xi_fitted(self) -> bool:
@@ -89,18 +107,36 @@ def run_compaction(run: RunData, figure_name: str, xi: str = "fit") -> RunCompac
                                      phi_max_upper=phi_max_bound(phi))
     except ValueError as err:
         raise PlotDataError(f"run folder '{run.folder}': cannot fit phi_max ({err})") from None
-    comp = RunCompaction(phi, pe, fit, source)
-    if fit.failed:
+    comp = RunCompaction(phi, pe, fit, source, _judge(run, fit, phi, pe))
+    if comp.failed:
         warnings.warn(PlotWarning(
             f"{figure_name}: run folder '{run.folder}': {fit_failure(comp)} -- the compaction "
-            f"model does not describe this run (drawn as failed, no model curve)"), stacklevel=2)
+            f"model does not describe this run (drawn as failed"
+            f"{', its model dotted' if comp.fit.at_bound is None else ', no model curve'})"),
+            stacklevel=2)
     return comp
+
+
+def _judge(run: RunData, fit, phi, pe) -> ModelJudgement | None:
+    """The fit against the seed spread of the run's case (None: the fit failed
+    already, or the run has no spread for its case or no particle count)."""
+    scatter = run.model_scatter
+    n_run = int(run.meta.get("n_particles") or 0)
+    if fit.failed or scatter is None or run.mu is None or n_run <= 0:
+        return None
+    case = scatter.case(run.shape_name, run.mu)
+    if case is None:
+        return None
+    return judge_fit(fit, curve_samples(phi, pe), case, scatter.n_particles, n_run)
 
 
 def fit_failure(comp: RunCompaction) -> str:
     """'fit failed: phi_max at bound 1.5' (upper), '... at bound max(phi) = 0.86'
-    (lower) or 'fit failed: phi_max = 1.0228 > 1' (unphysical)."""
+    (lower), 'fit failed: phi_max = 1.0228 > 1' (unphysical) or 'fit failed:
+    misses phi by -0.0123 at P/E 0.1 (t -5.2 against the seed spread)'."""
     fit = comp.fit
+    if not fit.failed and comp.judgement is not None and comp.judgement.miss is not None:
+        return f"fit failed: {comp.judgement.miss.describe()}"
     if fit.unphysical:
         return f"fit failed: phi_max = {fit.phi_max:.4f} > {compaction.PHI_MAX_PHYSICAL:g}"
     if fit.at_bound == "upper":
@@ -132,11 +168,28 @@ def xi_label(comp: RunCompaction) -> str:
 
 
 def phi_max_label(comp: RunCompaction) -> str:
-    """'phi_max = 0.9749', or the failure ('fit failed: phi_max at bound 1.5')
-    when the fit ended at a bound (no asymptote in the data)."""
-    if comp.fit.failed:
-        return fit_failure(comp).replace("phi_max", "$\\phi_{max}$")
+    """'phi_max = 0.9749', or 'fit failed' (the reason is in the panel's note,
+    :func:`failure_note`)."""
+    if comp.failed:
+        return "fit failed"
     return f"$\\phi_{{max}}$ = {comp.fit.phi_max:.4f}"
+
+
+def failure_note(comp: RunCompaction) -> str:
+    """The panel's note of a failed fit: :func:`fit_failure` in the figure's
+    symbols, a miss without 'against the seed spread' (the caption says it)."""
+    judgement = comp.judgement
+    if not comp.fit.failed and judgement is not None and judgement.miss is not None:
+        text = f"fit failed: {judgement.miss.describe(short=True)}"
+    else:
+        text = fit_failure(comp)
+    return text.replace("phi_max", "$\\phi_{max}$").replace("misses phi", "misses $\\phi$")
+
+
+def draws_failed_model(comp: RunCompaction) -> bool:
+    """True for a failed fit whose optimum lies inside its search (phi_max
+    above 1, or curves outside the seed spread): drawn dotted."""
+    return comp.failed and comp.fit.at_bound is None
 
 
 def model_phi_grid(fit: compaction.CompactionFit, n: int = 400) -> np.ndarray:
@@ -161,15 +214,17 @@ def phi_pe(runs, xi="fit"):
     fig, axes = new_figure(len(groups), 2)
     for row, (title, members) in enumerate(groups):
         ax_lin, ax_log = axes[row]
-        failures = []
+        failures, comps = [], []
         for k, run in members:
             c = run_color(k)
             comp = run_compaction(run, "phi_pe", xi)
+            comps.append(comp)
             fit = comp.fit
             label = f"{run.label}: {phi_max_label(comp)}, {xi_label(comp)}"
             limit = 1.05 * float(np.nanmax(comp.pe))
-            if fit.failed:
-                failures.append((run.label, phi_max_label(comp)))
+            if comp.failed:
+                failures.append((run.label, failure_note(comp)))
+            if comp.failed and not draws_failed_model(comp):
                 grid = p_model = np.empty(0)
             else:
                 grid = model_phi_grid(fit)
@@ -186,8 +241,9 @@ def phi_pe(runs, xi="fit"):
                 x, y = positive(comp.pe, comp.phi) if log else (comp.pe, comp.phi)
                 ax.plot(x, y, color=c, label=label, **MARKER)
                 curves = [(p_sd[keep_sd], sd_grid[keep_sd], "--", 1.0)]
-                if not fit.failed:
-                    curves.insert(0, (p_model[keep], grid[keep], "-", 1.4))
+                if grid.size:
+                    curves.insert(0, (p_model[keep], grid[keep],
+                                      ":" if comp.failed else "-", 1.4))
                 for px, py, ls, lw in curves:
                     if log:
                         px, py = positive(px, py)
@@ -204,6 +260,8 @@ def phi_pe(runs, xi="fit"):
         handles, _ = ax_lin.get_legend_handles_labels()
         if len(failures) < len(members):          # some model curve is drawn
             handles.append(proxy("model, Eq. Pglobal (fitted $\\phi_{max}$)"))
+        if any(draws_failed_model(c) for c in comps):
+            handles.append(proxy("model of a failed fit", ls=":"))
         handles.append(proxy("small deformation, Eq. Pgsd", ls="--"))
         legend(ax_lin, handles, loc="lower right")
     fig.suptitle(r"Fig. 2: packing fraction vs reduced pressure", fontsize="medium")
@@ -225,22 +283,26 @@ def bulk_modulus(runs, window=7, xi="fit"):
     fig, axes = new_figure(1, len(groups))
     for col, (title, members) in enumerate(groups):
         ax = axes[0, col]
-        failures = []
+        failures, comps = [], []
         for k, run in members:
             c = run_color(k)
             comp = run_compaction(run, "bulk_modulus", xi)
+            comps.append(comp)
             fit = comp.fit
             phi_u, _, k_e = compaction.bulk_modulus(comp.phi, comp.pe, window=int(window))
             x, y = positive(phi_u, k_e)
             ax.plot(x, y, color=c, label=f"{run.label}: {phi_max_label(comp)}, {xi_label(comp)}",
                     **MARKER)
-            if fit.failed:
-                failures.append((run.label, phi_max_label(comp)))
-                continue
-            grid = np.linspace(fit.phi_jam, float(comp.phi.max()), 300)
+            if comp.failed:
+                failures.append((run.label, failure_note(comp)))
+                if not draws_failed_model(comp):
+                    continue
+            top = min(float(comp.phi.max()), fit.phi_max - 1e-6 * (fit.phi_max - fit.phi_jam))
+            grid = np.linspace(fit.phi_jam, top, 300)
             k_model = compaction.bulk_modulus_model(grid, fit.phi_jam, fit.phi_max, fit.n_sides,
                                                     fit.z_jam, fit.xi, fit.exponent)
-            ax.plot(*positive(grid, k_model), color=c, linestyle="-", linewidth=1.4)
+            ax.plot(*positive(grid, k_model), color=c, linestyle=":" if comp.failed else "-",
+                    linewidth=1.4)
         ax.set_yscale("log")
         ax.set_xlabel(r"$\phi$")
         ax.set_ylabel(r"$K/E$")
@@ -248,6 +310,8 @@ def bulk_modulus(runs, window=7, xi="fit"):
         handles, _ = ax.get_legend_handles_labels()
         if len(failures) < len(members):
             handles.append(proxy("model, Eq. Kglobal"))
+        if any(draws_failed_model(c) for c in comps):
+            handles.append(proxy("model of a failed fit", ls=":"))
         legend(ax, handles, loc="upper left")
         mark_failed_fits(ax, failures, corner="lower right")
     fig.suptitle("Fig. 3: bulk modulus vs packing fraction", fontsize="medium")

@@ -39,7 +39,8 @@ from deckrun.io.run_layout import (RUN_INFO_FILE as META_FILE, RUN_INFO_KEYS,
 #: meaning, from deckrun.io.run_layout.RUN_INFO_KEYS). Aliases in META_ALIASES.
 META_KEYS: dict[str, tuple[type, str]] = {
     key: (kind, RUN_INFO_KEYS[key].doc)
-    for key, kind in (("label", str), ("shape", str), ("n_sides", int), ("mu", float),
+    for key, kind in (("label", str), ("shape", str), ("n_sides", int), ("n_particles", int),
+                      ("mu", float),
                       ("E", float), ("phi_jam", float), ("Z_jam", float),
                       ("Z_pp_jam", float), ("Z_Nc_jam", float))}
 META_ALIASES = {"phi_0": "phi_jam", "Z_0": "Z_jam", "z_jam": "Z_jam", "n_s": "n_sides"}
@@ -181,6 +182,10 @@ class RunData:
                                 :data:`Z_COLUMNS`: "Z" (Z_0 run.json's ``Z_jam``: a wall
                                 contact counted for its particle), "Z_pp" (``Z_pp_jam``:
                                 particle pairs only) or "Z_Nc" (``Z_Nc_jam``)
+
+    Attribute ``model_scatter`` (None unless set): the seed spread of the
+    run's case (:class:`deckrun.plots.model_spread.SeedScatter`) that the
+    compaction model's fit is judged against (deckrun.plots.macroscopic).
     """
 
     def __init__(self, folder, label: str | None = None, meta: Mapping | None = None,
@@ -202,6 +207,7 @@ class RunData:
         if label is not None:
             self.meta["label"] = label
         self._cache: dict[Path, CsvTable] = {}
+        self.model_scatter = None
 
     # ------------------------------------------------------------ metadata
 

@@ -9,6 +9,7 @@ by shape and each group gets its own panel, polygons first.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -116,6 +117,21 @@ def finite(*arrays):
     for a in arrays:
         keep &= np.isfinite(a)
     return [a[keep] for a in arrays]
+
+
+def first_crossing(x, y, level: float) -> float:
+    """y where x first reaches ``level`` (linear between the two samples
+    around it; x in recorded order), NaN when it never does. x, y:
+    ndarray(shape=[n])."""
+    x, y = finite(np.asarray(x, float), np.asarray(y, float))
+    hit = np.flatnonzero(x >= level)
+    if hit.size == 0:
+        return math.nan
+    k = int(hit[0])
+    if k == 0:
+        return float(y[0]) if x[0] == level else math.nan
+    x0, x1, y0, y1 = x[k - 1], x[k], y[k - 1], y[k]
+    return float(y0 + (y1 - y0) * (level - x0) / (x1 - x0)) if x1 > x0 else float(y1)
 
 
 def save_png(fig, path, dpi: int = DPI) -> Path:

@@ -59,3 +59,26 @@ def test_a_tiny_case_runs_through_the_sweep(tmp_path):
     ours = sum(1 for spec in FIGURES.values() if spec.applies is None)
     assert f"Figures ({ours} drawn, 0 skipped)" in page and {"kinds", "shear"} <= set(FIGURES)
     assert f'<a href="{name}/report.html">' in (tmp_path / "index.html").read_text()
+
+
+@pytest.mark.slow
+def test_jam_mu_jams_without_friction_and_compresses_with_the_run_s(tmp_path):
+    # the same packing jammed at mu 0 whatever the run's mu: the jammed state
+    # of -var jam_mu 0 -var mu 0.4 is that of the frictionless run, while the
+    # compression after it, and run.json, have mu 0.4
+    import json
+
+    def run(name, **variables):
+        values = {"N": "8", "PE_final": "2e-4", **variables}
+        interp = Interpreter(variables={k: [v] for k, v in values.items()},
+                             output_dir=str(tmp_path / name), stdout=io.StringIO())
+        interp.run_file(str(STUDY))
+        return json.loads((tmp_path / name / "run.json").read_text())
+
+    frictionless = run("mu0", mu="0")
+    switched = run("switched", mu="0.4", jam_mu="0")
+    frictional = run("mu04", mu="0.4")
+    assert switched["phi_jam"] == frictionless["phi_jam"]
+    assert switched["Z_jam"] == frictionless["Z_jam"]
+    assert switched["mu"] == 0.4 and frictionless["mu"] == 0.0
+    assert frictional["phi_jam"] != frictionless["phi_jam"]       # jamming with mu 0.4 differs

@@ -146,7 +146,10 @@ def test_an_unphysical_fit_is_drawn_as_failed_with_its_reason(tmp_path, name):
     good = build_figure(name, [RunData(write_run(tmp_path / "good", the_model))])
     with pytest.warns(PlotWarning, match=r"fit failed: phi_max = 1\.0500 > 1"):
         bad = build_figure(name, [RunData(write_run(tmp_path / "bad", beyond_one))])
-    assert len(bad.axes[0].lines) == len(good.axes[0].lines) - 1
+    # its optimum is drawn, dotted, where the good fit's model is solid
+    styles = [line.get_linestyle() for line in bad.axes[0].lines]
+    assert len(styles) == len(good.axes[0].lines) and ":" in styles
+    assert ":" not in [line.get_linestyle() for line in good.axes[0].lines]
     notes = [t.get_text() for ax in bad.axes for t in ax.texts]
     assert any("> 1" in t for t in notes)
 
@@ -161,3 +164,14 @@ def test_the_modulus_divergence_gives_phi_max_without_the_model():
         assert compaction.phi_max_from_modulus(phi, pe) == pytest.approx(phi_max, abs=1e-3)
     flat = np.linspace(0.80, 0.90, 30)
     assert np.isnan(compaction.phi_max_from_modulus(flat, 0.01 * (flat - 0.80)))
+
+
+def test_other_warnings_are_printed_once_inside_the_recording(capsys):
+    # the CLI prints what it recorded while still recording: each warning once
+    import warnings
+    from deckrun.plots.__main__ import _print_warnings
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        warnings.warn("a layout warning", UserWarning)
+        _print_warnings(caught)
+    assert capsys.readouterr().err.count("UserWarning: a layout warning") == 1

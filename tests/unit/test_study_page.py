@@ -19,6 +19,7 @@ DATA = ROOT / "docs" / "data" / "study500"
 SEEDS = ROOT / "docs" / "data" / "seeds100"
 T3 = ROOT / "docs" / "data" / "t3_100"
 T3_500 = ROOT / "docs" / "data" / "t3_500"
+PROTOCOL = ROOT / "docs" / "data" / "protocol100"
 IMAGES = "img/study500/"
 
 
@@ -64,7 +65,8 @@ def test_the_shipped_data_regenerate_the_page(tmp_path):
     shutil.copy(PAGE, page)
     out = tmp_path / "img"
     assert main(["paper", str(DATA), "-o", str(out), "--page", str(page), "--dpi", "40",
-                 "--seeds", str(SEEDS), "--element-study", str(T3), str(T3_500)]) == 0
+                 "--seeds", str(SEEDS), "--element-study", str(T3), str(T3_500),
+                 "--protocol-study", str(PROTOCOL)]) == 0
     assert page.read_text(encoding="utf-8") == PAGE.read_text(encoding="utf-8"), \
         "docs/paper.md's tables differ from its data: rerun the command under 'Reproduce'"
     shown = set(re.findall(re.escape(IMAGES) + r"((?:[\w.-]+/)?[\w.-]+\.png)", PAGE.read_text()))
