@@ -68,7 +68,9 @@ def snapshot(runs, field="pressure", dump=None, index=-1, chains=True, zoom=1.0)
     compaction levels): one panel per run and dump, in a row, on one colour
     scale. ``dump``: the particle series stem in the run folder (default:
     found). ``zoom`` in (0, 1]: the central zoom x zoom of the picture's
-    extent, a close-up with the element edges drawn (the paper's Fig. 1)."""
+    extent, a close-up with the element edges drawn (the paper's Fig. 1).
+    A walls dump beside the particle one (``dump walls ... file X_walls``)
+    adds the walls, or a periodic cell's outline, as thin black lines."""
     zoom = float(zoom)
     if not 0.0 < zoom <= 1.0:
         raise PlotDataError(f"snapshot: zoom must lie in (0, 1], got {zoom:g}")
@@ -84,7 +86,8 @@ def snapshot(runs, field="pressure", dump=None, index=-1, chains=True, zoom=1.0)
                                     f"(it has: {', '.join(fields)})")
             values = np.asarray(fields[field], float)
             values = values if values.ndim == 1 else np.linalg.norm(values, axis=1)
-            panels.append((run, contacts, entry, points, conn.reshape(-1, 3), values))
+            panels.append((run, contacts, entry, points, conn.reshape(-1, 3), values,
+                           pvd.with_name(pvd.stem + "_walls.pvd")))
     # one colour range over every panel, spanning the 1st-99th percentile of
     # their elements: a few corner elements at 5x the typical stress (seen
     # at N = 500) would otherwise flatten the picture; the bar shows the clipping
@@ -95,7 +98,7 @@ def snapshot(runs, field="pressure", dump=None, index=-1, chains=True, zoom=1.0)
     clipped = lo is not None and bool(np.nanmin(every) < lo or np.nanmax(every) > hi)
     close_up = zoom < 1.0
     fig, axes = new_figure(1, len(panels))
-    for col, (run, contacts, entry, points, tri, values) in enumerate(panels):
+    for col, (run, contacts, entry, points, tri, values, walls) in enumerate(panels):
         ax = axes[0, col]
         art = ax.tripcolor(points[:, 0], points[:, 1], tri, facecolors=values, cmap="coolwarm",
                            alpha=0.75 if chains else 1.0, vmin=lo, vmax=hi,
@@ -103,6 +106,8 @@ def snapshot(runs, field="pressure", dump=None, index=-1, chains=True, zoom=1.0)
                            linewidth=0.2 if close_up else 0.0)
         if chains and contacts is not None:
             _draw_chains(ax, contacts, entry)
+        if walls.exists():
+            _draw_walls(ax, walls, entry)
         ax.set_aspect("equal")
         if close_up:
             lo_xy, hi_xy = points.min(axis=0), points.max(axis=0)
@@ -123,10 +128,7 @@ def snapshot(runs, field="pressure", dump=None, index=-1, chains=True, zoom=1.0)
 
 def _draw_chains(ax, contacts, entry):
     """The force chains of the contact dump nearest in time to ``entry``."""
-    entries = read_pvd(contacts)
-    times = [e.time for e in entries]
-    k = int(np.argmin(np.abs(np.array(times) - entry.time)))
-    cpts, cconn, cfields = _read(contacts.parent / entries[k].file)
+    cpts, cconn, cfields = _read(_nearest_entry(contacts, entry))
     if not len(cconn):
         return
     segs = cpts[cconn.reshape(-1, 2)]
@@ -138,6 +140,24 @@ def _draw_chains(ax, contacts, entry):
     width = w_max * (0.1 + fn / fn.max()) if fn.max() > 0 else np.full(len(fn), 0.1 * w_max)
     colors = np.where(strong[:, None], [[0.8, 0.0, 0.0, 1.0]], [[0.0, 0.0, 0.0, 1.0]])
     ax.add_collection(LineCollection(segs, linewidths=width, colors=colors))
+
+
+def _nearest_entry(series, entry):
+    """The path of the dump of ``series`` (.pvd) nearest in time to ``entry``."""
+    entries = read_pvd(series)
+    k = int(np.argmin(np.abs(np.array([e.time for e in entries]) - entry.time)))
+    return series.parent / entries[k].file
+
+
+def _draw_walls(ax, walls, entry):
+    """The segments of the walls dump nearest in time to ``entry`` (the box's
+    walls, or a periodic cell's outline), thin black lines."""
+    if not read_pvd(walls):
+        return
+    points, conn, _ = _read(_nearest_entry(walls, entry))
+    if len(conn):
+        ax.add_collection(LineCollection(points[conn.reshape(-1, 2)], linewidths=0.8,
+                                         colors="black"))
 
 
 def _dump_step(entry) -> int | None:

@@ -108,3 +108,22 @@ def test_shapes_draws_the_dump_nearest_phi_with_the_fitted_undeformed_outlines(t
     dashed, solid = (c.get_segments() for c in fig.axes[0].collections[1:3])
     assert not np.allclose(np.sort(np.concatenate(dashed), axis=0),
                            np.sort(np.concatenate(solid), axis=0), atol=1e-3)
+
+
+def test_a_walls_dump_beside_the_particles_draws_the_walls(tmp_path):
+    # a periodic cell's walls dump holds its outline: four segments
+    from deckrun.io.vtk_output import write_walls_vtp
+    _dumps(tmp_path)
+    out = tmp_path / "out"
+    walls = PvdSeries(out / "p_walls.pvd")
+    corners = np.array([[-1.0, -1.0], [4.0, -1.0], [4.0, 2.0], [-1.0, 2.0]])
+    outline = np.array([[corners[k], corners[(k + 1) % 4]] for k in range(4)])
+    for step, t in ((0, 0.0), (10, 0.5)):
+        walls.add(t, write_walls_vtp(out / f"p_walls_{step:06d}.vtp", outline,
+                                     cell_data={"normal_force": np.zeros(4), "wall": np.arange(4)},
+                                     time=t))
+    fig = plot_figure("snapshot", [tmp_path], tmp_path / "walls.png", chains=False)
+    ax = fig.axes[0]
+    assert len(ax.collections) == 2                   # the meshes and the outline
+    segments = np.array(ax.collections[1].get_segments())
+    assert segments.shape == (4, 2, 2) and np.allclose(segments, outline)
