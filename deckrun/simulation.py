@@ -363,13 +363,15 @@ class Simulation(RunSettings):
         self.scene.shear_biaxial(inertial, velocity, lateral_stress, window, qp_tol, phi_tol)
 
     def shear_simple(self, inertial: float | None, velocity: float | None,
-                     pressure: float | None = None) -> None:
+                     pressure: float | None = None, window: float | None = None,
+                     qp_tol: float | None = None, phi_tol: float | None = None) -> None:
         """Simple shear of the periodic cell at constant normal stress: a2
         tilts at the shear rate gamma_dot = I0 / (<d> sqrt(rho / p)) (or
         its top edge moves at ``velocity`` m/s), the cell's height is
         driven by ``pressure`` Pa (None: the cell's P when the shear starts,
-        else the preparation stress)."""
-        self.scene.shear_simple(inertial, velocity, pressure)
+        else the preparation stress). ``window`` (shear strain), ``qp_tol``
+        (of tau/p), ``phi_tol``: the residual-state test (None: its defaults)."""
+        self.scene.shear_simple(inertial, velocity, pressure, window, qp_tol, phi_tol)
 
     def run(self, steps: int) -> None:
         """Advance ``steps`` time steps (fewer after :meth:`resume_run`)."""

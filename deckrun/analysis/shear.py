@@ -92,12 +92,14 @@ class ResidualState:
     """The verdict of :func:`residual_state`.
 
     reached : bool     both q/p and phi on a plateau over the window
-    window : float     axial strain width of the window (-)
-    eps_a_start, eps_a_end : float   the window's ends (-)
+    window : float     strain width of the window (-)
+    eps_a_start, eps_a_end : float   the window's ends (-), in the shear's strain
     samples : int      samples inside it
-    q_p, phi : SeriesPlateau
+    q_p, phi : SeriesPlateau   the stress ratio (q/p, or tau/p in a simple shear) and phi
     qp_tol, phi_tol : float  the tolerances the trends were held to
     reason : str       why not reached ("" when reached)
+    strain, ratio : str   the names of the strain and the stress ratio ("eps_a", "q/p";
+                       a simple shear: "gamma_s", "tau_p")
     """
 
     reached: bool
@@ -110,10 +112,14 @@ class ResidualState:
     qp_tol: float
     phi_tol: float
     reason: str = ""
+    strain: str = "eps_a"
+    ratio: str = "q/p"
 
     def as_dict(self) -> dict:
-        """Plain values (run.json)."""
-        return {"reached": self.reached, "window": self.window,
+        """Plain values (run.json); ``strain`` and ``ratio`` name what the
+        window and the q_p values measure."""
+        return {"reached": self.reached, "window": self.window, "strain": self.strain,
+                "ratio": self.ratio,
                 "eps_a_start": self.eps_a_start, "eps_a_end": self.eps_a_end,
                 "samples": self.samples, "qp_tol": self.qp_tol, "phi_tol": self.phi_tol,
                 "q_p_mean": self.q_p.mean, "q_p_std": self.q_p.std, "q_p_trend": self.q_p.trend,
@@ -132,7 +138,7 @@ def _plateau(x: np.ndarray, y: np.ndarray, window: float) -> SeriesPlateau:
 
 
 def residual_state(eps_a, q_p, phi, window: float, qp_tol: float,
-                   phi_tol: float) -> ResidualState:
+                   phi_tol: float, strain: str = "eps_a", ratio: str = "q/p") -> ResidualState:
     """Whether the shear reached a residual state, from its history.
 
     ``eps_a``, ``q_p``, ``phi``: ndarray(shape=[k]) samples of the axial
@@ -143,7 +149,9 @@ def residual_state(eps_a, q_p, phi, window: float, qp_tol: float,
     least-squares trend of q/p across the window is within ``qp_tol`` and
     that of phi within ``phi_tol`` (absolute): the plateau's level moves by
     less than the tolerance over the window, whatever its fluctuations
-    (reported as the standard deviations).
+    (reported as the standard deviations). ``strain``, ``ratio``: their
+    names in the verdict (a simple shear: "gamma_s", the shear strain,
+    and "tau_p").
     """
     eps_a = np.asarray(eps_a, dtype=np.float64)
     q_p = np.asarray(q_p, dtype=np.float64)
@@ -155,14 +163,14 @@ def residual_state(eps_a, q_p, phi, window: float, qp_tol: float,
 
     def verdict(reason, start=math.nan, end=math.nan, k=0, qs=_NAN_PLATEAU, ps=_NAN_PLATEAU):
         return ResidualState(not reason, float(window), float(start), float(end), int(k),
-                             qs, ps, float(qp_tol), float(phi_tol), reason)
+                             qs, ps, float(qp_tol), float(phi_tol), reason, strain, ratio)
 
     if eps_a.size == 0:
         return verdict("no samples")
     end = float(eps_a[-1])
     start = end - window
     if eps_a[0] > start:
-        return verdict(f"sheared to eps_a = {end:.4g}, less than one window ({window:g}) "
+        return verdict(f"sheared to {strain} = {end:.4g}, less than one window ({window:g}) "
                        f"past its first sample", start, end, eps_a.size)
     inside = eps_a >= start
     k = int(inside.sum())
@@ -172,7 +180,7 @@ def residual_state(eps_a, q_p, phi, window: float, qp_tol: float,
     ps = _plateau(eps_a[inside], phi[inside], window)
     reasons = []
     if not abs(qs.trend) <= qp_tol:
-        reasons.append(f"q/p trend {qs.trend:+.3g} over the window (tolerance {qp_tol:g})")
+        reasons.append(f"{ratio} trend {qs.trend:+.3g} over the window (tolerance {qp_tol:g})")
     if not abs(ps.trend) <= phi_tol:
         reasons.append(f"phi trend {ps.trend:+.3g} over the window (tolerance {phi_tol:g})")
     return verdict("; ".join(reasons), start, end, k, qs, ps)

@@ -119,8 +119,9 @@ class Shear(Command):
     inertia of one row of particles. The cell is remapped when a2 tilts
     past half the width (Lees-Edwards). ``gamma_s`` (the shear strain since
     here) and ``tau_p`` (shear over normal stress of the contacts) are its
-    thermo keywords. The residual-state test (``residual_window``,
-    ``qp_tol``, ``phi_tol``) is the biaxial shear's only.
+    thermo keywords. Its residual-state test is the biaxial one's with
+    gamma_s for eps_a and tau/p for q/p (``residual_window`` in shear
+    strain, ``qp_tol`` of tau/p), on the values of every step.
     """
 
     schema = Schema(
@@ -165,7 +166,8 @@ class Shear(Command):
                 raise DeckError("shear simple: lateral_stress is the biaxial shear's; "
                                 "give the normal stress as 'pressure'")
             ctx.sim.shear_simple(inertial=args.inertial, velocity=args.velocity,
-                                 pressure=args.pressure)
+                                 pressure=args.pressure, window=args.residual_window,
+                                 qp_tol=args.qp_tol, phi_tol=args.phi_tol)
             return
         if args.pressure is not None:
             raise DeckError("shear biaxial: pressure is the simple shear's; give the "

@@ -512,7 +512,8 @@ class Scene:
             rigid=self.rigid_flags(),
             area_initial=summary.area.copy(), centre_jam=summary.centroid.copy(),
             phi_jam=phi_jam, E=self.soft_E(), box_walls=self.box_walls,
-            box_shear=np.full(4, np.nan) if self.shear is None else self.shear.box0.copy(),
+            box_shear=(np.full(4, np.nan) if self.shear is None or self.shear.box0 is None
+                       else self.shear.box0.copy()),
             cell_lattice_jam=(np.full((2, 2), np.nan) if self.engine.cell is None
                               else self.engine.cell.lattice))
 
@@ -718,7 +719,8 @@ class Scene:
             given = p_now if math.isfinite(p_now) and p_now > 0 else self.stress
         return float(given)
 
-    def shear_simple(self, inertial=None, velocity=None, pressure=None):
+    def shear_simple(self, inertial=None, velocity=None, pressure=None, window=None,
+                     qp_tol=None, phi_tol=None):
         """``shear simple``: the periodic cell's a2 tilts at the shear rate
         gamma_dot = I0 / (<d> sqrt(rho / p)) (``inertial`` I0) or at the
         tilt speed ``velocity`` m/s (gamma_dot = V / L_y), a1 fixed, while
@@ -729,7 +731,13 @@ class Scene:
         Pa, else the cell's P now, else the preparation stress. The shear
         strain (thermo ``gamma_s``) starts at 0 here; the quasi-static
         integrator sees the tilt speed as twice a wall speed, so its step
-        moves a2 by ``strain_step`` of the cell's height."""
+        moves a2 by ``strain_step`` of the cell's height. ``window`` (shear
+        strain), ``qp_tol`` (of tau/p), ``phi_tol``: the residual-state
+        test after each run (None: the defaults of :mod:`deckrun.driver.shear`),
+        on gamma_s, tau_p and phi recorded every step
+        (:class:`deckrun.driver.shear.SimpleShear`)."""
+        from deckrun.driver import shear as shear_protocol
+
         cell = self.engine.cell
         if cell is None:
             raise DeckError("shear simple: needs a periodic cell ('walls periodic') first "
@@ -748,7 +756,8 @@ class Scene:
         cell.shear_strain = 0.0
         cell.set_pressure(pressure, rho * d * height * cell.area, axes="y",
                           drive1=(0.0, 0.0), drive2=(float(velocity), 0.0))
-        self.shear = None
+        self.shear = shear_protocol.SimpleShear(float(pressure), float(velocity), float(inertial),
+                                                **self._residual_test(window, qp_tol, phi_tol))
         self.compression_speed = 0.5 * float(velocity)
         self.compression_inertial = float(inertial)
 
@@ -781,10 +790,7 @@ class Scene:
             velocity = inertial * height / (2.0 * t_inertial)
         else:
             inertial = 2.0 * velocity * t_inertial / height
-        defaults = dict(window=shear_protocol.RESIDUAL_WINDOW, qp_tol=shear_protocol.RESIDUAL_QP_TOL,
-                        phi_tol=shear_protocol.RESIDUAL_PHI_TOL)
-        given = dict(window=window, qp_tol=qp_tol, phi_tol=phi_tol)
-        test = {k: defaults[k] if v is None else float(v) for k, v in given.items()}
+        test = self._residual_test(window, qp_tol, phi_tol)
         # the force-driven wall's mass: one column of particles (rho H <d>), as
         # the preparation's walls
         self.shear = shear_protocol.BiaxialShear(lateral_stress, float(velocity), float(inertial),
@@ -795,10 +801,29 @@ class Scene:
         if self.ref is not None:
             self.ref.box_shear = box.copy()
 
-    def _record_shear(self):
-        """One sample of the shear's history from the walls and areas now."""
+    @staticmethod
+    def _residual_test(window, qp_tol, phi_tol) -> dict:
+        """The residual-state test's settings, None taking the defaults of
+        :mod:`deckrun.driver.shear`."""
+        from deckrun.driver import shear as shear_protocol
+
+        defaults = dict(window=shear_protocol.RESIDUAL_WINDOW, qp_tol=shear_protocol.RESIDUAL_QP_TOL,
+                        phi_tol=shear_protocol.RESIDUAL_PHI_TOL)
+        given = dict(window=window, qp_tol=qp_tol, phi_tol=phi_tol)
+        return {k: defaults[k] if v is None else float(v) for k, v in given.items()}
+
+    def _record_shear(self, out):
+        """One sample of the shear's history: a simple shear's from the thermo
+        keywords it names (``out``, the run's outputs), a biaxial one's from
+        the walls and areas now."""
         from deckrun.analysis import shear as shear_stats
         from deckrun.driver import shear as shear_protocol
+
+        keywords = getattr(self.shear, "sample_keywords", None)
+        if keywords is not None:
+            values = out.values(list(keywords))
+            self.shear.record(*(values[k] for k in keywords))
+            return
 
         box = protocol.box_of(self.engine, self.box_walls)
         forces = self.engine.wall_normal_forces()[list(self.box_walls)]
@@ -811,14 +836,15 @@ class Scene:
         """The residual-state line after a run that sheared (on the thermo
         stream), and run.json rewritten with it."""
         state = self.shear.residual()
+        strain = self.shear.gamma_s if state.strain == "gamma_s" else self.shear.eps_a
         if state.reached:
-            line = (f"shear: residual state over eps_a {state.eps_a_start:.4f} .. "
-                    f"{state.eps_a_end:.4f}: q/p = {state.q_p.mean:.4f} +- {state.q_p.std:.4f} "
-                    f"(trend {state.q_p.trend:+.4f}), phi = {state.phi.mean:.4f} +- "
-                    f"{state.phi.std:.4f} (trend {state.phi.trend:+.4f})")
+            line = (f"shear: residual state over {state.strain} {state.eps_a_start:.4f} .. "
+                    f"{state.eps_a_end:.4f}: {state.ratio} = {state.q_p.mean:.4f} +- "
+                    f"{state.q_p.std:.4f} (trend {state.q_p.trend:+.4f}), phi = "
+                    f"{state.phi.mean:.4f} +- {state.phi.std:.4f} (trend {state.phi.trend:+.4f})")
         else:
-            line = f"shear: no residual state yet at eps_a = {self.shear.eps_a[-1]:.4f}: {state.reason}" \
-                if self.shear.eps_a else "shear: no residual state yet: no steps"
+            line = (f"shear: no residual state yet at {state.strain} = {strain[-1]:.4f}: "
+                    f"{state.reason}") if strain else "shear: no residual state yet: no steps"
         stream = self.settings.stdout
         if stream is None:
             import sys
@@ -923,7 +949,7 @@ class Scene:
                     stats = self.engine.step(h)
                     done += 1
                     if self.shear is not None:
-                        self._record_shear()
+                        self._record_shear(out)
                     vals = out.after_step(stats, done, progress)
                     if condition is not None:
                         cvals = vals if vals is not None and all(n in vals for n in names) \

@@ -1,4 +1,9 @@
-"""The biaxial shear protocol on an :class:`~deckrun.solver.engine.Engine`.
+"""The shear protocols on an :class:`~deckrun.solver.engine.Engine`.
+
+:class:`BiaxialShear` shears the walled box; :class:`SimpleShear` keeps
+the history of a periodic cell's simple shear (the cell drives itself,
+``PeriodicCell.set_pressure``) for the same residual-state test, in the
+shear strain gamma_s and tau/p.
 
 After ``prepare jam`` (and optionally ``compress isotropic``) the box's
 two axial walls (bottom, top) move towards each other at a constant speed
@@ -122,4 +127,51 @@ class BiaxialShear:
         return {"lateral_stress": self.lateral_stress, "axial_speed": self.speed,
                 "inertial": self.inertial, "box0": [float(v) for v in self.box0],
                 "eps_a": self.eps_a[-1] if self.eps_a else None,
+                "residual": self.residual().as_dict()}
+
+
+@dataclass
+class SimpleShear:
+    """The history of a periodic cell's simple shear at constant normal stress.
+
+    pressure : float, Pa         the normal stress held on the cell
+    speed : float, m/s           the tilt speed of a2 (the top edge against the bottom)
+    inertial : float | None      the inertial number the shear rate was set by
+    window, qp_tol, phi_tol      the residual-state test, in shear strain and tau/p
+    gamma_s, tau_p, phi : list of float   the history, one sample per step
+    """
+
+    pressure: float
+    speed: float
+    inertial: float | None
+    window: float = RESIDUAL_WINDOW
+    qp_tol: float = RESIDUAL_QP_TOL
+    phi_tol: float = RESIDUAL_PHI_TOL
+    gamma_s: list = field(default_factory=list)
+    tau_p: list = field(default_factory=list)
+    phi: list = field(default_factory=list)
+    #: the thermo keywords one sample is read from (``record``'s order)
+    sample_keywords = ("gamma_s", "tau_p", "phi")
+    box0 = None                   # no box: the analysis reference keeps no shear box
+
+    def before_step(self, engine, walls) -> None:
+        """Nothing: the cell's own drive holds the normal stress."""
+
+    def record(self, gamma_s: float, tau_p: float, phi: float) -> None:
+        """Keep one sample of the history."""
+        self.gamma_s.append(float(gamma_s))
+        self.tau_p.append(float(tau_p))
+        self.phi.append(float(phi))
+
+    def residual(self) -> ResidualState:
+        """The residual-state test over the recorded history: the window in
+        shear strain, the trend of tau/p held to ``qp_tol``."""
+        return residual_state(self.gamma_s, self.tau_p, self.phi, self.window, self.qp_tol,
+                              self.phi_tol, strain="gamma_s", ratio="tau_p")
+
+    def run_info(self) -> dict:
+        """What run.json keeps of the shear (the residual state at the time of asking)."""
+        return {"mode": "simple", "pressure": self.pressure, "tilt_speed": self.speed,
+                "inertial": self.inertial,
+                "gamma_s": self.gamma_s[-1] if self.gamma_s else None,
                 "residual": self.residual().as_dict()}

@@ -119,3 +119,15 @@ def test_residual_state_needs_one_window_and_enough_samples():
     state = residual_state(eps, q_p, phi, 0.05, 0.02, 0.002)
     assert not state.reached and "samples" in state.reason
     assert residual_state([], [], [], 0.05, 0.02, 0.002).reason == "no samples"
+
+
+def test_a_simple_shear_names_its_strain_and_ratio():
+    from deckrun.driver.shear import SimpleShear
+    shear = SimpleShear(pressure=100.0, speed=1e-3, inertial=1e-4, window=0.05)
+    for k in range(1001):                      # tau/p rising by 0.5 over the window
+        g = 1e-3 * k
+        shear.record(g, 0.2 + 10.0 * g, 0.8)
+    state = shear.residual()
+    assert not state.reached and "tau_p trend +0.5" in state.reason
+    assert state.eps_a_end == pytest.approx(1.0) and state.strain == "gamma_s"
+    assert shear.run_info()["residual"]["ratio"] == "tau_p"
