@@ -221,3 +221,20 @@ def test_a_rigid_shear_goes_on_through_the_lees_edwards_remapping(tmp_path):
     assert residual["q_p_mean"] == pytest.approx(rows.mean(), abs=2 * residual["q_p_std"])
     assert ("residual state over gamma_s" if residual["reached"]
             else "no residual state yet at gamma_s") in (tmp_path / "stdout.txt").read_text()
+
+
+def test_block_sweeps_hold_the_pressure_driven_cell(tmp_path):
+    """contact_solve blocks on the simple shear, whose cell height is a dof
+    of every contact problem: a frictionless step has one answer, so the
+    block sweeps land where the point NLGS does, within what the solver
+    tolerance (1e-4) leaves (measured: phi to 1e-6, tau/p to 2.5e-4)."""
+    deck = Path(__file__).parent / "periodic" / "shear_blocks.deck"
+    runs = {}
+    for cs in ("nlgs", "blocks"):
+        with open(tmp_path / f"{cs}.txt", "w") as out:
+            runs[cs] = run(deck, vars={"cs": cs}, output=tmp_path / cs, stdout=out).thermo
+    point, block = runs["nlgs"].iloc[-1], runs["blocks"].iloc[-1]
+    assert block["gamma_s"] == pytest.approx(point["gamma_s"], rel=1e-4) and point["gamma_s"] > 0.02
+    assert block["phi"] == pytest.approx(point["phi"], rel=1e-4)
+    assert block["P"] == pytest.approx(point["P"], rel=1e-3)
+    assert block["tau_p"] == pytest.approx(point["tau_p"], rel=1e-3) and point["tau_p"] > 0.05
