@@ -24,9 +24,10 @@ is reported and drawn as failed, with that level, the difference and its
 t. Fig. 3's curve is the paper's Kglobal, which drops terms of phi
 d(P/E)/dphi: on data that follow the fitted P/E exactly it lies 0.09-0.16
 below in ln K/E (phi_0 0.80, phi_max 0.99), so a miss in K can be that
-approximation rather than the P/E model. Each level is a separate test: with the seven levels a fit that
-describes its run is called a miss somewhat more often than one time in
-twenty; the t printed with each miss says by how much it was exceeded.
+approximation rather than the P/E model. Each level is a separate test:
+with the seven levels a fit that describes its run is called a miss
+somewhat more often than one time in twenty; the t printed with each miss
+says by how much it was exceeded.
 """
 
 from __future__ import annotations
