@@ -121,7 +121,7 @@ class Shear(Command):
     here) and ``tau_p`` (shear over normal stress of the contacts) are its
     thermo keywords. Its residual-state test is the biaxial one's with
     gamma_s for eps_a and tau/p for q/p (``residual_window`` in shear
-    strain, ``qp_tol`` of tau/p), on the values of every step.
+    strain, ``qp_tol`` of tau/p), on the values of every thermo row.
     """
 
     schema = Schema(

@@ -734,7 +734,7 @@ class Scene:
         moves a2 by ``strain_step`` of the cell's height. ``window`` (shear
         strain), ``qp_tol`` (of tau/p), ``phi_tol``: the residual-state
         test after each run (None: the defaults of :mod:`deckrun.driver.shear`),
-        on gamma_s, tau_p and phi recorded every step
+        on gamma_s, tau_p and phi recorded at every thermo row
         (:class:`deckrun.driver.shear.SimpleShear`)."""
         from deckrun.driver import shear as shear_protocol
 
@@ -812,16 +812,21 @@ class Scene:
         given = dict(window=window, qp_tol=qp_tol, phi_tol=phi_tol)
         return {k: defaults[k] if v is None else float(v) for k, v in given.items()}
 
-    def _record_shear(self, out):
-        """One sample of the shear's history: a simple shear's from the thermo
-        keywords it names (``out``, the run's outputs), a biaxial one's from
-        the walls and areas now."""
+    def _record_shear(self, out, row):
+        """One sample of the shear's history after a step: a biaxial one's
+        from the walls and areas now, every step; a simple shear's on the
+        steps that print a thermo row (``row``, its values; None on the
+        others), from the row when it holds the keywords the shear names,
+        else from the run's outputs ``out`` (its Love-Weber stress costs a
+        snapshot, a third of a rigid 16-pentagon step if taken every step)."""
         from deckrun.analysis import shear as shear_stats
         from deckrun.driver import shear as shear_protocol
 
         keywords = getattr(self.shear, "sample_keywords", None)
         if keywords is not None:
-            values = out.values(list(keywords))
+            if row is None:
+                return
+            values = row if all(k in row for k in keywords) else out.values(list(keywords))
             self.shear.record(*(values[k] for k in keywords))
             return
 
@@ -948,9 +953,9 @@ class Scene:
                         self.shear.before_step(self.engine, self.box_walls)
                     stats = self.engine.step(h)
                     done += 1
-                    if self.shear is not None:
-                        self._record_shear(out)
                     vals = out.after_step(stats, done, progress)
+                    if self.shear is not None:
+                        self._record_shear(out, vals)
                     if condition is not None:
                         cvals = vals if vals is not None and all(n in vals for n in names) \
                             else out.values(names)
@@ -975,7 +980,9 @@ class Scene:
                 # terminal's next line starts clean and no bar is redrawn
                 progress.close()
                 self.run_progress = None
-            out.after_step(self.engine.last_stats, done, force=True, end=True)
+            end_row = out.after_step(self.engine.last_stats, done, force=True, end=True)
+            if getattr(self.shear, "sample_keywords", None) and end_row is not None and done:
+                self._record_shear(out, end_row)      # a simple shear's end state
         if self.shear is not None:
             self.report_shear()
 

@@ -138,7 +138,7 @@ class SimpleShear:
     speed : float, m/s           the tilt speed of a2 (the top edge against the bottom)
     inertial : float | None      the inertial number the shear rate was set by
     window, qp_tol, phi_tol      the residual-state test, in shear strain and tau/p
-    gamma_s, tau_p, phi : list of float   the history, one sample per step
+    gamma_s, tau_p, phi : list of float   the history, one sample per thermo row
     """
 
     pressure: float

@@ -207,10 +207,9 @@ def test_a_rigid_shear_goes_on_through_the_lees_edwards_remapping(tmp_path):
     forces = engine_of(sheared).contact_forces()
     assert np.all(forces.body_b >= 0) and forces.body_a.size > 0
     assert sheared.thermo["tau_p"].iloc[len(gamma) // 2:].mean() > 0.1
-    # the residual-state test on the history of every step: its window
-    # ends at the last gamma_s, starts one window earlier, and its tau/p
-    # is the run's (the thermo rows in the window, every 50 steps, agree
-    # with the per-step mean to within the fluctuations)
+    # the residual-state test on the thermo rows: its window ends at the
+    # last gamma_s, starts one window earlier, and its tau/p is the mean of
+    # the rows inside it
     residual = sheared.info["shear"]["residual"]
     assert sheared.info["shear"]["mode"] == "simple"
     assert residual["strain"] == "gamma_s" and residual["ratio"] == "tau_p"
@@ -218,7 +217,8 @@ def test_a_rigid_shear_goes_on_through_the_lees_edwards_remapping(tmp_path):
     assert residual["eps_a_start"] == pytest.approx(gamma[-1] - residual["window"], rel=1e-9)
     inside = sheared.thermo["gamma_s"] >= residual["eps_a_start"]
     rows = sheared.thermo["tau_p"][inside].to_numpy()
-    assert residual["q_p_mean"] == pytest.approx(rows.mean(), abs=2 * residual["q_p_std"])
+    assert residual["samples"] == rows.size >= 10
+    assert residual["q_p_mean"] == pytest.approx(rows.mean(), rel=1e-12)
     assert ("residual state over gamma_s" if residual["reached"]
             else "no residual state yet at gamma_s") in (tmp_path / "stdout.txt").read_text()
 
