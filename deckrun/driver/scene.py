@@ -812,44 +812,20 @@ class Scene:
         given = dict(window=window, qp_tol=qp_tol, phi_tol=phi_tol)
         return {k: defaults[k] if v is None else float(v) for k, v in given.items()}
 
-    def _record_shear(self, out, row):
-        """One sample of the shear's history after a step: a biaxial one's
-        from the walls and areas now, every step; a simple shear's on the
-        steps that print a thermo row (``row``, its values; None on the
-        others), from the row when it holds the keywords the shear names,
-        else from the run's outputs ``out`` (its Love-Weber stress costs a
-        snapshot, a third of a rigid 16-pentagon step if taken every step)."""
-        from deckrun.analysis import shear as shear_stats
-        from deckrun.driver import shear as shear_protocol
-
-        keywords = getattr(self.shear, "sample_keywords", None)
-        if keywords is not None:
-            if row is None:
-                return
-            values = row if all(k in row for k in keywords) else out.values(list(keywords))
-            self.shear.record(*(values[k] for k in keywords))
-            return
-
-        box = protocol.box_of(self.engine, self.box_walls)
-        forces = self.engine.wall_normal_forces()[list(self.box_walls)]
-        s = forces / protocol.wall_lengths(box)
-        q_p = shear_stats.stress_ratio(0.5 * (s[2] + s[3]), 0.5 * (s[0] + s[1]))
-        phi = shear_protocol.particle_area(self.engine.store) / ((box[1] - box[0]) * (box[3] - box[2]))
-        self.shear.record(shear_stats.axial_strain(box, self.shear.box0), q_p, phi)
-
     def report_shear(self):
         """The residual-state line after a run that sheared (on the thermo
         stream), and run.json rewritten with it."""
         state = self.shear.residual()
-        strain = self.shear.gamma_s if state.strain == "gamma_s" else self.shear.eps_a
         if state.reached:
             line = (f"shear: residual state over {state.strain} {state.eps_a_start:.4f} .. "
                     f"{state.eps_a_end:.4f}: {state.ratio} = {state.q_p.mean:.4f} +- "
                     f"{state.q_p.std:.4f} (trend {state.q_p.trend:+.4f}), phi = "
                     f"{state.phi.mean:.4f} +- {state.phi.std:.4f} (trend {state.phi.trend:+.4f})")
+        elif math.isfinite(state.eps_a_end):
+            line = (f"shear: no residual state yet at {state.strain} = {state.eps_a_end:.4f}: "
+                    f"{state.reason}")
         else:
-            line = (f"shear: no residual state yet at {state.strain} = {strain[-1]:.4f}: "
-                    f"{state.reason}") if strain else "shear: no residual state yet: no steps"
+            line = "shear: no residual state yet: no steps"
         stream = self.settings.stdout
         if stream is None:
             import sys
@@ -955,7 +931,7 @@ class Scene:
                     done += 1
                     vals = out.after_step(stats, done, progress)
                     if self.shear is not None:
-                        self._record_shear(out, vals)
+                        self.shear.after_step(self.engine, self.box_walls, vals, out.values)
                     if condition is not None:
                         cvals = vals if vals is not None and all(n in vals for n in names) \
                             else out.values(names)
@@ -981,8 +957,8 @@ class Scene:
                 progress.close()
                 self.run_progress = None
             end_row = out.after_step(self.engine.last_stats, done, force=True, end=True)
-            if getattr(self.shear, "sample_keywords", None) and end_row is not None and done:
-                self._record_shear(out, end_row)      # a simple shear's end state
+            if self.shear is not None and done:
+                self.shear.at_run_end(end_row, out.values)
         if self.shear is not None:
             self.report_shear()
 

@@ -28,9 +28,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from deckrun.analysis.shear import ResidualState, residual_state
+from deckrun.analysis.shear import (ResidualState, axial_strain, residual_state,
+                                    stress_ratio)
 from deckrun.contact.snapshot import box_walls
-from deckrun.driver.protocol import box_of
+from deckrun.driver.protocol import box_of, wall_lengths
 from deckrun.geometry import polygon_geometry
 
 #: the residual-state test's defaults (``shear ... residual_window W qp_tol T
@@ -111,6 +112,19 @@ class BiaxialShear:
         """Make the right wall's force follow the current box height."""
         engine.store.walls[walls[1]].force = self.lateral_force(engine, walls)
 
+    def after_step(self, engine, walls, row, values) -> None:
+        """Record this step's sample from the walls and the particles' areas
+        (every step; ``row``, the thermo row printed if any, and ``values``,
+        the outputs' thermo values by name, are a simple shear's sources)."""
+        box = box_of(engine, walls)
+        s = engine.wall_normal_forces()[list(walls)] / wall_lengths(box)
+        q_p = stress_ratio(0.5 * (s[2] + s[3]), 0.5 * (s[0] + s[1]))
+        phi = particle_area(engine.store) / ((box[1] - box[0]) * (box[3] - box[2]))
+        self.record(axial_strain(box, self.box0), q_p, phi)
+
+    def at_run_end(self, row, values) -> None:
+        """Nothing: the last step's sample is the end state."""
+
     def record(self, eps_a: float, q_p: float, phi: float) -> None:
         """Keep one sample of the history."""
         self.eps_a.append(float(eps_a))
@@ -156,6 +170,25 @@ class SimpleShear:
 
     def before_step(self, engine, walls) -> None:
         """Nothing: the cell's own drive holds the normal stress."""
+
+    def after_step(self, engine, walls, row, values) -> None:
+        """Record a sample on the steps that print a thermo row (``row``, its
+        values; None on the others): taken every step, the Love-Weber stress
+        of tau_p costs a snapshot, a third of a rigid 16-pentagon step."""
+        if row is not None:
+            self._record_row(row, values)
+
+    def at_run_end(self, row, values) -> None:
+        """Record the end state's row when the run printed one after its last step."""
+        if row is not None:
+            self._record_row(row, values)
+
+    def _record_row(self, row, values) -> None:
+        """One sample from a thermo row, or from ``values`` (names -> dict) for
+        the keywords the row does not hold."""
+        if not all(k in row for k in self.sample_keywords):
+            row = values(list(self.sample_keywords))
+        self.record(*(row[k] for k in self.sample_keywords))
 
     def record(self, gamma_s: float, tau_p: float, phi: float) -> None:
         """Keep one sample of the history."""

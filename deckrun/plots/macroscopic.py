@@ -63,11 +63,16 @@ class RunCompaction:
     judgement: ModelJudgement | None = None
 
     @property
+    def miss(self):
+        """The level (model_spread.LevelCheck) at which the fit misses the data
+        by more than the seed spread, None when it does not or was not judged."""
+        return None if self.judgement is None else self.judgement.miss
+
+    @property
     def failed(self) -> bool:
         """True when the fit failed (:attr:`CompactionFit.failed`) or misses
         the data by more than the seed spread."""
-        return self.fit.failed or (self.judgement is not None
-                                   and self.judgement.miss is not None)
+        return self.fit.failed or self.miss is not None
 
     @property
     def xi_fitted(self) -> bool:
@@ -122,9 +127,9 @@ def _judge(run: RunData, fit, phi, pe) -> ModelJudgement | None:
     already, or the run has no spread for its case or no particle count)."""
     scatter = run.model_scatter
     n_run = int(run.meta.get("n_particles") or 0)
-    if fit.failed or scatter is None or run.mu is None or n_run <= 0:
+    if fit.failed or scatter is None or n_run <= 0:
         return None
-    case = scatter.case(run.shape_name, run.mu)
+    case = scatter.case(run.shape_name)
     if case is None:
         return None
     return judge_fit(fit, curve_samples(phi, pe), case, scatter.n_particles, n_run)
@@ -135,8 +140,8 @@ def fit_failure(comp: RunCompaction) -> str:
     (lower), 'fit failed: phi_max = 1.0228 > 1' (unphysical) or 'fit failed:
     misses phi by -0.0123 at P/E 0.1 (t -5.2 against the seed spread)'."""
     fit = comp.fit
-    if not fit.failed and comp.judgement is not None and comp.judgement.miss is not None:
-        return f"fit failed: {comp.judgement.miss.describe()}"
+    if comp.miss is not None:                 # judged only when the fit did not fail
+        return f"fit failed: {comp.miss.describe()}"
     if fit.unphysical:
         return f"fit failed: phi_max = {fit.phi_max:.4f} > {compaction.PHI_MAX_PHYSICAL:g}"
     if fit.at_bound == "upper":
@@ -178,11 +183,8 @@ def phi_max_label(comp: RunCompaction) -> str:
 def failure_note(comp: RunCompaction) -> str:
     """The panel's note of a failed fit: :func:`fit_failure` in the figure's
     symbols, a miss without 'against the seed spread' (the caption says it)."""
-    judgement = comp.judgement
-    if not comp.fit.failed and judgement is not None and judgement.miss is not None:
-        text = f"fit failed: {judgement.miss.describe(short=True)}"
-    else:
-        text = fit_failure(comp)
+    text = fit_failure(comp) if comp.miss is None else \
+        f"fit failed: {comp.miss.describe(short=True)}"
     return text.replace("phi_max", "$\\phi_{max}$").replace("misses phi", "misses $\\phi$")
 
 

@@ -135,9 +135,9 @@ class SeedScatter:
         frictions = {shape: sorted(by_mu) for shape, by_mu in grouped.items()}
         return cls(int(n_particles), spread, frictions)
 
-    def case(self, shape: str, mu: float | None = None) -> dict | None:
-        """{(quantity, P/E): PooledSpread} of a shape (any friction: the spread
-        is pooled over the study's), None when the study lacks the shape."""
+    def case(self, shape: str) -> dict | None:
+        """{(quantity, P/E): PooledSpread} of a shape (for any friction: the
+        spread is pooled over the study's), None when the study lacks it."""
         return self.spread.get(shape)
 
 
@@ -156,13 +156,16 @@ class LevelCheck:
     def misses(self) -> bool:
         return resolved(self.t, self.dof) == "yes"
 
+    def difference(self) -> str:
+        """'+0.0063 at P/E 0.1 (t +6.6)' (4 decimals for phi, 2 for ln K/E)."""
+        digits = 4 if self.quantity == "phi" else 2
+        return f"{self.delta:+.{digits}f} at P/E {self.level:g} (t {self.t:+.1f})"
+
     def describe(self, short: bool = False) -> str:
         """'misses phi by +0.0063 at P/E 0.1 (t +6.6 against the seed spread)';
         ``short``: without 'against the seed spread' (a figure's note)."""
-        digits = 4 if self.quantity == "phi" else 2
-        against = "" if short else " against the seed spread"
-        return (f"misses {self.quantity} by {self.delta:+.{digits}f} at P/E {self.level:g} "
-                f"(t {self.t:+.1f}{against})")
+        text = f"misses {self.quantity} by {self.difference()}"
+        return text if short else text[:-1] + " against the seed spread)"
 
 
 @dataclass(frozen=True)
@@ -233,10 +236,7 @@ def seed_scatter(runs) -> SeedScatter:
 
 
 def _check_cell(check: LevelCheck | None) -> str:
-    if check is None:
-        return "-"
-    digits = 4 if check.quantity == "phi" else 2
-    return f"{check.delta:+.{digits}f} at P/E {check.level:g} (t {check.t:+.1f})"
+    return "-" if check is None else check.difference()
 
 
 def judgement_table_markdown(rows, scatter: SeedScatter) -> str:

@@ -16,7 +16,7 @@ import math
 from collections import defaultdict
 
 from deckrun.plots.markdown_tables import table as _table
-from deckrun.plots.seed_spread import Spread, resolved, welch
+from deckrun.plots.seed_spread import Spread, plus_minus, step_cell, welch
 
 #: (column title, CaseValues -> value, decimals)
 QUANTITIES = (
@@ -36,13 +36,6 @@ def preparation(v) -> str:
     """'jammed at mu X' (the case's friction while jamming)."""
     jam = v.jam_mu if math.isfinite(v.jam_mu) else v.mu
     return f"jammed at mu {jam:g}"
-
-
-def _pm(s: Spread, digits: int) -> str:
-    if not math.isfinite(s.mean):
-        return "-"
-    sd = f" ± {s.sd:.{digits}f}" if math.isfinite(s.sd) else ""
-    return f"{s.mean:.{digits}f}{sd}"
 
 
 def protocol_tables_markdown(protocol_values, seed_values) -> str:
@@ -68,7 +61,8 @@ def protocol_tables_markdown(protocol_values, seed_values) -> str:
         for side in (0, 1):
             cases = [pair[side] for pair in members]
             rows.append([f"{shape}, mu {mu:g}", preparation(cases[0]), str(len(cases))]
-                        + [_pm(Spread.of(get(c) for c in cases), d) for _, get, d in QUANTITIES])
+                        + [plus_minus(Spread.of(get(c) for c in cases), d)
+                           for _, get, d in QUANTITIES])
     out += _table(["case", "preparation", "seeds"] + titles, rows)
     out += ["", "Jammed without friction less jammed with it: the difference of the seed "
             "means (Welch's t), and whether it is resolved (95 %, two-sided).", ""]
@@ -78,9 +72,7 @@ def protocol_tables_markdown(protocol_values, seed_values) -> str:
         for _, get, digits in QUANTITIES:
             a = Spread.of(get(ref) for ref, _ in members)
             b = Spread.of(get(other) for _, other in members)
-            t, dof = welch(a, b)
-            cells.append("-" if not math.isfinite(t) else
-                         f"{b.mean - a.mean:+.{digits}f} ({t:+.1f}), {resolved(t, dof)}")
+            cells.append(step_cell(b.mean - a.mean, *welch(a, b), digits))
         rows.append([f"{shape}, mu {mu:g}"] + cells)
     out += _table(["case"] + titles, rows)
     return "\n".join(out) + "\n"

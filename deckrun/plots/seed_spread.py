@@ -113,7 +113,8 @@ def resolved(t: float, dof: float) -> str:
     return "yes" if abs(t) > stats.t.ppf(0.5 + CONFIDENCE / 2, dof) else "no"
 
 
-def _pm(s: Spread, digits: int) -> str:
+def plus_minus(s: Spread, digits: int) -> str:
+    """'mean ± sd' with ``digits`` decimals; the mean alone without an sd, '-' without a mean."""
     if not math.isfinite(s.mean):
         return "-"
     if not math.isfinite(s.sd):
@@ -139,7 +140,8 @@ def mu_steps(mus) -> list[tuple[float, float]]:
     return steps
 
 
-def _step_cell(delta: float, t: float, dof: float, digits: int) -> str:
+def step_cell(delta: float, t: float, dof: float, digits: int) -> str:
+    """'+0.12 (+3.4), yes': a difference, its t and whether it is resolved; '-' without t."""
     if not math.isfinite(t):
         return "-"
     return f"{delta:+.{digits}f} ({t:+.1f}), {resolved(t, dof)}"
@@ -169,7 +171,7 @@ def seed_tables_markdown(seed_values, single_values=()) -> str:
     for title_range in (QUANTITIES[:6], QUANTITIES[6:]):
         out += _table(["case", "seeds"] + [t for t, _, _ in title_range],
                       [[f"{shape}, mu {mu:g}", str(len(groups[(shape, mu)]))]
-                       + [_pm(spread[(shape, mu)][t], d) for t, _, d in title_range]
+                       + [plus_minus(spread[(shape, mu)][t], d) for t, _, d in title_range]
                        for shape, mu in sorted(groups, key=lambda k: (shapes.index(k[0]), k[1]))])
         out.append("")
     out += [f"#### Trends in mu against the seed spread ({CONFIDENCE:.0%}, two-sided)", "",
@@ -184,11 +186,11 @@ def seed_tables_markdown(seed_values, single_values=()) -> str:
             for lo, hi in shape_steps[shape]:
                 a, b = spread[(shape, lo)][title], spread[(shape, hi)][title]
                 t, dof = welch(a, b)
-                seed_cells[(lo, hi)] = _step_cell(b.mean - a.mean, t, dof, digits)
+                seed_cells[(lo, hi)] = step_cell(b.mean - a.mean, t, dof, digits)
                 va, vb = single.get((shape, lo)), single.get((shape, hi))
                 delta = get(vb) - get(va) if va is not None and vb is not None else math.nan
                 t1, dof1 = single_seed_t(delta, a, b, n_seeds_n, n_single)
-                single_cells[(lo, hi)] = _step_cell(delta, t1, dof1, digits)
+                single_cells[(lo, hi)] = step_cell(delta, t1, dof1, digits)
             if shape_steps[shape]:
                 seed_rows.append([shape, title] + [seed_cells.get(k, "-") for k in all_steps])
                 single_rows.append([shape, title] + [single_cells.get(k, "-") for k in all_steps])

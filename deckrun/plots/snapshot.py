@@ -128,7 +128,10 @@ def snapshot(runs, field="pressure", dump=None, index=-1, chains=True, zoom=1.0)
 
 def _draw_chains(ax, contacts, entry):
     """The force chains of the contact dump nearest in time to ``entry``."""
-    cpts, cconn, cfields = _read(_nearest_entry(contacts, entry))
+    path = _nearest_entry(contacts, entry)
+    if path is None:
+        return
+    cpts, cconn, cfields = _read(path)
     if not len(cconn):
         return
     segs = cpts[cconn.reshape(-1, 2)]
@@ -143,8 +146,11 @@ def _draw_chains(ax, contacts, entry):
 
 
 def _nearest_entry(series, entry):
-    """The path of the dump of ``series`` (.pvd) nearest in time to ``entry``."""
+    """The path of the dump of ``series`` (.pvd) nearest in time to ``entry``,
+    None when the series is empty."""
     entries = read_pvd(series)
+    if not entries:
+        return None
     k = int(np.argmin(np.abs(np.array([e.time for e in entries]) - entry.time)))
     return series.parent / entries[k].file
 
@@ -152,9 +158,10 @@ def _nearest_entry(series, entry):
 def _draw_walls(ax, walls, entry):
     """The segments of the walls dump nearest in time to ``entry`` (the box's
     walls, or a periodic cell's outline), thin black lines."""
-    if not read_pvd(walls):
+    path = _nearest_entry(walls, entry)
+    if path is None:
         return
-    points, conn, _ = _read(_nearest_entry(walls, entry))
+    points, conn, _ = _read(path)
     if len(conn):
         ax.add_collection(LineCollection(points[conn.reshape(-1, 2)], linewidths=0.8,
                                          colors="black"))

@@ -56,11 +56,11 @@ def test_a_seed_scatter_pools_each_shape_over_its_frictions():
              ("pentagons", 0.4, samples(0.80)), ("pentagons", 0.4, samples(0.84)),
              ("disks", 0.0, samples(0.5))]
     scatter = SeedScatter.of(cases, 100)
-    s = scatter.case("pentagons", 0.4)[("phi", 0.1)]
+    s = scatter.case("pentagons")[("phi", 0.1)]
     # squares 2e-4 and 8e-4 over 1 + 1 degrees of freedom
     assert s.dof == 2 and s.sd == pytest.approx(math.sqrt(5e-4))
     assert scatter.frictions["pentagons"] == [0.0, 0.4]
-    assert scatter.case("hexagons", 0.4) is None
+    assert scatter.case("hexagons") is None
 
 
 def fit_of(phi_max=PHI_MAX):
