@@ -19,9 +19,10 @@ import numpy as np
 from ..errors import NumericalFailure
 from . import assembly_kernels as kern
 from . import reference
-from .elements import (LUMPING_ROW_SUM, VOLUME_PER_ELEMENT, VOLUME_PER_VERTEX_WEIGHTED,
-                       formulation_data, quadrature, shape_functions)
+from .elements import (LUMPING_ROW_SUM, SHEAR_ON_EDGES, VOLUME_PER_ELEMENT,
+                       VOLUME_PER_VERTEX_WEIGHTED, formulation_data, quadrature, shape_functions)
 from .material import Material
+from .smoothing import cell_gradients, edge_cells
 
 
 class ElementInversion(NumericalFailure):
@@ -142,6 +143,18 @@ def _vertex_weight_data(fd):
     return _NO_WEIGHTS
 
 
+_NO_CELLS = (np.zeros((1, 4), dtype=np.int64), np.full((1, 2), -1, dtype=np.int64),
+             np.zeros((1, 2, 3), dtype=np.int64))
+
+
+def _cell_data(fd, elements):
+    """(shear_on_edges, cell nodes, cell triangles, positions) for the kernels."""
+    if fd.shear_mode != SHEAR_ON_EDGES:
+        return (False,) + _NO_CELLS
+    cells = edge_cells(elements)
+    return True, cells.nodes, cells.elements, cells.positions
+
+
 def _law_code(material: Material) -> int:
     if material.model == "rigid":
         raise ValueError("a rigid material has no internal force; use the rigid-body dofs")
@@ -154,7 +167,7 @@ def internal_force_and_tangent(formulation: str, material: Material, X, elements
 
     Parameters
     ----------
-    formulation : "T3", "T3-ANP", "T6" or "T6-ANP"
+    formulation : one of ``deckrun.fem.formulations.FORMULATIONS``
     material : Material (linear or neohookean)
     X : (B, n, 2) or (n, 2) reference coordinates, m
     elements : (m, 3) or (m, 6) int connectivity (ReferenceMesh order)
@@ -203,7 +216,8 @@ def internal_force_and_tangent(formulation: str, material: Material, X, elements
     kern.force_tangent_kernel(X, u, elements, fd.dN, fd.w, fd.area_hessian, fd.volume_mode,
                               fd.volume_corners, ptr, adj, pptr, pnodes, ppos, Lw, Hw, law,
                               material.mu, material.lam, need_tangent, f, K, g, ve, Ve,
-                              pnode, cnode, status, status_J, g3, ve3, Ve3)
+                              pnode, cnode, status, status_J, g3, ve3, Ve3,
+                              *_cell_data(fd, elements))
     bad = np.flatnonzero(status >= 0)
     if bad.size:
         b = bad[0]
@@ -227,7 +241,8 @@ def strain_energy(formulation: str, material: Material, X, elements, u) -> np.nd
     status_J = np.zeros(B)
     kern.energy_kernel(X, u, elements, fd.dN, fd.w, fd.volume_mode, fd.volume_corners, ptr, adj,
                        _vertex_weight_data(fd)[0],
-                       law, material.mu, material.lam, energy, status, status_J)
+                       law, material.mu, material.lam, energy, status, status_J,
+                       *_cell_data(fd, elements))
     bad = np.flatnonzero(status >= 0)
     if bad.size:
         b = bad[0]
@@ -304,6 +319,24 @@ def _nodal_sum(per_node, nodes, n):
     return out
 
 
+def _edge_cell_shear_stress(material, X, elements, u):
+    """Cauchy shear part of the edge cells of every triangle, (B, m, 3, 2, 2),
+    Pa: the cells of its edges 01, 12, 20."""
+    cells = edge_cells(elements)
+    b, _ = cell_gradients(X, elements, cells)
+    F = np.eye(2) + np.einsum("bcki,bckJ->bciJ", u[:, cells.nodes], b)
+    if material.model == "neohookean":
+        J = np.linalg.det(F)
+        if np.any(J <= 0):
+            bb, c = np.argwhere(J <= 0)[0]
+            raise ElementInversion(bb, cells.elements[c, 0], J[bb, c], "T3-ES")
+        s = material.mu / J[..., None, None] * (np.einsum("...iJ,...kJ->...ik", F, F) - np.eye(2))
+    else:
+        H = F - np.eye(2)
+        s = material.mu * (H + np.swapaxes(H, -1, -2))
+    return s[:, cells.of_element]
+
+
 def element_fields(formulation: str, material: Material, X, elements, u) -> dict:
     """Per-element stress and strain measures of B bodies.
 
@@ -345,6 +378,9 @@ def element_fields(formulation: str, material: Material, X, elements, u) -> dict
         s_mu = 2.0 * mu * eps
     ve = np.sum(wq * jq, axis=2)
     s_mu = np.einsum("bmq,bmqij->bmij", wq, s_mu) / Ve[..., None, None]
+    if fd.shear_mode == SHEAR_ON_EDGES:
+        # each third of a triangle carries the shear stress of its edge's cell
+        s_mu = _edge_cell_shear_stress(material, X, elements, u).mean(axis=2)
     if fd.volume_mode == VOLUME_PER_ELEMENT:
         Jg = ve / Ve
         _, dU, _ = reference._U(material.model, lam, Jg)

@@ -49,6 +49,52 @@ def _U(law, lam, J):
 
 
 @njit(cache=True, inline="always")
+def _shear_at_point(F00, F01, F10, F11, J, dNdX, k, wq, law, mu, need_tangent, cvec, fe, Ke):
+    """Add the shear part of one point of weight wq (m^2) to fe (2k,) and Ke
+    (2k, 2k): F the deformation gradient there (J its determinant, > 0 for
+    the neo-Hookean law), dNdX (k, 2) the reference gradients of the k
+    nodes' shape functions. Fills cvec (k, 2) with the current gradients
+    dN/dx (neo-Hookean; the reference ones for the linear law)."""
+    if law == LAW_NEOHOOKEAN:
+        # F^{-T}
+        t00 = F11 / J
+        t01 = -F10 / J
+        t10 = -F01 / J
+        t11 = F00 / J
+        P00 = mu * (F00 - t00)
+        P01 = mu * (F01 - t01)
+        P10 = mu * (F10 - t10)
+        P11 = mu * (F11 - t11)
+        for I in range(k):
+            # c_I[i] = F^{-T}_iJ dN_I/dX_J = dN_I/dx_i
+            cvec[I, 0] = t00 * dNdX[I, 0] + t01 * dNdX[I, 1]
+            cvec[I, 1] = t10 * dNdX[I, 0] + t11 * dNdX[I, 1]
+    else:
+        e01 = 0.5 * (F01 + F10)
+        P00 = 2.0 * mu * (F00 - 1.0)
+        P01 = 2.0 * mu * e01
+        P10 = P01
+        P11 = 2.0 * mu * (F11 - 1.0)
+        for I in range(k):
+            cvec[I, 0] = dNdX[I, 0]
+            cvec[I, 1] = dNdX[I, 1]
+    for I in range(k):
+        fe[2 * I] += wq * (P00 * dNdX[I, 0] + P01 * dNdX[I, 1])
+        fe[2 * I + 1] += wq * (P10 * dNdX[I, 0] + P11 * dNdX[I, 1])
+    if need_tangent:
+        # A_iJkL = mu d_ik d_JL + mu c-terms; block (I,K) of the tangent:
+        # mu d_ik (a_I . a_K) + mu c_I[k] c_K[i]
+        for I in range(k):
+            for K in range(k):
+                dot = dNdX[I, 0] * dNdX[K, 0] + dNdX[I, 1] * dNdX[K, 1]
+                s = wq * mu
+                Ke[2 * I, 2 * K] += s * (dot + cvec[I, 0] * cvec[K, 0])
+                Ke[2 * I, 2 * K + 1] += s * cvec[I, 1] * cvec[K, 0]
+                Ke[2 * I + 1, 2 * K] += s * cvec[I, 0] * cvec[K, 1]
+                Ke[2 * I + 1, 2 * K + 1] += s * (dot + cvec[I, 1] * cvec[K, 1])
+
+
+@njit(cache=True, inline="always")
 def _shear_and_volume(Xb, ub, conn, dN, w, law, mu, need_tangent,
                       dNdX, cvec, fe, Ke, ge, weighted, Lw, va, Va, ga):
     """Shear part (force fe (2k,), tangent Ke (2k,2k)) and the current /
@@ -121,21 +167,11 @@ def _shear_and_volume(Xb, ub, conn, dN, w, law, mu, need_tangent,
         if law == LAW_NEOHOOKEAN and J <= 0.0:
             # inverted: the caller stops; skip the (undefined) rest
             continue
+        _shear_at_point(F00, F01, F10, F11, J, dNdX, k, wq, law, mu, need_tangent,
+                        cvec, fe, Ke)
         if law == LAW_NEOHOOKEAN:
-            # F^{-T}
-            t00 = F11 / J
-            t01 = -F10 / J
-            t10 = -F01 / J
-            t11 = F00 / J
-            P00 = mu * (F00 - t00)
-            P01 = mu * (F01 - t01)
-            P10 = mu * (F10 - t10)
-            P11 = mu * (F11 - t11)
             v += wq * J
             for I in range(k):
-                # c_I[i] = F^{-T}_iJ dN_I/dX_J = dN_I/dx_i
-                cvec[I, 0] = t00 * dNdX[I, 0] + t01 * dNdX[I, 1]
-                cvec[I, 1] = t10 * dNdX[I, 0] + t11 * dNdX[I, 1]
                 ge[2 * I] += wq * J * cvec[I, 0]
                 ge[2 * I + 1] += wq * J * cvec[I, 1]
             if weighted:
@@ -146,15 +182,8 @@ def _shear_and_volume(Xb, ub, conn, dN, w, law, mu, need_tangent,
                         ga[c, 2 * I] += s * cvec[I, 0]
                         ga[c, 2 * I + 1] += s * cvec[I, 1]
         else:
-            e01 = 0.5 * (F01 + F10)
-            P00 = 2.0 * mu * (F00 - 1.0)
-            P01 = 2.0 * mu * e01
-            P10 = P01
-            P11 = 2.0 * mu * (F11 - 1.0)
             v += wq * (F00 + F11 - 1.0)
             for I in range(k):
-                cvec[I, 0] = dNdX[I, 0]
-                cvec[I, 1] = dNdX[I, 1]
                 ge[2 * I] += wq * dNdX[I, 0]
                 ge[2 * I + 1] += wq * dNdX[I, 1]
             if weighted:
@@ -164,20 +193,6 @@ def _shear_and_volume(Xb, ub, conn, dN, w, law, mu, need_tangent,
                     for I in range(k):
                         ga[c, 2 * I] += s * dNdX[I, 0]
                         ga[c, 2 * I + 1] += s * dNdX[I, 1]
-        for I in range(k):
-            fe[2 * I] += wq * (P00 * dNdX[I, 0] + P01 * dNdX[I, 1])
-            fe[2 * I + 1] += wq * (P10 * dNdX[I, 0] + P11 * dNdX[I, 1])
-        if need_tangent:
-            # A_iJkL = mu d_ik d_JL + mu c-terms; block (I,K) of the tangent:
-            # mu d_ik (a_I . a_K) + mu c_I[k] c_K[i]
-            for I in range(k):
-                for K in range(k):
-                    dot = dNdX[I, 0] * dNdX[K, 0] + dNdX[I, 1] * dNdX[K, 1]
-                    s = wq * mu
-                    Ke[2 * I, 2 * K] += s * (dot + cvec[I, 0] * cvec[K, 0])
-                    Ke[2 * I, 2 * K + 1] += s * cvec[I, 1] * cvec[K, 0]
-                    Ke[2 * I + 1, 2 * K] += s * cvec[I, 0] * cvec[K, 1]
-                    Ke[2 * I + 1, 2 * K + 1] += s * (dot + cvec[I, 1] * cvec[K, 1])
     return v, V, Jmin
 
 
@@ -255,11 +270,127 @@ def _vertex_weighted_volume(b, elements, node_ptr, node_elems, patch_ptr, patch_
         _add_patch_outer(K, b, patch_nodes, p0, npat, cnode[b, a], dva)
 
 
+@njit(cache=True)
+def _edge_cell_shear(b, Xb, ub, elements, cell_nodes, cell_elems, cell_pos, law, mu,
+                     need_tangent, f, K, status, status_J):
+    """Shear part of body b on the edge smoothing cells (ES-FEM), added to
+    f[b] and K[b]: each cell's smoothed gradient (``deckrun.fem.smoothing``)
+    gives one constant F over the cell's area. A cell with det F <= 0
+    (neo-Hookean) sets status[b] to its first triangle and stops."""
+    bvec = np.empty((4, 2))
+    cvec = np.empty((4, 2))
+    fe = np.empty(8)
+    Ke = np.empty((8, 8))
+    for cell in range(cell_nodes.shape[0]):
+        conn = cell_nodes[cell]
+        for I in range(4):
+            bvec[I, 0] = 0.0
+            bvec[I, 1] = 0.0
+        area = 0.0
+        for s in range(2):
+            e = cell_elems[cell, s]
+            if e < 0:
+                continue
+            n0, n1, n2 = elements[e, 0], elements[e, 1], elements[e, 2]
+            x0, y0 = Xb[n0, 0], Xb[n0, 1]
+            x1, y1 = Xb[n1, 0], Xb[n1, 1]
+            x2, y2 = Xb[n2, 0], Xb[n2, 1]
+            twice = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
+            # A_e / 3 times grad N_i = A_e / 3 (rot of the opposite edge) / 2 A_e
+            bvec[cell_pos[cell, s, 0], 0] += (y1 - y2) / 6.0
+            bvec[cell_pos[cell, s, 0], 1] += (x2 - x1) / 6.0
+            bvec[cell_pos[cell, s, 1], 0] += (y2 - y0) / 6.0
+            bvec[cell_pos[cell, s, 1], 1] += (x0 - x2) / 6.0
+            bvec[cell_pos[cell, s, 2], 0] += (y0 - y1) / 6.0
+            bvec[cell_pos[cell, s, 2], 1] += (x1 - x0) / 6.0
+            area += twice / 6.0
+        F00 = 1.0
+        F01 = 0.0
+        F10 = 0.0
+        F11 = 1.0
+        for I in range(4):
+            bvec[I, 0] /= area
+            bvec[I, 1] /= area
+            nI = conn[I]
+            F00 += ub[nI, 0] * bvec[I, 0]
+            F01 += ub[nI, 0] * bvec[I, 1]
+            F10 += ub[nI, 1] * bvec[I, 0]
+            F11 += ub[nI, 1] * bvec[I, 1]
+        J = F00 * F11 - F01 * F10
+        if law == LAW_NEOHOOKEAN and J <= 0.0:
+            status[b] = cell_elems[cell, 0]
+            status_J[b] = J
+            return
+        for a in range(8):
+            fe[a] = 0.0
+            if need_tangent:
+                for c in range(8):
+                    Ke[a, c] = 0.0
+        _shear_at_point(F00, F01, F10, F11, J, bvec, 4, area, law, mu, need_tangent,
+                        cvec, fe, Ke)
+        for a in range(8):
+            f[b, 2 * conn[a // 2] + a % 2] += fe[a]
+        if need_tangent:
+            for a in range(8):
+                r = 2 * conn[a // 2] + a % 2
+                for c in range(8):
+                    K[b, r, 2 * conn[c // 2] + c % 2] += Ke[a, c]
+
+
+@njit(cache=True)
+def _edge_cell_energy(Xb, ub, elements, cell_nodes, cell_elems, cell_pos, law, mu):
+    """Shear energy on the edge smoothing cells of one body, J/m, and the
+    index of the first triangle of the first cell with det F <= 0
+    (neo-Hookean; -1 if none) with that det F."""
+    W = 0.0
+    for cell in range(cell_nodes.shape[0]):
+        conn = cell_nodes[cell]
+        H00 = 0.0
+        H01 = 0.0
+        H10 = 0.0
+        H11 = 0.0
+        area = 0.0
+        for s in range(2):
+            e = cell_elems[cell, s]
+            if e < 0:
+                continue
+            n0, n1, n2 = elements[e, 0], elements[e, 1], elements[e, 2]
+            x0, y0 = Xb[n0, 0], Xb[n0, 1]
+            x1, y1 = Xb[n1, 0], Xb[n1, 1]
+            x2, y2 = Xb[n2, 0], Xb[n2, 1]
+            area += ((x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)) / 6.0
+            # sum_i u_i (x) (A_e/3) grad N_i, the numerator of the cell's grad u
+            for i, (bx, by) in enumerate(((y1 - y2, x2 - x1), (y2 - y0, x0 - x2),
+                                          (y0 - y1, x1 - x0))):
+                nI = elements[e, i]
+                H00 += ub[nI, 0] * bx / 6.0
+                H01 += ub[nI, 0] * by / 6.0
+                H10 += ub[nI, 1] * bx / 6.0
+                H11 += ub[nI, 1] * by / 6.0
+        H00 /= area
+        H01 /= area
+        H10 /= area
+        H11 /= area
+        if law == LAW_NEOHOOKEAN:
+            a00 = 1.0 + H00
+            a11 = 1.0 + H11
+            J = a00 * a11 - H01 * H10
+            if J <= 0.0:
+                return W, cell_elems[cell, 0], J
+            I1 = a00 * a00 + H01 * H01 + H10 * H10 + a11 * a11 + 1.0
+            W += area * (0.5 * mu * (I1 - 3.0) - mu * np.log(J))
+        else:
+            e01 = 0.5 * (H01 + H10)
+            W += area * mu * (H00 * H00 + H11 * H11 + 2.0 * e01 * e01)
+    return W, -1, 1.0
+
+
 @njit(parallel=True, cache=True)
 def force_tangent_kernel(X, u, elements, dN, w, Hv, volume_mode, kv,
                          node_ptr, node_elems, patch_ptr, patch_nodes, patch_pos,
                          Lw, Hw, law, mu, lam, need_tangent,
-                         f, K, g, ve, Ve, pnode, cnode, status, status_J, g3, ve3, Ve3):
+                         f, K, g, ve, Ve, pnode, cnode, status, status_J, g3, ve3, Ve3,
+                         shear_on_edges, cell_nodes, cell_elems, cell_pos):
     """Internal force f (B, 2n) and tangent K (B, 2n, 2n) of B bodies.
 
     g (B, m, 2k), ve/Ve (B, m), pnode/cnode (B, n) are work arrays.
@@ -274,8 +405,14 @@ def force_tangent_kernel(X, u, elements, dN, w, Hv, volume_mode, kv,
     hat functions at the quadrature points, Hw (3, 2k, 2k) the Hessians of
     the weighted areas; g3 (B, m, 3, 2k), ve3/Ve3 (B, m, 3) work arrays
     (else any (1, 1, 1, 1) / (1, 1, 1) arrays).
+    Edge-smoothed shear (``shear_on_edges``, T3-ES): the elements carry the
+    volumetric term only and the shear part lives on the edge cells
+    cell_nodes (c, 4), cell_elems (c, 2), cell_pos (c, 2, 3) of
+    ``deckrun.fem.smoothing.EdgeCells`` (else any (1, 4) / (1, 2) /
+    (1, 2, 3) arrays).
     """
     B = X.shape[0]
+    mu_elements = 0.0 if shear_on_edges else mu
     m, k = elements.shape
     n = X.shape[1]
     max_patch = 1
@@ -303,7 +440,7 @@ def force_tangent_kernel(X, u, elements, dN, w, Hv, volume_mode, kv,
         for e in range(m):
             conn = elements[e]
             ge = g[b, e]
-            v, V, Jmin = _shear_and_volume(Xb, ub, conn, dN, w, law, mu, need_tangent,
+            v, V, Jmin = _shear_and_volume(Xb, ub, conn, dN, w, law, mu_elements, need_tangent,
                                            dNdX, cvec, fe, Ke, ge, weighted, Lw, va, Va, ga)
             if law == LAW_NEOHOOKEAN and Jmin <= 0.0:
                 status[b] = e
@@ -338,6 +475,9 @@ def force_tangent_kernel(X, u, elements, dN, w, Hv, volume_mode, kv,
                     r = 2 * conn[a // 2] + a % 2
                     for c in range(2 * k):
                         K[b, r, 2 * conn[c // 2] + c % 2] += Ke[a, c]
+        if status[b] < 0 and shear_on_edges:
+            _edge_cell_shear(b, Xb, ub, elements, cell_nodes, cell_elems, cell_pos, law, mu,
+                             need_tangent, f, K, status, status_J)
         if status[b] >= 0 or volume_mode == VOLUME_PER_ELEMENT:
             continue
         if weighted:
@@ -396,10 +536,13 @@ def force_tangent_kernel(X, u, elements, dN, w, Hv, volume_mode, kv,
 
 @njit(parallel=True, cache=True)
 def energy_kernel(X, u, elements, dN, w, volume_mode, kv, node_ptr, node_elems,
-                  Lw, law, mu, lam, energy, status, status_J):
+                  Lw, law, mu, lam, energy, status, status_J,
+                  shear_on_edges, cell_nodes, cell_elems, cell_pos):
     """Strain energy per unit thickness energy (B,), J/m, of B bodies
-    (Lw: the vertex hat functions at the quadrature points, VOLUME_PER_VERTEX_WEIGHTED)."""
+    (Lw: the vertex hat functions at the quadrature points, VOLUME_PER_VERTEX_WEIGHTED;
+    the edge cells as in ``force_tangent_kernel``)."""
     B = X.shape[0]
+    mu_elements = 0.0 if shear_on_edges else mu
     m, k = elements.shape
     n = X.shape[1]
     nq = w.shape[0]
@@ -454,14 +597,14 @@ def energy_kernel(X, u, elements, dN, w, volume_mode, kv, node_ptr, node_elems,
                         status_J[b] = J
                         break
                     I1 = a00 * a00 + H01 * H01 + H10 * H10 + a11 * a11 + 1.0
-                    Wsum += wq * (0.5 * mu * (I1 - 3.0) - mu * np.log(J))
+                    Wsum += wq * (0.5 * mu_elements * (I1 - 3.0) - mu_elements * np.log(J))
                     ve[e] += wq * J
                     if volume_mode == VOLUME_PER_VERTEX_WEIGHTED:
                         for c in range(3):
                             ve3[e, c] += Lw[q, c] * wq * J
                 else:
                     e01 = 0.5 * (H01 + H10)
-                    Wsum += wq * mu * (H00 * H00 + H11 * H11 + 2.0 * e01 * e01)
+                    Wsum += wq * mu_elements * (H00 * H00 + H11 * H11 + 2.0 * e01 * e01)
                     ve[e] += wq * (1.0 + H00 + H11)
                     if volume_mode == VOLUME_PER_VERTEX_WEIGHTED:
                         for c in range(3):
@@ -469,6 +612,13 @@ def energy_kernel(X, u, elements, dN, w, volume_mode, kv, node_ptr, node_elems,
             if bad:
                 status[b] = e
                 break
+        if status[b] < 0 and shear_on_edges:
+            Wcells, bad_e, bad_J = _edge_cell_energy(Xb, ub, elements, cell_nodes, cell_elems,
+                                                     cell_pos, law, mu)
+            Wsum += Wcells
+            if bad_e >= 0:
+                status[b] = bad_e
+                status_J[b] = bad_J
         if status[b] >= 0:
             energy[b] = np.inf  # never returned: the wrapper raises
             continue

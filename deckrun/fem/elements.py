@@ -10,6 +10,11 @@ Formulations (declared in ``deckrun.fem.formulations``; the physics):
 * ``T3-ANP`` linear triangle, volumetric term ``U`` evaluated with the nodal
   average J_a = v_a / V_a (v_a, V_a: one third of the current / reference
   areas of the elements around node a; Bonet & Burton 1998).
+* ``T3-ES``  linear triangle whose shear part ``W_mu`` is evaluated on the
+  edge-based smoothing cells (ES-FEM, ``deckrun.fem.smoothing``): one
+  constant F per mesh edge, the area-weighted mean of the F of the two
+  triangles beside it over a third of each; ``U`` with the nodal J of
+  T3-ANP (a selective ES/NS-FEM).
 * ``T6``     quadratic isoparametric triangle, mean dilatation (P2/P0):
   ``U`` uses the element-mean J = v_e / V_e, shear part by a 3-point rule.
 * ``T6-ANP`` the quadratic triangle with a continuous, piecewise-linear
@@ -30,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .formulations import (FORMULATIONS, LUMPING_HRZ, LUMPING_ROW_SUM,  # noqa: F401 (re-exported)
-                           VOLUME_PER_ELEMENT, VOLUME_PER_NODE, VOLUME_PER_VERTEX_WEIGHTED,
+                           SHEAR_AT_POINTS, SHEAR_ON_EDGES, VOLUME_PER_ELEMENT, VOLUME_PER_NODE, VOLUME_PER_VERTEX_WEIGHTED,
                            Formulation, formulation)
 
 
@@ -137,13 +142,16 @@ class FormulationData:
     vertex_area_hessians: np.ndarray = None
     #: LUMPING_ROW_SUM or LUMPING_HRZ (``lumped_mass``)
     mass_lumping: str = LUMPING_ROW_SUM
+    #: SHEAR_AT_POINTS or SHEAR_ON_EDGES (the quadrature points then carry
+    #: the volumetric term only)
+    shear_mode: int = SHEAR_AT_POINTS
 
 
 _CACHE: dict = {}
 
 
 def formulation_data(name: str) -> FormulationData:
-    """Parent data of formulation ``name`` ("T3", "T3-ANP", "T6" or "T6-ANP"),
+    """Parent data of formulation ``name`` (one of ``FORMULATIONS``),
     built from its declaration (``deckrun.fem.formulations``); ValueError
     for an unknown name."""
     if name in _CACHE:
@@ -162,6 +170,6 @@ def formulation_data(name: str) -> FormulationData:
                            decl.volume_mode, area_hessian(dN, w), decl.mass_rule,
                            volume_corners=decl.volume_corners, vertex_weights=vertex_weights,
                            vertex_area_hessians=vertex_area_hessians,
-                           mass_lumping=decl.mass_lumping)
+                           mass_lumping=decl.mass_lumping, shear_mode=decl.shear_mode)
     _CACHE[name] = data
     return data

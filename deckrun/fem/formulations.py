@@ -28,6 +28,14 @@ VOLUME_PER_NODE = 1
 #: linear hat function (T6-ANP: a lumped L2 projection of J onto P1)
 VOLUME_PER_VERTEX_WEIGHTED = 2
 
+# Where the shear part W_mu(F) is evaluated.
+#: at the element's quadrature points (every formulation but T3-ES)
+SHEAR_AT_POINTS = 0
+#: on the edge-based smoothing cells of a linear-triangle mesh (ES-FEM,
+#: ``deckrun.fem.smoothing``): one constant F per edge, the area-weighted
+#: mean of its two triangles' F over a third of each
+SHEAR_ON_EDGES = 1
+
 #: row-sum lumping of the consistent mass (positive for linear triangles)
 LUMPING_ROW_SUM = "row-sum"
 #: HRZ lumping: the consistent mass's diagonal scaled to the element mass
@@ -58,6 +66,8 @@ class Formulation:
         dynamic time-step estimate is scaled by it: measured, the T3-ANP
         default step fails after ~2200 steps with T6, half of it runs.
     doc : one line for the documentation
+    shear_mode : where the shear part is evaluated, ``SHEAR_AT_POINTS`` or
+        ``SHEAR_ON_EDGES``
     """
 
     name: str
@@ -70,6 +80,7 @@ class Formulation:
     node_spacing_factor: float
     doc: str
     volume_corners: int = 3
+    shear_mode: int = SHEAR_AT_POINTS
 
 
 T3 = Formulation(
@@ -82,6 +93,15 @@ T3_ANP = Formulation(
     mass_lumping=LUMPING_ROW_SUM, node_spacing_factor=1.0,
     doc="linear triangle, volumetric term with the nodal average J_a = v_a / V_a "
         "(averaged nodal pressure)")
+
+# Selective smoothing (ES-FEM shear, NS-FEM volume): the edge cells soften
+# the linear triangle's shear response (its stiffness in bending and at
+# corners), the nodal J keeps the near-incompressible volume unlocked.
+T3_ES = Formulation(
+    "T3-ES", "T3", 3, stiffness_rule="centroid", mass_rule="3", volume_mode=VOLUME_PER_NODE,
+    mass_lumping=LUMPING_ROW_SUM, node_spacing_factor=1.0, shear_mode=SHEAR_ON_EDGES,
+    doc="linear triangle, shear part on edge-based smoothing cells (ES-FEM), volumetric "
+        "term with the nodal average J as T3-ANP")
 
 # 3-point rule for T6: exact for the current area (the determinant of a
 # linear map is quadratic) and for the linear shear energy; full rank for P2.
@@ -96,14 +116,14 @@ T6_ANP = Formulation(
     doc="quadratic triangle with a continuous piecewise-linear volumetric field (P2/P1)")
 
 #: every formulation by its deck name, in the order the documentation lists them
-DECLARATIONS: dict[str, Formulation] = {f.name: f for f in (T3, T3_ANP, T6, T6_ANP)}
+DECLARATIONS: dict[str, Formulation] = {f.name: f for f in (T3, T3_ANP, T3_ES, T6, T6_ANP)}
 #: the deck names
 FORMULATIONS = tuple(DECLARATIONS)
 
 
 def formulation(name: str) -> Formulation:
-    """The declaration of formulation ``name`` (``"T3"``, ``"T3-ANP"``, ``"T6"``
-    or ``"T6-ANP"``); ValueError for another name."""
+    """The declaration of formulation ``name`` (one of ``FORMULATIONS``);
+    ValueError for another name."""
     try:
         return DECLARATIONS[name]
     except (KeyError, TypeError):
@@ -112,5 +132,5 @@ def formulation(name: str) -> Formulation:
 
 
 __all__ = ["Formulation", "DECLARATIONS", "FORMULATIONS", "formulation", "VOLUME_PER_ELEMENT",
-           "VOLUME_PER_NODE", "VOLUME_PER_VERTEX_WEIGHTED", "LUMPING_ROW_SUM", "LUMPING_HRZ",
-           "T3", "T3_ANP", "T6", "T6_ANP"]
+           "VOLUME_PER_NODE", "VOLUME_PER_VERTEX_WEIGHTED", "SHEAR_AT_POINTS", "SHEAR_ON_EDGES",
+           "LUMPING_ROW_SUM", "LUMPING_HRZ", "T3", "T3_ANP", "T3_ES", "T6", "T6_ANP"]

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .elements import VOLUME_PER_NODE, VOLUME_PER_VERTEX_WEIGHTED, FormulationData
+from .elements import SHEAR_ON_EDGES, VOLUME_PER_NODE, VOLUME_PER_VERTEX_WEIGHTED, FormulationData
+from .smoothing import cell_gradients, edge_cells
 
 _I2 = np.eye(2)
 
@@ -77,6 +78,23 @@ def _U(law, lam, J):
     return 0.5 * lam * (J - 1) ** 2, lam * (J - 1), lam * np.ones_like(J)
 
 
+def _edge_shear(law, mu, lam, X, elements, u, f, K):
+    """Shear energy (J/m) of one body on its edge smoothing cells; adds the
+    cells' force and tangent to f (2n,) and K (2n, 2n)."""
+    cells = edge_cells(elements)
+    b, A = cell_gradients(X[None], elements, cells)
+    b, A = b[0], A[0]                                           # (c, 4, 2), (c,)
+    F = _I2 + np.einsum("cki,ckJ->ciJ", u[cells.nodes], b)
+    W, P, Aijkl = _law(law, mu, lam, F)
+    fc = np.einsum("c,ciJ,ckJ->cki", A, P, b)
+    Kc = np.einsum("c,cIJ,ciJkL,cKL->cIiKk", A, b, Aijkl, b)
+    c = cells.nodes.shape[0]
+    dofs = (2 * cells.nodes[:, :, None] + np.arange(2)).reshape(c, 8)
+    np.add.at(f, dofs, fc.reshape(c, 8))
+    np.add.at(K, (dofs[:, :, None], dofs[:, None, :]), Kc.reshape(c, 8, 8))
+    return float(np.sum(A * W))
+
+
 def energy_force_tangent(fd: FormulationData, law: str, mu: float, lam: float,
                          X: np.ndarray, elements: np.ndarray, u: np.ndarray):
     """Energy (J/m), force (2n,) and tangent (2n, 2n) of one body.
@@ -88,10 +106,18 @@ def energy_force_tangent(fd: FormulationData, law: str, mu: float, lam: float,
     F, jX, dNdX = kinematics(fd, X[None], elements, u[None])
     F, jX, dNdX = F[0], jX[0], dNdX[0]
     wq = fd.w[None, :] * jX                                     # (m, q)
-    W, P, A = _law(law, mu, lam, F)
-    energy = np.sum(wq * W)
-    fe = np.einsum("mq,mqiJ,mqkJ->mki", wq, P, dNdX)
-    Ke = np.einsum("mq,mqIJ,mqiJkL,mqKL->mIiKk", wq, dNdX, A, dNdX)
+    dofs = (2 * elements[:, :, None] + np.arange(2)).reshape(m, 2 * k)
+    f = np.zeros(2 * n)
+    K = np.zeros((2 * n, 2 * n))
+    if fd.shear_mode == SHEAR_ON_EDGES:
+        energy = _edge_shear(law, mu, lam, X, elements, u, f, K)
+    else:
+        W, P, A = _law(law, mu, lam, F)
+        energy = np.sum(wq * W)
+        fe = np.einsum("mq,mqiJ,mqkJ->mki", wq, P, dNdX)
+        Ke = np.einsum("mq,mqIJ,mqiJkL,mqKL->mIiKk", wq, dNdX, A, dNdX)
+        np.add.at(f, dofs, fe.reshape(m, 2 * k))
+        np.add.at(K, (dofs[:, :, None], dofs[:, None, :]), Ke.reshape(m, 2 * k, 2 * k))
     J = np.linalg.det(F)
     # "parts": the areas the volumetric groups are sums of -- whole elements,
     # or (VOLUME_PER_VERTEX_WEIGHTED) each element's area weighted by the
@@ -108,11 +134,6 @@ def energy_force_tangent(fd: FormulationData, law: str, mu: float, lam: float,
         ve = np.einsum("mqc,mq->mc", wqc, 1.0 + np.trace(F - _I2, axis1=-2, axis2=-1))
         ge = np.einsum("mqc,mqki->mcki", wqc, dNdX)
     Ve = wqc.sum(axis=1)
-    dofs = (2 * elements[:, :, None] + np.arange(2)).reshape(m, 2 * k)
-    f = np.zeros(2 * n)
-    K = np.zeros((2 * n, 2 * n))
-    np.add.at(f, dofs, fe.reshape(m, 2 * k))
-    np.add.at(K, (dofs[:, :, None], dofs[:, None, :]), Ke.reshape(m, 2 * k, 2 * k))
     C = _group_matrix(fd, n, elements)                          # (ng, m * npart)
     vg, Vg = C @ ve.ravel(), C @ Ve.ravel()
     Dg = np.zeros((m, npart, 2 * n))                            # part area gradients

@@ -39,8 +39,8 @@ def test_a_declaration_is_consistent_with_its_element(name):
 
 def test_the_mesh_types_and_unknown_names():
     assert [normalise_element_type(t) for t in ELEMENT_TYPES] == list(ELEMENT_TYPES)
-    assert FORMULATIONS == tuple(DECLARATIONS) == ("T3", "T3-ANP", "T6", "T6-ANP")
-    with pytest.raises(ValueError, match="expected one of T3, T3-ANP, T6, T6-ANP"):
+    assert FORMULATIONS == tuple(DECLARATIONS) == ("T3", "T3-ANP", "T3-ES", "T6", "T6-ANP")
+    with pytest.raises(ValueError, match="expected one of T3, T3-ANP, T3-ES, T6, T6-ANP"):
         formulation("Q4")
     with pytest.raises(MeshError, match="unknown element type 'Q4'"):
         normalise_element_type("Q4")

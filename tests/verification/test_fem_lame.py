@@ -1,5 +1,5 @@
 """Lamé thick ring under inner pressure (REFERENCE.md §B, §D), small strain:
-T3-ANP and T6 within 1 % at nu = 0.3, 0.49, 0.495, 0.4999; plain T3 locks.
+T3-ANP, T3-ES and T6 within 1 % at nu = 0.3, 0.49, 0.495, 0.4999; plain T3 locks.
 
 Quarter ring a = 0.5 < r < b = 1 with roller conditions on the two cut
 faces, linear material E = 1, p = 1e-3 applied as a dead load on the
@@ -54,10 +54,10 @@ def test_closed_form_matches_reference_table():
 
 
 @pytest.mark.parametrize("nu", NU_CASES)
-@pytest.mark.parametrize("form", ["T3-ANP", "T6", "T6-ANP"])
+@pytest.mark.parametrize("form", ["T3-ANP", "T3-ES", "T6", "T6-ANP"])
 def test_lame_ring_no_locking(form, nu):
     ea, eb = lame_errors(form, nu)
-    # 1 %: the brief's bound; measured T3-ANP <= 0.27 %, T6 and T6-ANP <= 0.001 %
+    # 1 %: the brief's bound; measured T3-ANP <= 0.27 %, T3-ES <= 0.07 %, T6 and T6-ANP <= 0.001 %
     assert abs(ea) < 0.01 and abs(eb) < 0.01
 
 

@@ -2,7 +2,8 @@
 
 Reference: REFERENCE.md §B (neo-Hookean stress sigma = (mu/J)(B - I) +
 (lambda ln J / J) I); an affine displacement is in every element's space,
-so it is reproduced to round-off by T3, T3-ANP and (isoparametric) T6.
+so it is reproduced to round-off by T3, T3-ANP, T3-ES (a smoothed gradient of
+an affine field is that field's) and (isoparametric) T6.
 """
 
 import numpy as np
@@ -15,7 +16,7 @@ from deckrun.fem.elements import formulation_data
 from deckrun.fem.statics import solve_static
 from deckrun.testing.meshes import unit_square
 
-FORMS = [("T3", "T3"), ("T3-ANP", "T3"), ("T6", "T6"), ("T6-ANP", "T6")]
+FORMS = [("T3", "T3"), ("T3-ANP", "T3"), ("T3-ES", "T3"), ("T6", "T6"), ("T6-ANP", "T6")]
 
 
 def distorted_patch(element_type, seed=7):
