@@ -94,6 +94,8 @@ VARIANTS: dict[str, dict] = {
     "T3-ANP 200": dict(tri=200),
     "T3-ANP 92 graded 40": dict(boundary=40),
     "T3 92": dict(element="T3"),
+    "T3-ES 92": dict(element="T3-ES"),
+    "T3-ES 200": dict(element="T3-ES", tri=200),
     "T6 92 (P2/P0)": dict(element="T6"),
     "T6-ANP 92": dict(element="T6-ANP"),
     "T6-ANP 40": dict(element="T6-ANP", tri=40),
@@ -292,7 +294,7 @@ def plot(rows: list[dict], pe_marks, path: Path) -> None:
     fig, axes = plt.subplots(2, len(scenes), figsize=(4.2 * len(scenes), 8.4), squeeze=False)
     names = [n for n in VARIANTS if n != REF]
     # one marker per kind of knob, one colour per variant within it
-    kinds = {"o": ("T3-ANP 40", "T3-ANP 200", "T3-ANP 92 graded 40"),
+    kinds = {"o": ("T3-ANP 40", "T3-ANP 200", "T3-ANP 92 graded 40", "T3-ES 92", "T3-ES 200"),
              "s": ("T3 92", "T6 92 (P2/P0)", "T6-ANP 92", "T6-ANP 40"),
              "^": ("strain step x3", "strain step /3", "dynamic h0, I0 1e-2",
                    "dynamic 4 h0 theta 0.6, I0 1e-2"),
