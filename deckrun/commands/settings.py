@@ -115,7 +115,11 @@ class Mesh(Command):
     and minimum angle of the meshes made for disks and polygons.  One reference mesh
     per shape is made with gmsh and shared (scaled and rotated) by every
     particle of that shape.  ``T3-ANP`` (default) averages the volumetric
-    term at the nodes and does not lock at nu near 0.5; ``T3`` is the plain
+    term at the nodes and does not lock at nu near 0.5; ``T3-ES`` is T3-ANP
+    with its shear part on edge-based smoothing cells (ES-FEM: one strain
+    per mesh edge, the mean over the two triangles beside it), half the
+    linear triangle's excess bending stiffness at the same cost (measured
+    in docs/speed_accuracy.md); ``T3`` is the plain
     linear triangle the paper used; ``T6`` is quadratic with mean dilatation
     (P2/P0: one pressure per element, which cannot carry a pressure
     gradient at nu near 0.5); ``T6-ANP`` is the quadratic triangle with a
@@ -135,7 +139,7 @@ class Mesh(Command):
     ``particle add shape mesh NAME``.  The file's triangles are the
     particle's T3 mesh as they are (``triangles`` and ``min_angle`` do not
     apply); ``formulation T6`` (or ``T6-ANP``) adds a mid-side node on every edge, and
-    ``T3-ANP`` uses the T3 mesh.  Diameter: a particle's ``diameter`` is
+    ``T3-ANP`` and ``T3-ES`` use the T3 mesh.  Diameter: a particle's ``diameter`` is
     twice its circumradius about its area centroid (the farthest node from
     the centroid is at d/2: for a regular polygon its circumdiameter); the
     particle's position is its area centroid, so the file's units and
@@ -158,8 +162,9 @@ class Mesh(Command):
             Keyword("triangles", Int(min=1, max=MAX_TRIANGLES), default=_MESH_DEFAULTS.triangles,
                     doc="target number of triangles per particle (±10%)"),
             Keyword("formulation", Choice(FORMULATIONS), default=_MESH_DEFAULTS.formulation,
-                    doc="element formulation: T3, T3-ANP (nodal-averaged volume), T6 "
-                        "(P2/P0) or T6-ANP (P2 with a P1 dilatation)"),
+                    doc="element formulation: T3, T3-ANP (nodal-averaged volume), T3-ES "
+                        "(T3-ANP with edge-smoothed shear), T6 (P2/P0) or T6-ANP (P2 with a "
+                        "P1 dilatation)"),
             Keyword("min_angle", Float(gt=0, lt=60), default=_MESH_DEFAULTS.min_angle,
                     units="deg", doc="smallest angle allowed"),
             Keyword("boundary", Int(min=3, max=MAX_TRIANGLES), default=_MESH_DEFAULTS.boundary,

@@ -19,7 +19,7 @@ from deckrun.fem.norms import error_norms
 from deckrun.fem.statics import solve_static
 from deckrun.testing.meshes import unit_square
 
-LEVELS = {"T3": (8, 16, 32), "T3-ANP": (8, 16, 32), "T6": (4, 8, 16), "T6-ANP": (4, 8, 16)}
+LEVELS = {"T3": (8, 16, 32), "T3-ANP": (8, 16, 32), "T3-ES": (8, 16, 32), "T6": (4, 8, 16), "T6-ANP": (4, 8, 16)}
 _cache = {}
 
 
@@ -47,6 +47,7 @@ def rate(e):
 
 @pytest.mark.parametrize("form,nu,min_rate", [
     ("T3", 0.3, 0.9), ("T3-ANP", 0.3, 0.9), ("T3-ANP", 0.4999, 0.9),
+    ("T3-ES", 0.3, 0.9), ("T3-ES", 0.4999, 0.9),
     ("T6", 0.3, 1.8), ("T6", 0.4999, 1.8), ("T6-ANP", 0.3, 1.8), ("T6-ANP", 0.4999, 1.8)])
 def test_h1_rate(form, nu, min_rate):
     # theoretical rates 1 (T3) and 2 (T6); 10 % margin for pre-asymptotic meshes
@@ -55,12 +56,13 @@ def test_h1_rate(form, nu, min_rate):
 
 def test_locking_ratios():
     ratio = {f: h1_errors(f, 0.4999)[-1] / h1_errors(f, 0.3)[-1]
-             for f in ("T3", "T3-ANP", "T6", "T6-ANP")}
+             for f in ("T3", "T3-ANP", "T3-ES", "T6", "T6-ANP")}
     # §D: T3 ~10 (locked; measured 8.9), T3-ANP 1.15 (measured 1.17),
     # T6 P2/P0 1.00 (measured 1.000), T6-ANP (P2 with a P1 dilatation)
-    # measured 1.0007; margins cover mesh-noise differences
+    # measured 1.0007, T3-ES 1.18; margins cover mesh-noise differences
     assert ratio["T3"] > 5.0
     assert ratio["T3-ANP"] < 1.3
+    assert ratio["T3-ES"] < 1.3
     assert ratio["T6"] < 1.02
     assert ratio["T6-ANP"] < 1.02
     # the locked T3 does not converge at the expected rate
