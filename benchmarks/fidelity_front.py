@@ -96,6 +96,9 @@ VARIANTS: dict[str, dict] = {
     "T3 92": dict(element="T3"),
     "T3-ES 92": dict(element="T3-ES"),
     "T3-ES 200": dict(element="T3-ES", tri=200),
+    "T3-ES 40": dict(element="T3-ES", tri=40),
+    "T3-ES 60": dict(element="T3-ES", tri=60),
+    "T6-ANP 24": dict(element="T6-ANP", tri=24),
     "T6 92 (P2/P0)": dict(element="T6"),
     "T6-ANP 92": dict(element="T6-ANP"),
     "T6-ANP 40": dict(element="T6-ANP", tri=40),
@@ -255,14 +258,14 @@ def summarise(results: dict, pe_marks) -> list[dict]:
 
 
 def table(rows: list[dict], pe_marks) -> str:
-    m0, m1 = (f"{m:g}" for m in pe_marks)
+    tags = [f"{m:g}" for m in pe_marks]
     out = [f"| scene | variant | steps | wall (s) | CPU (s) | CPU s per unit strain | "
            f"Newton / sweeps (median) | "
-           f"P/E at {m0} | d(P/E) | d phi | d Z | P/E at {m1} | d(P/E) | d phi | d Z |",
-           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+           + " | ".join(f"P/E at {t} | d(P/E) | d phi | d Z" for t in tags) + " |",
+           "|---|---|---|---|---|---|---|" + "---|---|---|---|" * len(tags)]
     for r in rows:
         cells = []
-        for tag in (m0, m1):
+        for tag in tags:
             v = r.get(tag)
             if v is None:
                 cells += ["—"] * 4
@@ -295,7 +298,8 @@ def plot(rows: list[dict], pe_marks, path: Path) -> None:
     names = [n for n in VARIANTS if n != REF]
     # one marker per kind of knob, one colour per variant within it
     kinds = {"o": ("T3-ANP 40", "T3-ANP 200", "T3-ANP 92 graded 40", "T3-ES 92", "T3-ES 200"),
-             "s": ("T3 92", "T6 92 (P2/P0)", "T6-ANP 92", "T6-ANP 40"),
+             "s": ("T3 92", "T6 92 (P2/P0)", "T6-ANP 92", "T6-ANP 40", "T6-ANP 24"),
+             "P": ("T3-ES 40", "T3-ES 60"),
              "^": ("strain step x3", "strain step /3", "dynamic h0, I0 1e-2",
                    "dynamic 4 h0 theta 0.6, I0 1e-2"),
              "D": ("tol 1e-3", "tol 1e-5")}
@@ -385,6 +389,9 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=11)
     ap.add_argument("--pe", type=float, default=0.01, help="end mark: the reference's P/E "
                                                             "(the first mark is half of it)")
+    ap.add_argument("--marks", default=None,
+                    help="comma list of the P/E marks compared (default: --pe / 2, --pe); "
+                         "the last is the end of every run")
     ap.add_argument("--scenes", default="pentagon:0,pentagon:0.4,disk:0:12,disk:0.4:12",
                     help="comma list of shape:mu[:seed] (default seed --seed)")
     ap.add_argument("--only", default=None, help="comma list of variant names (the reference "
@@ -397,6 +404,9 @@ def main(argv=None):
     if args.child:
         return child(args.child)
     pe_marks = (args.pe / 2, args.pe)
+    if args.marks:
+        pe_marks = tuple(sorted(float(m) for m in args.marks.split(",")))
+        args.pe = pe_marks[-1]
     if args.report:
         results = json.loads(Path(args.report).read_text())
     else:
