@@ -293,7 +293,11 @@ def plot(rows: list[dict], pe_marks, path: Path) -> None:
 
     scenes = list(dict.fromkeys(r["scene"] for r in rows))
     scenes.sort(key=lambda sc: (not sc.startswith("pentagon"), sc))
-    tag = f"{pe_marks[-1]:g}"
+    tags = [f"{m:g}" for m in pe_marks]
+    # the largest error over the marks: a setting is as good as its worst
+    # point of the compaction
+    at = (f"P/E = {tags[0]}" if len(tags) == 1 else
+          f"the worst of P/E = {', '.join(tags)}")
     fig, axes = plt.subplots(2, len(scenes), figsize=(4.2 * len(scenes), 8.4), squeeze=False)
     names = [n for n in VARIANTS if n != REF]
     # one marker per kind of knob, one colour per variant within it
@@ -315,16 +319,21 @@ def plot(rows: list[dict], pe_marks, path: Path) -> None:
         style.setdefault(n, dict(color="0.5", marker="x"))
     for c, scene in enumerate(scenes):
         for rr, (key, label, scale) in enumerate(
-                (("dpe", f"|d(P/E)| / (P/E) at P/E = {tag}", 1.0),
-                 ("dphi", f"|d phi| at P/E = {tag}", 1.0))):
+                (("dpe", f"|d(P/E)| / (P/E), {at}", 1.0),
+                 ("dphi", f"|d phi|, {at}", 1.0))):
             ax = axes[rr][c]
             for r in rows:
-                if r["scene"] != scene or r["name"] == REF or r["msg"] or not r.get(tag):
+                if (r["scene"] != scene or r["name"] == REF or r["msg"]
+                        or not all(r.get(t) for t in tags)):
                     continue
-                err = max(abs(r[tag][key]) * scale, 1e-5 if key == "dpe" else 1e-6)
+                err = max(max(abs(r[t][key]) for t in tags) * scale,
+                          1e-5 if key == "dpe" else 1e-6)
                 st = dict(style[r["name"]])
                 ms = st.pop("ms", 7)
                 ax.loglog(r["cost"], err, ls="none", ms=ms, label=r["name"], **st)
+            # labelled ticks at 1, 2, 5 x 10^k: a front can span less than a decade
+            ax.xaxis.set_major_locator(matplotlib.ticker.LogLocator(subs=(1.0, 2.0, 5.0)))
+            ax.xaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
             ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
             ax.set_xlabel("CPU s per unit of box strain")
             ax.set_ylabel(label)

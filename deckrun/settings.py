@@ -105,8 +105,9 @@ class MaterialSpec:
 @dataclass
 class MeshSettings:
     """Reference-mesh settings: target triangle count per particle, element
-    formulation (T3, T3-ANP, T6), minimum angle (degrees), and the boundary
-    node count of a mesh graded toward the boundary (None: uniform)."""
+    formulation (one of ``deckrun.fem.formulations.FORMULATIONS``), minimum
+    angle (degrees), and the boundary node count of a mesh graded toward the
+    boundary (None: uniform)."""
 
     triangles: int = 92
     formulation: str = "T3-ANP"

@@ -1,5 +1,5 @@
 """Finite elements of a deformable particle: materials (linear, neo-Hookean),
-element formulations (T3, T3-ANP, T6 mean dilatation), batched numba
+element formulations (T3, T3-ANP, T3-ES, T6 mean dilatation, T6-ANP), batched numba
 assembly of internal force / tangent / masses, and a single-body solver."""
 
 from .assembly import (ElementInversion, consistent_mass, element_fields,
