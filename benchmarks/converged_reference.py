@@ -11,8 +11,8 @@ boundary, so a disk refinement sequence mixes the mesh with the packing:
 it is not extrapolated.)
 
 The levels run to the box strain at which the 92-triangle level passes
-P/E = ``--pe``; each quantity q (P/E, phi, Z) is read at the box strains
-where that level passes the marks ``--marks`` (fractions of ``--pe``).
+the last of the P/E marks ``--marks``; each quantity q (P/E, phi, Z) is
+read at the box strains where that level passes the marks.
 The mesh size is h ~ 1/sqrt(triangles). With the three finest levels
 h1 > h2 > h3 the observed order p solves
 
@@ -31,6 +31,7 @@ The strain step's share of the error is measured separately: the
 
     python benchmarks/converged_reference.py                  # pentagons, mu 0 and 0.4
     python benchmarks/converged_reference.py --levels 40,92,200 --scenes pentagon:0.4
+    python benchmarks/converged_reference.py --marks 0.01,0.03,0.1,0.3     # the whole compaction
     python benchmarks/converged_reference.py --report WORK/results.json
 
 Every level runs in its own process (``--jobs`` at a time, one thread
@@ -102,7 +103,7 @@ def richardson(h: list[float], q: list[float]) -> dict:
     return dict(value=q0, order=p, error=abs(q0 - q3), asymptotic=True)
 
 
-def analyse(runs: dict, levels: list[int], marks: list[float], pe: float) -> dict:
+def analyse(runs: dict, levels: list[int], marks: list[float]) -> dict:
     """Per scene: the quantities of every level at the mark strains, the
     extrapolation and its error estimate."""
     out = {}
@@ -110,13 +111,13 @@ def analyse(runs: dict, levels: list[int], marks: list[float], pe: float) -> dic
         base = by_name.get(level_name(92))
         if base is None:
             continue
-        strains = front.marks_of(base, [m * pe for m in marks])
+        strains = front.marks_of(base, marks)
         rows = []
         present = [t for t in levels if level_name(t) in by_name
                    and not by_name[level_name(t)]["msg"]]
         h = [1.0 / math.sqrt(t) for t in present]
         for mark, e in zip(marks, strains):
-            row = dict(mark=mark * pe, strain=e, levels={}, extrapolated={})
+            row = dict(mark=mark, strain=e, levels={}, extrapolated={})
             vals = {t: front.at_strain(by_name[level_name(t)]["cols"], e) for t in present}
             for key in ("PE", "phi", "Z"):
                 qs = [vals[t][key] if vals[t] else float("nan") for t in present]
@@ -172,8 +173,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=16)
     ap.add_argument("--seed", type=int, default=11)
-    ap.add_argument("--pe", type=float, default=0.01)
-    ap.add_argument("--marks", default="0.25,0.5,0.75,1", help="fractions of --pe")
+    ap.add_argument("--marks", default="0.0025,0.005,0.0075,0.01",
+                    help="comma list of P/E values (the last ends every run)")
     ap.add_argument("--levels", default="40,92,200,400", help="triangles per particle")
     ap.add_argument("--scenes", default="pentagon:0.4,pentagon:0")
     ap.add_argument("--no-step", action="store_true", help="skip the strain step /9 run")
@@ -184,7 +185,8 @@ def main(argv=None):
     levels = sorted(int(t) for t in args.levels.split(","))
     if 92 not in levels:
         ap.error("--levels must include 92: its run sets the box strains compared")
-    marks = [float(m) for m in args.marks.split(",")]
+    marks = sorted(float(m) for m in args.marks.split(","))
+    pe = marks[-1]
     if args.report:
         runs = json.loads(Path(args.report).read_text())
         work = Path(args.report).parent
@@ -205,7 +207,7 @@ def main(argv=None):
                                          / front._folder_name(name)),
                               deck=front.deck_text(level_variant(triangles, scale), shape, mu,
                                                    args.n, seed),
-                              e_end=e_end, pe=args.pe)
+                              e_end=e_end, pe=pe)
 
         with ThreadPoolExecutor(args.jobs) as pool:
             bases = {}
@@ -239,7 +241,7 @@ def main(argv=None):
                       f"{r.get('cpu') or 0:.0f} s CPU {r['msg']}", flush=True)
         (work / "results.json").write_text(json.dumps(runs))
         print(f"all in {time.perf_counter() - t0:.0f} s; {work / 'results.json'}")
-    ref = analyse(runs, levels, marks, args.pe)
+    ref = analyse(runs, levels, marks)
     (work / "reference.json").write_text(json.dumps(ref, indent=1))
     print(report(ref))
 
