@@ -345,7 +345,9 @@ def element_fields(formulation: str, material: Material, X, elements, u) -> dict
          T6: average over the element's quadrature points; the volumetric
          part is the one the formulation uses (element, nodal average for
          T3-ANP = mean of the element's nodal pressures, element mean J for
-         T6, mean of the element's vertex pressures for T6-ANP).
+         T6, mean of the element's vertex pressures for T6-ANP); T3-ES: the
+         shear part is the mean over the element's three edge cells (each
+         holds a third of the element), the volumetric part T3-ANP's.
       ``J`` (B, m) det F (T3, T3-ANP), element-mean J = v_e / V_e (T6);
          for the linear law 1 + div u.
       ``pressure`` (B, m) -tr(sigma)/3, Pa;  ``von_mises`` (B, m), Pa.
