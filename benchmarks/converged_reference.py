@@ -119,7 +119,7 @@ def analyse(runs: dict, levels: list[int], marks: list[float]) -> dict:
         for mark, e in zip(marks, strains):
             row = dict(mark=mark, strain=e, levels={}, extrapolated={})
             vals = {t: front.at_strain(by_name[level_name(t)]["cols"], e) for t in present}
-            for key in ("PE", "phi", "Z"):
+            for key in ("PE", "phi", "Z", "gamma"):
                 qs = [vals[t][key] if vals[t] else float("nan") for t in present]
                 row["levels"][key] = dict(zip(map(str, present), qs))
                 if len(present) >= 3 and not any(math.isnan(x) for x in qs):
@@ -133,7 +133,7 @@ def analyse(runs: dict, levels: list[int], marks: list[float]) -> dict:
             if step9 and not step9["msg"]:
                 v9, v3 = front.at_strain(step9["cols"], e), vals.get(92)
                 if v9 and v3:
-                    row["step_error"] = {k: v3[k] - v9[k] for k in ("PE", "phi", "Z")}
+                    row["step_error"] = {k: v3[k] - v9[k] for k in ("PE", "phi", "Z", "gamma")}
             rows.append(row)
         out[scene] = dict(levels=present, rows=rows,
                           cost={str(t): by_name[level_name(t)].get("cpu") for t in present})
@@ -149,6 +149,7 @@ def report(ref: dict) -> str:
                      f"(CPU s: {costs})\n")
         head = "| P/E mark | box strain | " + " | ".join(f"P/E T6-ANP {t}" for t in lv) + \
             " | extrapolated P/E | order | error | phi (finest) | d phi (finest two) | " \
+            "Z (finest) | d Z (finest two) | Gamma (finest) | d Gamma (finest two) | " \
             "strain step /3 vs /9: d(P/E) |"
         lines += [head, "|" + "---|" * (head.count("|") - 1)]
         for r in data["rows"]:
@@ -163,8 +164,12 @@ def report(ref: dict) -> str:
                           f"{100 * ex['error'] / ex['value']:.1f} %"]
             else:
                 cells += ["—"] * 3
-            cells += [f"{phis[-1]:.4f}", f"{phis[-1] - phis[-2]:+.5f}" if len(phis) > 1 else "—",
-                      f"{100 * step['PE'] / pes[lv.index(92)]:+.1f} %" if step else "—"]
+            cells += [f"{phis[-1]:.4f}", f"{phis[-1] - phis[-2]:+.5f}" if len(phis) > 1 else "—"]
+            for key, digits in (("Z", 2), ("gamma", 3)):
+                qs = [r["levels"][key][str(t)] for t in lv]
+                cells += [f"{qs[-1]:.{digits}f}",
+                          f"{qs[-1] - qs[-2]:+.{digits}f}" if len(qs) > 1 else "—"]
+            cells.append(f"{100 * step['PE'] / pes[lv.index(92)]:+.1f} %" if step else "—")
             lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 

@@ -81,7 +81,7 @@ prepare    jam stress $(1.0e-4*v_E) max_steps 6000 anderson 0
 {solver}
 {timestep}
 compress   isotropic inertial {inertial}
-thermo     1 step time phi phi_initial PE Z newton_iters nlgs_sweeps
+thermo     1 step time phi phi_initial PE Z gamma newton_iters nlgs_sweeps
 """
 
 #: variant name -> deck pieces. ``solver`` is the line after the jam (the
@@ -198,8 +198,9 @@ def box_strain(cols: dict) -> np.ndarray:
 
 
 def at_strain(cols: dict, e: float) -> dict | None:
-    """phi, P/E, Z at box strain e (linear in e between the two rows around it;
-    Z of the row past it)."""
+    """phi, P/E, Z, Gamma at box strain e (phi and P/E linear in e between
+    the two rows around it; Z and Gamma, which jump, of the row past it;
+    Gamma is NaN in results recorded without it)."""
     eb = box_strain(cols)
     hits = np.flatnonzero(eb >= e)
     if not hits.size or hits[0] == 0:
@@ -209,6 +210,38 @@ def at_strain(cols: dict, e: float) -> dict | None:
     w = (e - eb[j]) / (eb[i] - eb[j]) if eb[i] != eb[j] else 1.0
     out = {k: cols[k][j] + w * (cols[k][i] - cols[k][j]) for k in ("phi", "PE")}
     out["Z"] = cols["Z"][i]
+    out["gamma"] = cols["gamma"][i] if "gamma" in cols else float("nan")
+    return out
+
+
+def derived(cols: dict, n_sides: int) -> dict:
+    """The paper's derived quantities of one compaction (thermo columns from
+    the jammed state on): xi_end = (Z_end - Z_0) / (phi_end - phi_0)^0.5,
+    phi_max fitted by the compaction model with that run's least-squares xi
+    (deckrun.analysis.compaction, as ``python -m deckrun.plots`` fits a
+    case), and Gamma at jamming (that of the first compression step: the
+    jammed state itself carries no force from the soft stage). phi_0 and
+    Z_0 are the jammed state's (the first row). NaN where undefined."""
+    from deckrun.analysis import compaction
+
+    nan = float("nan")
+    phi = np.asarray(cols["phi"], dtype=float)
+    z = np.asarray(cols["Z"], dtype=float)
+    pe = np.asarray(cols["PE"], dtype=float)
+    gamma = np.asarray(cols.get("gamma", [nan] * phi.size), dtype=float)
+    out = dict(xi_end=nan, phi_max=nan, gamma_jam=nan)
+    if phi.size < 4 or not np.isfinite(phi[0]):
+        return out
+    est = compaction.xi_estimates(phi, z, phi[0], z[0])
+    out["xi_end"] = est.end
+    loaded = np.flatnonzero(pe > 0)
+    out["gamma_jam"] = float(gamma[loaded[0]]) if loaded.size else nan
+    if np.isfinite(est.fit):
+        try:
+            fit = compaction.fit_phi_max(phi, pe, phi[0], n_sides, z[0], est.fit)
+            out["phi_max"] = nan if fit.failed else fit.phi_max
+        except ValueError:
+            pass
     return out
 
 
@@ -234,6 +267,10 @@ def summarise(results: dict, pe_marks) -> list[dict]:
             continue
         marks = marks_of(ref, pe_marks)
         refs = [at_strain(ref["cols"], e) for e in marks]
+        n_sides = 5 if scene.startswith("pentagon") else 0
+        eb_ref = box_strain(ref["cols"])
+        keep = [i for i, e in enumerate(eb_ref) if e <= (marks[-1] if marks else 0) * (1 + 1e-6)]
+        ref_derived = derived({k: [c[i] for i in keep] for k, c in ref["cols"].items()}, n_sides)
         for name, r in variants.items():
             eb = box_strain(r["cols"])
             steps = len(eb) - 1
@@ -250,9 +287,15 @@ def summarise(results: dict, pe_marks) -> list[dict]:
                 if v is None or rv is None:
                     row[tag] = None
                     continue
-                row[tag] = dict(phi=v["phi"], PE=v["PE"], Z=v["Z"],
+                row[tag] = dict(phi=v["phi"], PE=v["PE"], Z=v["Z"], gamma=v["gamma"],
                                 dphi=v["phi"] - rv["phi"], dpe=v["PE"] / rv["PE"] - 1,
-                                dZ=v["Z"] - rv["Z"])
+                                dZ=v["Z"] - rv["Z"], dgamma=v["gamma"] - rv["gamma"])
+            # the derived quantities over the common strain range only
+            end = marks[-1] if marks else 0.0
+            keep = [i for i, e in enumerate(eb) if e <= end * (1 + 1e-6)]
+            mine = derived({k: [c[i] for i in keep] for k, c in r["cols"].items()}, n_sides)
+            row["derived"] = {k: dict(value=mine[k], d=mine[k] - ref_derived[k])
+                              for k in mine}
             rows.append(row)
     return rows
 
@@ -261,19 +304,29 @@ def table(rows: list[dict], pe_marks) -> str:
     tags = [f"{m:g}" for m in pe_marks]
     out = [f"| scene | variant | steps | wall (s) | CPU (s) | CPU s per unit strain | "
            f"Newton / sweeps (median) | "
-           + " | ".join(f"P/E at {t} | d(P/E) | d phi | d Z" for t in tags) + " |",
-           "|---|---|---|---|---|---|---|" + "---|---|---|---|" * len(tags)]
+           + " | ".join(f"P/E at {t} | d(P/E) | d phi | d Z | d Gamma" for t in tags)
+           + " | xi_end | phi_max fitted | Gamma at jamming |",
+           "|---|---|---|---|---|---|---|" + "---|---|---|---|---|" * len(tags) + "---|---|---|"]
     for r in rows:
         cells = []
         for tag in tags:
             v = r.get(tag)
             if v is None:
-                cells += ["—"] * 4
+                cells += ["—"] * 5
             elif r["name"] == REF:
-                cells += [f"{v['PE']:.5f}", "(ref)", f"{v['phi']:.4f}", f"{v['Z']:.2f}"]
+                cells += [f"{v['PE']:.5f}", "(ref)", f"{v['phi']:.4f}", f"{v['Z']:.2f}",
+                          f"{v['gamma']:.3f}"]
             else:
                 cells += [f"{v['PE']:.5f}", f"{100 * v['dpe']:+.1f} %", f"{v['dphi']:+.4f}",
-                          f"{v['dZ']:+.2f}"]
+                          f"{v['dZ']:+.2f}", f"{v['dgamma']:+.3f}"]
+        for key, digits in (("xi_end", 2), ("phi_max", 4), ("gamma_jam", 3)):
+            d = r.get("derived", {}).get(key)
+            if d is None or not math.isfinite(d["value"]):
+                cells.append("—")
+            elif r["name"] == REF:
+                cells.append(f"{d['value']:.{digits}f}")
+            else:
+                cells.append(f"{d['value']:.{digits}f} ({d['d']:+.{digits}f})")
         name = r["name"] + (" **FAILED**" if r["msg"] else "")
         cpu = "—" if r["cpu"] is None else f"{r['cpu']:.1f}"
         out.append(f"| {r['scene']} | {name} | {r['steps']} | {r['wall']:.1f} | {cpu} | {r['cost']:.0f} | "
