@@ -271,6 +271,14 @@ def _vertex_weighted_volume(b, elements, node_ptr, node_elems, patch_ptr, patch_
 
 
 @njit(cache=True)
+def _corners(Xb, elements, e):
+    """The reference coordinates (x0, y0, x1, y1, x2, y2) of triangle e's
+    three corner nodes (m)."""
+    n0, n1, n2 = elements[e, 0], elements[e, 1], elements[e, 2]
+    return Xb[n0, 0], Xb[n0, 1], Xb[n1, 0], Xb[n1, 1], Xb[n2, 0], Xb[n2, 1]
+
+
+@njit(cache=True)
 def _edge_cell_shear(b, Xb, ub, elements, cell_nodes, cell_elems, cell_pos, law, mu,
                      need_tangent, f, K, status, status_J):
     """Shear part of body b on the edge smoothing cells (ES-FEM), added to
@@ -291,10 +299,7 @@ def _edge_cell_shear(b, Xb, ub, elements, cell_nodes, cell_elems, cell_pos, law,
             e = cell_elems[cell, s]
             if e < 0:
                 continue
-            n0, n1, n2 = elements[e, 0], elements[e, 1], elements[e, 2]
-            x0, y0 = Xb[n0, 0], Xb[n0, 1]
-            x1, y1 = Xb[n1, 0], Xb[n1, 1]
-            x2, y2 = Xb[n2, 0], Xb[n2, 1]
+            x0, y0, x1, y1, x2, y2 = _corners(Xb, elements, e)
             twice = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
             # A_e / 3 times grad N_i = A_e / 3 (rot of the opposite edge) / 2 A_e
             bvec[cell_pos[cell, s, 0], 0] += (y1 - y2) / 6.0
@@ -354,10 +359,7 @@ def _edge_cell_energy(Xb, ub, elements, cell_nodes, cell_elems, cell_pos, law, m
             e = cell_elems[cell, s]
             if e < 0:
                 continue
-            n0, n1, n2 = elements[e, 0], elements[e, 1], elements[e, 2]
-            x0, y0 = Xb[n0, 0], Xb[n0, 1]
-            x1, y1 = Xb[n1, 0], Xb[n1, 1]
-            x2, y2 = Xb[n2, 0], Xb[n2, 1]
+            x0, y0, x1, y1, x2, y2 = _corners(Xb, elements, e)
             area += ((x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)) / 6.0
             # sum_i u_i (x) (A_e/3) grad N_i, the numerator of the cell's grad u
             for i, (bx, by) in enumerate(((y1 - y2, x2 - x1), (y2 - y0, x0 - x2),
