@@ -23,7 +23,9 @@ which the reference run passes P/E = ``--pe`` / 2 and ``--pe`` (default
 
 The reference is T6-ANP (92 triangles, P2 with a continuous P1
 dilatation), quasi-static at a third of the default strain step, NLGS tol
-1e-5. Errors:
+1e-5 (``--ref`` names another variant: ``--ref "preset accurate"``, T6-ANP
+at the default step and tol, costs a third of it where the compaction is
+long). Errors:
 d phi and d Z absolute, d(P/E) relative, at both strains (linear
 interpolation in e_box between the thermo rows of each step). Cost: the
 CPU time of the compression run (``run``, after the preparation; one
@@ -399,8 +401,8 @@ def plot(rows: list[dict], pe_marks, path: Path) -> None:
     order = [n for n in names if n in handles]
     fig.legend([handles[n] for n in order], order, loc="lower center", ncol=4, fontsize=8,
                frameon=False, numpoints=1)
-    fig.suptitle("deckrun speed/accuracy front: error against T6-ANP 92 (strain step / 3, "
-                 "tol 1e-5) vs cost", fontsize=11)
+    fig.suptitle(f"deckrun speed/accuracy front: error against {REF.removeprefix('REF ')} vs "
+                 "cost", fontsize=11)
     fig.tight_layout(rect=(0, 0.14, 1, 0.97))
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp.png")
@@ -458,11 +460,17 @@ def main(argv=None):
                     help="comma list of shape:mu[:seed] (default seed --seed)")
     ap.add_argument("--only", default=None, help="comma list of variant names (the reference "
                                                  "always runs)")
+    ap.add_argument("--ref", default=REF, help="the variant the others are measured against "
+                                               f"(default {REF!r})")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--work", default=None)
     ap.add_argument("--report", default=None, help="results.json of an earlier run: table + PNG")
     ap.add_argument("--png", default=str(REPO / "docs" / "img" / "front.png"))
     args = ap.parse_args(argv)
+    global REF
+    if args.ref not in VARIANTS:
+        ap.error(f"--ref: no variant {args.ref!r}")
+    REF = args.ref
     if args.child:
         return child(args.child)
     pe_marks = (args.pe / 2, args.pe)
