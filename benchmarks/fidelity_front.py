@@ -447,6 +447,7 @@ def launch(spec: dict) -> dict:
 
 
 def main(argv=None):
+    global REF                  # --ref: the reference of summarise, table and plot
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--child", help=argparse.SUPPRESS)
     ap.add_argument("--n", type=int, default=16)
@@ -467,7 +468,6 @@ def main(argv=None):
     ap.add_argument("--report", default=None, help="results.json of an earlier run: table + PNG")
     ap.add_argument("--png", default=str(REPO / "docs" / "img" / "front.png"))
     args = ap.parse_args(argv)
-    global REF
     if args.ref not in VARIANTS:
         ap.error(f"--ref: no variant {args.ref!r}")
     REF = args.ref
