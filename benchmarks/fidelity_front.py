@@ -101,6 +101,8 @@ VARIANTS: dict[str, dict] = {
     "T3-ES 40": dict(element="T3-ES", tri=40),
     "T3-ES 60": dict(element="T3-ES", tri=60),
     "T6-ANP 24": dict(element="T6-ANP", tri=24),
+    "T3-ES 40 strain step x2": dict(element="T3-ES", tri=40, strain_scale=2.0),
+    "T3-ANP 40 strain step x2": dict(tri=40, strain_scale=2.0),
     "T6 92 (P2/P0)": dict(element="T6"),
     "T6-ANP 92": dict(element="T6-ANP"),
     "T6-ANP 40": dict(element="T6-ANP", tri=40),
@@ -358,7 +360,7 @@ def plot(rows: list[dict], pe_marks, path: Path) -> None:
     # one marker per kind of knob, one colour per variant within it
     kinds = {"o": ("T3-ANP 40", "T3-ANP 200", "T3-ANP 92 graded 40", "T3-ES 92", "T3-ES 200"),
              "s": ("T3 92", "T6 92 (P2/P0)", "T6-ANP 92", "T6-ANP 40", "T6-ANP 24"),
-             "P": ("T3-ES 40", "T3-ES 60"),
+             "P": ("T3-ES 40", "T3-ES 60", "T3-ES 40 strain step x2", "T3-ANP 40 strain step x2"),
              "^": ("strain step x3", "strain step /3", "dynamic h0, I0 1e-2",
                    "dynamic 4 h0 theta 0.6, I0 1e-2"),
              "D": ("tol 1e-3", "tol 1e-5")}

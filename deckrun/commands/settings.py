@@ -117,9 +117,9 @@ class Mesh(Command):
     particle of that shape.  ``T3-ANP`` (default) averages the volumetric
     term at the nodes and does not lock at nu near 0.5; ``T3-ES`` is T3-ANP
     with its shear part on edge-based smoothing cells (ES-FEM: one strain
-    per mesh edge, the mean over the two triangles beside it), half the
-    linear triangle's excess bending stiffness at the same cost (measured
-    in docs/speed_accuracy.md); ``T3`` is the plain
+    per mesh edge, the mean over the two triangles beside it): half the
+    linear triangle's excess bending stiffness (docs/validation.md) at the
+    same mesh, its P/E error on packings in docs/speed_accuracy.md; ``T3`` is the plain
     linear triangle the paper used; ``T6`` is quadratic with mean dilatation
     (P2/P0: one pressure per element, which cannot carry a pressure
     gradient at nu near 0.5); ``T6-ANP`` is the quadratic triangle with a
