@@ -386,22 +386,26 @@ class FidelityPreset:
 #: the ``fidelity`` presets, chosen from the measured speed/accuracy front
 #: (benchmarks/fidelity_front.py, docs/speed_accuracy.md)
 FIDELITY_PRESETS: dict[str, FidelityPreset] = {p.name: p for p in (
-    FidelityPreset("fast", 92, "T3-ANP", 1e-4, 3.0,
-                   "T3-ANP, 92 triangles, tol 1e-4, 3x the quasi-static strain step: 0.6x "
-                   "the CPU of paper on 16 pentagons, but no cheaper on 100 pentagons at "
-                   "mu 0.4 (the larger step needs 3x the NLGS sweeps per step) and slower on "
-                   "frictionless disks; the error of paper plus that of the larger step"),
+    FidelityPreset("fast", 40, "T3-ES", 1e-4, 1.0,
+                   "T3-ES (T3-ANP with edge-smoothed shear), 40 triangles, tol 1e-4, the "
+                   "default strain step: the error of paper (+35 / +30 % in P/E at P/E 0.01 / "
+                   "0.03 on 100 pentagons at mu 0.4, +34 / +15 % at mu 0, against T6-ANP 92) "
+                   "for 0.6x the CPU of T3-ES at 92 triangles; no setting measured is 2x "
+                   "cheaper than paper at its accuracy (a larger strain step costs more "
+                   "sweeps a step than it saves steps at N = 100)"),
     FidelityPreset("paper", 92, "T3-ANP", 1e-4, 1.0,
                    "the paper's resolution and the defaults of every knob: T3-ANP "
                    "(locking-free), 92 triangles, tol 1e-4, the default strain step. It "
-                   "over-predicts P/E by 34-44 % on pentagons and 18-28 % on frictionless "
-                   "disks against T6-ANP 92 (16 particles to P/E 0.01); choose accurate "
-                   "where P/E matters more than cost"),
+                   "over-predicts P/E by about a third near jamming: +32 / +23 % at P/E "
+                   "0.01 / 0.03 on 100 pentagons at mu 0.4, +33 / +14 % at mu 0, +34-44 % on "
+                   "16, against T6-ANP 92 at a third of the step; mesh formulation T3-ES "
+                   "takes 40 % of that error away on the same mesh"),
     FidelityPreset("accurate", 92, "T6-ANP", 1e-4, 1.0,
                    "T6-ANP (quadratic, continuous linear dilatation), 92 triangles, tol "
-                   "1e-4, the default strain step: the front's reference element, 4.5-13.5x "
-                   "the CPU of paper; itself within 4-13 % of T6-ANP at 40 triangles, so not "
-                   "converged either"),
+                   "1e-4, the default strain step: within 0.2 % of T6-ANP 92 at a third of "
+                   "the step and tol 1e-5 at P/E 0.01 on 100 pentagons (+1.8 / +8.1 % at 0.03, "
+                   "mu 0 / 0.4), at 3-5x the CPU of paper; that reference lies a few per cent "
+                   "above the continuum (docs/speed_accuracy.md, the converged reference)"),
 )}
 
 
