@@ -20,8 +20,11 @@ h1 > h2 > h3 the observed order p solves
 
 and the extrapolated value is q0 = q3 - (q2 - q3) / ((h2/h3)^p - 1).
 A sequence is in its asymptotic range when the differences keep their
-sign and shrink (0 < (q2 - q3)/(q1 - q2) < 1); otherwise no order is
-claimed and the finest level stands as the reference, with |q2 - q3| as
+sign and shrink (0 < (q2 - q3)/(q1 - q2) < 1) at an observed order of at
+most MAX_ORDER (4: a quadratic element's order for an energy-like
+quantity of a smooth solution, which contact corners only lower; a higher
+one says the middle level happened to land near the finest, not that the
+error falls that fast); otherwise no order is claimed and the finest level stands as the reference, with |q2 - q3| as
 its error. The error of an extrapolation is |q0 - q3| (the finest level's
 distance from it) together with the spread of the extrapolations from the
 coarser triple, where there are four levels.
@@ -58,6 +61,8 @@ import fidelity_front as front  # noqa: E402
 
 #: the reference settings of every level (fidelity_front's REF)
 LEVEL = dict(element="T6-ANP", strain_scale=1 / 3, tol=1e-5)
+#: the highest observed order of convergence claimed (see the module docstring)
+MAX_ORDER = 4.0
 
 
 def level_name(triangles: int, strain_scale: float = 1 / 3) -> str:
@@ -99,6 +104,8 @@ def richardson(h: list[float], q: list[float]) -> dict:
         else:
             hi = mid
     p = 0.5 * (lo + hi)
+    if p > MAX_ORDER:
+        return finest
     q0 = q3 - d23 / ((h2 / h3) ** p - 1.0)
     return dict(value=q0, order=p, error=abs(q0 - q3), asymptotic=True)
 
