@@ -42,7 +42,7 @@ invocation.
     python benchmarks/fidelity_front.py --report /tmp/front/results.json   # table + PNG only
 
 Writes ``results.json`` in the work folder, the markdown table to stdout,
-and ``docs/img/front.png`` (``--png``).
+and ``docs/img/front_n{N}.png`` (``--png``).
 """
 
 from __future__ import annotations
@@ -119,6 +119,12 @@ VARIANTS: dict[str, dict] = {
     "REF T6-ANP 92 strain /3 tol 1e-5": dict(element="T6-ANP", strain_scale=1 / 3, tol=1e-5),
 }
 REF = "REF T6-ANP 92 strain /3 tol 1e-5"
+#: "strain": compare at the box strains where the reference passes the
+#: marks (every variant runs to the reference's last one); "pe": where
+#: each run passes the P/E marks itself (every run to the last mark, all at
+#: once: phi at equal P/E, the paper's P/E-phi curve, and the box strain it
+#: takes to get there) -- ``--compare``
+COMPARE = "strain"
 BASELINE = "T3-ANP 92 (paper)"
 
 
@@ -218,6 +224,21 @@ def at_strain(cols: dict, e: float) -> dict | None:
     return out
 
 
+def at_pe(cols: dict, m: float) -> dict | None:
+    """phi, box strain, Z, Gamma where a run first passes P/E = m (phi and
+    the strain linear in P/E between the two rows around it; Z and Gamma of
+    the row past it); None if it never does."""
+    eb, pe = box_strain(cols), np.asarray(cols["PE"])
+    hits = np.flatnonzero((pe >= m) & (np.arange(pe.size) > 3))
+    if not hits.size:
+        return None
+    i = hits[0]
+    w = (m - pe[i - 1]) / (pe[i] - pe[i - 1]) if pe[i] != pe[i - 1] else 1.0
+    return dict(phi=cols["phi"][i - 1] + w * (cols["phi"][i] - cols["phi"][i - 1]),
+                e=float(eb[i - 1] + w * (eb[i] - eb[i - 1])), PE=m, Z=cols["Z"][i],
+                gamma=cols["gamma"][i] if "gamma" in cols else float("nan"), row=int(i))
+
+
 def derived(cols: dict, n_sides: int) -> dict:
     """The paper's derived quantities of one compaction (thermo columns from
     the jammed state on): xi_end = (Z_end - Z_0) / (phi_end - phi_0)^0.5,
@@ -262,53 +283,77 @@ def marks_of(ref: dict, pe_marks) -> list[float]:
     return out
 
 
+def _compared(cols: dict, pe_marks, strains) -> list:
+    """The state of one run at each mark: at the reference's box strains
+    (COMPARE "strain") or where the run itself passes each P/E (COMPARE
+    "pe"); None where it does not get there."""
+    if COMPARE == "pe":
+        return [at_pe(cols, m) for m in pe_marks]
+    return [at_strain(cols, e) for e in strains]
+
+
+def _window(cols: dict, pe_end: float, e_end: float) -> dict:
+    """The rows of a run up to the end of the compared window: up to the
+    box strain e_end (COMPARE "strain") or to the row that first passes
+    P/E pe_end (COMPARE "pe")."""
+    if COMPARE == "pe":
+        hit = at_pe(cols, pe_end)
+        n = hit["row"] + 1 if hit else len(cols["PE"])
+        return {k: c[:n] for k, c in cols.items()}
+    keep = [i for i, e in enumerate(box_strain(cols)) if e <= e_end * (1 + 1e-6)]
+    return {k: [c[i] for i in keep] for k, c in cols.items()}
+
+
 def summarise(results: dict, pe_marks) -> list[dict]:
-    """One row per (scene, variant): cost and errors against the scene's reference."""
+    """One row per (scene, variant): cost and errors against the scene's
+    reference. ``dpe`` is the relative P/E error at equal box strain
+    (COMPARE "strain"), or the relative box-strain error at equal P/E
+    (COMPARE "pe": how much later or earlier the run reaches each P/E)."""
     rows = []
     for scene, variants in results.items():
         ref = variants.get(REF)
         if ref is None:
             continue
         marks = marks_of(ref, pe_marks)
-        refs = [at_strain(ref["cols"], e) for e in marks]
+        refs = _compared(ref["cols"], pe_marks, marks)
         n_sides = 5 if scene.startswith("pentagon") else 0
-        eb_ref = box_strain(ref["cols"])
-        keep = [i for i, e in enumerate(eb_ref) if e <= (marks[-1] if marks else 0) * (1 + 1e-6)]
-        ref_derived = derived({k: [c[i] for i in keep] for k, c in ref["cols"].items()}, n_sides)
+        e_last = marks[-1] if marks else 0.0
+        ref_derived = derived(_window(ref["cols"], pe_marks[-1], e_last), n_sides)
         for name, r in variants.items():
             eb = box_strain(r["cols"])
             steps = len(eb) - 1
             e_reached = float(eb[-1])
             cpu = r.get("cpu")                  # absent in results of before 2026-12-17 11:30
             row = dict(scene=scene, name=name, steps=steps, wall=r["wall"], cpu=cpu, msg=r["msg"],
-                       e_end=marks[-1], e_reached=e_reached,
+                       e_end=e_last, e_reached=e_reached,
                        cost=(r["wall"] if cpu is None else cpu) / max(e_reached, 1e-12),
                        newton=float(np.nanmedian(r["cols"]["newton_iters"][1:] or [np.nan])),
                        sweeps=float(np.nanmedian(r["cols"]["nlgs_sweeps"][1:] or [np.nan])))
-            for k, (e, rv) in enumerate(zip(marks, refs)):
-                v = at_strain(r["cols"], e)
+            for k, (v, rv) in enumerate(zip(_compared(r["cols"], pe_marks, marks), refs)):
                 tag = f"{pe_marks[k]:g}"
                 if v is None or rv is None:
                     row[tag] = None
                     continue
+                dpe = (v["e"] / rv["e"] - 1) if COMPARE == "pe" else v["PE"] / rv["PE"] - 1
                 row[tag] = dict(phi=v["phi"], PE=v["PE"], Z=v["Z"], gamma=v["gamma"],
-                                dphi=v["phi"] - rv["phi"], dpe=v["PE"] / rv["PE"] - 1,
+                                dphi=v["phi"] - rv["phi"], dpe=dpe,
                                 dZ=v["Z"] - rv["Z"], dgamma=v["gamma"] - rv["gamma"])
-            # the derived quantities over the common strain range only
-            end = marks[-1] if marks else 0.0
-            keep = [i for i, e in enumerate(eb) if e <= end * (1 + 1e-6)]
-            mine = derived({k: [c[i] for i in keep] for k, c in r["cols"].items()}, n_sides)
+            mine = derived(_window(r["cols"], pe_marks[-1], e_last), n_sides)
             row["derived"] = {k: dict(value=mine[k], d=mine[k] - ref_derived[k])
                               for k in mine}
             rows.append(row)
     return rows
 
 
+def _dpe_title() -> str:
+    return "d e_box / e_box" if COMPARE == "pe" else "d(P/E)"
+
+
 def table(rows: list[dict], pe_marks) -> str:
     tags = [f"{m:g}" for m in pe_marks]
     out = [f"| scene | variant | steps | wall (s) | CPU (s) | CPU s per unit strain | "
            f"Newton / sweeps (median) | "
-           + " | ".join(f"P/E at {t} | d(P/E) | d phi | d Z | d Gamma" for t in tags)
+           + " | ".join(f"P/E at {t} | {_dpe_title()} | d phi | d Z | d Gamma" for t in tags)
            + " | xi_end | phi_max fitted | Gamma at jamming |",
            "|---|---|---|---|---|---|---|" + "---|---|---|---|---|" * len(tags) + "---|---|---|"]
     for r in rows:
@@ -376,8 +421,9 @@ def plot(rows: list[dict], pe_marks, path: Path) -> None:
         style.setdefault(n, dict(color="0.5", marker="x"))
     for c, scene in enumerate(scenes):
         for rr, (key, label, scale) in enumerate(
-                (("dpe", f"|d(P/E)| / (P/E), {at}", 1.0),
-                 ("dphi", f"|d phi|, {at}", 1.0))):
+                (("dpe", (f"|d e_box| / e_box at equal P/E, {at}" if COMPARE == "pe"
+                          else f"|d(P/E)| / (P/E), {at}"), 1.0),
+                 ("dphi", f"|d phi|{' at equal P/E' if COMPARE == 'pe' else ''}, {at}", 1.0))):
             ax = axes[rr][c]
             for r in rows:
                 if (r["scene"] != scene or r["name"] == REF or r["msg"]
@@ -449,7 +495,7 @@ def launch(spec: dict) -> dict:
 
 
 def main(argv=None):
-    global REF                  # --ref: the reference of summarise, table and plot
+    global REF, COMPARE         # --ref, --compare: read by summarise, table and plot
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--child", help=argparse.SUPPRESS)
     ap.add_argument("--n", type=int, default=16)
@@ -465,14 +511,19 @@ def main(argv=None):
                                                  "always runs)")
     ap.add_argument("--ref", default=REF, help="the variant the others are measured against "
                                                f"(default {REF!r})")
+    ap.add_argument("--compare", choices=("strain", "pe"), default="strain",
+                    help="compare at the reference's box strains of the marks (default) or "
+                         "where each run passes the P/E marks (phi at equal P/E)")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--work", default=None)
     ap.add_argument("--report", default=None, help="results.json of an earlier run: table + PNG")
-    ap.add_argument("--png", default=str(REPO / "docs" / "img" / "front.png"))
+    ap.add_argument("--png", default=None, help="the figure (default docs/img/front_n{N}.png)")
     args = ap.parse_args(argv)
+    if args.png is None:
+        args.png = str(REPO / "docs" / "img" / f"front_n{args.n}.png")
     if args.ref not in VARIANTS:
         ap.error(f"--ref: no variant {args.ref!r}")
-    REF = args.ref
+    REF, COMPARE = args.ref, args.compare
     if args.child:
         return child(args.child)
     pe_marks = (args.pe / 2, args.pe)
@@ -500,6 +551,9 @@ def main(argv=None):
         with ThreadPoolExecutor(args.jobs) as pool:
             refs = {f"{s} mu {m}": pool.submit(launch, scene_spec(s, m, seed, REF, None))
                     for s, m, seed in scenes}
+            if COMPARE == "pe":         # no run waits for the reference
+                early = {(f"{s} mu {m}", n): pool.submit(launch, scene_spec(s, m, seed, n, None))
+                         for s, m, seed in scenes for n in names if n != REF}
             futures = {}
             for (s, m, seed) in scenes:
                 key = f"{s} mu {m}"
@@ -510,7 +564,8 @@ def main(argv=None):
                       f"box strain {e_end:.4f} {ref['msg']}", flush=True)
                 for n in names:
                     if n != REF:
-                        futures[(key, n)] = pool.submit(launch, scene_spec(s, m, seed, n, e_end))
+                        futures[(key, n)] = early[(key, n)] if COMPARE == "pe" else \
+                            pool.submit(launch, scene_spec(s, m, seed, n, e_end))
             for (key, n), f in futures.items():
                 r = f.result()
                 results[key][n] = r

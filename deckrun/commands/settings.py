@@ -332,9 +332,9 @@ class Fidelity(Command):
     ``mesh`` or ``solver`` line gives wins over the preset, wherever the
     ``fidelity`` line stands, so ``fidelity fast`` with ``mesh triangles
     92`` is the fast preset at 92 triangles. Each preset's cost and error
-    were measured on the paper's quasi-static compaction, pentagons and
-    disks, mu = 0 and 0.4 (docs/speed_accuracy.md, "The speed/accuracy
-    front", and docs/img/front.png). Like ``mesh``, it must come before
+    were measured on the paper's quasi-static compaction, 100 and 16
+    pentagons and 16 disks, mu = 0 and 0.4 (docs/speed_accuracy.md, "The
+    speed/accuracy front", and docs/img/front_n100.png). Like ``mesh``, it must come before
     the particles are meshed (a particle meshed already keeps its mesh).
 
     {presets}
