@@ -390,7 +390,7 @@ FIDELITY_PRESETS: dict[str, FidelityPreset] = {p.name: p for p in (
                    "T3-ES (T3-ANP with edge-smoothed shear), 40 triangles, tol 1e-4, the "
                    "default strain step: the error of paper (+35 / +30 % in P/E at P/E 0.01 / "
                    "0.03 on 100 pentagons at mu 0.4, +34 / +15 % at mu 0, against T6-ANP 92) "
-                   "for 0.6x the CPU of T3-ES at 92 triangles; no setting measured is 2x "
+                   "for 0.61-0.64x the CPU of paper; no setting measured is 2x "
                    "cheaper than paper at its accuracy (a larger strain step costs more "
                    "sweeps a step than it saves steps at N = 100)"),
     FidelityPreset("paper", 92, "T3-ANP", 1e-4, 1.0,
@@ -398,8 +398,9 @@ FIDELITY_PRESETS: dict[str, FidelityPreset] = {p.name: p for p in (
                    "(locking-free), 92 triangles, tol 1e-4, the default strain step. It "
                    "over-predicts P/E by about a third near jamming: +32 / +23 % at P/E "
                    "0.01 / 0.03 on 100 pentagons at mu 0.4, +33 / +14 % at mu 0, +34-44 % on "
-                   "16, against T6-ANP 92 at a third of the step; mesh formulation T3-ES "
-                   "takes 40 % of that error away on the same mesh"),
+                   "16, against T6-ANP 92 at a third of the step, and packs 0.007-0.009 "
+                   "looser in phi at equal P/E than T6-ANP 40 up to P/E 0.1; mesh "
+                   "formulation T3-ES takes 40 % of that error away on the same mesh"),
     FidelityPreset("accurate", 92, "T6-ANP", 1e-4, 1.0,
                    "T6-ANP (quadratic, continuous linear dilatation), 92 triangles, tol "
                    "1e-4, the default strain step: within 0.2 % of T6-ANP 92 at a third of "
