@@ -271,11 +271,53 @@ def _vertex_weighted_volume(b, elements, node_ptr, node_elems, patch_ptr, patch_
 
 
 @njit(cache=True)
-def _corners(Xb, elements, e):
-    """The reference coordinates (x0, y0, x1, y1, x2, y2) of triangle e's
-    three corner nodes (m)."""
-    n0, n1, n2 = elements[e, 0], elements[e, 1], elements[e, 2]
-    return Xb[n0, 0], Xb[n0, 1], Xb[n1, 0], Xb[n1, 1], Xb[n2, 0], Xb[n2, 1]
+def _cell_gradients(Xb, elements, cell_elems, cell_pos, cell, bvec):
+    """The smoothed shape-function gradients of one edge cell: bvec[I] =
+    (1/A_c) sum over the cell's triangles e of (A_e/3) grad N_I|e, 1/m,
+    written into bvec (4, 2) in the order of the cell's nodes (a padded
+    node gets zero); returns the cell's area A_c (a third of each of its
+    triangles), m^2."""
+    for I in range(4):
+        bvec[I, 0] = 0.0
+        bvec[I, 1] = 0.0
+    area = 0.0
+    for s in range(2):
+        e = cell_elems[cell, s]
+        if e < 0:
+            continue
+        n0, n1, n2 = elements[e, 0], elements[e, 1], elements[e, 2]
+        x0, y0 = Xb[n0, 0], Xb[n0, 1]
+        x1, y1 = Xb[n1, 0], Xb[n1, 1]
+        x2, y2 = Xb[n2, 0], Xb[n2, 1]
+        # A_e / 3 times grad N_i = A_e / 3 (rot of the opposite edge) / 2 A_e
+        bvec[cell_pos[cell, s, 0], 0] += (y1 - y2) / 6.0
+        bvec[cell_pos[cell, s, 0], 1] += (x2 - x1) / 6.0
+        bvec[cell_pos[cell, s, 1], 0] += (y2 - y0) / 6.0
+        bvec[cell_pos[cell, s, 1], 1] += (x0 - x2) / 6.0
+        bvec[cell_pos[cell, s, 2], 0] += (y0 - y1) / 6.0
+        bvec[cell_pos[cell, s, 2], 1] += (x1 - x0) / 6.0
+        area += ((x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)) / 6.0
+    for I in range(4):
+        bvec[I, 0] /= area
+        bvec[I, 1] /= area
+    return area
+
+
+@njit(cache=True)
+def _cell_grad_u(ub, conn, bvec):
+    """The smoothed displacement gradient (H00, H01, H10, H11) of one cell,
+    sum over its nodes I of u_I (x) bvec[I] (``_cell_gradients``)."""
+    H00 = 0.0
+    H01 = 0.0
+    H10 = 0.0
+    H11 = 0.0
+    for I in range(4):
+        nI = conn[I]
+        H00 += ub[nI, 0] * bvec[I, 0]
+        H01 += ub[nI, 0] * bvec[I, 1]
+        H10 += ub[nI, 1] * bvec[I, 0]
+        H11 += ub[nI, 1] * bvec[I, 1]
+    return H00, H01, H10, H11
 
 
 @njit(cache=True)
@@ -291,36 +333,12 @@ def _edge_cell_shear(b, Xb, ub, elements, cell_nodes, cell_elems, cell_pos, law,
     Ke = np.empty((8, 8))
     for cell in range(cell_nodes.shape[0]):
         conn = cell_nodes[cell]
-        for I in range(4):
-            bvec[I, 0] = 0.0
-            bvec[I, 1] = 0.0
-        area = 0.0
-        for s in range(2):
-            e = cell_elems[cell, s]
-            if e < 0:
-                continue
-            x0, y0, x1, y1, x2, y2 = _corners(Xb, elements, e)
-            twice = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
-            # A_e / 3 times grad N_i = A_e / 3 (rot of the opposite edge) / 2 A_e
-            bvec[cell_pos[cell, s, 0], 0] += (y1 - y2) / 6.0
-            bvec[cell_pos[cell, s, 0], 1] += (x2 - x1) / 6.0
-            bvec[cell_pos[cell, s, 1], 0] += (y2 - y0) / 6.0
-            bvec[cell_pos[cell, s, 1], 1] += (x0 - x2) / 6.0
-            bvec[cell_pos[cell, s, 2], 0] += (y0 - y1) / 6.0
-            bvec[cell_pos[cell, s, 2], 1] += (x1 - x0) / 6.0
-            area += twice / 6.0
-        F00 = 1.0
-        F01 = 0.0
-        F10 = 0.0
-        F11 = 1.0
-        for I in range(4):
-            bvec[I, 0] /= area
-            bvec[I, 1] /= area
-            nI = conn[I]
-            F00 += ub[nI, 0] * bvec[I, 0]
-            F01 += ub[nI, 0] * bvec[I, 1]
-            F10 += ub[nI, 1] * bvec[I, 0]
-            F11 += ub[nI, 1] * bvec[I, 1]
+        area = _cell_gradients(Xb, elements, cell_elems, cell_pos, cell, bvec)
+        H00, H01, H10, H11 = _cell_grad_u(ub, conn, bvec)
+        F00 = 1.0 + H00
+        F01 = H01
+        F10 = H10
+        F11 = 1.0 + H11
         J = F00 * F11 - F01 * F10
         if law == LAW_NEOHOOKEAN and J <= 0.0:
             status[b] = cell_elems[cell, 0]
@@ -348,31 +366,11 @@ def _edge_cell_energy(Xb, ub, elements, cell_nodes, cell_elems, cell_pos, law, m
     index of the first triangle of the first cell with det F <= 0
     (neo-Hookean; -1 if none) with that det F."""
     W = 0.0
+    bvec = np.empty((4, 2))
     for cell in range(cell_nodes.shape[0]):
         conn = cell_nodes[cell]
-        H00 = 0.0
-        H01 = 0.0
-        H10 = 0.0
-        H11 = 0.0
-        area = 0.0
-        for s in range(2):
-            e = cell_elems[cell, s]
-            if e < 0:
-                continue
-            x0, y0, x1, y1, x2, y2 = _corners(Xb, elements, e)
-            area += ((x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)) / 6.0
-            # sum_i u_i (x) (A_e/3) grad N_i, the numerator of the cell's grad u
-            for i, (bx, by) in enumerate(((y1 - y2, x2 - x1), (y2 - y0, x0 - x2),
-                                          (y0 - y1, x1 - x0))):
-                nI = elements[e, i]
-                H00 += ub[nI, 0] * bx / 6.0
-                H01 += ub[nI, 0] * by / 6.0
-                H10 += ub[nI, 1] * bx / 6.0
-                H11 += ub[nI, 1] * by / 6.0
-        H00 /= area
-        H01 /= area
-        H10 /= area
-        H11 /= area
+        area = _cell_gradients(Xb, elements, cell_elems, cell_pos, cell, bvec)
+        H00, H01, H10, H11 = _cell_grad_u(ub, conn, bvec)
         if law == LAW_NEOHOOKEAN:
             a00 = 1.0 + H00
             a11 = 1.0 + H11

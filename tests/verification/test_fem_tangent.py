@@ -8,7 +8,7 @@ import pytest
 from deckrun.fem import Material, element_jacobians, internal_force_and_tangent, strain_energy
 from deckrun.testing.meshes import unit_square
 
-FORMS = [("T3", "T3"), ("T3-ANP", "T3"), ("T6", "T6"), ("T6-ANP", "T6")]
+FORMS = [("T3", "T3"), ("T3-ANP", "T3"), ("T3-ES", "T3"), ("T6", "T6"), ("T6-ANP", "T6")]
 
 
 def deformed_state(et):
