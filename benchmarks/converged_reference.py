@@ -24,8 +24,8 @@ sign and shrink (0 < (q2 - q3)/(q1 - q2) < 1) at an observed order of at
 most MAX_ORDER (4: a quadratic element's order for an energy-like
 quantity of a smooth solution, which contact corners only lower; a higher
 one says the middle level happened to land near the finest, not that the
-error falls that fast); otherwise no order is claimed and the finest level stands as the reference, with |q2 - q3| as
-its error. The error of an extrapolation is |q0 - q3| (the finest level's
+error falls that fast); otherwise no order is claimed and the finest
+level stands as the reference, with |q2 - q3| as its error. The error of an extrapolation is |q0 - q3| (the finest level's
 distance from it) together with the spread of the extrapolations from the
 coarser triple, where there are four levels.
 

@@ -25,7 +25,10 @@ The reference is T6-ANP (92 triangles, P2 with a continuous P1
 dilatation), quasi-static at a third of the default strain step, NLGS tol
 1e-5 (``--ref`` names another variant: ``--ref "preset accurate"``, T6-ANP
 at the default step and tol, costs a third of it where the compaction is
-long). Errors:
+long). ``--compare pe`` compares where each run itself passes each P/E
+mark instead (phi, Z, Gamma at equal P/E, the paper's P/E-phi curve, and
+the relative box strain it took; every run, the reference too, runs to
+the last mark, all at once). Errors at equal strain:
 d phi and d Z absolute, d(P/E) relative, at both strains (linear
 interpolation in e_box between the thermo rows of each step). Cost: the
 CPU time of the compression run (``run``, after the preparation; one
