@@ -325,16 +325,22 @@ def _edge_cell_shear_stress(material, X, elements, u):
     cells = edge_cells(elements)
     b, _ = cell_gradients(X, elements, cells)
     F = np.eye(2) + np.einsum("bcki,bckJ->bciJ", u[:, cells.nodes], b)
+    J = np.linalg.det(F)
+    if material.model == "neohookean" and np.any(J <= 0):
+        bb, c = np.argwhere(J <= 0)[0]
+        raise ElementInversion(bb, cells.elements[c, 0], J[bb, c], "T3-ES")
+    return _shear_stress(material, F, J)[:, cells.of_element]
+
+
+def _shear_stress(material, F, J):
+    """The Cauchy stress of the shear part at deformation gradients F
+    (..., 2, 2) with det F = J (...), Pa: (mu/J)(F F^T - I) in-plane with
+    sigma_33 = 0 (neo-Hookean), 2 mu eps (linear)."""
     if material.model == "neohookean":
-        J = np.linalg.det(F)
-        if np.any(J <= 0):
-            bb, c = np.argwhere(J <= 0)[0]
-            raise ElementInversion(bb, cells.elements[c, 0], J[bb, c], "T3-ES")
-        s = material.mu / J[..., None, None] * (np.einsum("...iJ,...kJ->...ik", F, F) - np.eye(2))
-    else:
-        H = F - np.eye(2)
-        s = material.mu * (H + np.swapaxes(H, -1, -2))
-    return s[:, cells.of_element]
+        return material.mu / J[..., None, None] * (np.einsum("...iJ,...kJ->...ik", F, F)
+                                                   - np.eye(2))
+    H = F - np.eye(2)
+    return material.mu * (H + np.swapaxes(H, -1, -2))
 
 
 def element_fields(formulation: str, material: Material, X, elements, u) -> dict:
@@ -359,7 +365,7 @@ def element_fields(formulation: str, material: Material, X, elements, u) -> dict
     elements = _check_elements(fd, elements, n)
     m, k = elements.shape
     _law_code(material)
-    mu, lam = material.mu, material.lam
+    lam = material.lam
     F, jX, dNdX = reference.kinematics(fd, X, elements, u)
     detF = np.linalg.det(F)                                # (B, m, q)
     wq = fd.w * jX
@@ -371,18 +377,15 @@ def element_fields(formulation: str, material: Material, X, elements, u) -> dict
             b, e, q = bad[0]
             raise ElementInversion(b, e, detF[b, e, q], formulation)
         jq = detF
-        # shear part (mu/J)(F F^T - I) in-plane, zero sigma_33
-        s_mu = mu / detF[..., None, None] * (np.einsum("...iJ,...kJ->...ik", F, F) - np.eye(2))
     else:
-        H = F - np.eye(2)
-        eps = 0.5 * (H + np.swapaxes(H, -1, -2))
-        jq = 1.0 + np.trace(H, axis1=-2, axis2=-1)        # the linear law's J
-        s_mu = 2.0 * mu * eps
+        jq = 1.0 + np.trace(F - np.eye(2), axis1=-2, axis2=-1)   # the linear law's J
     ve = np.sum(wq * jq, axis=2)
-    s_mu = np.einsum("bmq,bmqij->bmij", wq, s_mu) / Ve[..., None, None]
     if fd.shear_mode == SHEAR_ON_EDGES:
         # each third of a triangle carries the shear stress of its edge's cell
         s_mu = _edge_cell_shear_stress(material, X, elements, u).mean(axis=2)
+    else:
+        s_mu = np.einsum("bmq,bmqij->bmij", wq, _shear_stress(material, F, detF)) \
+            / Ve[..., None, None]
     if fd.volume_mode == VOLUME_PER_ELEMENT:
         Jg = ve / Ve
         _, dU, _ = reference._U(material.model, lam, Jg)
