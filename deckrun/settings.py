@@ -386,13 +386,16 @@ class FidelityPreset:
 #: the ``fidelity`` presets, chosen from the measured speed/accuracy front
 #: (benchmarks/fidelity_front.py, docs/speed_accuracy.md)
 FIDELITY_PRESETS: dict[str, FidelityPreset] = {p.name: p for p in (
-    FidelityPreset("fast", 40, "T3-ES", 1e-4, 1.0,
-                   "T3-ES (T3-ANP with edge-smoothed shear), 40 triangles, tol 1e-4, the "
-                   "default strain step: the error of paper (+35 / +30 % in P/E at P/E 0.01 / "
-                   "0.03 on 100 pentagons at mu 0.4, +34 / +15 % at mu 0, against T6-ANP 92) "
-                   "for 0.61-0.64x the CPU of paper; no setting measured is 2x "
-                   "cheaper than paper at its accuracy (a larger strain step costs more "
-                   "sweeps a step than it saves steps at N = 100)"),
+    FidelityPreset("fast", 24, "T3-ES", 1e-4, 1.0,
+                   "T3-ES (T3-ANP with edge-smoothed shear), 24 triangles (a pentagon of 10 "
+                   "boundary nodes, a disk an 11-gon), tol 1e-4, the default strain step: "
+                   "0.41x the CPU of paper on 100 pentagons at mu 0.4 and 0.26x at mu 0, for "
+                   "about twice paper's error in P/E (+62 / +52 % at P/E 0.01 / 0.03 at mu 0.4, "
+                   "+70 / +32 % at mu 0, against T6-ANP 92 at a third of the step; paper: +32 / "
+                   "+23 % and +33 / +14 %); phi at equal strain within 0.0004 of the reference. "
+                   "On 100 disks 0.31-0.33x paper's CPU, 0.01-0.017 looser in phi at equal P/E "
+                   "(an 11-gon jams as a polygon). For exploring a scene, not for a figure's "
+                   "numbers"),
     FidelityPreset("paper", 92, "T3-ANP", 1e-4, 1.0,
                    "the paper's resolution and the defaults of every knob: T3-ANP "
                    "(locking-free), 92 triangles, tol 1e-4, the default strain step. It "
