@@ -412,7 +412,9 @@ def plot(rows: list[dict], pe_marks, path: Path) -> None:
     # one marker per kind of knob, one colour per variant within it
     kinds = {"o": ("T3-ANP 40", "T3-ANP 200", "T3-ANP 92 graded 40", "T3-ES 92", "T3-ES 200"),
              "s": ("T3 92", "T6 92 (P2/P0)", "T6-ANP 92", "T6-ANP 40", "T6-ANP 24"),
-             "P": ("T3-ES 40", "T3-ES 60", "T3-ES 40 strain step x2", "T3-ANP 40 strain step x2"),
+             "P": ("T3-ES 40", "T3-ES 60", "T3-ES 40 strain step x2", "T3-ANP 40 strain step x2",
+                   "T3-ES 40 strain step x3", "T3-ES 40 tol 1e-3", "T3-ES 24",
+                   "T3-ES 24 strain step x2"),
              "^": ("strain step x3", "strain step /3", "dynamic h0, I0 1e-2",
                    "dynamic 4 h0 theta 0.6, I0 1e-2"),
              "D": ("tol 1e-3", "tol 1e-5")}
