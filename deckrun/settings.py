@@ -394,8 +394,10 @@ FIDELITY_PRESETS: dict[str, FidelityPreset] = {p.name: p for p in (
                    "+70 / +32 % at mu 0, against T6-ANP 92 at a third of the step; paper: +32 / "
                    "+23 % and +33 / +14 %); phi at equal strain within 0.0004 of the reference. "
                    "On 100 disks 0.31-0.33x paper's CPU, 0.01-0.017 looser in phi at equal P/E "
-                   "(an 11-gon jams as a polygon). For exploring a scene, not for a figure's "
-                   "numbers"),
+                   "(an 11-gon jams as a polygon). At N = 500: 0.44-0.46x paper's wall time "
+                   "(pentagons, mu 0.4); phi at P/E 0.3 that of paper without friction, "
+                   "0.005-0.022 lower with it, so the fall of phi with mu is 2-3x paper's. For "
+                   "exploring a scene, not for a figure's numbers"),
     FidelityPreset("paper", 92, "T3-ANP", 1e-4, 1.0,
                    "the paper's resolution and the defaults of every knob: T3-ANP "
                    "(locking-free), 92 triangles, tol 1e-4, the default strain step. It "
