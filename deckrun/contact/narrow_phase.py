@@ -180,12 +180,10 @@ def segment_contact_needed(poly, k, r) -> bool:
     SEGMENT_CONTACT_CORNER."""
     from deckrun.contact.narrow_phase_kernels import (COS_SEGMENT_CONTACT_CORNER,
                                                       SEGMENT_CONTACT_MIN_LENGTH)
-    edges = np.roll(poly, -1, axis=0) - poly
-    length = np.linalg.norm(edges, axis=1)
-    if length[k] > SEGMENT_CONTACT_MIN_LENGTH * r:
-        return True
-    normal = np.stack([edges[:, 1], -edges[:, 0]], axis=1) / np.where(length > 0, length, 1.0)[:, None]
     nb = len(poly)
+    if np.linalg.norm(poly[(k + 1) % nb] - poly[k]) > SEGMENT_CONTACT_MIN_LENGTH * r:
+        return True
+    normal = _edge_normals(poly)
     before = normal[(k - 1) % nb] @ normal[k]
     after = normal[k] @ normal[(k + 1) % nb]
     return bool(before < COS_SEGMENT_CONTACT_CORNER or after < COS_SEGMENT_CONTACT_CORNER)
