@@ -114,7 +114,8 @@ class Options:
     target (P/E), strain (box strain or None: stop at the target instead),
     fidelity (the deck's preset), solver / prepare (keywords appended to
     the deck's solver / prepare line), restart (a jammed restart file or
-    None; one case only)."""
+    None; one case only), thermo (steps between thermo rows or None: the
+    deck's)."""
 
     budget: float = 3600.0
     inertial: float | None = None
@@ -124,6 +125,7 @@ class Options:
     solver: str = ""
     prepare: str = ""
     restart: str | None = None
+    thermo: int | None = None
 
 
 #: the table's columns: (row key, header, format of the value)
@@ -174,6 +176,8 @@ def deck_text(shape: str, options: Options) -> str:
                           count=1)
     if options.prepare:
         text = re.sub(r"(?m)^(prepare\s.*)$", lambda m: f"{m.group(1)} {options.prepare}", text)
+    if options.thermo:
+        text = re.sub(r"(?m)^(thermo\s+)\d+", lambda m: f"{m.group(1)}{options.thermo}", text)
     if options.restart:
         # the jammed state of an earlier run; only the compression is redone
         solver = re.search(r"(?m)^solver\s.*$", text)
@@ -408,6 +412,9 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--prepare", default="",
                     help="keywords appended to the deck's prepare line, e.g. 'anderson 5' (the "
                          "rigid preparation's NLGS acceleration; --solver's is the soft stage's)")
+    ap.add_argument("--thermo", type=int, default=None,
+                    help="steps between thermo rows (default: the deck's 100; 10 for "
+                         "benchmarks/solver_agreement.py at N = 100)")
     ap.add_argument("--table", default=None, help="also write the markdown table to this file")
     ap.add_argument("--json", default=None, help="write the table's rows as JSON to this file")
     return ap
@@ -422,7 +429,7 @@ def main(argv=None) -> list[dict]:
                  "(one --n, --mu and --shape with --restart)")
     options = Options(budget=args.budget, inertial=args.inertial, target=args.target,
                       strain=args.strain, fidelity=args.fidelity, solver=args.solver,
-                      prepare=args.prepare, restart=args.restart)
+                      prepare=args.prepare, restart=args.restart, thermo=args.thermo)
     rows = run_table(args.shape, args.n, args.mu, options, out=args.out)
     table = markdown_table(rows)
     print()

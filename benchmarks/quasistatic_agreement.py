@@ -16,6 +16,7 @@ the steps and wall time of each run.
     python benchmarks/quasistatic_agreement.py --mu 0 --strain-step 1e-4 \
         --strain-step 4e-4      # several load steps against one reference
     python benchmarks/quasistatic_agreement.py --mu 0 --solver "rotation_margin 2"
+    python benchmarks/quasistatic_agreement.py --mu 0 --anderson 5 --solver "contact_solve nlgs"
 
 With several ``--strain-step`` values each case runs its dynamic reference
 once and one quasi-static compaction per step; the table has a row per
@@ -123,9 +124,8 @@ def main():
                     help="also run the quasi-static case with these keywords on its solver line")
     ap.add_argument("--out", default=None)
     args = ap.parse_args()
-    if args.anderson and args.solver:
-        ap.error("--anderson and --solver each add one variant run: give one of them")
-    variant = "A" if args.anderson else "S" if args.solver else None
+    # one variant run: Anderson (A), solver keywords (S), or both on one run (AS)
+    variant = ("A" if args.anderson else "") + ("S" if args.solver else "") or None
     shapes = args.shape or ["polygon 5", "disk"]
     mus = args.mu or [0.0, 0.8]
     steps = args.strain_step or [1e-4]
@@ -178,7 +178,7 @@ def main():
     for tag, n_qs, t_qs, n_dyn, t_dyn, *acc in costs:
         print(f"  {tag}: quasi-static {n_qs} steps {t_qs:.0f} s; dynamic reference "
               f"{n_dyn} steps {t_dyn:.0f} s"
-              + (f"; quasi-static with {'Anderson' if args.anderson else repr(args.solver)} "
+              + (f"; quasi-static with {' and '.join(x for x in ('Anderson' if args.anderson else '', repr(args.solver) if args.solver else '') if x)} "
                  f"{acc[0]} steps {acc[1]:.0f} s" if acc else ""))
 
 

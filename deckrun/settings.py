@@ -249,14 +249,24 @@ class SolverSettings:
         engine="value", min=0)
 
     contact_solve: str = setting(
-        "nlgs", "contact solve of the soft steps: nlgs (Gauss-Seidel to tol), newton (a "
+        "auto", "contact solve of the soft steps: auto (blocks for a frictionless problem of "
+                "a quasi-static step, nlgs otherwise: at N = 100 from jamming to P/E 0.3 the "
+                "frictionless solves took 0.5-0.7x NLGS's time and stayed within 1e-4 in phi "
+                "of blocks at tol 1e-5 up to P/E 0.1, where NLGS at tol 1e-4 was 0.003-0.004 "
+                "off on disks), nlgs (Gauss-Seidel to tol), newton (a "
                 "semismooth Newton on the Alart-Curnier equations with sparse LU solves, exact "
                 "to round-off; NLGS when its active sets do not settle) or hybrid (NLGS, "
                 "finished by the Newton solve when it needs more than newton_after sweeps) or "
                 "blocks (frictionless problems swept by blocks, one per pair of bodies, each "
-                "solved exactly, the sweeps Anderson-mixed when anderson > 0; NLGS where "
-                "there is friction); rigid steps always use NLGS",
-        engine="value", choices=("nlgs", "newton", "hybrid", "blocks"))
+                "solved exactly, the sweeps Anderson-mixed when anderson > 0, to block_tol; "
+                "NLGS where there is friction); rigid steps always use NLGS",
+        engine="value", choices=("auto", "nlgs", "newton", "hybrid", "blocks"))
+    block_tol: float = setting(
+        1e-3, "convergence tolerance of the block sweeps (contact_solve blocks, or auto on a "
+              "frictionless quasi-static problem), on the norm of tol (a block is solved "
+              "exactly, so the sweeps leave less error at a given tol than NLGS's: N = 100 "
+              "frictionless compactions at 1e-3 stayed within 1e-4 in phi of block sweeps at "
+              "1e-5 up to P/E 0.1; docs/speed_accuracy.md)", engine="value", gt=0.0)
     newton_after: int = setting(
         100, "contact_solve hybrid: NLGS sweeps after which an unconverged solve is "
              "finished by the Newton solve", engine="value", min=1)

@@ -2,6 +2,8 @@
 
 ``solver ... contact_solve`` chooses:
 
+* ``auto`` (the default): ``blocks`` for a frictionless problem of a
+  quasi-static step, ``nlgs`` for every other (:func:`resolve_method`);
 * ``nlgs``: nonlinear Gauss-Seidel (:func:`deckrun.solver.nlgs.solve_nlgs`)
   to ``tol``, as LMGC90;
 * ``newton``: the semismooth Newton of :mod:`deckrun.solver.active_set`
@@ -13,7 +15,7 @@
 * ``blocks``: a frictionless problem by Gauss-Seidel over blocks, one per
   pair of bodies, each block solved exactly
   (:mod:`deckrun.solver.block_nlgs_kernels`), the sweeps Anderson-mixed
-  when ``anderson`` > 0; a problem with friction by NLGS.
+  when ``anderson`` > 0, to ``block_tol``; a problem with friction by NLGS.
 
 Every choice returns an :class:`~deckrun.solver.nlgs.NLGSResult`; a
 Newton answer reports the NLGS sweeps that preceded it, its Alart-Curnier
@@ -31,6 +33,30 @@ from deckrun.solver.active_set import solve_active_set
 from deckrun.solver.nlgs import ContactProblem, NLGSResult, solve_nlgs
 
 METHODS = ("nlgs", "newton", "hybrid", "blocks")
+#: the ``contact_solve`` values: the methods and ``auto``
+CHOICES = ("auto",) + METHODS
+
+
+def resolve_method(setting: str, *, soft: bool, frictionless: bool, quasistatic: bool) -> str:
+    """The method of one contact solve (one of :data:`METHODS`) for the
+    ``contact_solve`` setting: ``nlgs`` for a step without soft bodies (a
+    hyperstatic rigid packing's W is singular, which the Newton solve
+    cannot take); ``auto`` is ``blocks`` for a frictionless problem of a
+    quasi-static step -- where the two nodal contacts of a face-to-face
+    contact are nearly redundant and a point sweep splits their load
+    slowly -- and ``nlgs`` otherwise; any other value is itself."""
+    if not soft:
+        return "nlgs"
+    if setting == "auto":
+        return "blocks" if frictionless and quasistatic else "nlgs"
+    return setting
+
+
+def method_tolerance(method: str, frictionless: bool, tol: float, block_tol: float) -> float:
+    """The convergence tolerance of a solve by ``method``: ``block_tol``
+    where block sweeps solve it (``blocks`` on a frictionless problem),
+    ``tol`` otherwise."""
+    return block_tol if method == "blocks" and frictionless else tol
 
 
 @dataclass

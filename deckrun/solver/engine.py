@@ -167,6 +167,10 @@ class Engine:
         self.mu_pp = float(particle_particle)
         self.mu_pw = float(particle_wall)
 
+    def frictionless(self) -> bool:
+        """No contact can carry friction: both Coulomb coefficients are 0."""
+        return self.mu_pp == 0.0 and self.mu_pw == 0.0
+
     def add_rigid_disk(self, centre, radius, density, velocity=(0.0, 0.0), angular_velocity=0.0):
         """A rigid disk (radius m, density kg/m^3); returns its body index."""
         v = (float(velocity[0]), float(velocity[1]), float(angular_velocity))

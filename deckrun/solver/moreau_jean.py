@@ -43,7 +43,7 @@ from deckrun.solver import condensation_kernels as CK
 from deckrun.solver import nlgs_kernels as NK
 from deckrun.solver.factor_reuse import FactorRecord, keff_diagonal, rebuild, stale
 from deckrun.solver.layout import DofLayout
-from deckrun.solver.contact_solve import solve_contacts
+from deckrun.solver.contact_solve import method_tolerance, resolve_method, solve_contacts
 from deckrun.solver.nlgs import ContactProblem
 from deckrun.solver.records import StepStats
 from deckrun.solver.rotation_stabilisation import FollowerRotation
@@ -302,6 +302,10 @@ def newton(engine, ss: StepState, r, params: StepPolicy, stats):
     # that converges in 1-2 iterations would pay an extra one for it)
     last = engine.last_stats
     inexact = soft and last is not None and last.newton_iterations > params.inexact_after
+    frictionless = engine.frictionless()
+    method = resolve_method(s.contact_solve, soft=soft, frictionless=frictionless,
+                            quasistatic=params.quasistatic)
+    base_tol = method_tolerance(method, frictionless, s.tol, s.block_tol)
     tol_met = True
     for k in range(s.newton_max + 1):
         res_err = residuals(engine, ss, k, params, stats)
@@ -317,15 +321,15 @@ def newton(engine, ss: StepState, r, params: StepPolicy, stats):
         reassemble_tangents(engine, ss, stats)
         condense(engine, ss, params, stats)
         check = not (defer and k == 0)
-        tol_k = solve_tolerance(s.tol, params, k, res_err) if inexact else s.tol
+        tol_k = solve_tolerance(base_tol, params, k, res_err) if inexact else base_tol
         r, move = contact_solve(engine, ss, r, stats, params.max_sweeps, params.penetration_grace,
-                                check_penetration=check, tol=tol_k)
+                                check_penetration=check, tol=tol_k, method=method)
         if move > alert and stats.redetections < 3:
             alert = 2.0 * move
             r = redetect(engine, ss, r, alert, stats, params.max_sweeps, params.penetration_grace,
-                         check_penetration=check, tol=tol_k)
+                         check_penetration=check, tol=tol_k, method=method)
         pen_met = check or pen_tol is None or ss.prob.nc == 0 or stats.penetration <= pen_tol
-        tol_met = tol_k <= s.tol
+        tol_met = tol_k <= base_tol
         if not soft:
             newton_ok = True
             stats.newton_iterations = k + 1
@@ -588,7 +592,7 @@ def condense(engine, ss: StepState, params: StepPolicy, stats):
 
 
 def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None,
-                  check_penetration=True, tol=None):
+                  check_penetration=True, tol=None, method=None):
     """NLGS on the current problem (at most ``max_sweeps``, default the
     settings' cap), then the soft bodies' velocities
     ``v = v_free + K_eff^-1 H^T r`` (ss.v_k, ss.P_full updated).
@@ -603,7 +607,9 @@ def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None,
     its norm alone (the deepest penetration is still reported in
     stats.penetration; see StepPolicy.defer_penetration). ``tol``: the
     solve's NLGS tolerance (default the settings' tol; see
-    :func:`solve_tolerance`)."""
+    :func:`solve_tolerance`). ``method``: the contact solve
+    (:func:`~deckrun.solver.contact_solve.resolve_method`; default the
+    settings' ``contact_solve`` as a dynamic step resolves it)."""
     s = engine.settings
     tol = s.tol if tol is None else tol
     cap = s.max_sweeps if max_sweeps is None else min(max_sweeps, s.max_sweeps)
@@ -616,7 +622,9 @@ def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None,
     pen_tol = engine.penetration_tol()
     # the Newton solve is for soft bodies: a rigid packing's W is singular
     # wherever it is hyperstatic (more contact rows than rigid dofs)
-    method = s.contact_solve if any(len(grp) for grp in st.groups) else "nlgs"
+    if method is None:
+        method = resolve_method(s.contact_solve, soft=any(len(grp) for grp in st.groups),
+                                frictionless=False, quasistatic=False)
     out, newton = solve_contacts(
         prob, r, method, s.newton_after, s.newton_set_max, tol=tol, norm=s.norm, max_sweeps=cap,
         check_every=s.check_every, relax=s.relax, scramble=s.scramble,
@@ -676,7 +684,7 @@ def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None,
 
 
 def redetect(engine, ss: StepState, r, alert, stats, max_sweeps=None, grace=None,
-             check_penetration=True, tol=None):
+             check_penetration=True, tol=None, method=None):
     """A pair farther than alert at q_m could close within the step: detect
     again at q_m with the larger ``alert``, carry the reactions of the
     contacts found again, and re-solve."""
@@ -695,7 +703,8 @@ def redetect(engine, ss: StepState, r, alert, stats, max_sweeps=None, grace=None
                                     theta=ss.theta)
     stats.redetections += 1
     stats.t_detection += time.perf_counter() - t0
-    r, _ = contact_solve(engine, ss, r_new, stats, max_sweeps, grace, check_penetration, tol)
+    r, _ = contact_solve(engine, ss, r_new, stats, max_sweeps, grace, check_penetration, tol,
+                         method)
     return r
 
 

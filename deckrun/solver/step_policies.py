@@ -134,8 +134,11 @@ class StepPolicy:
     tolerances of an inexact Newton
     (:func:`deckrun.solver.moreau_jean.solve_tolerance`; 1 and 0: every
     solve to tol), used in a step whose predecessor needed more than
-    inexact_after Newton iterations. The other fields are the policies
-    above (None: off).
+    inexact_after Newton iterations; quasistatic: the step is a
+    quasi-static load increment (``contact_solve auto`` then sweeps a
+    frictionless problem by blocks:
+    :func:`~deckrun.solver.contact_solve.resolve_method`). The other
+    fields are the policies above (None: off).
     """
 
     theta: float
@@ -150,6 +153,7 @@ class StepPolicy:
     first_solve_tol: float = 1.0
     solve_forcing: float = 0.0
     inexact_after: int = 0
+    quasistatic: bool = False
 
     def margin_of(self, group: int, default: float):
         """The load-stiffness correction's margin for soft group ``group``:

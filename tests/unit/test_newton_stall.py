@@ -34,25 +34,33 @@ class _Group:
 
 
 def _run(monkeypatch, residual_of_k, newton_stall, defer=False, penetration=0.0, groups=1,
-         solves=None, tolerances=None, last_iterations=None, inexact=None):
+         solves=None, tolerances=None, last_iterations=None, inexact=None, mu=0.4,
+         quasistatic=False, methods=None):
     """newton() on stubs whose relative residual at iteration k is
     residual_of_k(k); a contact solve without the penetration test leaves
     ``penetration`` (m, against a penetration_tol of 1e-6 m), one with it
     none; ``solves`` (a list) gets each solve's check_penetration,
     ``tolerances`` (a list) its NLGS tolerance; ``last_iterations``: the
     Newton iterations of the previous step (None: none); ``inexact``: the
-    StepPolicy's (first_solve_tol, solve_forcing, inexact_after). Returns
+    StepPolicy's (first_solve_tol, solve_forcing, inexact_after); ``mu``
+    the particles' friction (the walls' is 0), ``quasistatic`` the
+    StepPolicy's, ``methods`` (a list) gets each solve's method. Returns
     the stats (or raises)."""
     last = None if last_iterations is None else SimpleNamespace(newton_iterations=last_iterations)
-    engine = SimpleNamespace(settings=SimpleNamespace(newton_max=20, newton_tol=1e-4, tol=1e-4),
+    engine = SimpleNamespace(settings=SimpleNamespace(newton_max=20, newton_tol=1e-4, tol=1e-4,
+                                                      contact_solve="auto", block_tol=1e-3),
                              store=SimpleNamespace(groups=[_Group()] * groups), time=0.0,
+                             frictionless=lambda: mu == 0.0,
                              alert=lambda: 1.0, penetration_tol=lambda: 1e-6, last_stats=last)
     solves = [] if solves is None else solves
     tolerances = [] if tolerances is None else tolerances
+    methods = [] if methods is None else methods
 
-    def contact_solve(engine, ss, r, stats, *caps, check_penetration=True, tol=None):
+    def contact_solve(engine, ss, r, stats, *caps, check_penetration=True, tol=None,
+                      method=None):
         solves.append(check_penetration)
         tolerances.append(tol)
+        methods.append(method)
         stats.penetration = 0.0 if check_penetration else penetration
         return r, 0.0
 
@@ -65,7 +73,8 @@ def _run(monkeypatch, residual_of_k, newton_stall, defer=False, penetration=0.0,
                             penetration=float("nan"))
     first, forcing, after = (1.0, 0.0, 0) if inexact is None else inexact
     params = StepPolicy(theta=1.0, newton_stall=newton_stall, defer_penetration=defer,
-                        first_solve_tol=first, solve_forcing=forcing, inexact_after=after)
+                        first_solve_tol=first, solve_forcing=forcing, inexact_after=after,
+                        quasistatic=quasistatic)
     MJ.newton(engine, ss, np.zeros((0, 2)), params, stats)
     return stats
 
@@ -149,3 +158,18 @@ def test_after_an_easy_step_every_solve_is_to_tol(monkeypatch):
                  last_iterations=2, inexact=(10.0, 0.1, 3))
     assert tolerances == [1e-4, 1e-4]
     assert stats.newton_iterations == 2
+
+
+@pytest.mark.parametrize("mu, quasistatic, method, tol", [
+    (0.0, True, "blocks", 1e-3),      # contact_solve auto: a frictionless quasi-static problem
+    (0.4, True, "nlgs", 1e-4),        # friction: NLGS to tol
+    (0.0, False, "nlgs", 1e-4),       # a dynamic step: NLGS to tol
+])
+def test_auto_sweeps_frictionless_quasistatic_problems_by_blocks_to_block_tol(
+        monkeypatch, mu, quasistatic, method, tol):
+    residual = {1: 1e-2, 2: 1e-5}
+    tolerances, methods = [], []
+    _run(monkeypatch, lambda k: residual.get(k, 0.0), None, tolerances=tolerances,
+         methods=methods, mu=mu, quasistatic=quasistatic)
+    assert methods == [method, method]
+    assert tolerances == [tol, tol]

@@ -91,7 +91,9 @@ from deckrun.solver.integrators import quasistatic as QS
 
 def _engine():
     return SimpleNamespace(
-        settings=SimpleNamespace(h_min=None, max_sweeps=10000, newton_max=20),
+        settings=SimpleNamespace(h_min=None, max_sweeps=10000, newton_max=20,
+                                 contact_solve="auto"),
+        frictionless=lambda: False,
         store=_store([[[0.0, 0.0]]], v_rigid=np.zeros((0, 3)), radius=np.zeros(0)),
         h_current=None, alert=lambda: 1.0)
 

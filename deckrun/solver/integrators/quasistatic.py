@@ -62,6 +62,7 @@ import numpy as np
 
 from deckrun.errors import DeckError, NumericalFailure
 from deckrun.settings import setting
+from deckrun.solver.contact_solve import resolve_method
 from deckrun.solver.integrator import IntegratorStyle, register
 from deckrun.solver.moreau_jean import attempt_step, try_step
 from deckrun.solver.rotation_stabilisation import rotation_modes
@@ -153,7 +154,13 @@ class QuasiStaticSettings:
               "(at N = 100, P/E 0.2 solves take 20-100 sweeps; a step too large for a "
               "rearrangement ran into max_sweeps = 10^4 for 48 s before the cut)", gt=1.0)
     sweep_cap_min: int = setting(
-        500, "quasistatic: the smallest sweep cap (see sweep_cap_factor)", min=1)
+        500, "quasistatic: the smallest sweep cap (see sweep_cap_factor) of NLGS solves",
+        min=1)
+    block_sweep_cap_min: int = setting(
+        3000, "quasistatic: the smallest sweep cap where block sweeps solve (contact_solve "
+              "auto on a frictionless scene, or blocks): their typical solve takes a few tens "
+              "of sweeps, and with the cap at 500 a frictionless N = 500 stretch was cut 8 "
+              "times where 3000 cut it none", min=1)
     sweep_cap_growth: float = setting(
         4.0, "quasistatic: the sweep cap grows by this factor with each retry of a step (a "
              "fixed cap failed an N = 100 step down to the smallest step, its contact state "
@@ -299,9 +306,19 @@ class QuasiStatic(IntegratorStyle):
         return {k: solver_state[k] for k in keys if k in solver_state}
 
     # ---------------------------------------------------------- stepping
-    def sweep_cap(self) -> SweepCap:
+    def sweep_cap(self, engine=None) -> SweepCap:
+        """The sweep cap of this engine's next attempt (``engine`` None: the
+        NLGS cap, for folding the typical sweeps, where the minimum plays no
+        part)."""
         s = self.settings
-        return SweepCap(s.sweep_cap_factor, s.sweep_cap_min, s.sweep_cap_growth, s.sweep_memory)
+        minimum = s.sweep_cap_min
+        if engine is not None:
+            frictionless = engine.frictionless()
+            method = resolve_method(engine.settings.contact_solve, soft=True,
+                                    frictionless=frictionless, quasistatic=True)
+            if method == "blocks" and frictionless:
+                minimum = s.block_sweep_cap_min
+        return SweepCap(s.sweep_cap_factor, minimum, s.sweep_cap_growth, s.sweep_memory)
 
     def policy(self, engine, retries=0) -> StepPolicy:
         s = self.settings
@@ -314,12 +331,13 @@ class QuasiStatic(IntegratorStyle):
             if s.inertia_raises > 0 else None
         return StepPolicy(theta=1.0, follower_trigger=s.rotation_trigger,
                           follower_margin=self.margins(engine), inertia=inertia,
-                          max_sweeps=self.sweep_cap().cap(self.sweeps_typical, engine.settings.max_sweeps,
-                                                           retries),
+                          max_sweeps=self.sweep_cap(engine).cap(self.sweeps_typical,
+                                                                 engine.settings.max_sweeps,
+                                                                 retries),
                           newton_stall=stall, penetration_grace=grace, factor_reuse=reuse,
                           defer_penetration=s.defer_penetration,
                           first_solve_tol=s.first_solve_tol, solve_forcing=s.solve_forcing,
-                          inexact_after=s.inexact_after)
+                          inexact_after=s.inexact_after, quasistatic=True)
 
     def margins(self, engine):
         """The load-stiffness correction's margin (StepPolicy.follower_margin):
