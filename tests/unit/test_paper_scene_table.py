@@ -6,28 +6,16 @@ warm)."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 import re
-import sys
 from pathlib import Path
 
 import pytest
 
-SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "paper_scene.py"
+from benchmark_scripts import load_benchmark
 
-
-def load_script():
-    spec = importlib.util.spec_from_file_location("paper_scene", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    # its dataclasses look their module up in sys.modules
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-paper_scene = load_script()
+paper_scene = load_benchmark("paper_scene")
 
 #: the columns that hold text; every other one is a number (or "-")
 TEXT_COLUMNS = {"shape", "stop"}

@@ -4,25 +4,14 @@ each criterion counts as failed only beyond its limit."""
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
 from pathlib import Path
 
 import pytest
 
-SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "solver_agreement.py"
+from benchmark_scripts import load_benchmark
 
-
-def load_script():
-    spec = importlib.util.spec_from_file_location("solver_agreement", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-agreement = load_script()
+agreement = load_benchmark("solver_agreement")
 
 
 def write_thermo(path: Path, pe, phi, z, gamma, ratio=1.0):
