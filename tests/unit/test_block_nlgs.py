@@ -9,7 +9,7 @@ import pytest
 
 from deckrun.solver import block_nlgs_kernels as BK
 from deckrun.solver import nlgs_kernels as NK
-from deckrun.solver.contact_solve import solve_contacts
+from deckrun.solver.contact_solve import method_tolerance, resolve_method, solve_contacts
 from deckrun.solver.nlgs import solve_nlgs, solve_reference
 from deckrun.testing.contact_problems import random_problem
 
@@ -193,3 +193,24 @@ def test_mixed_block_sweeps_reach_the_exact_solution(seed):
     assert np.allclose(mixed.vc, vc, rtol=0, atol=1e-10 * np.abs(vc).max())
     # and the packing-wide load sharing takes it fewer sweeps
     assert mixed.sweeps < plain.sweeps
+
+
+@pytest.mark.parametrize("setting, soft, frictionless, quasistatic, method", [
+    ("auto", True, True, True, "blocks"),     # the one case auto sends to the blocks
+    ("auto", True, False, True, "nlgs"),
+    ("auto", True, True, False, "nlgs"),      # dynamic steps keep NLGS
+    ("auto", False, True, True, "nlgs"),      # rigid steps always NLGS
+    ("newton", False, True, True, "nlgs"),
+    ("newton", True, False, False, "newton"),
+    ("blocks", True, False, False, "blocks"),  # NLGS inside, for a frictional problem
+])
+def test_contact_solve_setting_resolves_to_one_method(setting, soft, frictionless, quasistatic,
+                                                      method):
+    assert resolve_method(setting, soft=soft, frictionless=frictionless,
+                          quasistatic=quasistatic) == method
+
+
+def test_block_tol_applies_only_where_block_sweeps_solve():
+    assert method_tolerance("blocks", True, 1e-4, 1e-3) == 1e-3
+    assert method_tolerance("blocks", False, 1e-4, 1e-3) == 1e-4    # swept point by point
+    assert method_tolerance("nlgs", True, 1e-4, 1e-3) == 1e-4
