@@ -250,10 +250,11 @@ class SolverSettings:
 
     contact_solve: str = setting(
         "auto", "contact solve of the soft steps: auto (blocks for a frictionless problem of "
-                "a quasi-static step, nlgs otherwise: at N = 100 from jamming to P/E 0.3 the "
-                "frictionless solves took 0.5-0.7x NLGS's time and stayed within 1e-4 in phi "
-                "of blocks at tol 1e-5 up to P/E 0.1, where NLGS at tol 1e-4 was 0.003-0.004 "
-                "off on disks), nlgs (Gauss-Seidel to tol), newton (a "
+                "a quasi-static step, nlgs otherwise: at N = 100 from jamming to P/E 0.3, one "
+                "thread, the frictionless contact solves took 0.5-0.7x NLGS's time and stayed "
+                "within 1e-4 in phi of blocks at tol 1e-5 up to P/E 0.1, where NLGS at tol "
+                "1e-4 was 0.003-0.004 off on disks; at N = 500 alone on two threads they take "
+                "NLGS's time, whose sweeps use both cores), nlgs (Gauss-Seidel to tol), newton (a "
                 "semismooth Newton on the Alart-Curnier equations with sparse LU solves, exact "
                 "to round-off; NLGS when its active sets do not settle) or hybrid (NLGS, "
                 "finished by the Newton solve when it needs more than newton_after sweeps) or "

@@ -33,8 +33,6 @@ from deckrun.solver.active_set import solve_active_set
 from deckrun.solver.nlgs import ContactProblem, NLGSResult, solve_nlgs
 
 METHODS = ("nlgs", "newton", "hybrid", "blocks")
-#: the ``contact_solve`` values: the methods and ``auto``
-CHOICES = ("auto",) + METHODS
 
 
 def resolve_method(setting: str, *, soft: bool, frictionless: bool, quasistatic: bool) -> str:
