@@ -50,11 +50,12 @@ def resolve_method(setting: str, *, soft: bool, frictionless: bool, quasistatic:
     return setting
 
 
-def method_tolerance(method: str, frictionless: bool, tol: float, block_tol: float) -> float:
-    """The convergence tolerance of a solve by ``method``: ``block_tol``
-    where block sweeps solve it (``blocks`` on a frictionless problem),
-    ``tol`` otherwise."""
-    return block_tol if method == "blocks" and frictionless else tol
+def block_sweeps(method: str, frictionless: bool) -> bool:
+    """A solve by ``method`` runs the block sweeps (``blocks`` on a
+    frictionless problem; a frictional one is swept point by point): it
+    stops at ``block_tol`` instead of ``tol``, and the quasi-static sweep
+    cap is at least ``block_sweep_cap_min``."""
+    return method == "blocks" and frictionless
 
 
 @dataclass

@@ -43,7 +43,7 @@ from deckrun.solver import condensation_kernels as CK
 from deckrun.solver import nlgs_kernels as NK
 from deckrun.solver.factor_reuse import FactorRecord, keff_diagonal, rebuild, stale
 from deckrun.solver.layout import DofLayout
-from deckrun.solver.contact_solve import method_tolerance, resolve_method, solve_contacts
+from deckrun.solver.contact_solve import block_sweeps, resolve_method, solve_contacts
 from deckrun.solver.nlgs import ContactProblem
 from deckrun.solver.records import StepStats
 from deckrun.solver.rotation_stabilisation import FollowerRotation
@@ -305,7 +305,7 @@ def newton(engine, ss: StepState, r, params: StepPolicy, stats):
     frictionless = engine.frictionless()
     method = resolve_method(s.contact_solve, soft=soft, frictionless=frictionless,
                             quasistatic=params.quasistatic)
-    base_tol = method_tolerance(method, frictionless, s.tol, s.block_tol)
+    base_tol = s.block_tol if block_sweeps(method, frictionless) else s.tol
     tol_met = True
     for k in range(s.newton_max + 1):
         res_err = residuals(engine, ss, k, params, stats)
@@ -592,7 +592,7 @@ def condense(engine, ss: StepState, params: StepPolicy, stats):
 
 
 def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None,
-                  check_penetration=True, tol=None, method=None):
+                  check_penetration=True, tol=None, method="nlgs"):
     """NLGS on the current problem (at most ``max_sweeps``, default the
     settings' cap), then the soft bodies' velocities
     ``v = v_free + K_eff^-1 H^T r`` (ss.v_k, ss.P_full updated).
@@ -607,9 +607,9 @@ def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None,
     its norm alone (the deepest penetration is still reported in
     stats.penetration; see StepPolicy.defer_penetration). ``tol``: the
     solve's NLGS tolerance (default the settings' tol; see
-    :func:`solve_tolerance`). ``method``: the contact solve
-    (:func:`~deckrun.solver.contact_solve.resolve_method`; default the
-    settings' ``contact_solve`` as a dynamic step resolves it)."""
+    :func:`solve_tolerance`). ``method``: the contact solve, as
+    :func:`~deckrun.solver.contact_solve.resolve_method` chose it for the
+    step."""
     s = engine.settings
     tol = s.tol if tol is None else tol
     cap = s.max_sweeps if max_sweeps is None else min(max_sweeps, s.max_sweeps)
@@ -620,11 +620,6 @@ def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None,
     prob.G = lay.G
     prob.vfree = lay.vfree
     pen_tol = engine.penetration_tol()
-    # the Newton solve is for soft bodies: a rigid packing's W is singular
-    # wherever it is hyperstatic (more contact rows than rigid dofs)
-    if method is None:
-        method = resolve_method(s.contact_solve, soft=any(len(grp) for grp in st.groups),
-                                frictionless=False, quasistatic=False)
     out, newton = solve_contacts(
         prob, r, method, s.newton_after, s.newton_set_max, tol=tol, norm=s.norm, max_sweeps=cap,
         check_every=s.check_every, relax=s.relax, scramble=s.scramble,
@@ -684,7 +679,7 @@ def contact_solve(engine, ss: StepState, r, stats, max_sweeps=None, grace=None,
 
 
 def redetect(engine, ss: StepState, r, alert, stats, max_sweeps=None, grace=None,
-             check_penetration=True, tol=None, method=None):
+             check_penetration=True, tol=None, method="nlgs"):
     """A pair farther than alert at q_m could close within the step: detect
     again at q_m with the larger ``alert``, carry the reactions of the
     contacts found again, and re-solve."""

@@ -9,7 +9,7 @@ import pytest
 
 from deckrun.solver import block_nlgs_kernels as BK
 from deckrun.solver import nlgs_kernels as NK
-from deckrun.solver.contact_solve import method_tolerance, resolve_method, solve_contacts
+from deckrun.solver.contact_solve import block_sweeps, resolve_method, solve_contacts
 from deckrun.solver.nlgs import solve_nlgs, solve_reference
 from deckrun.testing.contact_problems import random_problem
 
@@ -211,6 +211,6 @@ def test_contact_solve_setting_resolves_to_one_method(setting, soft, frictionles
 
 
 def test_block_tol_applies_only_where_block_sweeps_solve():
-    assert method_tolerance("blocks", True, 1e-4, 1e-3) == 1e-3
-    assert method_tolerance("blocks", False, 1e-4, 1e-3) == 1e-4    # swept point by point
-    assert method_tolerance("nlgs", True, 1e-4, 1e-3) == 1e-4
+    assert block_sweeps("blocks", True)
+    assert not block_sweeps("blocks", False)     # swept point by point
+    assert not block_sweeps("nlgs", True)

@@ -62,7 +62,7 @@ import numpy as np
 
 from deckrun.errors import DeckError, NumericalFailure
 from deckrun.settings import setting
-from deckrun.solver.contact_solve import resolve_method
+from deckrun.solver.contact_solve import block_sweeps, resolve_method
 from deckrun.solver.integrator import IntegratorStyle, register
 from deckrun.solver.moreau_jean import attempt_step, try_step
 from deckrun.solver.rotation_stabilisation import rotation_modes
@@ -316,7 +316,7 @@ class QuasiStatic(IntegratorStyle):
             frictionless = engine.frictionless()
             method = resolve_method(engine.settings.contact_solve, soft=True,
                                     frictionless=frictionless, quasistatic=True)
-            if method == "blocks" and frictionless:
+            if block_sweeps(method, frictionless):
                 minimum = s.block_sweep_cap_min
         return SweepCap(s.sweep_cap_factor, minimum, s.sweep_cap_growth, s.sweep_memory)
 
