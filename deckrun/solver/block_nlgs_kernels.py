@@ -21,15 +21,24 @@ Layout: ``block_off`` (nblocks + 1,) int64 offsets into ``block_contacts``
 (the contacts of each block, in detection order); ``wb_off`` (nblocks + 1,)
 offsets into the flat ``WB`` holding each block's k x k matrix row-major.
 Only normal impulses (frictionless problems); ``r[:, 1]`` stays 0.
+
+Split sweeps: with the stripes of :mod:`deckrun.solver.partition`
+(``solver nlgs_parts``), a block whose two bodies lie in one stripe belongs
+to that stripe's part, the others (across stripes, or on a force-driven
+wall) to the interface (:func:`block_order`). A sweep solves the parts'
+blocks at the same time, one thread each, then the interface's: blocks of
+two parts share no body, so this is a Gauss-Seidel sweep in another order,
+one that depends on the number of parts and not of threads.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from deckrun.solver.nlgs_kernels import (OPEN, SLIP, _dot, apply_impulse, contact_velocity,
-                                         stop_test)
+                                         prange_only, stop_test, sum_parts)
+from deckrun.solver.partition import split_order
 
 #: active-set iterations of one block solve before it falls back to
 #: projected Gauss-Seidel on the block (a cycling set)
@@ -74,10 +83,30 @@ def pair_blocks(sb: np.ndarray):
     return block_off, order.astype(np.int64)
 
 
-@njit(cache=True)
+def block_order(block_off, block_contacts, sb, body_part, nparts, min_contacts=0):
+    """The block sweep order and its part boundaries.
+
+    block_off, block_contacts : :func:`pair_blocks`'s; sb (nc, E) as there;
+    body_part : (ns,) int64 stripe of each solver body (-1: shared), or None;
+    nparts, min_contacts : as :func:`deckrun.solver.partition.split_order`
+        (``nlgs_parts``, ``nlgs_split_min``; the count is of contacts).
+    Returns (order (nblocks,) int64, seg int64): ``order[seg[p]:seg[p+1]]``
+    are the blocks of part p in their :func:`pair_blocks` order, the last
+    segment the interface; seg = [0, nblocks] when the problem is not split.
+    All contacts of a block join the same bodies, so its first one says
+    which part it is in.
+    """
+    nblocks = block_off.shape[0] - 1
+    if body_part is None or nparts < 2 or sb.shape[0] < min_contacts or nblocks == 0:
+        return np.arange(nblocks, dtype=np.int64), np.array([0, nblocks], np.int64)
+    return split_order(sb[block_contacts[block_off[:-1]]], body_part, nparts)
+
+
+@njit(parallel=prange_only(), cache=True)
 def block_delassus(block_off, block_contacts, sb, ld, cn, nd, g_off, G):
     """(wb_off, WB): every block's normal Delassus matrix W_BB = H_B G H_B^T,
-    1/(kg/m), flat row-major (see the module docstring)."""
+    1/(kg/m), flat row-major (see the module docstring); the blocks in
+    parallel (each writes its own slice)."""
     nblocks = block_off.shape[0] - 1
     wb_off = np.zeros(nblocks + 1, np.int64)
     for k in range(nblocks):
@@ -85,7 +114,7 @@ def block_delassus(block_off, block_contacts, sb, ld, cn, nd, g_off, G):
         wb_off[k + 1] = wb_off[k] + m * m
     WB = np.zeros(wb_off[nblocks])
     ne = sb.shape[1]
-    for k in range(nblocks):
+    for k in prange(nblocks):
         a0 = block_off[k]
         m = block_off[k + 1] - a0
         base_k = wb_off[k]
@@ -163,18 +192,22 @@ def _solve_active(M, b, act, z, pivot_tol, shift, idx, A, y):
 
 class BlockScratch:
     """Work arrays of :func:`block_lcp` for blocks of up to ``size``
-    contacts, made once per solve (the sweeps allocate nothing)."""
+    contacts, one row per part of a split sweep (``parts``: the parts plus
+    the interface, 1 unsplit), made once per solve (the sweeps allocate
+    nothing): b, z, z0, trial, y (parts, size) floats, act (parts, size)
+    bool, idx (parts, size) int64, A (parts, size, size) floats."""
 
-    def __init__(self, size: int):
+    def __init__(self, size: int, parts: int = 1):
         size = max(int(size), 1)
-        self.b = np.empty(size)
-        self.z = np.empty(size)
-        self.z0 = np.empty(size)
-        self.trial = np.empty(size)
-        self.act = np.empty(size, np.bool_)
-        self.idx = np.empty(size, np.int64)
-        self.A = np.empty((size, size))
-        self.y = np.empty(size)
+        parts = max(int(parts), 1)
+        self.b = np.empty((parts, size))
+        self.z = np.empty((parts, size))
+        self.z0 = np.empty((parts, size))
+        self.trial = np.empty((parts, size))
+        self.act = np.empty((parts, size), np.bool_)
+        self.idx = np.empty((parts, size), np.int64)
+        self.A = np.empty((parts, size, size))
+        self.y = np.empty((parts, size))
 
 
 @njit(cache=True)
@@ -239,17 +272,19 @@ def block_lcp(M, b, z, act, trial, idx, A, y):
 
 
 @njit(cache=True)
-def block_sweep(block_off, block_contacts, wb_off, WB, sb, ld, cn, ct, ukn, ukt, gap_rate, W,
-                nd, dof_off, g_off, G, vc, r, status, sums, bs, zs, z0s, act, trial, idx, A, y):
-    """One Gauss-Seidel pass over the blocks (r, status, vc updated in
-    place); sums as :func:`deckrun.solver.nlgs_kernels.nlgs_sweep_kernel`'s
-    (sum and max of dr W_nn dr, sum of r W_nn r; no tangential updates);
-    bs ... y: the scratch of :class:`BlockScratch`."""
+def block_sweep(blocks, block_off, block_contacts, wb_off, WB, sb, ld, cn, ct, ukn, ukt,
+                gap_rate, W, nd, dof_off, g_off, G, vc, r, status, sums, bs, zs, z0s, act, trial,
+                idx, A, y):
+    """One Gauss-Seidel pass over the blocks ``blocks`` (int64, in that
+    order; r, status, vc updated in place); sums (4,) as
+    :func:`deckrun.solver.nlgs_kernels.nlgs_sweep_kernel`'s (sum and max of
+    dr W_nn dr, sum of r W_nn r; no tangential updates); bs ... y: one row
+    of the scratch of :class:`BlockScratch`."""
     s_e = 0.0
     m_e = 0.0
     s_w = 0.0
-    nblocks = block_off.shape[0] - 1
-    for k in range(nblocks):
+    for q in range(blocks.shape[0]):
+        k = blocks[q]
         a0 = block_off[k]
         m = block_off[k + 1] - a0
         M = WB[wb_off[k]:wb_off[k + 1]]
@@ -285,15 +320,23 @@ def block_sweep(block_off, block_contacts, wb_off, WB, sb, ld, cn, ct, ukn, ukt,
     sums[3] = 0.0
 
 
-@njit(cache=True)
-def block_loop_kernel(block_off, block_contacts, wb_off, WB, sb, ld, cn, ct, ukn, ukt, gap_rate,
-                      W, nd, dof_off, g_off, G, vc, r, status, norm, tol, max_sweeps,
-                      check_every, penetration_rate_tol, bs, zs, z0s, act, trial, idx, A, y):
+# The loops below hold their own prange over the parts, as the point
+# sweeps' loops do (:mod:`deckrun.solver.nlgs_kernels`: a cached function
+# that calls a parallel one crashes when loaded from the cache).
+@njit(parallel=prange_only(), cache=True)
+def block_loop_kernel(order, seg, block_off, block_contacts, wb_off, WB, sb, ld, cn, ct, ukn,
+                      ukt, gap_rate, W, nd, dof_off, g_off, G, vc, r, status, norm, tol,
+                      max_sweeps, check_every, penetration_rate_tol, bs, zs, z0s, act, trial,
+                      idx, A, y):
     """Block sweeps until a checked one (every ``check_every``-th, and the
     last) meets ``tol`` on the norm and the penetration test, as
-    :func:`deckrun.solver.nlgs_kernels.nlgs_loop_kernel` (same returns);
-    bs ... y: the scratch of :class:`BlockScratch`."""
+    :func:`deckrun.solver.nlgs_kernels.nlgs_loop_kernel` (same returns).
+    order, seg : :func:`block_order`'s (the parts at the same time, then
+    the interface); bs ... y: the scratch of :class:`BlockScratch`, one row
+    per segment."""
     sums = np.zeros(4)
+    nparts = seg.shape[0] - 2
+    part = np.zeros((nparts + 1, 4))
     sweeps = 0
     err = np.inf
     pen = -np.inf
@@ -301,9 +344,18 @@ def block_loop_kernel(block_off, block_contacts, wb_off, WB, sb, ld, cn, ct, ukn
     nc = sb.shape[0]
     while sweeps < max_sweeps:
         sweeps += 1
-        block_sweep(block_off, block_contacts, wb_off, WB, sb, ld, cn, ct, ukn, ukt, gap_rate, W,
-                    nd, dof_off, g_off, G, vc, r, status, sums, bs, zs, z0s, act, trial, idx,
-                    A, y)
+        if nparts > 0:
+            for p in prange(nparts):
+                block_sweep(order[seg[p]:seg[p + 1]], block_off, block_contacts, wb_off, WB, sb,
+                            ld, cn, ct, ukn, ukt, gap_rate, W, nd, dof_off, g_off, G, vc, r,
+                            status, part[p], bs[p], zs[p], z0s[p], act[p], trial[p], idx[p],
+                            A[p], y[p])
+        # the interface (unsplit: the whole problem)
+        block_sweep(order[seg[nparts]:seg[nparts + 1]], block_off, block_contacts, wb_off, WB,
+                    sb, ld, cn, ct, ukn, ukt, gap_rate, W, nd, dof_off, g_off, G, vc, r, status,
+                    part[nparts], bs[nparts], zs[nparts], z0s[nparts], act[nparts],
+                    trial[nparts], idx[nparts], A[nparts], y[nparts])
+        sum_parts(part, sums)
         err, pen, converged = stop_test(
             sb, ld, cn, ct, ukn, ukt, gap_rate, dof_off, vc, nc, sums, sweeps, max_sweeps,
             check_every, norm, tol, penetration_rate_tol, err, pen)
@@ -350,10 +402,10 @@ def _solve_gram(A, b, nh, gamma, M):
     return True
 
 
-@njit(cache=True)
-def anderson_block_loop_kernel(block_off, block_contacts, wb_off, WB, sb, ld, cn, ct, ukn, ukt,
-                               gap_rate, W, nd, dof_off, g_off, G, vc, r, status, norm, tol,
-                               max_sweeps, check_every, penetration_rate_tol, memory,
+@njit(parallel=prange_only(), cache=True)
+def anderson_block_loop_kernel(order, seg, block_off, block_contacts, wb_off, WB, sb, ld, cn, ct,
+                               ukn, ukt, gap_rate, W, nd, dof_off, g_off, G, vc, r, status, norm,
+                               tol, max_sweeps, check_every, penetration_rate_tol, memory,
                                bs, zs, z0s, act, trial, idx, A, y, revert=True):
     """Block sweeps (:func:`block_sweep`), Anderson-accelerated: the loop
     of :func:`block_loop_kernel` (same stop test, same returns, plus the
@@ -375,8 +427,9 @@ def anderson_block_loop_kernel(block_off, block_contacts, wb_off, WB, sb, ld, cn
     The contact-space velocities vc (nv,) m/s are affine in the impulses,
     so they are mixed with the same gamma from their own history, and only
     the contacts the projection moved are applied again
-    (:func:`deckrun.solver.nlgs_kernels.apply_impulse`). The block order is
-    fixed (the map must be the same every sweep). Safeguard: a sweep whose
+    (:func:`deckrun.solver.nlgs_kernels.apply_impulse`). The block order
+    (``order``, ``seg``: :func:`block_order`'s, split sweeps as in
+    :func:`block_loop_kernel`) is fixed: the map must be the same every sweep. Safeguard: a sweep whose
     weighted change grew restarts the memory; with ``revert`` (the
     default), when that sweep started from a mixed iterate, its result is
     dropped and the next sweep starts again from the last plain sweep's
@@ -396,6 +449,8 @@ def anderson_block_loop_kernel(block_off, block_contacts, wb_off, WB, sb, ld, cn
     nc = sb.shape[0]
     nv = vc.shape[0]
     sums = np.zeros(4)
+    nparts = seg.shape[0] - 2
+    part = np.zeros((nparts + 1, 4))
     w = np.empty(nc)
     for c in range(nc):
         w[c] = np.sqrt(W[c, 0])
@@ -426,9 +481,18 @@ def anderson_block_loop_kernel(block_off, block_contacts, wb_off, WB, sb, ld, cn
         for c in range(nc):
             x[c] = r[c, 0]
         sweeps += 1
-        block_sweep(block_off, block_contacts, wb_off, WB, sb, ld, cn, ct, ukn, ukt, gap_rate, W,
-                    nd, dof_off, g_off, G, vc, r, status, sums, bs, zs, z0s, act, trial, idx,
-                    A, y)
+        if nparts > 0:
+            for p in prange(nparts):
+                block_sweep(order[seg[p]:seg[p + 1]], block_off, block_contacts, wb_off, WB, sb,
+                            ld, cn, ct, ukn, ukt, gap_rate, W, nd, dof_off, g_off, G, vc, r,
+                            status, part[p], bs[p], zs[p], z0s[p], act[p], trial[p], idx[p],
+                            A[p], y[p])
+        # the interface (unsplit: the whole problem)
+        block_sweep(order[seg[nparts]:seg[nparts + 1]], block_off, block_contacts, wb_off, WB,
+                    sb, ld, cn, ct, ukn, ukt, gap_rate, W, nd, dof_off, g_off, G, vc, r, status,
+                    part[nparts], bs[nparts], zs[nparts], z0s[nparts], act[nparts],
+                    trial[nparts], idx[nparts], A[nparts], y[nparts])
+        sum_parts(part, sums)
         err, pen, converged = stop_test(
             sb, ld, cn, ct, ukn, ukt, gap_rate, dof_off, vc, nc, sums, sweeps, max_sweeps,
             check_every, norm, tol, penetration_rate_tol, err, pen)

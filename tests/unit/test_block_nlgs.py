@@ -26,7 +26,7 @@ def test_contacts_are_grouped_by_the_pair_of_bodies_they_join():
 def solve_block(M, b, z):
     """block_lcp on the dense block M (m, m) with its own scratch."""
     ws = BK.BlockScratch(b.size)
-    return BK.block_lcp(M.ravel().copy(), b, z, ws.act, ws.trial, ws.idx, ws.A, ws.y)
+    return BK.block_lcp(M.ravel().copy(), b, z, ws.act[0], ws.trial[0], ws.idx[0], ws.A[0], ws.y[0])
 
 
 def lcp_by_enumeration(M, b):

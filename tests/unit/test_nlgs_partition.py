@@ -5,6 +5,7 @@ import numba
 import numpy as np
 import pytest
 
+from deckrun.solver import block_nlgs_kernels as BK
 from deckrun.solver import nlgs_kernels as NK
 from deckrun.solver import partition as PT
 from deckrun.solver.nlgs import ContactProblem, solve_nlgs, solve_reference
@@ -116,23 +117,46 @@ def test_a_split_sweep_is_the_sequential_sweep_in_the_same_order(mu):
     np.testing.assert_allclose(sum1, sum2, rtol=1e-12)
 
 
+def test_body_pair_blocks_are_split_by_the_stripes_of_their_bodies():
+    prob, centres, *_ = lattice_problem(8, 4, 0.0)
+    part = PT.body_parts(centres, np.zeros(len(centres), bool), 2)
+    block_off, block_contacts = BK.pair_blocks(prob.sb)
+    order, seg = BK.block_order(block_off, block_contacts, prob.sb, part, 2)
+    assert sorted(order) == list(range(block_off.size - 1))
+    for p in range(3):
+        for k in order[seg[p]:seg[p + 1]]:
+            bodies = {int(b) for c in block_contacts[block_off[k]:block_off[k + 1]]
+                      for b in prob.sb[c] if b >= 0}
+            stripes = {int(part[b]) for b in bodies}
+            # parts 0 and 1 hold the blocks inside their stripe, the
+            # interface (segment 2) the pairs across the cut
+            assert stripes == {p} if p < 2 else len(stripes) == 2
+    assert seg[2] < seg[3]
+    # below the size the split starts at, one piece in the pair order
+    whole, seg1 = BK.block_order(block_off, block_contacts, prob.sb, part, 2,
+                                 min_contacts=prob.nc + 1)
+    assert list(whole) == list(range(block_off.size - 1)) and list(seg1) == [0, block_off.size - 1]
+
+
 @pytest.mark.parametrize("anderson", [0, 5])
-@pytest.mark.parametrize("mu", [0.0, 0.4])
-def test_split_solves_converge_to_the_dense_reference(mu, anderson):
+@pytest.mark.parametrize("mu, blocks", [(0.0, False), (0.4, False), (0.0, True)])
+def test_split_solves_converge_to_the_dense_reference(mu, blocks, anderson):
     # (at mu = 5 Gauss-Seidel cycles on this random problem, split or not)
     prob, centres, W, uf = lattice_problem(6, 4, mu)
     prob.split_min = 10
     r_ref = solve_reference(W, uf, prob.gap_rate, prob.mu, tol=1e-13)
     prob.body_part = PT.body_parts(centres, np.zeros(len(centres), bool), 2)
     prob.nparts = 2
-    out = solve_nlgs(prob, tol=1e-12, max_sweeps=40000, check_every=1, anderson=anderson)
+    out = solve_nlgs(prob, tol=1e-12, max_sweeps=40000, check_every=1, anderson=anderson,
+                     blocks=blocks)
     assert out.converged
     np.testing.assert_allclose(out.r, r_ref, atol=1e-7 * np.abs(r_ref).max())
 
 
 @pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs two numba threads")
-def test_the_answer_does_not_depend_on_the_number_of_threads():
-    prob, centres, *_ = lattice_problem(12, 8, 0.4)
+@pytest.mark.parametrize("mu, blocks", [(0.4, False), (0.0, True)])
+def test_the_answer_does_not_depend_on_the_number_of_threads(mu, blocks):
+    prob, centres, *_ = lattice_problem(12, 8, mu)
     prob.split_min = 10
     prob.body_part = PT.body_parts(centres, np.zeros(len(centres), bool), 2)
     prob.nparts = 2
@@ -141,7 +165,7 @@ def test_the_answer_does_not_depend_on_the_number_of_threads():
     try:
         for threads in (1, 2):
             numba.set_num_threads(threads)
-            outs.append(solve_nlgs(prob, tol=1e-6, max_sweeps=5000, anderson=5))
+            outs.append(solve_nlgs(prob, tol=1e-6, max_sweeps=5000, anderson=5, blocks=blocks))
     finally:
         numba.set_num_threads(before)
     assert outs[0].sweeps == outs[1].sweeps
