@@ -232,8 +232,9 @@ class SolverSettings:
                    "soft particle is meshed from the first run)",
         choices=("contact", "start"))
     nlgs_parts: int = setting(
-        2, "NLGS sweeps split the packing into this many stripes whose contacts are updated "
-           "at the same time, one core each, the contacts between stripes after them (a "
+        2, "NLGS sweeps (point and block) split the packing into this many stripes whose "
+           "contacts are updated at the same time, one core each, the contacts between "
+           "stripes after them (a "
            "Gauss-Seidel order that depends on this, not on the number of cores; problems "
            "under 2000 contacts are swept whole); 1: one sequential sweep", engine="value",
         min=1, max=64)
