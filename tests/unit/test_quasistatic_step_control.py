@@ -1,14 +1,15 @@
-"""The node speed that bounds the quasi-static step (quasistatic.fastest_speed),
+"""The node speed that bounds the quasi-static step (motion_window.MotionWindow:
+each node's net displacement over the last accepted steps over their time),
 and the hold on the step's growth after a cut (``solver cut_hold_steps``).
 
-A contact node in period-2 chatter (its velocity flips sign every step, see
-the module docstring of deckrun.solver.integrators.quasistatic) must not hold the step;
-a node that travels must.
+A node that goes back and forth (a contact node in period-2 chatter, a
+boundary node of a deformed particle swinging with a fixed amplitude) must
+not hold the step; a node that travels must.
 """
 
 import numpy as np
 
-from deckrun.solver.integrators.quasistatic import fastest_speed, step_velocities
+from deckrun.solver.motion_window import MotionWindow
 
 
 class _Group:
@@ -45,9 +46,17 @@ def _store(v_soft, v_rigid=((0.0, 0.0, 0.0),), radius=(1e-3,)):
     return _Store([_Group(v_soft)], _Rigid(v_rigid, radius))
 
 
-def test_end_velocity_without_a_start():
+def _window(size, *steps):
+    """A MotionWindow fed (h, store) steps in order."""
+    w = MotionWindow(size)
+    for h, store in steps:
+        w.add(h, store)
+    return w
+
+
+def test_the_current_velocity_before_any_step_is_noted():
     store = _store([[[3.0, 4.0], [0.0, 1.0]]])
-    assert fastest_speed(store) == 5.0
+    assert MotionWindow(8).speed(store) == 5.0
 
 
 def test_flipping_node_velocity_cancels_and_a_drift_stays():
@@ -55,29 +64,65 @@ def test_flipping_node_velocity_cancels_and_a_drift_stays():
     # node 1 travels at 0.02 m/s throughout
     start = _store([[[0.31, 0.0], [0.0, 0.02]]])
     store = _store([[[-0.29, 0.0], [0.0, 0.02]]])
-    assert fastest_speed(store) == 0.29
-    v = fastest_speed(store, step_velocities(start))
-    assert np.isclose(v, 0.02)
+    assert np.isclose(_window(2, (1e-3, start), (1e-3, store)).speed(store), 0.02)
+
+
+def test_a_fixed_amplitude_swing_counts_by_its_net_displacement():
+    # node 0 swings +a, +a, -2a (period 3, amplitude 2a of displacement) at
+    # h = 1 ms: its one-step speed is 2a / h, its net displacement over the
+    # 6-step window 0; node 1 travels 1 mm/s throughout and sets the speed
+    h, a = 1e-3, 2e-5
+    swing = [a / h, a / h, -2.0 * a / h] * 2
+    steps = [(h, _store([[[v, 0.0], [0.0, 1e-3]]])) for v in swing]
+    w = _window(6, *steps)
+    assert np.isclose(w.speed(steps[-1][1]), 1e-3)
+    # a window of one step sees the swing's last leg at full speed
+    assert np.isclose(_window(1, *steps).speed(steps[-1][1]), 2.0 * a / h)
+
+
+def test_the_mean_is_weighted_by_the_step_sizes():
+    # 1 m/s for 1 ms, then -1 m/s for 3 ms: net -2 mm over 4 ms
+    w = _window(8, (1e-3, _store([[[1.0, 0.0]]])), (3e-3, _store([[[-1.0, 0.0]]])))
+    assert np.isclose(w.speed(_store([[[-1.0, 0.0]]])), 0.5)
+
+
+def test_only_the_last_size_steps_count():
+    steps = [(1e-3, _store([[[10.0, 0.0]]]))] + [(1e-3, _store([[[1.0, 0.0]]]))] * 3
+    assert np.isclose(_window(3, *steps).speed(steps[-1][1]), 1.0)
+    assert np.isclose(_window(4, *steps).speed(steps[-1][1]), 13.0 / 4.0)
 
 
 def test_rigid_rim_speed_is_averaged_too():
     start = _store([[[0.0, 0.0]]], v_rigid=[[0.0, 0.0, 2.0]], radius=[0.5e-3])
     store = _store([[[0.0, 0.0]]], v_rigid=[[0.0, 0.0, 4.0]], radius=[0.5e-3])
-    assert np.isclose(fastest_speed(store, step_velocities(start)), 3.0 * 0.5e-3)
+    w = _window(2, (1e-3, start), (1e-3, store))
+    assert np.isclose(w.speed(store), 3.0 * 0.5e-3)
 
 
-def test_a_group_that_changed_size_uses_its_end_velocity():
-    # a body softened between the snapshot and now: no mean is possible
-    start = _store([[[0.0, 0.0]]])
-    store = _store([[[0.0, 0.0]], [[0.0, 0.7]]])
-    assert fastest_speed(store, step_velocities(start)) == 0.7
+def test_a_group_that_changed_size_starts_its_window_again():
+    # a body softened between the two steps: only the new step counts
+    before = _store([[[0.0, 0.0]]])
+    after = _store([[[0.0, 0.7], [0.0, 0.0]]])
+    assert _window(8, (1e-3, before), (1e-3, after)).speed(after) == 0.7
 
 
-def test_a_group_added_since_the_start_counts_with_its_end_velocity():
-    start = _store([[[0.0, 0.1]]])
+def test_a_group_added_since_the_last_step_counts_with_its_velocity():
     store = _store([[[0.0, 0.1]]])
+    w = _window(8, (1e-3, store))
     store.groups.append(_Group([[[0.0, 0.9]]]))
-    assert fastest_speed(store, step_velocities(start)) == 0.9
+    assert w.speed(store) == 0.9
+
+
+def test_the_window_survives_a_restart_state_round_trip():
+    steps = [(1e-3 * (k + 1), _store([[[(-1.0) ** k, 0.0]]], v_rigid=[[0.0, 1e-3 * k, 0.0]]))
+             for k in range(5)]
+    w = _window(4, *steps)
+    again = MotionWindow(4)
+    again.load_state(w.state())
+    assert again.speed(steps[-1][1]) == w.speed(steps[-1][1])
+    empty = MotionWindow(4)
+    empty.load_state(None)
+    assert empty.speed(steps[-1][1]) == 1.0
 
 
 # ------------------------------------------------- the hold after a cut (cut_hold_steps)

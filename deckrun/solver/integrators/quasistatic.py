@@ -45,12 +45,13 @@ a hard one (more than half of newton_max), stays below the size that last
 failed (by sqrt 2) for ``cut_hold_steps`` accepted steps after a cut, and
 is kept below the step at which the fastest node would travel
 ``alert_fraction`` of the alert distance -- never above the step asked for.
-The node speed of that bound is each node's mean velocity over the step
-(:func:`fastest_speed`), so a contact node whose velocity flips sign every
-step (a period-2 chatter at a corner-corner contact, whose normal jumps
-between the corner's two faces) does not hold the step, while a node that
-travels keeps its speed. ``theta`` and ``adaptive`` of the settings are not
-used.
+The node speed of that bound is each node's net displacement over the
+last ``alert_window`` accepted steps over their time
+(:class:`~deckrun.solver.motion_window.MotionWindow`), so a node that goes
+back and forth (a contact node whose normal jumps between a corner's two
+faces, a boundary node of a deformed particle late in a frictionless
+compaction) does not hold the step, while a node that travels keeps its
+speed. ``theta`` and ``adaptive`` of the settings are not used.
 """
 
 from __future__ import annotations
@@ -65,6 +66,7 @@ from deckrun.settings import setting
 from deckrun.solver.contact_solve import block_sweeps, resolve_method
 from deckrun.solver.integrator import IntegratorStyle, register
 from deckrun.solver.moreau_jean import attempt_step, try_step
+from deckrun.solver.motion_window import MotionWindow
 from deckrun.solver.rotation_stabilisation import rotation_modes
 from deckrun.solver.step_policies import (FactorReuse, InertiaRaise, NewtonStall,
                                           PenetrationGrace, StepPolicy, SweepCap)
@@ -148,6 +150,11 @@ class QuasiStaticSettings:
     alert_fraction: float = setting(
         0.5, "quasistatic: the fastest node may travel at most this fraction of the alert "
              "distance per step", gt=0.0, le=1.0)
+    alert_window: int = setting(
+        8, "quasistatic: the node speed of the alert_fraction bound is each node's net "
+           "displacement over this many accepted steps over their time (a node that goes "
+           "back and forth does not hold the step; 2: about the mean velocity over the step "
+           "just taken)", min=1, max=64)
     sweep_cap_factor: float = setting(
         10.0, "quasistatic: an NLGS solve needing this many times the typical sweeps per solve "
               "of the recent steps (at least sweep_cap_min, at most max_sweeps) cuts the step "
@@ -243,6 +250,8 @@ class QuasiStatic(IntegratorStyle):
         self.turns = None
         #: per soft group: (B,) steps each particle stays damped (0: not damped)
         self.damped = None
+        #: the last accepted steps' velocities: the alert bound's node speed
+        self.motion = MotionWindow(self.settings.alert_window)
 
     # ---------------------------------------------------------- hooks
     @classmethod
@@ -289,7 +298,7 @@ class QuasiStatic(IntegratorStyle):
     def state(self) -> dict:
         return {"sweeps_typical": self.sweeps_typical, "h_failed": self.h_failed,
                 "steps_since_cut": self.steps_since_cut, "time_scale": self.time_scale,
-                "turns": self.turns, "damped": self.damped}
+                "turns": self.turns, "damped": self.damped, "motion": self.motion.state()}
 
     def load_state(self, state: dict) -> None:
         self.sweeps_typical = state.get("sweeps_typical")
@@ -299,6 +308,7 @@ class QuasiStatic(IntegratorStyle):
         turns, damped = state.get("turns"), state.get("damped")
         self.turns = None if turns is None else [np.asarray(t, float) for t in turns]
         self.damped = None if damped is None else [np.asarray(d, np.int64) for d in damped]
+        self.motion.load_state(state.get("motion"))
 
     @classmethod
     def state_from_flat(cls, solver_state: dict) -> dict:
@@ -380,7 +390,6 @@ class QuasiStatic(IntegratorStyle):
         h_min = engine.settings.h_min if engine.settings.h_min is not None \
             else h_max * self.settings.cut_min_ratio
         retries = 0
-        start = step_velocities(engine.store)
         u_start = [grp.u.copy() for grp in engine.store.groups] \
             if self.settings.damp_turn > 0.0 else None
 
@@ -402,14 +411,16 @@ class QuasiStatic(IntegratorStyle):
                 retries += 1
                 continue
             self.steps_since_cut += 1
-            engine.h_current = self.next_step(engine, st, h_try, h_max, start)
+            self.motion.size = self.settings.alert_window
+            self.motion.add(h_try, engine.store)
+            engine.h_current = self.next_step(engine, st, h_try, h_max)
             self.sweeps_typical = self.sweep_cap().fold(self.sweeps_typical, st)
             self.note_turns(engine.store, u_start)
             return st
 
-    def next_step(self, engine, st, h, h_max, start=None):
+    def next_step(self, engine, st, h, h_max):
         """The step to try next after an accepted step of h s (see the
-        module docstring); ``start``: :func:`step_velocities` at its start."""
+        module docstring; :attr:`motion` holds that step already)."""
         s = self.settings
         if st.newton_iterations <= s.easy_newton and st.sweeps_last < engine.settings.max_sweeps / 4:
             h_next = h * math.sqrt(2.0)
@@ -422,7 +433,7 @@ class QuasiStatic(IntegratorStyle):
                 h_next = min(h_next, self.h_failed / math.sqrt(2.0))
             else:
                 self.h_failed = None
-        speed = fastest_speed(engine.store, start)
+        speed = self.motion.speed(engine.store)
         if speed > 0:
             h_next = min(h_next, s.alert_fraction * engine.alert() / speed)
         return min(h_next, h_max)
@@ -447,38 +458,6 @@ def step_turns(store, u_start):
         turn = np.einsum("bi,bi->b", w, (grp.u - u0).reshape(B, -1))
         out.append(np.divide(turn, rMr, out=np.zeros(B), where=rMr > 0.0))
     return out
-
-
-def step_velocities(store):
-    """Copies of every body's velocities: a list of (B, n, 2) arrays (one per
-    soft group) and the rigid bodies' (nr, 3) (vx, vy, omega); the ``start``
-    of :func:`fastest_speed`."""
-    return [grp.v.copy() for grp in store.groups], store.rigid.velocity.copy()
-
-
-def fastest_speed(store, start=None):
-    """Largest node (soft) or rim (rigid) speed of any body, m/s.
-
-    start : optional, :func:`step_velocities` at the start of the step just
-        taken; the speed is then that of each node's mean velocity over the
-        step, ``(v_start + v_end) / 2`` (a velocity that flips sign every
-        step cancels; a body that travels keeps its speed). A group or
-        rigid set whose size changed since, or is new (a body softened),
-        uses its end velocity.
-    """
-    groups, rigid = start if start is not None else ([], None)
-    groups = list(groups) + [None] * (len(store.groups) - len(groups))   # a group added since
-    v = 0.0
-    for grp, v_start in zip(store.groups, groups):
-        if len(grp):
-            vel = grp.v if v_start is None or v_start.shape != grp.v.shape else 0.5 * (grp.v + v_start)
-            v = max(v, float(np.sqrt((vel ** 2).sum(-1)).max()))
-    r = store.rigid
-    if len(r):
-        vel = r.velocity if rigid is None or rigid.shape != r.velocity.shape \
-            else 0.5 * (r.velocity + rigid)
-        v = max(v, float((np.hypot(vel[:, 0], vel[:, 1]) + np.abs(vel[:, 2]) * r.radius).max()))
-    return v
 
 
 def scaled_attempt(engine, h, retries, policy, scale):
