@@ -172,3 +172,16 @@ def test_a_cut_step_does_not_grow_back_into_the_size_that_failed(monkeypatch):
     assert held[0] == pytest.approx(0.5 * np.sqrt(2.0))
     assert max(held) == pytest.approx(1.0 / np.sqrt(2.0))
     assert sizes[-1] == 1.0 and integ.h_failed is None
+
+
+@pytest.mark.parametrize("frictionless, size", [(True, 8), (False, 2)])
+def test_the_window_is_alert_window_without_friction_and_friction_alert_window_with(
+        monkeypatch, frictionless, size):
+    engine = _engine()
+    engine.frictionless = lambda: frictionless
+    monkeypatch.setattr(QS, "try_step", lambda engine, h, retries, params, attempt: _easy(h))
+    integ = QS.QuasiStatic(QS.QuasiStaticSettings(tangent_reuse=0.0, alert_window=8,
+                                                  friction_alert_window=2))
+    for _ in range(10):
+        integ.advance(engine, 1.0)
+    assert integ.motion.size == size and len(integ.motion.groups[0]) == size

@@ -46,7 +46,8 @@ failed (by sqrt 2) for ``cut_hold_steps`` accepted steps after a cut, and
 is kept below the step at which the fastest node would travel
 ``alert_fraction`` of the alert distance -- never above the step asked for.
 The node speed of that bound is each node's net displacement over the
-last ``alert_window`` accepted steps over their time
+last ``alert_window`` accepted steps (``friction_alert_window`` with
+friction) over their time
 (:class:`~deckrun.solver.motion_window.MotionWindow`), so a node that goes
 back and forth (a contact node whose normal jumps between a corner's two
 faces, a boundary node of a deformed particle late in a frictionless
@@ -151,10 +152,16 @@ class QuasiStaticSettings:
         0.5, "quasistatic: the fastest node may travel at most this fraction of the alert "
              "distance per step", gt=0.0, le=1.0)
     alert_window: int = setting(
-        8, "quasistatic: the node speed of the alert_fraction bound is each node's net "
-           "displacement over this many accepted steps over their time (a node that goes "
-           "back and forth does not hold the step; 2: about the mean velocity over the step "
-           "just taken)", min=1, max=64)
+        8, "quasistatic, frictionless scenes: the node speed of the alert_fraction bound is "
+           "each node's net displacement over this many accepted steps over their time (a "
+           "node that goes back and forth does not hold the step; 2: about its mean velocity "
+           "over the step just taken). N = 500 pentagons, mu = 0: 959 steps against 1526 "
+           "with 2, 0.72x the soft stage, the same compaction within the agreement criteria",
+        min=1, max=64)
+    friction_alert_window: int = setting(
+        2, "quasistatic: alert_window where any contact has friction (N = 100 pentagons, "
+           "mu = 0.8: 4635 steps and 10 cuts with 2, 4870 and 49 cuts with 8, 1.11x the soft "
+           "stage; mu = 0.4: the bound never set the step)", min=1, max=64)
     sweep_cap_factor: float = setting(
         10.0, "quasistatic: an NLGS solve needing this many times the typical sweeps per solve "
               "of the recent steps (at least sweep_cap_min, at most max_sweeps) cuts the step "
@@ -411,7 +418,8 @@ class QuasiStatic(IntegratorStyle):
                 retries += 1
                 continue
             self.steps_since_cut += 1
-            self.motion.size = self.settings.alert_window
+            self.motion.size = self.settings.alert_window if engine.frictionless() \
+                else self.settings.friction_alert_window
             self.motion.add(h_try, engine.store)
             engine.h_current = self.next_step(engine, st, h_try, h_max)
             self.sweeps_typical = self.sweep_cap().fold(self.sweeps_typical, st)
