@@ -320,50 +320,6 @@ def block_sweep(blocks, block_off, block_contacts, wb_off, WB, sb, ld, cn, ct, u
     sums[3] = 0.0
 
 
-# The loops below hold their own prange over the parts, as the point
-# sweeps' loops do (:mod:`deckrun.solver.nlgs_kernels`: a cached function
-# that calls a parallel one crashes when loaded from the cache).
-@njit(parallel=prange_only(), cache=True)
-def block_loop_kernel(order, seg, block_off, block_contacts, wb_off, WB, sb, ld, cn, ct, ukn,
-                      ukt, gap_rate, W, nd, dof_off, g_off, G, vc, r, status, norm, tol,
-                      max_sweeps, check_every, penetration_rate_tol, bs, zs, z0s, act, trial,
-                      idx, A, y):
-    """Block sweeps until a checked one (every ``check_every``-th, and the
-    last) meets ``tol`` on the norm and the penetration test, as
-    :func:`deckrun.solver.nlgs_kernels.nlgs_loop_kernel` (same returns).
-    order, seg : :func:`block_order`'s (the parts at the same time, then
-    the interface); bs ... y: the scratch of :class:`BlockScratch`, one row
-    per segment."""
-    sums = np.zeros(4)
-    nparts = seg.shape[0] - 2
-    part = np.zeros((nparts + 1, 4))
-    sweeps = 0
-    err = np.inf
-    pen = -np.inf
-    converged = False
-    nc = sb.shape[0]
-    while sweeps < max_sweeps:
-        sweeps += 1
-        if nparts > 0:
-            for p in prange(nparts):
-                block_sweep(order[seg[p]:seg[p + 1]], block_off, block_contacts, wb_off, WB, sb,
-                            ld, cn, ct, ukn, ukt, gap_rate, W, nd, dof_off, g_off, G, vc, r,
-                            status, part[p], bs[p], zs[p], z0s[p], act[p], trial[p], idx[p],
-                            A[p], y[p])
-        # the interface (unsplit: the whole problem)
-        block_sweep(order[seg[nparts]:seg[nparts + 1]], block_off, block_contacts, wb_off, WB,
-                    sb, ld, cn, ct, ukn, ukt, gap_rate, W, nd, dof_off, g_off, G, vc, r, status,
-                    part[nparts], bs[nparts], zs[nparts], z0s[nparts], act[nparts],
-                    trial[nparts], idx[nparts], A[nparts], y[nparts])
-        sum_parts(part, sums)
-        err, pen, converged = stop_test(
-            sb, ld, cn, ct, ukn, ukt, gap_rate, dof_off, vc, nc, sums, sweeps, max_sweeps,
-            check_every, norm, tol, penetration_rate_tol, err, pen)
-        if converged:
-            break
-    return sweeps, err, converged, 0, pen
-
-
 @njit(cache=True)
 def _solve_gram(A, b, nh, gamma, M):
     """gamma[:nh] = A[:nh, :nh]^-1 b[:nh] by Gaussian elimination with
@@ -402,17 +358,23 @@ def _solve_gram(A, b, nh, gamma, M):
     return True
 
 
+# The loop holds its own prange over the parts, as the point sweeps'
+# loops do (:mod:`deckrun.solver.nlgs_kernels`: a cached function that
+# calls a parallel one crashes when loaded from the cache).
 @njit(parallel=prange_only(), cache=True)
-def anderson_block_loop_kernel(order, seg, block_off, block_contacts, wb_off, WB, sb, ld, cn, ct,
+def block_loop_kernel(order, seg, block_off, block_contacts, wb_off, WB, sb, ld, cn, ct,
                                ukn, ukt, gap_rate, W, nd, dof_off, g_off, G, vc, r, status, norm,
                                tol, max_sweeps, check_every, penetration_rate_tol, memory,
                                bs, zs, z0s, act, trial, idx, A, y, revert=True):
-    """Block sweeps (:func:`block_sweep`), Anderson-accelerated: the loop
-    of :func:`block_loop_kernel` (same stop test, same returns, plus the
-    number of mixed iterates last) with each sweep's result mixed with the
-    last ``memory`` ones, as
+    """Block sweeps (:func:`block_sweep`) until a checked one (every
+    ``check_every``-th, and the last) meets ``tol`` on the norm and the
+    penetration test, as :func:`deckrun.solver.nlgs_kernels.nlgs_loop_kernel`
+    (same stop test and returns, plus the number of mixed iterates last).
+    With ``memory`` > 0 each sweep's result is mixed with the last
+    ``memory`` ones (Anderson), as
     :func:`deckrun.solver.nlgs_kernels.anderson_loop_kernel` mixes point
-    sweeps (frictionless: only the normal impulses r[:, 0], N s).
+    sweeps (frictionless: only the normal impulses r[:, 0], N s); with 0
+    the sweeps are plain.
 
     Why: the block solves leave the coupling between blocks, a smooth
     packing-wide mode whose error falls by a nearly constant factor per
@@ -428,8 +390,9 @@ def anderson_block_loop_kernel(order, seg, block_off, block_contacts, wb_off, WB
     so they are mixed with the same gamma from their own history, and only
     the contacts the projection moved are applied again
     (:func:`deckrun.solver.nlgs_kernels.apply_impulse`). The block order
-    (``order``, ``seg``: :func:`block_order`'s, split sweeps as in
-    :func:`block_loop_kernel`) is fixed: the map must be the same every sweep. Safeguard: a sweep whose
+    (``order``, ``seg``: :func:`block_order`'s; the parts' blocks at the
+    same time, then the interface's) is fixed: the map must be the same
+    every sweep. Safeguard: a sweep whose
     weighted change grew restarts the memory; with ``revert`` (the
     default), when that sweep started from a mixed iterate, its result is
     dropped and the next sweep starts again from the last plain sweep's
@@ -478,8 +441,9 @@ def anderson_block_loop_kernel(order, seg, block_off, block_contacts, wb_off, WB
     mixed_last = False
     converged = False
     while sweeps < max_sweeps:
-        for c in range(nc):
-            x[c] = r[c, 0]
+        if memory > 0:
+            for c in range(nc):
+                x[c] = r[c, 0]
         sweeps += 1
         if nparts > 0:
             for p in prange(nparts):
@@ -498,8 +462,8 @@ def anderson_block_loop_kernel(order, seg, block_off, block_contacts, wb_off, WB
             check_every, norm, tol, penetration_rate_tol, err, pen)
         if converged:
             break
-        if sweeps == max_sweeps:
-            break
+        if sweeps == max_sweeps or memory == 0:
+            continue
         fnorm = 0.0
         for c in range(nc):
             f[c] = w[c] * (r[c, 0] - x[c])

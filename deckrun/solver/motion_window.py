@@ -87,9 +87,10 @@ class MotionWindow:
         return sum(h * v for h, v in kept) / total
 
     def state(self) -> dict:
-        """Plain lists and arrays for the integrator's restart state."""
-        return {"size": self.size,
-                "groups": [[[h, v] for h, v in kept] for kept in self.groups],
+        """Plain lists and arrays for the integrator's restart state (the
+        size is not kept: the integrator sets it from its settings at every
+        step)."""
+        return {"groups": [[[h, v] for h, v in kept] for kept in self.groups],
                 "rigid": [[h, v] for h, v in self.rigid]}
 
     def load_state(self, state: dict | None) -> None:

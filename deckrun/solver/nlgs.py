@@ -128,7 +128,7 @@ def solve_nlgs(prob: ContactProblem, r0=None, tol=1e-4, norm="quad", max_sweeps=
         solver bodies, each solved exactly
         (:mod:`deckrun.solver.block_nlgs_kernels`; ``scramble`` and
         ``relax`` are then not used, ``anderson`` > 0 mixes the block
-        sweeps: :func:`~deckrun.solver.block_nlgs_kernels.anderson_block_loop_kernel`;
+        sweeps: :func:`~deckrun.solver.block_nlgs_kernels.block_loop_kernel`;
         a split problem (``prob.nparts``) sweeps its parts' blocks at the
         same time: :func:`~deckrun.solver.block_nlgs_kernels.block_order`);
         a problem with friction is swept contact by contact whatever this says.
@@ -164,18 +164,11 @@ def solve_nlgs(prob: ContactProblem, r0=None, tol=1e-4, norm="quad", max_sweeps=
         border, bseg = BK.block_order(block_off, block_contacts, prob.sb, prob.body_part,
                                       prob.nparts, prob.split_min)
         ws = BK.BlockScratch(int(np.diff(block_off).max()), parts=bseg.size - 1)
-        if anderson:
-            sweeps, err, converged, n_t, pen_rate, _ = BK.anderson_block_loop_kernel(
-                border, bseg, block_off, block_contacts, wb_off, WB, prob.sb, prob.ld, prob.cn, prob.ct,
-                prob.ukn, prob.ukt, prob.gap_rate, W, prob.nd, prob.dof_off, prob.g_off, prob.G,
-                vc, r, status, NORMS[norm], float(tol), int(max_sweeps), int(check_every),
-                rate_tol, int(anderson), ws.b, ws.z, ws.z0, ws.act, ws.trial, ws.idx, ws.A, ws.y)
-        else:
-            sweeps, err, converged, n_t, pen_rate = BK.block_loop_kernel(
-                border, bseg, block_off, block_contacts, wb_off, WB, prob.sb, prob.ld, prob.cn, prob.ct,
-                prob.ukn, prob.ukt, prob.gap_rate, W, prob.nd, prob.dof_off, prob.g_off, prob.G,
-                vc, r, status, NORMS[norm], float(tol), int(max_sweeps), int(check_every),
-                rate_tol, ws.b, ws.z, ws.z0, ws.act, ws.trial, ws.idx, ws.A, ws.y)
+        sweeps, err, converged, n_t, pen_rate, _ = BK.block_loop_kernel(
+            border, bseg, block_off, block_contacts, wb_off, WB, prob.sb, prob.ld, prob.cn,
+            prob.ct, prob.ukn, prob.ukt, prob.gap_rate, W, prob.nd, prob.dof_off, prob.g_off,
+            prob.G, vc, r, status, NORMS[norm], float(tol), int(max_sweeps), int(check_every),
+            rate_tol, int(anderson), ws.b, ws.z, ws.z0, ws.act, ws.trial, ws.idx, ws.A, ws.y)
         pen = float(pen_rate) * float(prob.theta_h) if prob.theta_h and np.isfinite(pen_rate) \
             else float("nan")
         return NLGSResult(r, status, vc, sweeps, float(err), converged, n_t, pen)
