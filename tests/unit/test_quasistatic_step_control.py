@@ -1,6 +1,7 @@
 """The node speed that bounds the quasi-static step (motion_window.MotionWindow:
 each node's net displacement over the last accepted steps over their time),
-and the hold on the step's growth after a cut (``solver cut_hold_steps``).
+and the hold on the step's growth after a cut (``solver cut_hold_steps``,
+``cut_hold_max``).
 
 A node that goes back and forth (a contact node in period-2 chatter, a
 boundary node of a deformed particle swinging with a fixed amplitude) must
@@ -172,6 +173,81 @@ def test_a_cut_step_does_not_grow_back_into_the_size_that_failed(monkeypatch):
     assert held[0] == pytest.approx(0.5 * np.sqrt(2.0))
     assert max(held) == pytest.approx(1.0 / np.sqrt(2.0))
     assert sizes[-1] == 1.0 and integ.h_failed is None
+
+
+def _rearrangement(monkeypatch, steps):
+    """try_step failing every attempt at the full step 1.0 for the first
+    ``steps`` accepted steps (a rearrangement), passing every other one;
+    returns the list of (size, failed) attempts."""
+    attempts, accepted = [], [0]
+
+    def try_step(engine, h, retries, params, attempt):
+        failed = h >= 1.0 and accepted[0] < steps
+        attempts.append((h, failed))
+        if failed:
+            raise NumericalFailure("NLGS hit max_sweeps")
+        accepted[0] += 1
+        return _easy(h)
+
+    monkeypatch.setattr(QS, "try_step", try_step)
+    return attempts
+
+
+def test_cuts_in_one_rearrangement_double_the_hold_up_to_cut_hold_max(monkeypatch):
+    # a fixed hold of 10 fails the grown-back step every 11 steps of a
+    # 200-step rearrangement (next test); doubling the hold (10, 20, 40, 80,
+    # 80) retries the failing size after 0, 11, 32, 73 and 154 accepted steps
+    engine = _engine()
+    attempts = _rearrangement(monkeypatch, 200)
+    integ = QS.QuasiStatic(QS.QuasiStaticSettings(tangent_reuse=0.0, cut_hold_steps=10,
+                                                  cut_hold_max=80))
+    holds = []
+    for _ in range(200):
+        cuts = sum(f for _, f in attempts)
+        integ.advance(engine, 1.0)
+        if sum(f for _, f in attempts) > cuts:
+            holds.append(integ.hold)
+    assert holds == [10, 20, 40, 80, 80]
+    # accepted steps between failures: each hold plus the step that grows back
+    fail_at = [i for i, (_, f) in enumerate(attempts) if f]
+    accepted_before = [sum(1 for _, f in attempts[:i] if not f) for i in fail_at]
+    assert accepted_before[0] == 0 and np.diff(accepted_before).tolist() == [11, 21, 41, 81]
+
+
+def test_a_fixed_hold_retries_the_failing_size_every_hold(monkeypatch):
+    engine = _engine()
+    attempts = _rearrangement(monkeypatch, 200)
+    integ = QS.QuasiStatic(QS.QuasiStaticSettings(tangent_reuse=0.0, cut_hold_steps=10,
+                                                  cut_hold_max=10))
+    for _ in range(200):
+        integ.advance(engine, 1.0)
+    fail_at = [i for i, (_, f) in enumerate(attempts) if f]
+    accepted_before = [sum(1 for _, f in attempts[:i] if not f) for i in fail_at]
+    assert set(np.diff(accepted_before).tolist()) == {11} and integ.hold == 10
+    assert len(fail_at) == 19          # after 0, 11, ..., 198 accepted steps
+
+
+def test_a_cut_long_after_the_last_starts_the_hold_again(monkeypatch):
+    engine = _engine()
+    monkeypatch.setattr(QS, "try_step", lambda engine, h, retries, params, attempt: _easy(h))
+    integ = QS.QuasiStatic(QS.QuasiStaticSettings(tangent_reuse=0.0, cut_hold_steps=10,
+                                                  cut_hold_max=80))
+    integ.hold, integ.steps_since_cut = 80, 161
+    assert integ.next_hold() == 10
+    integ.steps_since_cut = 160
+    assert integ.next_hold() == 80
+    integ.hold, integ.steps_since_cut = 20, 40
+    assert integ.next_hold() == 40
+    integ.hold = None
+    assert integ.next_hold() == 10
+
+
+def test_the_hold_survives_a_restart_state_round_trip():
+    integ = QS.QuasiStatic(QS.QuasiStaticSettings())
+    integ.hold, integ.h_failed, integ.steps_since_cut = 40, 0.25, 7
+    again = QS.QuasiStatic(QS.QuasiStaticSettings())
+    again.load_state(integ.state())
+    assert (again.hold, again.h_failed, again.steps_since_cut) == (40, 0.25, 7)
 
 
 @pytest.mark.parametrize("frictionless, size", [(True, 8), (False, 2)])

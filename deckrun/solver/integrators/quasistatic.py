@@ -42,7 +42,10 @@ residual stalls), a factorisation, an NLGS solve reaching its sweep cap
 by sqrt 2 after an easy step (at most ``easy_newton`` Newton iterations and
 a final NLGS solve under a quarter of max_sweeps), shrinks by sqrt 2 after
 a hard one (more than half of newton_max), stays below the size that last
-failed (by sqrt 2) for ``cut_hold_steps`` accepted steps after a cut, and
+failed (by sqrt 2) for ``cut_hold_steps`` accepted steps after a cut --
+twice as long each time a cut comes within two holds of the last one, up
+to ``cut_hold_max`` (a rearrangement that outlasts the hold is not retried
+at the failing size every ``cut_hold_steps``) -- and
 is kept below the step at which the fastest node would travel
 ``alert_fraction`` of the alert distance -- never above the step asked for.
 The node speed of that bound is each node's net displacement over the
@@ -211,6 +214,12 @@ class QuasiStaticSettings:
         10, "quasistatic: after a cut the step stays below the size that failed (by sqrt 2) "
             "for this many accepted steps (without it the step grew back into the failing "
             "size every other step: 14 of 27 cuts of an N = 500 run)", min=0)
+    cut_hold_max: int = setting(
+        80, "quasistatic: the longest hold after a cut: a cut of a step's first attempt that "
+            "comes within two holds of the last cut doubles the hold (cut_hold_steps, 20, "
+            "40, ...) up to this, so that a rearrangement lasting longer than the hold does "
+            "not fail every step that grows back (a failed attempt costs about ten accepted "
+            "steps at mu = 0.8); cut_hold_steps or less: a fixed hold", min=0)
     cut_min_ratio: float = setting(
         1e-4, "quasistatic: the smallest step, as a fraction of the step asked for; an "
               "attempt failing below it stops the run", gt=0.0, lt=1.0)
@@ -253,6 +262,8 @@ class QuasiStatic(IntegratorStyle):
         #: the step that last failed (s; None: none recently) and the steps accepted since
         self.h_failed = None
         self.steps_since_cut = 0
+        #: accepted steps the step stays below h_failed after the last cut (None: no cut yet)
+        self.hold = None
         #: per soft group: (B,) rotation of each particle in the last step, rad
         self.turns = None
         #: per soft group: (B,) steps each particle stays damped (0: not damped)
@@ -304,13 +315,16 @@ class QuasiStatic(IntegratorStyle):
     # ---------------------------------------------------------- state
     def state(self) -> dict:
         return {"sweeps_typical": self.sweeps_typical, "h_failed": self.h_failed,
-                "steps_since_cut": self.steps_since_cut, "time_scale": self.time_scale,
+                "steps_since_cut": self.steps_since_cut, "hold": self.hold,
+                "time_scale": self.time_scale,
                 "turns": self.turns, "damped": self.damped, "motion": self.motion.state()}
 
     def load_state(self, state: dict) -> None:
         self.sweeps_typical = state.get("sweeps_typical")
         self.h_failed = state.get("h_failed")
         self.steps_since_cut = int(state.get("steps_since_cut", 0))
+        hold = state.get("hold")
+        self.hold = None if hold is None else int(hold)
         self.time_scale = float(state.get("time_scale", self.time_scale))
         turns, damped = state.get("turns"), state.get("damped")
         self.turns = None if turns is None else [np.asarray(t, float) for t in turns]
@@ -412,6 +426,8 @@ class QuasiStatic(IntegratorStyle):
                     raise NumericalFailure(
                         f"{err} -- and the quasi-static step reached h_min = {h_min:.3g} s; "
                         "lower the strain step, loosen tol / raise max_sweeps") from err
+                if retries == 0:
+                    self.hold = self.next_hold()
                 self.h_failed = h_try
                 self.steps_since_cut = 0
                 h_try /= 2.0
@@ -426,6 +442,17 @@ class QuasiStatic(IntegratorStyle):
             self.note_turns(engine.store, u_start)
             return st
 
+    def next_hold(self) -> int:
+        """The hold (accepted steps below the size that failed) after a cut
+        of a step's first attempt: ``cut_hold_steps``, doubled up to
+        ``cut_hold_max`` when this cut comes within two holds of the last
+        one (the step grew back into a rearrangement that is still going
+        on, or failed while held), else ``cut_hold_steps`` again."""
+        s = self.settings
+        if self.hold is None or self.steps_since_cut > 2 * self.hold:
+            return s.cut_hold_steps
+        return max(s.cut_hold_steps, min(2 * self.hold, s.cut_hold_max))
+
     def next_step(self, engine, st, h, h_max):
         """The step to try next after an accepted step of h s (see the
         module docstring; :attr:`motion` holds that step already)."""
@@ -437,7 +464,8 @@ class QuasiStatic(IntegratorStyle):
         else:
             h_next = h
         if self.h_failed is not None:
-            if self.steps_since_cut <= s.cut_hold_steps:
+            hold = s.cut_hold_steps if self.hold is None else self.hold
+            if self.steps_since_cut <= hold:
                 h_next = min(h_next, self.h_failed / math.sqrt(2.0))
             else:
                 self.h_failed = None
