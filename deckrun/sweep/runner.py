@@ -5,7 +5,10 @@ Each case is one ``python -m deckrun DECK -var ... -o OUTROOT/CASE
 --resume`` subprocess, started by :func:`run_case` on a dask worker (one
 case per worker thread), with ``NUMBA_NUM_THREADS``, ``OMP_NUM_THREADS``,
 ``OPENBLAS_NUM_THREADS`` and ``MKL_NUM_THREADS`` set to the case's thread
-count so that workers x threads does not oversubscribe the cores.
+count so that workers x threads does not oversubscribe the cores, and the
+sweep command's own values of what the worker's nanny set in its
+environment (:func:`sweep_environment`: dask's glibc heap trimming made a
+case page-fault its arrays in every step).
 ``--resume`` makes a re-run continue a killed case from its newest
 checkpoint (and start a case without one from the beginning); the case
 takes over the lock (``CASE/deckrun.lock``, ``deckrun.io.run_lock``) that
@@ -66,6 +69,36 @@ THREAD_VARIABLES = ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREAD
                     "MKL_NUM_THREADS")
 
 
+#: what a dask nanny sets in its workers' environment whatever the dask
+#: config says (``distributed.nanny.pre-spawn-environ`` gives the others)
+NANNY_DEFAULT_VARIABLES = ("MALLOC_TRIM_THRESHOLD_", "PYTHONHASHSEED")
+#: this process's environment before any nanny of a LocalCluster wrote its
+#: pre-spawn variables into it (it does, in the process that starts it)
+_OWN_ENVIRON = dict(os.environ)
+
+
+def sweep_environment() -> dict[str, str | None]:
+    """The sweep command's own values (None: not set; taken when this module
+    was imported, before a LocalCluster's nannies wrote theirs into this
+    process) of the variables that a dask nanny sets in its workers'
+    environment before they start (``distributed.nanny.pre-spawn-environ``,
+    and PYTHONHASHSEED), but the thread counts, which
+    :func:`thread_environment` sets. :func:`run_case` gives the case these
+    values, not the worker's: a case is a simulation, not a dask worker,
+    and with the nanny's ``MALLOC_TRIM_THRESHOLD_=65536`` glibc hands the
+    heap back to the system whenever 64 KiB of it are free, so that every
+    array a step allocates is page-faulted in again (an N = 100 case of
+    decks/study/in.study: 1.46 million minor page faults against 70
+    thousand, 5.3 s of system time against 0.5 s, 1.21x the wall time)."""
+    try:
+        import dask
+        names = tuple(dask.config.get("distributed.nanny.pre-spawn-environ", {}) or {})
+    except ImportError:
+        names = ()
+    names = tuple(dict.fromkeys(names + NANNY_DEFAULT_VARIABLES))
+    return {name: _OWN_ENVIRON.get(name) for name in names if name not in THREAD_VARIABLES}
+
+
 def _now() -> str:
     return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
 
@@ -120,8 +153,10 @@ def run_case(spec: dict) -> dict:
 
     spec: ``name``, ``deck`` (absolute path), ``outdir`` (absolute),
     ``variables`` (name -> value), ``threads``, ``sweep`` (an id for the
-    progress events), optional ``python`` (interpreter; default this one)
-    and ``cwd``. Returns ``{"case", "status": "done"|"skipped"|"failed",
+    progress events), optional ``python`` (interpreter; default this one),
+    ``cwd`` and ``environ`` (name -> value, or None to unset: the sweep
+    command's own environment for the variables the worker's nanny set,
+    :func:`sweep_environment`). Returns ``{"case", "status": "done"|"skipped"|"failed",
     "exit_status", "wall_s", "resumed", "host", "finished", "error"}``.
     """
     outdir = Path(spec["outdir"])
@@ -136,6 +171,11 @@ def run_case(spec: dict) -> dict:
         cmd += ["-var", k, str(v)]
     cmd += ["-o", str(outdir), "--resume"]
     env = dict(os.environ)
+    for name, value in spec.get("environ", {}).items():
+        if value is None:
+            env.pop(name, None)
+        else:
+            env[name] = value
     env.update(thread_environment(spec.get("threads", 1)))
     env[WATCH_PARENT_VARIABLE] = "1"        # the case stops (with a checkpoint) if its worker dies
     env[PROGRESS_FILE_VARIABLE] = str(outdir / PROGRESS_FILE)
@@ -421,7 +461,8 @@ def _drive(client, threads, slots, deck, todo, outroot, sweep_id, result, before
 
     specs = {case.name: {"name": case.name, "deck": str(deck), "outdir": str(outroot / case.name),
                          "variables": dict(case.variables), "threads": threads,
-                         "sweep": sweep_id, "cwd": os.getcwd(), "report": report}
+                         "sweep": sweep_id, "cwd": os.getcwd(), "report": report,
+                         "environ": sweep_environment()}
              for case in todo}
     futures = {client.submit(run_case, spec, key=f"deckrun-case-{name}-{sweep_id[:8]}",
                              pure=False, retries=0): name for name, spec in specs.items()}

@@ -73,6 +73,34 @@ def test_workers_times_threads_fit_the_cores():
     assert thread_environment(3)["OPENBLAS_NUM_THREADS"] == "3"
 
 
+def test_a_case_runs_with_the_sweep_commands_environment_not_the_nannys(monkeypatch, tmp_path):
+    # a LocalCluster's nanny writes MALLOC_TRIM_THRESHOLD_=65536 into the
+    # process that starts it; the case's subprocess gets the value the sweep
+    # command had (here none), so glibc does not trim its heap at 64 KiB
+    from deckrun.sweep import runner
+
+    monkeypatch.setattr(runner, "_OWN_ENVIRON", {"PYTHONHASHSEED": "1"})
+    environ = runner.sweep_environment()
+    assert environ["MALLOC_TRIM_THRESHOLD_"] is None and environ["PYTHONHASHSEED"] == "1"
+    assert not set(environ) & set(runner.THREAD_VARIABLES)
+    monkeypatch.setenv("MALLOC_TRIM_THRESHOLD_", "65536")
+    monkeypatch.setenv("PYTHONHASHSEED", "6640")
+    seen = {}
+
+    class Popen:
+        def __init__(self, cmd, env, **kw):
+            seen.update(env)
+
+        def wait(self):
+            return 1
+
+    monkeypatch.setattr(runner.subprocess, "Popen", Popen)
+    runner.run_case({"name": "c", "deck": "in.x", "outdir": str(tmp_path), "variables": {},
+                     "threads": 2, "sweep": "s", "report": False, "environ": environ})
+    assert "MALLOC_TRIM_THRESHOLD_" not in seen and seen["PYTHONHASHSEED"] == "1"
+    assert seen["NUMBA_NUM_THREADS"] == "2"
+
+
 def test_command_line_mistakes_exit_2(tmp_path, capsys):
     assert sweep_main([str(RESUME_DECK)]) == 2
     assert "nothing to sweep" in capsys.readouterr().err
