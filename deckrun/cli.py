@@ -153,6 +153,12 @@ def _main(argv: list[str] | None) -> int:
             stops.attach(interp.sim.checkpoint)
             if os.environ.get("DECKRUN_WATCH_PARENT") == "1":
                 _watch_parent(interp.sim.checkpoint)
+            from deckrun.driver.thread_share import ThreadShare
+
+            share = ThreadShare.from_environment()
+            if share is not None:          # before any parallel kernel runs
+                share.poll(force=True)
+                interp.sim.thread_share = share
         status = interp.run_file(args.deck)
         if args.check:
             print(f"{args.deck}: ok", file=out)

@@ -40,6 +40,9 @@ class Simulation(RunSettings):
     _scene: object = field(default=None, repr=False)
     #: periodic / on-signal checkpoints (deckrun.io.checkpoint.Checkpointer), None: none
     checkpoint: object = field(default=None, repr=False)
+    #: the run's share of the cores, read after each step
+    #: (deckrun.driver.thread_share.ThreadShare), None: numba's own count
+    thread_share: object = field(default=None, repr=False)
     #: steps already done of the next run (set by resume_run, taken by run / run_until)
     _resumed_steps: int = field(default=0, repr=False)
     #: and its progress (a checkpoint's ProgressHistory, or None)
@@ -184,6 +187,8 @@ class Simulation(RunSettings):
             scene.after_step = self._after_step
 
     def _after_step(self, scene, done: int, total) -> None:
+        if self.thread_share is not None:      # a sweep's cores, shared out anew
+            self.thread_share.poll()
         if self.checkpoint is not None:        # restart every N, Ctrl-C
             self.checkpoint.after_step(scene, done, total)
 

@@ -46,6 +46,10 @@ LOCK_FILE = "deckrun.lock"
 #: environment variable naming the file where a run writes its progress
 #: (fraction, ETA) as JSON; ``deckrun sweep`` sets it to CASE/progress.json
 PROGRESS_FILE_VARIABLE = "DECKRUN_PROGRESS_FILE"
+#: environment variable naming the file that says how many numba threads a
+#: run may use (an integer, read every few seconds); ``deckrun sweep`` sets
+#: it to CASE/threads and raises it when cores fall idle
+THREADS_FILE_VARIABLE = "DECKRUN_THREADS_FILE"
 # a sweep folder and its case folders
 SWEEP_FILE = "sweep.json"
 SUMMARY_FILE = "summary.csv"
@@ -55,6 +59,8 @@ STDOUT_FILE = "stdout.log"
 STDERR_FILE = "stderr.log"
 #: each running case's own progress (fraction, ETA), read for the sweep's ETA
 PROGRESS_FILE = "progress.json"
+#: each running case's share of the cores (numba threads), written by the sweep
+THREADS_FILE = "threads"
 STEP_DIGITS = 6
 
 #: ``STEM_NNNNNN.EXT`` of a per-step file; groups ``stem``, ``step``, ``ext``.
@@ -161,6 +167,7 @@ def write_run_info(folder, values: Mapping) -> Path:
     return path
 
 
-__all__ = ["CHECKPOINT_INDEX_FILE", "LAST_GOOD_STEM", "LOG_FILE", "PROGRESS_FILE_VARIABLE", "RUN_INFO_FILE", "RUN_INFO_KEYS", "RunInfoKey",
+__all__ = ["CHECKPOINT_INDEX_FILE", "LAST_GOOD_STEM", "LOG_FILE", "PROGRESS_FILE_VARIABLE", "RUN_INFO_FILE",
+           "THREADS_FILE", "THREADS_FILE_VARIABLE", "RUN_INFO_KEYS", "RunInfoKey",
            "STEP_DIGITS", "STEP_FILE_RE", "THERMO_FILE", "parse_step_file_name",
            "run_info_record", "scalar_file_name", "step_file_name", "write_run_info"]

@@ -5,7 +5,10 @@ Each case is one ``python -m deckrun DECK -var ... -o OUTROOT/CASE
 --resume`` subprocess, started by :func:`run_case` on a dask worker (one
 case per worker thread), with ``NUMBA_NUM_THREADS``, ``OMP_NUM_THREADS``,
 ``OPENBLAS_NUM_THREADS`` and ``MKL_NUM_THREADS`` set to the case's thread
-count so that workers x threads does not oversubscribe the cores, and the
+count so that workers x threads does not oversubscribe the cores (on a
+local cluster numba's pool has every core and the case uses the count of
+its ``CASE/threads`` file: once no case waits, the cores of the cases that
+ended are shared out among those still running, :func:`share_cores`), and the
 sweep command's own values of what the worker's nanny set in its
 environment (:func:`sweep_environment`: dask's glibc heap trimming made a
 case page-fault its arrays in every step).
@@ -56,7 +59,8 @@ from deckrun.io.csv_output import read_csv, write_table_csv
 # the sweep folder's and each case folder's file names (defined with the run folder's)
 from deckrun.io.run_layout import (DONE_FILE, FAILED_FILE, PROGRESS_FILE,  # noqa: F401
                                    PROGRESS_FILE_VARIABLE, RUN_INFO_FILE, STDERR_FILE, STDOUT_FILE,
-                                   SUMMARY_FILE, SWEEP_FILE, THERMO_FILE)
+                                   SUMMARY_FILE, SWEEP_FILE, THERMO_FILE, THREADS_FILE,
+                                   THREADS_FILE_VARIABLE)
 from deckrun.sweep.cases import Case
 
 EVENT_TOPIC = "deckrun-sweep"
@@ -123,9 +127,25 @@ def plan_workers(cores: int, n_cases: int, workers: int | None = None,
     return w, max(1, t)
 
 
-def thread_environment(threads: int) -> dict[str, str]:
-    """Environment variables capping numba's and the BLAS/OpenMP thread pools."""
-    return {name: str(int(threads)) for name in THREAD_VARIABLES}
+def thread_environment(threads: int, pool: int | None = None) -> dict[str, str]:
+    """Environment variables capping numba's and the BLAS/OpenMP thread
+    pools at ``threads``; with ``pool``, numba's pool has that many threads
+    (a case then uses the count of its threads file, :func:`core_shares`)."""
+    env = {name: str(int(threads)) for name in THREAD_VARIABLES}
+    if pool is not None:
+        env["NUMBA_NUM_THREADS"] = str(max(int(pool), int(threads)))
+    return env
+
+
+def core_shares(running: list[str], cores: int, threads: int) -> dict[str, int]:
+    """Numba threads of each running case once no case waits: the cores
+    shared out evenly (the remainder one each to the first cases), never
+    fewer than the ``threads`` each case started with."""
+    if not running:
+        return {}
+    each, extra = divmod(int(cores), len(running))
+    return {name: max(int(threads), each + (1 if k < extra else 0))
+            for k, name in enumerate(running)}
 
 
 def _event(spec: dict, state: str) -> None:
@@ -153,7 +173,9 @@ def run_case(spec: dict) -> dict:
 
     spec: ``name``, ``deck`` (absolute path), ``outdir`` (absolute),
     ``variables`` (name -> value), ``threads``, ``sweep`` (an id for the
-    progress events), optional ``python`` (interpreter; default this one),
+    progress events), optional ``pool_threads`` (numba's pool: the case
+    starts on ``threads`` of them and follows ``CASE/threads``, which the
+    sweep raises when cores fall idle), ``python`` (interpreter; default this one),
     ``cwd`` and ``environ`` (name -> value, or None to unset: the sweep
     command's own environment for the variables the worker's nanny set,
     :func:`sweep_environment`). Returns ``{"case", "status": "done"|"skipped"|"failed",
@@ -176,7 +198,14 @@ def run_case(spec: dict) -> dict:
             env.pop(name, None)
         else:
             env[name] = value
-    env.update(thread_environment(spec.get("threads", 1)))
+    threads = int(spec.get("threads", 1))
+    env.update(thread_environment(threads, spec.get("pool_threads")))
+    if spec.get("pool_threads"):
+        # the sweep raises this when cores fall idle (deckrun.driver.thread_share)
+        share = outdir / THREADS_FILE
+        with atomic_open(share, "w") as handle:
+            handle.write(f"{threads}\n")
+        env[THREADS_FILE_VARIABLE] = str(share)
     env[WATCH_PARENT_VARIABLE] = "1"        # the case stops (with a checkpoint) if its worker dies
     env[PROGRESS_FILE_VARIABLE] = str(outdir / PROGRESS_FILE)
     err_path = outdir / STDERR_FILE
@@ -368,14 +397,16 @@ QUIET_CLUSTER = {
 
 @contextlib.contextmanager
 def _cluster(client, scheduler, workers, threads, n_cases, stream):
-    """Yield (client, threads per case, worker slots) and close what was opened here."""
+    """Yield (client, threads per case, worker slots, cores: this machine's
+    for a local cluster, whose cases then share out the cores that fall
+    idle, else None) and close what was opened here."""
     if client is not None:
-        yield client, threads or 1, max(1, sum(client.nthreads().values()))
+        yield client, threads or 1, max(1, sum(client.nthreads().values())), None
         return
     if scheduler is not None:
         c = _connect(scheduler)
         try:
-            yield c, threads or 1, max(1, sum(c.nthreads().values()))
+            yield c, threads or 1, max(1, sum(c.nthreads().values())), None
         finally:
             c.close()
         return
@@ -398,7 +429,7 @@ def _cluster(client, scheduler, workers, threads, n_cases, stream):
                                env=thread_environment(1))
         c = Client(cluster)
         try:
-            yield c, t, w
+            yield c, t, w, available_cores()
         finally:
             c.close()
             cluster.close()
@@ -442,9 +473,10 @@ def run_sweep(deck, cases: list[Case], outroot, *, client=None, scheduler: str |
     print(f"sweep: {len(cases)} case(s) of {deck.name} in {outroot}: {before} finished "
           f"before, {len(todo)} to run", file=stream, flush=True)
     if todo:
-        with _cluster(client, scheduler, workers, threads, len(todo), stream) as (c, t, slots):
+        with _cluster(client, scheduler, workers, threads, len(todo), stream) as (c, t, slots,
+                                                                                  cores):
             _drive(c, t, slots, deck, todo, outroot, sweep_id, result, before, len(cases),
-                   stream, progress_every, poll, report)
+                   stream, progress_every, poll, report, cores)
     result.summary = write_summary(outroot, cases, result.records)
     if report:
         result.index = write_index(outroot, stream)
@@ -456,14 +488,15 @@ def run_sweep(deck, cases: list[Case], outroot, *, client=None, scheduler: str |
 
 
 def _drive(client, threads, slots, deck, todo, outroot, sweep_id, result, before, total,
-           stream, progress_every, poll, report):
+           stream, progress_every, poll, report, cores=None):
     from distributed import wait as distributed_wait
 
     specs = {case.name: {"name": case.name, "deck": str(deck), "outdir": str(outroot / case.name),
                          "variables": dict(case.variables), "threads": threads,
-                         "sweep": sweep_id, "cwd": os.getcwd(), "report": report,
-                         "environ": sweep_environment()}
+                         "pool_threads": cores, "sweep": sweep_id, "cwd": os.getcwd(),
+                         "report": report, "environ": sweep_environment()}
              for case in todo}
+    shares: dict[str, int] = {}          # threads last written to each running case
     futures = {client.submit(run_case, spec, key=f"deckrun-case-{name}-{sweep_id[:8]}",
                              pure=False, retries=0): name for name, spec in specs.items()}
     progress = Progress(total, before, slots, stream,
@@ -508,6 +541,8 @@ def _drive(client, threads, slots, deck, todo, outroot, sweep_id, result, before
                 how = " (resumed from its checkpoint)" if record.get("resumed") else ""
                 print(f"sweep: case {name} done in {_clock(record.get('wall_s') or 0)}{how}",
                       file=stream, flush=True)
+        if cores is not None and len(pending) == len(progress.running):
+            share_cores(progress.running, cores, threads, specs, shares)
         progress.show(progress_every)
         if pending:
             # block until a case ends or ``poll`` s pass (new "running"
@@ -516,6 +551,23 @@ def _drive(client, threads, slots, deck, todo, outroot, sweep_id, result, before
                 distributed_wait(list(pending), timeout=poll, return_when="FIRST_COMPLETED")
             except TimeoutError:
                 pass
+
+
+def share_cores(running, cores, threads, specs, shares) -> None:
+    """Once no case waits (every pending case runs), write each running
+    case's threads file with its :func:`core_shares` where that changed
+    (``shares``: case name -> threads last written, updated). A case that
+    has ended, or whose folder is gone, is passed over."""
+    for name, count in core_shares(sorted(running), cores, threads).items():
+        if shares.get(name) == count:
+            continue
+        path = Path(specs[name]["outdir"]) / THREADS_FILE
+        try:
+            with atomic_open(path, "w") as handle:
+                handle.write(f"{count}\n")
+        except OSError:
+            continue
+        shares[name] = count
 
 
 # ---------------------------------------------------------------- summary

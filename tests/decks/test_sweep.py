@@ -101,6 +101,49 @@ def test_a_case_runs_with_the_sweep_commands_environment_not_the_nannys(monkeypa
     assert seen["NUMBA_NUM_THREADS"] == "2"
 
 
+def test_a_local_case_starts_on_its_threads_with_every_core_in_numbas_pool(monkeypatch, tmp_path):
+    from deckrun.io.run_layout import THREADS_FILE, THREADS_FILE_VARIABLE
+    from deckrun.sweep import runner
+
+    seen = {}
+
+    class Popen:
+        def __init__(self, cmd, env, **kw):
+            seen.update(env)
+
+        def wait(self):
+            return 1
+
+    monkeypatch.setattr(runner.subprocess, "Popen", Popen)
+    runner.run_case({"name": "c", "deck": "in.x", "outdir": str(tmp_path), "variables": {},
+                     "threads": 1, "pool_threads": 4, "sweep": "s", "report": False})
+    assert seen["NUMBA_NUM_THREADS"] == "4" and seen["OPENBLAS_NUM_THREADS"] == "1"
+    assert seen[THREADS_FILE_VARIABLE] == str(tmp_path / THREADS_FILE)
+    assert (tmp_path / THREADS_FILE).read_text().strip() == "1"
+
+
+def test_idle_cores_are_shared_out_among_the_running_cases(tmp_path):
+    from deckrun.io.run_layout import THREADS_FILE
+    from deckrun.sweep.runner import core_shares, share_cores
+
+    assert core_shares(["a"], 2, 1) == {"a": 2}
+    assert core_shares(["a", "b"], 2, 1) == {"a": 1, "b": 1}
+    assert core_shares(["b", "a", "c"], 8, 1) == {"b": 3, "a": 3, "c": 2}
+    assert core_shares(["a", "b", "c"], 2, 1) == {"a": 1, "b": 1, "c": 1}   # never below the start
+    assert core_shares([], 2, 1) == {}
+    specs = {n: {"outdir": str(tmp_path / n)} for n in ("a", "b")}
+    for n in specs:
+        (tmp_path / n).mkdir()
+    shares = {}
+    share_cores({"a": 0.0, "b": 0.0}, 2, 1, specs, shares)
+    assert shares == {"a": 1, "b": 1}
+    share_cores({"b": 0.0}, 2, 1, specs, shares)       # a ended: b takes its core
+    assert (tmp_path / "b" / THREADS_FILE).read_text().strip() == "2" and shares["b"] == 2
+    (tmp_path / "b" / THREADS_FILE).unlink()
+    share_cores({"b": 0.0}, 2, 1, specs, shares)       # unchanged: not written again
+    assert not (tmp_path / "b" / THREADS_FILE).exists()
+
+
 def test_command_line_mistakes_exit_2(tmp_path, capsys):
     assert sweep_main([str(RESUME_DECK)]) == 2
     assert "nothing to sweep" in capsys.readouterr().err
