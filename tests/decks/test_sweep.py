@@ -73,6 +73,22 @@ def test_workers_times_threads_fit_the_cores():
     assert thread_environment(3)["OPENBLAS_NUM_THREADS"] == "3"
 
 
+def environment_of_the_case(monkeypatch, runner) -> dict:
+    """The environment run_case gives its subprocess (a stub Popen records
+    it; the case "fails" at once), filled when run_case is called."""
+    seen = {}
+
+    class Popen:
+        def __init__(self, cmd, env, **kw):
+            seen.update(env)
+
+        def wait(self):
+            return 1
+
+    monkeypatch.setattr(runner.subprocess, "Popen", Popen)
+    return seen
+
+
 def test_a_case_runs_with_the_sweep_commands_environment_not_the_nannys(monkeypatch, tmp_path):
     # a LocalCluster's nanny writes MALLOC_TRIM_THRESHOLD_=65536 into the
     # process that starts it; the case's subprocess gets the value the sweep
@@ -85,16 +101,7 @@ def test_a_case_runs_with_the_sweep_commands_environment_not_the_nannys(monkeypa
     assert not set(environ) & set(runner.THREAD_VARIABLES)
     monkeypatch.setenv("MALLOC_TRIM_THRESHOLD_", "65536")
     monkeypatch.setenv("PYTHONHASHSEED", "6640")
-    seen = {}
-
-    class Popen:
-        def __init__(self, cmd, env, **kw):
-            seen.update(env)
-
-        def wait(self):
-            return 1
-
-    monkeypatch.setattr(runner.subprocess, "Popen", Popen)
+    seen = environment_of_the_case(monkeypatch, runner)
     runner.run_case({"name": "c", "deck": "in.x", "outdir": str(tmp_path), "variables": {},
                      "threads": 2, "sweep": "s", "report": False, "environ": environ})
     assert "MALLOC_TRIM_THRESHOLD_" not in seen and seen["PYTHONHASHSEED"] == "1"
@@ -105,16 +112,7 @@ def test_a_local_case_starts_on_its_threads_with_every_core_in_numbas_pool(monke
     from deckrun.io.run_layout import THREADS_FILE, THREADS_FILE_VARIABLE
     from deckrun.sweep import runner
 
-    seen = {}
-
-    class Popen:
-        def __init__(self, cmd, env, **kw):
-            seen.update(env)
-
-        def wait(self):
-            return 1
-
-    monkeypatch.setattr(runner.subprocess, "Popen", Popen)
+    seen = environment_of_the_case(monkeypatch, runner)
     runner.run_case({"name": "c", "deck": "in.x", "outdir": str(tmp_path), "variables": {},
                      "threads": 1, "pool_threads": 4, "sweep": "s", "report": False})
     assert seen["NUMBA_NUM_THREADS"] == "4" and seen["OPENBLAS_NUM_THREADS"] == "1"
