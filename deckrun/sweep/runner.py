@@ -187,6 +187,13 @@ def run_case(spec: dict) -> dict:
         record = json.loads(done.read_text(encoding="utf-8"))
         return dict(record, status="skipped")
     outdir.mkdir(parents=True, exist_ok=True)
+    threads = int(spec.get("threads", 1))
+    share = outdir / THREADS_FILE
+    if spec.get("pool_threads"):
+        # written before the sweep hears that the case runs: from then on
+        # only the sweep writes it (raising it when cores fall idle)
+        with atomic_open(share, "w") as handle:
+            handle.write(f"{threads}\n")
     _event(spec, "running")
     cmd = [spec.get("python") or sys.executable, "-m", "deckrun", str(spec["deck"])]
     for k, v in spec["variables"].items():
@@ -198,14 +205,9 @@ def run_case(spec: dict) -> dict:
             env.pop(name, None)
         else:
             env[name] = value
-    threads = int(spec.get("threads", 1))
     env.update(thread_environment(threads, spec.get("pool_threads")))
     if spec.get("pool_threads"):
-        # the sweep raises this when cores fall idle (deckrun.driver.thread_share)
-        share = outdir / THREADS_FILE
-        with atomic_open(share, "w") as handle:
-            handle.write(f"{threads}\n")
-        env[THREADS_FILE_VARIABLE] = str(share)
+        env[THREADS_FILE_VARIABLE] = str(share)      # read by deckrun.driver.thread_share
     env[WATCH_PARENT_VARIABLE] = "1"        # the case stops (with a checkpoint) if its worker dies
     env[PROGRESS_FILE_VARIABLE] = str(outdir / PROGRESS_FILE)
     err_path = outdir / STDERR_FILE
