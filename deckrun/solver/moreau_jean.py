@@ -179,21 +179,23 @@ def attempt_step(engine, h, retries, params: StepPolicy) -> StepStats:
     soft = any(len(grp) for grp in st.groups)
     # Newton starts at v^0 = v_n (q^0 = q_n + h v_n); if that predicted
     # configuration cannot be factorised or inverts an element, or Newton
-    # fails, it restarts once from q^0 = q_n (v^0 = -(1 - theta)/theta v_n)
-    for attempt in range(2 if soft else 1):
+    # fails, it restarts once from q^0 = q_n (v^0 = -(1 - theta)/theta v_n).
+    # With params.start_at_rest it starts at q_n, once.
+    starts = 1 if params.start_at_rest or not soft else 2
+    for attempt in range(starts):
         try:
-            if attempt == 0:
+            if attempt == 0 and not params.start_at_rest:
                 ss.v_k = [grp.v.copy() for grp in st.groups]
             else:
                 ss.v_k = [-(1 - ss.theta) / ss.theta * grp.v for grp in st.groups]
-                stats.newton_restarts += 1
+                stats.newton_restarts += attempt
             r = r_warm.copy() if r_warm.shape[0] == ss.prob.nc else np.zeros((ss.prob.nc, 2))
             r = newton(engine, ss, r, params, stats)
             break
         except SweepCapHit:
             raise       # a smaller step, not a restart from q_n, is the cure
         except NumericalFailure:
-            if attempt == 1 or not soft:
+            if attempt == starts - 1:
                 raise
     if stats.newton_iterations == 0:
         stats.newton_iterations = 1

@@ -137,7 +137,9 @@ class StepPolicy:
     inexact_after Newton iterations; quasistatic: the step is a
     quasi-static load increment (``contact_solve auto`` then sweeps a
     frictionless problem by blocks:
-    :func:`~deckrun.solver.contact_solve.resolve_method`). The other
+    :func:`~deckrun.solver.contact_solve.resolve_method`); start_at_rest:
+    Newton starts at q_n (v^0 = -(1 - theta)/theta v_n) rather than with the
+    last step's velocity carried on (q^0 = q_n + h v_n). The other
     fields are the policies above (None: off).
     """
 
@@ -154,6 +156,7 @@ class StepPolicy:
     solve_forcing: float = 0.0
     inexact_after: int = 0
     quasistatic: bool = False
+    start_at_rest: bool = False
 
     def margin_of(self, group: int, default: float):
         """The load-stiffness correction's margin for soft group ``group``:

@@ -261,3 +261,20 @@ def test_the_window_is_alert_window_without_friction_and_friction_alert_window_w
     for _ in range(10):
         integ.advance(engine, 1.0)
     assert integ.motion.size == size and len(integ.motion.groups[0]) == size
+
+
+class _FrictionEngine:
+    def __init__(self, frictionless):
+        self._frictionless = frictionless
+
+    def frictionless(self):
+        return self._frictionless
+
+
+def test_newton_starts_with_the_velocity_carried_on_unless_asked_to_start_at_rest():
+    from deckrun.solver.integrators.quasistatic import QuasiStatic, QuasiStaticSettings
+
+    for frictionless in (False, True):
+        engine = _FrictionEngine(frictionless)
+        assert not QuasiStatic(QuasiStaticSettings()).starts_at_rest(engine)
+        assert QuasiStatic(QuasiStaticSettings(newton_start="rest")).starts_at_rest(engine)

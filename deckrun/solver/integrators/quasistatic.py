@@ -144,6 +144,14 @@ class QuasiStaticSettings:
            "and ran at 18 % of the increment, 4x slower; with the inexact solves of "
            "first_solve_tol they take 7-8: use 8 with them, 6 left 286 steps instead of 172 "
            "from P/E 0.03 to 0.05 at N = 100)", min=1)
+    newton_start: str = setting(
+        "velocity", "quasistatic: where a step's Newton starts: velocity (q_n + h v_n, the last "
+                    "step's velocity carried on; q_n if that fails) or rest (q_n). Measured "
+                    "frictionless at N = 100 from one jammed state to P/E 0.3 against a "
+                    "near-exact reference (docs/speed_accuracy.md): rest took 0.79x the soft "
+                    "stage on pentagons (3.7 Newton iterations a step against 5.1) and 0.89x on "
+                    "disks, but the disks left the reference's path by 0.003-0.004 in phi at "
+                    "P/E 0.05-0.1 where velocity stays within 3e-4", choices=("velocity", "rest"))
     newton_stall_after: int = setting(
         8, "quasistatic: from this Newton iteration on, a residual that has not fallen below "
            "newton_stall_ratio x its value three iterations earlier fails the attempt at once "
@@ -371,7 +379,13 @@ class QuasiStatic(IntegratorStyle):
                           newton_stall=stall, penetration_grace=grace, factor_reuse=reuse,
                           defer_penetration=s.defer_penetration,
                           first_solve_tol=s.first_solve_tol, solve_forcing=s.solve_forcing,
-                          inexact_after=s.inexact_after, quasistatic=True)
+                          inexact_after=s.inexact_after, quasistatic=True,
+                          start_at_rest=self.starts_at_rest(engine))
+
+    def starts_at_rest(self, engine) -> bool:
+        """Whether a step's Newton starts at q_n (``newton_start rest``)
+        instead of q_n + h v_n."""
+        return self.settings.newton_start == "rest"
 
     def margins(self, engine):
         """The load-stiffness correction's margin (StepPolicy.follower_margin):
