@@ -151,7 +151,9 @@ class QuasiStaticSettings:
                     "near-exact reference (docs/speed_accuracy.md): rest took 0.79x the soft "
                     "stage on pentagons (3.7 Newton iterations a step against 5.1) and 0.89x on "
                     "disks, but the disks left the reference's path by 0.003-0.004 in phi at "
-                    "P/E 0.05-0.1 where velocity stays within 3e-4", choices=("velocity", "rest"))
+                    "P/E 0.05-0.1 where velocity stays within 3e-4; N = 500 pentagons: 632 s "
+                    "against 809 s of soft stage, the same end state. Not measured with "
+                    "friction", choices=("velocity", "rest"))
     newton_stall_after: int = setting(
         8, "quasistatic: from this Newton iteration on, a residual that has not fallen below "
            "newton_stall_ratio x its value three iterations earlier fails the attempt at once "
