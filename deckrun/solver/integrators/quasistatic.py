@@ -152,8 +152,9 @@ class QuasiStaticSettings:
                     "stage on pentagons (3.7 Newton iterations a step against 5.1) and 0.89x on "
                     "disks, but the disks left the reference's path by 0.003-0.004 in phi at "
                     "P/E 0.05-0.1 where velocity stays within 3e-4; N = 500 pentagons: 632 s "
-                    "against 809 s of soft stage, the same end state. Not measured with "
-                    "friction", choices=("velocity", "rest"))
+                    "against 809 s of soft stage, the same end state. With friction it gains "
+                    "nothing (N = 100 pentagons, mu = 0.4: 59.7 s against 57.5 s, 2.5 "
+                    "iterations a step either way)", choices=("velocity", "rest"))
     newton_stall_after: int = setting(
         8, "quasistatic: from this Newton iteration on, a residual that has not fallen below "
            "newton_stall_ratio x its value three iterations earlier fails the attempt at once "
