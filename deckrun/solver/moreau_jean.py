@@ -188,7 +188,8 @@ def attempt_step(engine, h, retries, params: StepPolicy) -> StepStats:
                 ss.v_k = [grp.v.copy() for grp in st.groups]
             else:
                 ss.v_k = [-(1 - ss.theta) / ss.theta * grp.v for grp in st.groups]
-                stats.newton_restarts += attempt
+                if attempt:                 # the fallback, not a start at rest asked for
+                    stats.newton_restarts += 1
             r = r_warm.copy() if r_warm.shape[0] == ss.prob.nc else np.zeros((ss.prob.nc, 2))
             r = newton(engine, ss, r, params, stats)
             break

@@ -192,8 +192,7 @@ def run_case(spec: dict) -> dict:
     if spec.get("pool_threads"):
         # written before the sweep hears that the case runs: from then on
         # only the sweep writes it (raising it when cores fall idle)
-        with atomic_open(share, "w") as handle:
-            handle.write(f"{threads}\n")
+        write_threads(share, threads)
     _event(spec, "running")
     cmd = [spec.get("python") or sys.executable, "-m", "deckrun", str(spec["deck"])]
     for k, v in spec["variables"].items():
@@ -558,18 +557,23 @@ def _drive(client, threads, slots, deck, todo, outroot, sweep_id, result, before
 def share_cores(running, cores, threads, specs, shares) -> None:
     """Once no case waits (every pending case runs), write each running
     case's threads file with its :func:`core_shares` where that changed
-    (``shares``: case name -> threads last written, updated). A case that
-    has ended, or whose folder is gone, is passed over."""
+    (``shares``: case name -> threads last written, updated). A case whose
+    folder cannot be written is passed over."""
     for name, count in core_shares(sorted(running), cores, threads).items():
         if shares.get(name) == count:
             continue
-        path = Path(specs[name]["outdir"]) / THREADS_FILE
         try:
-            with atomic_open(path, "w") as handle:
-                handle.write(f"{count}\n")
+            write_threads(Path(specs[name]["outdir"]) / THREADS_FILE, count)
         except OSError:
             continue
         shares[name] = count
+
+
+def write_threads(path: Path, count: int) -> None:
+    """Write a case's threads file (one integer, atomically), the count
+    :class:`deckrun.driver.thread_share.ThreadShare` reads."""
+    with atomic_open(path, "w") as handle:
+        handle.write(f"{int(count)}\n")
 
 
 # ---------------------------------------------------------------- summary

@@ -263,18 +263,22 @@ def test_the_window_is_alert_window_without_friction_and_friction_alert_window_w
     assert integ.motion.size == size and len(integ.motion.groups[0]) == size
 
 
-class _FrictionEngine:
-    def __init__(self, frictionless):
-        self._frictionless = frictionless
+
+
+class _PolicyEngine:
+    """What QuasiStatic.policy reads of an engine."""
+
+    def __init__(self):
+        from types import SimpleNamespace
+        self.settings = SimpleNamespace(contact_solve="auto", max_sweeps=10000)
 
     def frictionless(self):
-        return self._frictionless
+        return True
 
 
 def test_newton_starts_with_the_velocity_carried_on_unless_asked_to_start_at_rest():
     from deckrun.solver.integrators.quasistatic import QuasiStatic, QuasiStaticSettings
 
-    for frictionless in (False, True):
-        engine = _FrictionEngine(frictionless)
-        assert not QuasiStatic(QuasiStaticSettings()).starts_at_rest(engine)
-        assert QuasiStatic(QuasiStaticSettings(newton_start="rest")).starts_at_rest(engine)
+    assert not QuasiStatic(QuasiStaticSettings()).policy(_PolicyEngine()).start_at_rest
+    assert QuasiStatic(QuasiStaticSettings(newton_start="rest")).policy(
+        _PolicyEngine()).start_at_rest

@@ -383,12 +383,7 @@ class QuasiStatic(IntegratorStyle):
                           defer_penetration=s.defer_penetration,
                           first_solve_tol=s.first_solve_tol, solve_forcing=s.solve_forcing,
                           inexact_after=s.inexact_after, quasistatic=True,
-                          start_at_rest=self.starts_at_rest(engine))
-
-    def starts_at_rest(self, engine) -> bool:
-        """Whether a step's Newton starts at q_n (``newton_start rest``)
-        instead of q_n + h v_n."""
-        return self.settings.newton_start == "rest"
+                          start_at_rest=s.newton_start == "rest")
 
     def margins(self, engine):
         """The load-stiffness correction's margin (StepPolicy.follower_margin):
