@@ -377,7 +377,7 @@ class FidelityPreset:
 
     triangles, formulation: the reference mesh (MeshSettings); tol: NLGS
     tolerance (SolverSettings.tol); strain_scale: multiplies the
-    quasi-static default strain step (1e-4, 3e-5 above mu = 0.4); doc: what
+    quasi-static default strain step (1e-4, 4e-5 above mu = 0.4); doc: what
     it costs and errs, measured (docs/speed_accuracy.md, "The front").
     """
 

@@ -9,6 +9,7 @@ import pytest
 from deckrun.errors import DeckError
 from deckrun.interpreter import Interpreter
 from deckrun.settings import FIDELITY_PRESETS, MeshSettings, SolverSettings
+from deckrun.solver.integrators.quasistatic import QuasiStaticSettings
 
 
 def settings_after(text):
@@ -65,7 +66,8 @@ def test_strain_step_is_the_default_times_the_preset_scale():
     deck = ("material m neohookean E 1e6 nu 0.495 density 1000\n"
             "particles create 4 shape disk diameter 1e-3 material m\n"
             "friction particle-particle {mu}\n{extra}\n")
-    for mu, base in ((0.0, 1e-4), (0.8, 3e-5)):
+    qs = QuasiStaticSettings()
+    for mu, base in ((0.0, qs.default_strain_step), (0.8, qs.frictional_strain_step)):
         for name, preset in FIDELITY_PRESETS.items():
             sim = settings_after(deck.format(mu=mu, extra=f"fidelity {name}"))
             assert quasistatic_strain_step(sim) == pytest.approx(base * preset.strain_scale)

@@ -83,7 +83,7 @@ class QuasiStaticSettings:
 
     strain_step: float | None = setting(
         None, "quasistatic: box strain per step (relative change of the box side), the load "
-              "increment; default default_strain_step (1e-4), or frictional_strain_step (3e-5) "
+              "increment; default default_strain_step (1e-4), or frictional_strain_step (4e-5) "
               "when the particle friction is above frictional_above (0.4), times the fidelity "
               "preset's strain scale (what each costs and errs: docs/speed_accuracy.md)",
         gt=0.0, le=0.01)
@@ -92,9 +92,13 @@ class QuasiStaticSettings:
               "strain_step is not given (measured on 16 pentagons against dynamic references: "
               "|dphi| <= 0.001 at mu <= 0.4)", gt=0.0, le=0.01)
     frictional_strain_step: float = setting(
-        3e-5, "quasistatic: the default strain step above frictional_above (measured on 16 "
-              "pentagons at mu = 0.8 against dynamic references: 1e-4 lands 0.006 dense, 3e-5 "
-              "within the +-0.0015 spread of the references)", gt=0.0, le=0.01)
+        4e-5, "quasistatic: the default strain step above frictional_above (at mu = 0.8: "
+              "1e-4 lands 0.006 dense against dynamic references on 16 pentagons; 3e-5, 4e-5 "
+              "and 5e-5 agree with them alike, within 0.0011 in phi on most seeds, a seed "
+              "that takes another branch off by 0.002-0.006 at each; at N = 100 against "
+              "3e-5, 4e-5 stays within the 0.0004 of a warm-start control, 5e-5 ends 0.0010 "
+              "dense: docs/speed_accuracy.md, 'The quasi-static integrator')",
+        gt=0.0, le=0.01)
     frictional_above: float = setting(
         0.4, "quasistatic: particle friction above which the default strain step is "
              "frictional_strain_step (1e-4 keeps |dphi| <= 0.001 at mu <= 0.4)", ge=0.0)
