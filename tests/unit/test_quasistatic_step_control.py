@@ -276,9 +276,17 @@ class _PolicyEngine:
         return True
 
 
-def test_newton_starts_with_the_velocity_carried_on_unless_asked_to_start_at_rest():
+def test_newton_starts_at_rest_without_friction_and_with_the_velocity_with_it():
     from deckrun.solver.integrators.quasistatic import QuasiStatic, QuasiStaticSettings
 
-    assert not QuasiStatic(QuasiStaticSettings()).policy(_PolicyEngine()).start_at_rest
+    frictionless, frictional = _PolicyEngine(), _PolicyEngine()
+    frictional.frictionless = lambda: False
+    auto = QuasiStatic(QuasiStaticSettings())
+    assert auto.policy(frictionless).start_at_rest
+    assert not auto.policy(frictional).start_at_rest
+    for engine in (frictionless, frictional):      # an explicit start wins over the friction
+        assert QuasiStatic(QuasiStaticSettings(newton_start="rest")).policy(engine).start_at_rest
+        assert not QuasiStatic(QuasiStaticSettings(newton_start="velocity")).policy(
+            engine).start_at_rest
     assert QuasiStatic(QuasiStaticSettings(newton_start="rest")).policy(
         _PolicyEngine()).start_at_rest

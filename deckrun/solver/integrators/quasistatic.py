@@ -149,16 +149,18 @@ class QuasiStaticSettings:
            "first_solve_tol they take 7-8: use 8 with them, 6 left 286 steps instead of 172 "
            "from P/E 0.03 to 0.05 at N = 100)", min=1)
     newton_start: str = setting(
-        "velocity", "quasistatic: where a step's Newton starts: velocity (q_n + h v_n, the last "
-                    "step's velocity carried on; q_n if that fails) or rest (q_n). Measured "
-                    "frictionless at N = 100 from one jammed state to P/E 0.3 against a "
-                    "near-exact reference (docs/speed_accuracy.md): rest took 0.79x the soft "
-                    "stage on pentagons (3.7 Newton iterations a step against 5.1) and 0.89x on "
-                    "disks, but the disks left the reference's path by 0.003-0.004 in phi at "
-                    "P/E 0.05-0.1 where velocity stays within 3e-4; N = 500 pentagons: 632 s "
-                    "against 809 s of soft stage, the same end state. With friction it gains "
-                    "nothing (N = 100 pentagons, mu = 0.4: 59.7 s against 57.5 s, 2.5 "
-                    "iterations a step either way)", choices=("velocity", "rest"))
+        "auto", "quasistatic: where a step's Newton starts: velocity (q_n + h v_n, the last "
+                "step's velocity carried on; q_n if that fails), rest (q_n), or auto: rest "
+                "when no contact carries friction, else velocity. Frictionless at N = 100 "
+                "from one jammed state to P/E 0.3: rest took 0.79x the soft stage on "
+                "pentagons (3.7 Newton iterations a step against 5.1) and 0.89x on disks; "
+                "against a dynamic compaction at I0 = 1e-3 the disks started at rest stay "
+                "within 0.0009 in phi, those started with their velocity within 0.0018 (the "
+                "two starts take different branches at P/E 0.05-0.1); N = 500 pentagons: "
+                "632 s against 809 s of soft stage, the same end state. With friction rest "
+                "gains nothing (N = 100 pentagons, mu = 0.4: 59.7 s against 57.5 s, 2.5 "
+                "iterations a step either way): docs/speed_accuracy.md",
+        choices=("auto", "velocity", "rest"))
     newton_stall_after: int = setting(
         8, "quasistatic: from this Newton iteration on, a residual that has not fallen below "
            "newton_stall_ratio x its value three iterations earlier fails the attempt at once "
@@ -387,7 +389,13 @@ class QuasiStatic(IntegratorStyle):
                           defer_penetration=s.defer_penetration,
                           first_solve_tol=s.first_solve_tol, solve_forcing=s.solve_forcing,
                           inexact_after=s.inexact_after, quasistatic=True,
-                          start_at_rest=s.newton_start == "rest")
+                          start_at_rest=self.starts_at_rest(engine))
+
+    def starts_at_rest(self, engine) -> bool:
+        """Whether a step's Newton starts at q_n (``newton_start``: rest, or
+        auto on a scene whose contacts carry no friction)."""
+        start = self.settings.newton_start
+        return start == "rest" or (start == "auto" and engine.frictionless())
 
     def margins(self, engine):
         """The load-stiffness correction's margin (StepPolicy.follower_margin):
