@@ -94,10 +94,11 @@ class QuasiStaticSettings:
     frictional_strain_step: float = setting(
         4e-5, "quasistatic: the default strain step above frictional_above (at mu = 0.8: "
               "1e-4 lands 0.006 dense against dynamic references on 16 pentagons; 3e-5, 4e-5 "
-              "and 5e-5 agree with them alike, within 0.0011 in phi on most seeds, a seed "
-              "that takes another branch off by 0.002-0.006 at each; at N = 100 against "
-              "3e-5, 4e-5 stays within the 0.0004 of a warm-start control, 5e-5 ends 0.0010 "
-              "dense: docs/speed_accuracy.md, 'The quasi-static integrator')",
+              "and 5e-5 agree with them alike, within 0.0011 in phi on three or four of five "
+              "seeds, the others on another branch of the packing, 0.002-0.006 off; at "
+              "N = 100 against 3e-5, 4e-5 stays within the 0.0004 of a warm-start control, "
+              "5e-5 ends 0.0010 dense: docs/speed_accuracy.md, 'The quasi-static "
+              "integrator')",
         gt=0.0, le=0.01)
     frictional_above: float = setting(
         0.4, "quasistatic: particle friction above which the default strain step is "
