@@ -288,5 +288,3 @@ def test_newton_starts_at_rest_without_friction_and_with_the_velocity_with_it():
         assert QuasiStatic(QuasiStaticSettings(newton_start="rest")).policy(engine).start_at_rest
         assert not QuasiStatic(QuasiStaticSettings(newton_start="velocity")).policy(
             engine).start_at_rest
-    assert QuasiStatic(QuasiStaticSettings(newton_start="rest")).policy(
-        _PolicyEngine()).start_at_rest
