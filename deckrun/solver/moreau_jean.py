@@ -184,12 +184,11 @@ def attempt_step(engine, h, retries, params: StepPolicy) -> StepStats:
     starts = 1 if params.start_at_rest or not soft else 2
     for attempt in range(starts):
         try:
-            if attempt == 0 and not params.start_at_rest:
-                ss.v_k = [grp.v.copy() for grp in st.groups]
-            else:
+            if params.start_at_rest or attempt:
                 ss.v_k = [-(1 - ss.theta) / ss.theta * grp.v for grp in st.groups]
-                if attempt:                 # the fallback, not a start at rest asked for
-                    stats.newton_restarts += 1
+            else:
+                ss.v_k = [grp.v.copy() for grp in st.groups]
+            stats.newton_restarts += attempt        # the fallback, not a start at rest asked for
             r = r_warm.copy() if r_warm.shape[0] == ss.prob.nc else np.zeros((ss.prob.nc, 2))
             r = newton(engine, ss, r, params, stats)
             break

@@ -263,24 +263,23 @@ def test_the_window_is_alert_window_without_friction_and_friction_alert_window_w
     assert integ.motion.size == size and len(integ.motion.groups[0]) == size
 
 
-
-
 class _PolicyEngine:
-    """What QuasiStatic.policy reads of an engine."""
+    """What QuasiStatic.policy reads of an engine; ``frictionless``: whether
+    no contact carries friction."""
 
-    def __init__(self):
+    def __init__(self, frictionless=True):
         from types import SimpleNamespace
         self.settings = SimpleNamespace(contact_solve="auto", max_sweeps=10000)
+        self._frictionless = frictionless
 
     def frictionless(self):
-        return True
+        return self._frictionless
 
 
 def test_newton_starts_at_rest_without_friction_and_with_the_velocity_with_it():
     from deckrun.solver.integrators.quasistatic import QuasiStatic, QuasiStaticSettings
 
-    frictionless, frictional = _PolicyEngine(), _PolicyEngine()
-    frictional.frictionless = lambda: False
+    frictionless, frictional = _PolicyEngine(True), _PolicyEngine(False)
     auto = QuasiStatic(QuasiStaticSettings())
     assert auto.policy(frictionless).start_at_rest
     assert not auto.policy(frictional).start_at_rest
